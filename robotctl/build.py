@@ -1,0 +1,131 @@
+"""Spec -> the concrete objects of one experiment (stage 2 of validation: against the robot).
+
+Every per-joint vector in the spec is checked against the loaded robot here, before anything
+runs; a vector of one value is broadcast to every joint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robotctl.control import Controller, build_controller
+from robotctl.errors import ModelError, SpecError, UnknownNameError
+from robotctl.robot import Robot
+from robotctl.sim import Encoders
+from robotctl.spec import ControllerSpec, RandomSetpointsTask, SetpointTask, Spec
+from robotctl.tasks import Schedule, random_setpoints, setpoint
+
+
+@dataclass
+class Experiment:
+    """A spec made concrete: the robot, the reference schedule, the sensors and the controllers."""
+
+    spec: Spec
+    robot: Robot
+    schedule: Schedule
+    encoders: Encoders
+    controllers: dict[str, Controller]  # label -> controller, in spec order
+
+    @property
+    def control_dt(self) -> float:
+        """Control period, s."""
+        return self.spec.sim.control_dt
+
+
+def per_joint(values: list[float], field: str, robot: Robot, spec: Spec) -> np.ndarray:
+    """A spec vector as shape ``(n,)``: one value is broadcast; any other length is a SpecError."""
+    n = robot.n_joints
+    if len(values) == 1:
+        return np.full(n, float(values[0]))
+    if len(values) != n:
+        raise SpecError(
+            f"{spec.where}: {field}: expected {n} values (one per joint of {robot.name}: "
+            f"{', '.join(robot.joint_names)}) or one for all, got {len(values)}"
+        )
+    return np.asarray(values, dtype=float)
+
+
+def load_robot(spec: Spec) -> Robot:
+    """The spec's robot with its friction overrides and physics step applied."""
+    base_dir = spec.source.parent if spec.source else None
+    try:
+        robot = Robot.load(spec.robot.model, base_dir=base_dir, physics_dt=spec.sim.physics_dt)
+    except (ModelError, UnknownNameError) as exc:
+        raise SpecError(f"{spec.where}: robot.model: {exc}") from None
+    for name in ("damping", "frictionloss"):
+        values = getattr(spec.robot, name)
+        if values is not None:
+            arr = per_joint(values, f"robot.{name}", robot, spec)
+            getattr(robot.model, f"dof_{name}")[robot.dof_adr] = arr
+    return robot
+
+
+def build_schedule(spec: Spec, robot: Robot) -> Schedule:
+    """The task's reference schedule, with joint-limit checks on every set-point."""
+    task = spec.task
+    q0 = per_joint(task.q0, "task.q0", robot, spec)
+    if isinstance(task, SetpointTask):
+        sched = setpoint(q0, per_joint(task.q_d, "task.q_d", robot, spec), task.duration)
+    elif isinstance(task, RandomSetpointsTask):
+        low = per_joint(task.low, "task.low", robot, spec)
+        high = per_joint(task.high, "task.high", robot, spec)
+        if np.any(high < low):
+            raise SpecError(f"{spec.where}: task.high must not be below task.low")
+        seed = spec.seed if task.seed is None else task.seed
+        sched = random_setpoints(q0, count=task.count, hold=task.hold, low=low, high=high, seed=seed)
+    else:  # pragma: no cover - the spec's discriminated union admits no other kind
+        raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
+    if sched.n_ticks(spec.sim.control_dt) * spec.sim.control_dt < sched.duration - 1e-9:
+        raise SpecError(f"{spec.where}: task duration must be a whole number of control periods")
+    _check_limits(q0[None], "task.q0", robot, spec)
+    _check_limits(sched.q_d_matrix(), "task set-points", robot, spec)
+    return sched
+
+
+def _check_limits(q: np.ndarray, field: str, robot: Robot, spec: Spec) -> None:
+    lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
+    bad = np.argwhere((q < lo - 1e-12) | (q > hi + 1e-12))
+    if bad.size:
+        row, j = bad[0]
+        raise SpecError(
+            f"{spec.where}: {field}: joint {robot.joint_names[j]} = {q[row, j]:.4f} rad is outside its "
+            f"limits [{lo[j]:.4f}, {hi[j]:.4f}]"
+        )
+
+
+def build_encoders(spec: Spec, robot: Robot) -> Encoders:
+    """Encoders from the spec: the robot's counts, exact measurement, or counts given per joint."""
+    counts = spec.sensors.encoder_counts
+    if counts == "robot":
+        return Encoders(robot.encoder_counts)
+    if counts == "exact":
+        return Encoders(None)
+    return Encoders(per_joint(counts, "sensors.encoder_counts", robot, spec))
+
+
+def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec) -> Controller:
+    """The controller of ``controllers[index]`` with its gains checked against the robot."""
+    where = f"controllers[{index}]"
+    gains = {k: per_joint(v, f"{where}.gains.{k}", robot, spec) for k, v in c.gains.items()}
+    try:
+        return build_controller(
+            c.kind, gains, control_dt=spec.sim.control_dt, gravity_compensation=c.gravity_compensation
+        )
+    except SpecError as exc:
+        raise SpecError(f"{spec.where}: {where}.gains: {exc}") from None
+    except KeyError as exc:  # UnknownNameError
+        raise SpecError(f"{spec.where}: {where}.kind: {exc}") from None
+
+
+def build(spec: Spec) -> Experiment:
+    """Load the robot and check the whole spec against it; nothing has run yet."""
+    robot = load_robot(spec)
+    return Experiment(
+        spec=spec,
+        robot=robot,
+        schedule=build_schedule(spec, robot),
+        encoders=build_encoders(spec, robot),
+        controllers={c.name: build_one_controller(c, i, robot, spec) for i, c in enumerate(spec.controllers)},
+    )

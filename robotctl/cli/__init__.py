@@ -1,0 +1,33 @@
+"""The ``robotctl`` command line (Typer): one module per command, each only parsing and printing.
+
+A planned failure (:class:`RobotctlError`) becomes one line on stderr and exit code 2; Ctrl-C
+during a long job writes what was finished and exits 130.
+"""
+
+from __future__ import annotations
+
+import typer
+from rich.console import Console
+
+app = typer.Typer(
+    name="robotctl",
+    help="MuJoCo experiment harness for joint-space control of robot arms.",
+    no_args_is_help=True,
+    pretty_exceptions_show_locals=False,
+    add_completion=False,
+)
+console = Console()
+err_console = Console(stderr=True)
+
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+def fail(message: str, code: int = EXIT_ERROR) -> None:
+    """Print ``error: message`` on stderr and exit with ``code`` (never returns)."""
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    raise typer.Exit(code)
+
+
+# Each command module registers itself on `app` when imported.
+from robotctl.cli import listing, run  # noqa: E402, F401

@@ -1,0 +1,88 @@
+"""``robotctl run SPEC``: run an experiment spec and print its metrics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import pandas as pd
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table
+
+from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail
+from robotctl.errors import RobotctlError
+
+HEADLINE = {
+    "controller": "controller",
+    "l2_deg": "L2 (deg)",
+    "final_error_deg": "final (deg)",
+    "saturated_ticks": "saturated",
+    "atanh_clipped_ticks": "atanh clip",
+    "status": "status",
+}
+
+
+def metrics_table(frame: pd.DataFrame, *, title: str) -> Table:
+    """The headline metrics as a rich table (the ``mean`` rows only, for multi-segment runs)."""
+    if (frame["segment"] == "mean").any():
+        frame = frame[frame["segment"] == "mean"]
+    cols = ["controller", "l2_deg", "final_error_deg"]
+    cols += [c for c in frame.columns if c.startswith("error_at_")]
+    cols += ["saturated_ticks", "atanh_clipped_ticks", "status"]
+    table = Table(title=title)
+    for c in cols:
+        header = HEADLINE.get(c) or c.removeprefix("error_at_").removesuffix("_deg") + " (deg)"
+        table.add_column(header, justify="left" if c in ("controller", "status") else "right")
+    for _, row in frame.iterrows():
+        table.add_row(*[_fmt(row[c]) for c in cols])
+    return table
+
+
+def _fmt(value: object) -> str:
+    if isinstance(value, float):
+        return "nan" if value != value else f"{value:.4g}"
+    return str(value)
+
+
+@app.command()
+def run(
+    spec: Annotated[Path, typer.Argument(help="YAML experiment spec", dir_okay=False)],
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="run folder (default experiments/<name>/<stamp>/)")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar, no table")] = False,
+) -> None:
+    """Run an experiment spec: every controller on the same task; write metrics and time series."""
+    from robotctl.runner import run as run_spec
+    from robotctl.spec import load_spec
+
+    try:
+        loaded = load_spec(spec)
+        with Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.percentage:>3.0f}%"),
+            TimeRemainingColumn(),
+            console=err_console,
+            disable=quiet,
+            transient=True,
+        ) as bar:
+            tasks: dict[str, int] = {}
+
+            def progress(label: str, done: int, total: int) -> None:
+                if label not in tasks:
+                    tasks[label] = bar.add_task(label, total=total)
+                bar.update(tasks[label], completed=done)
+
+            result = run_spec(loaded, out=out, progress=progress)
+    except RobotctlError as exc:
+        fail(str(exc))
+        return
+    if not quiet:
+        console.print(metrics_table(result.metrics, title=f"{loaded.name}: {loaded.description}".rstrip(": ")))
+    console.print(f"run folder: {result.run_dir}")
+    for label, message in result.summary["messages"].items():
+        err_console.print(f"[yellow]{label}:[/] {message}")
+    if result.interrupted:
+        raise typer.Exit(EXIT_INTERRUPTED)

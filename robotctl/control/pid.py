@@ -1,0 +1,34 @@
+"""Per-joint PID (Soleimani Amiri & Ramli 2021, eq. 40), gravity compensation optional.
+
+    tau = Kp e + Ki integral(e dt) - Kd qdot [+ g(q)],   e = q_ref - q
+
+The derivative acts on the measured velocity (backward difference of encoder positions), not on
+the error, so a step in the reference does not kick the torque. The integral is a running sum of
+``e * control_dt`` carried between ticks (no anti-windup: the torque limit is the only bound).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robotctl.control.base import CONTROLLERS, Controller
+
+
+@CONTROLLERS.register("pid")
+class PID(Controller):
+    """PID per joint; gains kp (Nm/rad), ki (Nm/(rad s)), kd (Nm s/rad)."""
+
+    gain_names = ("kp", "ki", "kd")
+    gravity_compensation_default = False
+    description = "tau = Kp e + Ki int(e) - Kd qdot [+ g(q)]   (eq. 40; derivative on measurement)"
+
+    def reset(self, shape: tuple[int, ...]) -> None:
+        """Zero the integrator, shape ``(n,)`` or ``(B, n)``."""
+        self.integral = np.zeros(shape)
+
+    def torque(self, error: np.ndarray, qdot: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+        self.integral += error * self.control_dt
+        tau = self.gains["kp"] * error + self.gains["ki"] * self.integral - self.gains["kd"] * qdot
+        if self.gravity_compensation:
+            tau += gravity
+        return tau

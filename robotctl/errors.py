@@ -1,0 +1,36 @@
+"""The one error hierarchy of robotctl.
+
+Every planned failure (bad spec, unknown name, unreachable target, diverged run) raises a
+:class:`RobotctlError` whose message is one line saying what was expected and what was found.
+The CLI turns it into that line on stderr and exit code 2; nothing else is caught there.
+"""
+
+from __future__ import annotations
+
+
+class RobotctlError(Exception):
+    """Base class of every error robotctl raises on purpose."""
+
+
+class SpecError(RobotctlError):
+    """A YAML spec (or a CLI option standing in for a spec field) is invalid."""
+
+
+class UnknownNameError(RobotctlError, KeyError):
+    """A name (controller, optimiser, robot, task kind, joint) is not registered.
+
+    The message lists the known names, so the user can pick one.
+    """
+
+    def __init__(self, kind: str, name: str, known: list[str] | tuple[str, ...]) -> None:
+        self.kind = kind
+        self.name = name
+        self.known = sorted(known)
+        super().__init__(f"unknown {kind} {name!r}; known: {', '.join(self.known)}")
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the whole message
+        return self.args[0]
+
+
+class ModelError(RobotctlError):
+    """An MJCF model cannot be used as a controlled arm (no torque actuators, bad file...)."""

@@ -1,0 +1,154 @@
+"""Figures of merit computed from a trajectory, per controller and per set-point segment.
+
+Units: errors in degrees, torques in Nm, times in s (the papers' units).
+
+- ``l2_deg``: the first paper's L2 index (eq. 19), sqrt((1/T) * integral ||q~(t)||^2 dt), q~ in deg,
+  integrated by the trapezoid rule over the samples of the segment, T its duration;
+- ``final_error_deg``: ||q~|| at the end of the segment; ``error_at_<t>s_deg``: at ``t`` s after its start;
+- per joint ``<metric>.<joint>``: overshoot (% of the step), 10-90 % rise time, settling time into the band,
+  peak applied torque, final error, fraction of saturated ticks;
+- ``saturated_ticks``: ticks where some commanded torque exceeded its limit and was clipped
+  (counted per joint, summed); ``atanh_clipped_ticks``: the same for atanh's argument clipping.
+
+A multi-segment task (random set-points) gets one row per segment and a ``mean`` row: the mean of
+every figure over the segments (tick counts are summed), which is how the first paper reports its
+random set-point experiment.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from robotctl.control import Controller
+from robotctl.sim.loop import Trajectory
+from robotctl.tasks import Schedule, Segment
+
+PER_JOINT = (
+    "overshoot_pct",
+    "rise_time_s",
+    "settling_time_s",
+    "peak_torque_nm",
+    "final_error_deg",
+    "saturated_fraction",
+)
+"""Per-joint metric names; columns are ``<name>.<joint>``."""
+
+
+def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float:
+    """L2 index (eq. 19) of an error signal: sqrt(integral ||e||^2 dt / T), T = time[-1] - time[0].
+
+    ``time`` (s) has shape ``(K,)``, ``error_deg`` shape ``(K, n)`` or ``(K,)``; trapezoid rule.
+    """
+    e2 = np.square(error_deg).reshape(len(time), -1).sum(axis=1)
+    span = time[-1] - time[0]
+    return float(np.sqrt(np.trapezoid(e2, time) / span)) if span > 0 else float("nan")
+
+
+def _first_time(t: np.ndarray, mask: np.ndarray) -> float:
+    hits = np.flatnonzero(mask)
+    return float(t[hits[0]]) if hits.size else float("nan")
+
+
+def step_response(t: np.ndarray, q: np.ndarray, q_d: float, band: float) -> dict[str, float]:
+    """Overshoot (% of the step), 10-90 % rise time and settling time (s) of one joint's response.
+
+    ``t`` is time since the step (s), ``q`` the joint position (rad), ``band`` the settling band (rad).
+    Settling time is the first time after which the error stays within the band (nan if it never does).
+    """
+    step = q_d - q[0]
+    if abs(step) < 1e-12:
+        return {"overshoot_pct": 0.0, "rise_time_s": 0.0, "settling_time_s": 0.0}
+    progress = (q - q[0]) / step
+    overshoot = max(0.0, float(progress.max()) - 1.0) * 100.0
+    rise = _first_time(t, progress >= 0.9) - _first_time(t, progress >= 0.1)
+    outside = np.flatnonzero(np.abs(q_d - q) > band)
+    if not outside.size:
+        settle = 0.0
+    elif outside[-1] == len(t) - 1:
+        settle = float("nan")
+    else:
+        settle = float(t[outside[-1] + 1])
+    return {"overshoot_pct": overshoot, "rise_time_s": rise, "settling_time_s": settle}
+
+
+def segment_metrics(
+    traj: Trajectory,
+    segment: Segment,
+    *,
+    controller: Controller,
+    torque_limits: np.ndarray,
+    joint_names: tuple[str, ...],
+    error_times: list[float],
+    settling_band_deg: float,
+) -> dict[str, float | int | str]:
+    """Figures of one segment of a trajectory (samples with start <= t <= end, error to its q_d)."""
+    rows = np.flatnonzero((traj.time >= segment.start - 1e-9) & (traj.time <= segment.end + 1e-9))
+    complete = rows.size > 0 and traj.time[rows[-1]] >= segment.end - 1e-9
+    out: dict[str, float | int | str] = {"t_start": segment.start, "t_end": segment.end}
+    if rows.size < 2:
+        out.update(l2_deg=float("nan"), final_error_deg=float("nan"), saturated_ticks=0, atanh_clipped_ticks=0)
+        out["status"] = traj.status
+        return out
+    t = traj.time[rows] - segment.start
+    q = traj.q_true[rows]
+    err_deg = np.degrees(segment.q_d - q)
+    norm = np.linalg.norm(err_deg, axis=1)
+    out["l2_deg"] = l2_index(t, err_deg)
+    out["final_error_deg"] = float(norm[-1]) if complete else float("nan")
+    for at in error_times:
+        k = int(round(at / (traj.time[1] - traj.time[0])))
+        out[f"error_at_{at:g}s_deg"] = float(norm[k]) if k < len(norm) else float("nan")
+    applied = rows[:-1] if complete else rows  # the closing sample's torque was never applied
+    saturated = np.abs(traj.tau_cmd[applied]) > torque_limits
+    out["saturated_ticks"] = int(saturated.sum())
+    out["atanh_clipped_ticks"] = int(controller.clipped_ticks(traj.error_meas[applied], traj.qdot_est[applied]).sum())
+    out["status"] = traj.status if not complete or segment.end >= traj.time[-1] - 1e-9 else "ok"
+    band = np.radians(settling_band_deg)
+    for j, name in enumerate(joint_names):
+        for key, value in step_response(t, q[:, j], segment.q_d[j], band).items():
+            out[f"{key}.{name}"] = value
+        out[f"peak_torque_nm.{name}"] = float(np.abs(traj.tau_applied[applied, j]).max())
+        out[f"final_error_deg.{name}"] = float(abs(err_deg[-1, j]))
+        out[f"saturated_fraction.{name}"] = float(saturated[:, j].mean())
+    return out
+
+
+def run_metrics(
+    traj: Trajectory,
+    schedule: Schedule,
+    *,
+    label: str,
+    controller: Controller,
+    torque_limits: np.ndarray,
+    joint_names: tuple[str, ...],
+    error_times: list[float],
+    settling_band_deg: float,
+) -> pd.DataFrame:
+    """One row per segment (column ``segment``: "0", "1", ...), plus a ``mean`` row when there are several."""
+    rows = []
+    for i, seg in enumerate(schedule.segments):
+        m = segment_metrics(
+            traj,
+            seg,
+            controller=controller,
+            torque_limits=torque_limits,
+            joint_names=joint_names,
+            error_times=error_times,
+            settling_band_deg=settling_band_deg,
+        )
+        rows.append({"controller": label, "segment": str(i), **m})
+    frame = pd.DataFrame(rows)
+    if len(rows) > 1:
+        frame = pd.concat([frame, _mean_row(frame, label, traj.status)], ignore_index=True)
+    return frame
+
+
+def _mean_row(frame: pd.DataFrame, label: str, status: str) -> pd.DataFrame:
+    numeric = frame.select_dtypes("number")
+    mean = numeric.mean()
+    for col in ("saturated_ticks", "atanh_clipped_ticks"):
+        mean[col] = numeric[col].sum()
+    mean["t_start"], mean["t_end"] = frame["t_start"].min(), frame["t_end"].max()
+    row = {"controller": label, "segment": "mean", **mean.to_dict(), "status": status}
+    return pd.DataFrame([row])

@@ -1,0 +1,111 @@
+"""The run folder: where one experiment's files go, and the tables written there.
+
+A run folder holds ``spec.yaml`` (the resolved spec), ``metrics.csv``, ``timeseries.parquet`` and
+``summary.json``; later stages add figures, the rerun recording and the report.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import pandas as pd
+
+import robotctl
+from robotctl.sim.loop import Trajectory
+from robotctl.spec import Spec
+from robotctl.tasks import Schedule
+
+EXPERIMENTS_DIR = Path("experiments")
+"""Default parent of run folders, relative to the working directory."""
+
+TIMESERIES_QUANTITIES = {
+    "q_ref": "reference position, rad",
+    "q_meas": "measured (encoder) position, rad",
+    "q_true": "true position, rad",
+    "error_deg": "position error q_ref - q_true, deg",
+    "qdot_est": "estimated velocity (backward difference), rad/s",
+    "tau_cmd": "commanded torque, Nm",
+    "tau_applied": "applied torque after clipping, Nm",
+}
+"""Per-joint columns of ``timeseries.parquet``: ``<quantity>.<joint>``, with their units."""
+
+
+def new_run_dir(spec: Spec, out: str | Path | None = None) -> Path:
+    """Create the run folder: ``out``, the spec's ``outputs.dir``, or ``experiments/<name>/<stamp>/``."""
+    if out is None and spec.outputs.dir is not None:
+        out = spec.resolve_path(spec.outputs.dir)
+    if out is None:
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        base = EXPERIMENTS_DIR / spec.name / stamp
+        path, i = base, 1
+        while path.exists():
+            i += 1
+            path = base.with_name(f"{stamp}-{i}")
+    else:
+        path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[str, ...], label: str) -> pd.DataFrame:
+    """A trajectory as a wide table: ``time``, ``controller``, ``segment`` and ``<quantity>.<joint>``."""
+    columns: dict[str, Any] = {
+        "time": traj.time,
+        "controller": pd.Categorical([label] * len(traj.time)),
+        "segment": schedule.segment_index(traj.time).astype(np.int32),
+    }
+    arrays = {
+        "q_ref": traj.q_ref,
+        "q_meas": traj.q_meas,
+        "q_true": traj.q_true,
+        "error_deg": np.degrees(traj.error),
+        "qdot_est": traj.qdot_est,
+        "tau_cmd": traj.tau_cmd,
+        "tau_applied": traj.tau_applied,
+    }
+    for quantity, values in arrays.items():
+        for j, name in enumerate(joint_names):
+            columns[f"{quantity}.{name}"] = values[:, j]
+    return pd.DataFrame(columns)
+
+
+def versions() -> dict[str, str]:
+    """Versions of what produced the numbers."""
+    return {
+        "robotctl": robotctl.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def write_tables(
+    run_dir: Path,
+    *,
+    spec: Spec,
+    metrics: pd.DataFrame,
+    timeseries: pd.DataFrame | None,
+    summary: dict[str, Any],
+) -> None:
+    """Write ``spec.yaml``, ``metrics.csv``, ``timeseries.parquet`` (if given) and ``summary.json``."""
+    (run_dir / "spec.yaml").write_text(spec.to_yaml())
+    metrics.to_csv(run_dir / "metrics.csv", index=False)
+    if timeseries is not None:
+        timeseries.to_parquet(run_dir / "timeseries.parquet", index=False)
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

@@ -1,0 +1,211 @@
+"""An MJCF arm as robotctl sees it: controlled joints, torque limits, joint limits, encoders, g(q).
+
+The controlled joints are the hinge joints driven by ``motor`` actuators (fixed gain, no bias, no
+activation dynamics), in actuator order. Each actuator's torque limit is the tighter of
+``ctrlrange * gear`` and ``forcerange``; an actuator with neither is rejected, because robotctl
+always clips commanded torque to a limit. Encoder counts per revolution come from the MJCF's
+``<custom><numeric name="encoder_counts" .../></custom>`` when present.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from robotctl.errors import ModelError, UnknownNameError
+
+MJCF_DIR = Path(__file__).resolve().parent.parent / "mjcf"
+"""Folder of the built-in models, one Menagerie-style folder each."""
+
+BUILTIN_ROBOTS = ("reyes_3dof", "amiri_5dof")
+"""Built-in robot names: ``mjcf/<name>/scene.xml``."""
+
+END_EFFECTOR_SITE = "end_effector"
+"""Name of the site whose position is the end-effector (IK, Cartesian metrics)."""
+
+
+def robot_path(model: str, *, base_dir: Path | None = None) -> Path:
+    """The MJCF file for a built-in robot name or a path (relative paths against ``base_dir``)."""
+    if model in BUILTIN_ROBOTS:
+        return MJCF_DIR / model / "scene.xml"
+    path = Path(model).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if path.suffix.lower() != ".xml":
+        raise UnknownNameError("robot", model, list(BUILTIN_ROBOTS) + ["<path to an MJCF .xml file>"])
+    if not path.is_file():
+        raise ModelError(f"robot {model!r}: no MJCF file at {path}")
+    return path
+
+
+def _is_motor(m: mujoco.MjModel, a: int) -> bool:
+    return (
+        m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+        and m.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
+        and m.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
+        and m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
+        and m.jnt_type[m.actuator_trnid[a, 0]] == mujoco.mjtJoint.mjJNT_HINGE
+    )
+
+
+def _torque_limit(m: mujoco.MjModel, a: int, name: str) -> float:
+    gain = float(m.actuator_gainprm[a, 0] * m.actuator_gear[a, 0])
+    limit = np.inf
+    if m.actuator_ctrllimited[a]:
+        lo, hi = m.actuator_ctrlrange[a]
+        limit = min(abs(lo * gain), abs(hi * gain))
+    if m.actuator_forcelimited[a]:
+        lo, hi = m.actuator_forcerange[a]
+        limit = min(limit, abs(lo), abs(hi))
+    if not np.isfinite(limit) or limit <= 0:
+        raise ModelError(f"actuator {name!r} has no torque limit: set ctrlrange or forcerange in the MJCF")
+    return float(limit)
+
+
+@dataclass(eq=False)
+class Robot:
+    """A loaded arm. Arrays are indexed by controlled joint, shape ``(n,)`` unless said otherwise."""
+
+    name: str
+    path: Path
+    model: mujoco.MjModel = field(repr=False)
+    joint_names: tuple[str, ...]
+    actuator_ids: np.ndarray  # (n,) int, actuator index of each controlled joint
+    qpos_adr: np.ndarray  # (n,) int, address of each joint in qpos
+    dof_adr: np.ndarray  # (n,) int, address of each joint in qvel / qfrc
+    torque_limits: np.ndarray  # (n,) Nm, symmetric: |tau| <= limit
+    joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
+    encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
+    ee_site: int | None  # site id of END_EFFECTOR_SITE, None if the model has none
+    _scratch: mujoco.MjData = field(repr=False)
+    _bias: np.ndarray = field(init=False, repr=False)
+    _qpos_index: slice | np.ndarray = field(init=False, repr=False)
+    _dof_index: slice | np.ndarray = field(init=False, repr=False)
+    _actuator_index: slice | np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._bias = np.empty(self.model.nv)
+        self._qpos_index = _as_slice(self.qpos_adr)
+        self._dof_index = _as_slice(self.dof_adr)
+        self._actuator_index = _as_slice(self.actuator_ids)
+
+    @classmethod
+    def load(
+        cls,
+        model: str,
+        *,
+        base_dir: Path | None = None,
+        damping: np.ndarray | None = None,
+        frictionloss: np.ndarray | None = None,
+        physics_dt: float | None = None,
+    ) -> Robot:
+        """Load a built-in robot or an MJCF file; optionally override friction and the time step.
+
+        ``damping`` (Nm s/rad) and ``frictionloss`` (Nm) are per controlled joint, shape ``(n,)``.
+        """
+        path = robot_path(model, base_dir=base_dir)
+        try:
+            m = mujoco.MjModel.from_xml_path(str(path))
+        except ValueError as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else "cannot compile"
+            raise ModelError(f"robot {model!r} ({path}): {first}") from None
+        motors = [a for a in range(m.nu) if _is_motor(m, a)]
+        if not motors:
+            raise ModelError(
+                f"robot {model!r} ({path}) has no torque actuators: robotctl drives hinge joints with "
+                "<motor> actuators (fixed gain, no bias); position or velocity servos are not torque control"
+            )
+        joints = [int(m.actuator_trnid[a, 0]) for a in motors]
+        names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in joints)
+        act_names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator{a}" for a in motors]
+        if len(set(joints)) != len(joints):
+            raise ModelError(f"robot {model!r}: more than one motor drives the same joint")
+        limits = np.array([_torque_limit(m, a, n) for a, n in zip(motors, act_names, strict=True)])
+        dof = m.jnt_dofadr[joints].astype(int)
+        if damping is not None:
+            m.dof_damping[dof] = damping
+        if frictionloss is not None:
+            m.dof_frictionloss[dof] = frictionloss
+        if physics_dt is not None:
+            m.opt.timestep = physics_dt
+        jl = np.tile([-np.inf, np.inf], (len(joints), 1))
+        limited = m.jnt_limited[joints].astype(bool)
+        jl[limited] = m.jnt_range[joints][limited]
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, END_EFFECTOR_SITE)
+        return cls(
+            name=model if model in BUILTIN_ROBOTS else path.stem,
+            path=path,
+            model=m,
+            joint_names=names,
+            actuator_ids=np.array(motors, dtype=int),
+            qpos_adr=m.jnt_qposadr[joints].astype(int),
+            dof_adr=dof,
+            torque_limits=limits,
+            joint_limits=jl,
+            encoder_counts=_encoder_counts(m, len(joints)),
+            ee_site=site if site >= 0 else None,
+            _scratch=mujoco.MjData(m),
+        )
+
+    @property
+    def n_joints(self) -> int:
+        """Number of controlled joints."""
+        return len(self.joint_names)
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Viscous friction per joint, Nm s/rad."""
+        return self.model.dof_damping[self.dof_adr].copy()
+
+    @property
+    def frictionloss(self) -> np.ndarray:
+        """Static (dry) friction per joint, Nm."""
+        return self.model.dof_frictionloss[self.dof_adr].copy()
+
+    def gravity_torque(self, q: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+        """Gravity torque g(q) in Nm at joint positions ``q`` (rad), shape ``(n,)`` or ``(B, n)``.
+
+        This is the model's own generalised gravity force at zero velocity (recursive Newton-Euler
+        without inertial terms), i.e. the torque that holds the arm still at ``q``. Joints that are
+        not controlled sit at the model's reference position.
+        """
+        q = np.asarray(q, dtype=float)
+        if q.ndim == 2:
+            return np.stack([self.gravity_torque(row) for row in q])
+        d = self._scratch
+        d.qpos[self._qpos_index] = q
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)
+        mujoco.mj_rne(self.model, d, 0, self._bias)
+        if out is None:
+            return self._bias[self._dof_index].copy()
+        out[:] = self._bias[self._dof_index]
+        return out
+
+    def joint_index(self, name: str) -> int:
+        """Index of a controlled joint by name; :class:`UnknownNameError` lists the joints."""
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise UnknownNameError("joint", name, list(self.joint_names)) from None
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A contiguous ascending index array as a slice (cheaper to index with), else the array."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
+
+
+def _encoder_counts(m: mujoco.MjModel, n: int) -> np.ndarray | None:
+    idx = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "encoder_counts")
+    if idx < 0:
+        return None
+    adr, size = m.numeric_adr[idx], m.numeric_size[idx]
+    counts = np.array(m.numeric_data[adr : adr + size], dtype=float)
+    if counts.shape != (n,):
+        raise ModelError(f"custom numeric encoder_counts has {counts.size} values, the robot has {n} joints")
+    return counts

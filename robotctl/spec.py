@@ -1,0 +1,303 @@
+"""YAML experiment spec -> typed, validated :class:`Spec`.
+
+A spec names a robot, the simulation timing, the sensor model, a task, one or more controllers
+and the outputs. Validation happens in two stages, both before anything runs:
+
+1. :func:`load_spec` parses the YAML and checks types, unknown keys, signs and timing;
+2. :func:`check_against_robot` checks every per-joint vector against the loaded robot.
+
+Every failure is a :class:`SpecError` with one line: ``<file>: <field path>: <what is wrong>``.
+
+Units: angles in rad, times in s, gains in the controller's own units (Nm/rad, Nm s/rad, ...).
+Numbers may be written as arithmetic on ``pi`` (``pi/4``, ``-0.5*pi``); a per-joint vector may be
+given as one number, which is then used for every joint.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import math
+import operator
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from robotctl.errors import SpecError
+
+_BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+_UNARY = {ast.UAdd: operator.pos, ast.USub: operator.neg}
+
+
+def parse_number(text: str) -> float:
+    """Evaluate a number written as arithmetic on ``pi`` (``"pi/4"``, ``"-0.5*pi"``, ``"1e-3"``).
+
+    Only numbers, ``pi``, ``+ - * /`` and parentheses are allowed; anything else raises ValueError.
+    """
+
+    def ev(node: ast.AST) -> float:
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id == "pi":
+            return math.pi
+        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+            return _BINARY[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
+            return _UNARY[type(node.op)](ev(node.operand))
+        raise ValueError(f"{text!r} is not a number (allowed: numbers, pi, + - * / and parentheses)")
+
+    try:
+        return ev(ast.parse(text.strip(), mode="eval"))
+    except (SyntaxError, ZeroDivisionError) as exc:
+        raise ValueError(f"{text!r} is not a number ({exc.__class__.__name__})") from None
+
+
+def _number(value: Any) -> Any:
+    if isinstance(value, str):
+        return parse_number(value)
+    return value
+
+
+def _vector(value: Any) -> Any:
+    if isinstance(value, str | int | float) and not isinstance(value, bool):
+        return [_number(value)]  # one value: broadcast to every joint by check_against_robot
+    if isinstance(value, list | tuple):
+        return [_number(v) for v in value]
+    return value
+
+
+Number = Annotated[float, BeforeValidator(_number)]
+Vector = Annotated[list[float], BeforeValidator(_vector)]
+"""A per-joint vector: a list with one value per controlled joint, or one value for all joints."""
+
+
+class StrictModel(BaseModel):
+    """Base of every spec section: unknown keys are errors, values are checked on assignment."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class RobotSpec(StrictModel):
+    """Which arm, and the physical parameters the papers did not publish (overrides of the MJCF)."""
+
+    model: str = Field(description="built-in robot name (see `robotctl list`) or path to an MJCF file")
+    damping: Vector | None = Field(None, description="viscous friction per joint, Nm s/rad (MJCF value if unset)")
+    frictionloss: Vector | None = Field(None, description="static (dry) friction per joint, Nm (MJCF value if unset)")
+
+    @field_validator("damping", "frictionloss")
+    @classmethod
+    def _non_negative(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and any(x < 0 for x in v):
+            raise ValueError("friction must be non-negative")
+        return v
+
+
+class SimSpec(StrictModel):
+    """Timing of the sampled-data loop."""
+
+    physics_dt: Number = Field(0.0005, gt=0, description="physics step, s")
+    control_dt: Number = Field(0.0025, gt=0, description="control period (zero-order hold), s")
+
+    @model_validator(mode="after")
+    def _integer_ratio(self) -> SimSpec:
+        ratio = self.control_dt / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(
+                f"control_dt ({self.control_dt:g} s) must be an integer multiple of physics_dt "
+                f"({self.physics_dt:g} s); the ratio is {ratio:g}"
+            )
+        return self
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return round(self.control_dt / self.physics_dt)
+
+
+class SensorSpec(StrictModel):
+    """How the controller sees the arm: incremental encoders and backward-difference velocity."""
+
+    encoder_counts: Vector | Literal["robot", "exact"] = Field(
+        "robot",
+        description="counts per revolution per joint; 'robot' = the MJCF's, 'exact' = no quantisation",
+    )
+
+    @field_validator("encoder_counts")
+    @classmethod
+    def _positive(cls, v: Any) -> Any:
+        if isinstance(v, list) and any(x <= 0 or x != int(x) for x in v):
+            raise ValueError("encoder counts must be positive whole numbers")
+        return v
+
+
+class SetpointTask(StrictModel):
+    """Move from ``q0`` to the fixed set-point ``q_d`` and hold it for ``duration`` seconds."""
+
+    kind: Literal["setpoint"] = "setpoint"
+    q0: Vector = Field(default_factory=lambda: [0.0], description="initial joint positions, rad")
+    q_d: Vector = Field(description="set-point, rad")
+    duration: Number = Field(5.0, gt=0, description="experiment time T, s")
+
+
+class RandomSetpointsTask(StrictModel):
+    """``count`` set-points drawn uniformly in ``[low, high]`` per joint, each held ``hold`` seconds."""
+
+    kind: Literal["random_setpoints"] = "random_setpoints"
+    q0: Vector = Field(default_factory=lambda: [0.0], description="initial joint positions, rad")
+    count: int = Field(20, ge=1, description="number of set-points")
+    hold: Number = Field(5.0, gt=0, description="time each set-point is held, s")
+    low: Vector = Field(default_factory=lambda: [0.0], description="lower bound per joint, rad")
+    high: Vector = Field(default_factory=lambda: [math.pi / 4], description="upper bound per joint, rad")
+    seed: int | None = Field(None, description="seed of the draw; the spec's seed if unset")
+
+
+TaskSpec = Annotated[SetpointTask | RandomSetpointsTask, Field(discriminator="kind")]
+
+
+class ControllerSpec(StrictModel):
+    """One controller: its registered kind, a label for tables, and its per-joint gains."""
+
+    kind: str = Field(description="registered controller name (see `robotctl list`)")
+    label: str | None = Field(None, description="name in tables and plots; defaults to the kind")
+    gains: dict[str, Vector] = Field(description="per-joint gain vectors, e.g. kp, kv")
+    gravity_compensation: bool | None = Field(None, description="add g(q) at the measured q; kind's default if unset")
+
+    @field_validator("gains")
+    @classmethod
+    def _non_negative(cls, gains: dict[str, list[float]]) -> dict[str, list[float]]:
+        for name, values in gains.items():
+            if any(not math.isfinite(x) or x < 0 for x in values):
+                raise ValueError(f"gain {name} must be finite and non-negative, got {values}")
+        return gains
+
+    @property
+    def name(self) -> str:
+        """The label, or the kind when no label was given."""
+        return self.label or self.kind
+
+
+class MetricsSpec(StrictModel):
+    """Extra figures computed from each trajectory."""
+
+    error_times: list[Number] = Field(
+        default_factory=list, description="times (s from segment start) at which ||q~|| is reported"
+    )
+    settling_band_deg: Number = Field(0.5, gt=0, description="settling band around the set-point, deg")
+
+
+class OutputSpec(StrictModel):
+    """What goes into the run folder."""
+
+    dir: str | None = Field(None, description="run folder; default experiments/<name>/<timestamp>/")
+    timeseries: bool = Field(True, description="write timeseries.parquet")
+
+
+class Spec(StrictModel):
+    """A whole experiment."""
+
+    name: str = Field(description="experiment name (run folder experiments/<name>/...)")
+    description: str = ""
+    seed: int = Field(0, description="seed of every random choice in the run")
+    robot: RobotSpec
+    sim: SimSpec = Field(default_factory=SimSpec)
+    sensors: SensorSpec = Field(default_factory=SensorSpec)
+    task: TaskSpec
+    controllers: list[ControllerSpec] = Field(min_length=1, description="one or more controllers (a comparison)")
+    metrics: MetricsSpec = Field(default_factory=MetricsSpec)
+    outputs: OutputSpec = Field(default_factory=OutputSpec)
+
+    source: Path | None = Field(None, exclude=True, description="the YAML file this spec came from")
+
+    @model_validator(mode="after")
+    def _unique_labels(self) -> Spec:
+        names = [c.name for c in self.controllers]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"controller labels must be unique; repeated: {', '.join(dup)} (set `label:`)")
+        return self
+
+    @property
+    def where(self) -> str:
+        """How error messages name this spec: its file, or ``<spec>``."""
+        return str(self.source) if self.source else "<spec>"
+
+    def resolve_path(self, path: str) -> Path:
+        """A path written in the spec, relative to the spec file's folder."""
+        p = Path(path).expanduser()
+        if p.is_absolute() or self.source is None:
+            return p
+        return self.source.parent / p
+
+    def to_yaml(self) -> str:
+        """The resolved spec (defaults filled in) as YAML."""
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+    def digest(self) -> str:
+        """SHA-256 of the resolved spec, to tell runs of the same experiment apart from others."""
+        return hashlib.sha256(self.to_yaml().encode()).hexdigest()
+
+
+def _format_loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("setpoint", "random_setpoints", "function-after", "function-before"):
+            continue  # pydantic's union tags and validator names are not fields the user wrote
+        else:
+            out += f".{part}" if out else str(part)
+    return out or "(top level)"
+
+
+def spec_error_from_validation(exc: ValidationError, where: str) -> SpecError:
+    """One-line :class:`SpecError` for the first problem pydantic found (and how many more)."""
+    errors = exc.errors(include_url=False)
+    first = errors[0]
+    loc = _format_loc(first["loc"])
+    msg = first["msg"]
+    if first["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif first["type"] == "missing":
+        msg = "required key is missing"
+    msg = msg.removeprefix("Value error, ")
+    more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
+    return SpecError(f"{where}: {loc}: {msg}{more}")
+
+
+def spec_from_dict(data: Any, *, source: Path | None = None) -> Spec:
+    """Validate a mapping (as read from YAML) into a :class:`Spec`."""
+    where = str(source) if source else "<spec>"
+    if not isinstance(data, dict):
+        raise SpecError(f"{where}: a spec must be a YAML mapping, got {type(data).__name__}")
+    try:
+        spec = Spec.model_validate(data)
+    except ValidationError as exc:
+        raise spec_error_from_validation(exc, where) from None
+    spec.source = source
+    return spec
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a YAML spec file (stage 1: without the robot)."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"{path}: no such spec file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise SpecError(f"{path}: not valid YAML{at}: {getattr(exc, 'problem', exc)}") from None
+    return spec_from_dict(data, source=path)
