@@ -1,0 +1,221 @@
+"""Particle swarm optimisation with Clerc-Kennedy constriction (first paper, section 6.1, eq. 17).
+
+The swarm update, per particle i and iteration j (all (dim,) vectors, elementwise products)::
+
+    v_i^{j+1} = w v_i^j + c1 r1 (p_i - x_i^j) + c2 r2 (g - x_i^j)     (17a; second paper eq. 31 with +)
+    x_i^{j+1} = x_i^j + v_i^{j+1}                                      (17b; second paper eq. 30)
+
+p_i is particle i's best position so far, g the swarm's best (second paper eq. 32), r1, r2 fresh
+U(0, 1) draws per particle and dimension. The constriction of the first paper: phi = phi1 + phi2,
+chi = 2 kappa / |2 - phi - sqrt(phi^2 - 4 phi)|, w = chi, c1 = chi phi1, c2 = chi phi2; with
+phi1 = phi2 = 2.05 and kappa = 1: chi = 0.72984, c1 = c2 = 1.49618.
+
+Rules that the paper leaves open, chosen here:
+
+- initial velocities are zero (as in the second paper, eq. 33);
+- the velocity is clamped componentwise to [-vmax, vmax], vmax = velocity_clamp * (upper - lower)
+  (default 0.5: half the box per iteration);
+- a position that leaves the box is clipped to the bound it crossed, and that velocity component is
+  set to zero (the particle stops at the wall and is pulled back by the attractors).
+
+:class:`SwarmPhase` holds the swarm state and the update; :func:`pso` runs one with constant
+coefficients, :func:`robotctl.optim.gso.gso` runs one with time-varying ones after a GA.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from robotctl.errors import RobotctlError
+from robotctl.optim.base import (
+    OPTIMIZERS,
+    Box,
+    Callback,
+    Objective,
+    OptimResult,
+    check_float,
+    check_int,
+    make_rng,
+    minimise,
+)
+
+
+def constriction(phi1: float = 2.05, phi2: float = 2.05, kappa: float = 1.0) -> tuple[float, float, float]:
+    """(w, c1, c2) = (chi, chi phi1, chi phi2) of Clerc-Kennedy constriction (first paper, eq. 17).
+
+    chi = 2 kappa / |2 - phi - sqrt(phi^2 - 4 phi)|, phi = phi1 + phi2 > 4 required.
+    """
+    phi = phi1 + phi2
+    if not phi > 4.0:
+        raise RobotctlError(f"pso constriction: expected phi1 + phi2 > 4, found {phi!r}")
+    chi = 2.0 * kappa / abs(2.0 - phi - math.sqrt(phi * phi - 4.0 * phi))
+    return chi, chi * phi1, chi * phi2
+
+
+class SwarmPhase:
+    """A PSO swarm over a box: state (x, v, p, g) and the update of eq. 17 / eq. 30-31.
+
+    Args:
+        box: search box.
+        iterations: swarm iterations to run (each evaluates the whole swarm once).
+        w, c1, c2: one coefficient per velocity update, in order (length >= number of updates).
+        velocity_clamp: vmax as a fraction of the box width.
+        handover_radius: None: ``begin`` takes the evaluated population as the swarm (positions and
+            personal bests), the first iteration is a velocity update. A float: ``begin`` keeps the
+            handed-over population only as personal-best memory and the first iteration evaluates a
+            fresh swarm uniform in [x_best - r, x_best + r] (clipped to the box), where x_best is the
+            handed-over best and r = handover_radius * width * U(0, 1)^dim, one random vector (the
+            second paper's eq. 27-29, with r scaled by the box width); velocities start at zero
+            (eq. 33); later iterations are velocity updates.
+    """
+
+    def __init__(
+        self,
+        box: Box,
+        *,
+        iterations: int,
+        w: Sequence[float],
+        c1: Sequence[float],
+        c2: Sequence[float],
+        velocity_clamp: float,
+        handover_radius: float | None = None,
+        name: str = "pso",
+    ) -> None:
+        self.box = box
+        self.iterations = iterations
+        self.name = name
+        self.w, self.c1, self.c2 = list(w), list(c1), list(c2)
+        self.vmax = velocity_clamp * box.width
+        self.handover_radius = handover_radius
+        self._update = 0
+        self._pending: np.ndarray | None = None
+
+    def begin(self, rng: np.random.Generator, X: np.ndarray, F: np.ndarray) -> None:
+        self.p = np.array(X, dtype=float)
+        self.pf = np.array(F, dtype=float)
+        g = int(self.pf.argmin())
+        self.g = self.p[g].copy()
+        self.v = np.zeros_like(self.p)
+        self._update = 0
+        if self.handover_radius is None:
+            self.x = self.p.copy()
+            self._pending = None
+        else:
+            box = self.box
+            r = self.handover_radius * box.width * rng.random(box.dim)
+            lo = np.maximum(box.lower, self.g - r)
+            hi = np.minimum(box.upper, self.g + r)
+            self._pending = box.clip(lo + (hi - lo) * rng.random(self.p.shape))
+
+    def ask(self, rng: np.random.Generator) -> np.ndarray:
+        if self._pending is not None:
+            self.x, self._pending = self._pending, None
+            return self.x
+        k = self._update
+        self._update = k + 1
+        x, v, vmax, box = self.x, self.v, self.vmax, self.box
+        r = rng.random((2, *x.shape))
+        # eq. 17a: v = w v + c1 r1 (p - x) + c2 r2 (g - x), clamped to [-vmax, vmax]
+        v *= self.w[k]
+        t = self.p - x
+        t *= r[0]
+        t *= self.c1[k]
+        v += t
+        np.subtract(self.g, x, out=t)
+        t *= r[1]
+        t *= self.c2[k]
+        v += t
+        np.minimum(v, vmax, out=v)
+        np.maximum(v, -vmax, out=v)
+        # eq. 17b, then the wall: clip the position, zero the velocity component that crossed
+        x += v
+        y = box.clip(x.copy())
+        hit = y != x
+        if hit.any():
+            v[hit] = 0.0
+        self.x = y
+        return y
+
+    def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
+        better = self.pf > F
+        if better.any():
+            np.copyto(self.p, X, where=better[:, None])
+            np.copyto(self.pf, F, where=better)
+            self.g = self.p[int(self.pf.argmin())].copy()
+        return F
+
+    def population(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.p.copy(), self.pf.copy()
+
+
+@OPTIMIZERS.register("pso")
+def pso(
+    objective: Objective,
+    lower: object,
+    upper: object,
+    *,
+    population: int = 25,
+    iterations: int = 15,
+    seed: int = 0,
+    phi1: float = 2.05,
+    phi2: float = 2.05,
+    kappa: float = 1.0,
+    w: float | None = None,
+    c1: float | None = None,
+    c2: float | None = None,
+    velocity_clamp: float = 0.5,
+    initial: object = None,
+    callback: Callback | None = None,
+    tol: float | None = None,
+) -> OptimResult:
+    """Minimise ``objective`` over the box [lower, upper] by constricted PSO (first paper, eq. 17).
+
+    Args:
+        objective: batched, (population, dim) -> (population,), lower is better, inf = infeasible.
+        lower, upper: (dim,) finite bounds, lower < upper (same units as the objective's inputs).
+        population: particles (paper: 25).
+        iterations: velocity updates after the initial swarm (paper: 15); nfev = population *
+            (iterations + 1) unless stopped early.
+        seed: seed of the one ``np.random.default_rng`` every draw comes from.
+        phi1, phi2, kappa: constriction parameters; w, c1, c2 default to chi, chi phi1, chi phi2
+            (0.7298, 1.4962, 1.4962) and each can be overridden.
+        velocity_clamp: vmax = velocity_clamp * (upper - lower).
+        initial: optional (k, dim) rows (k <= population) placed in the initial swarm, clipped.
+        callback: called with each :class:`IterationRecord`; returning True stops after it.
+        tol: stop as soon as the best fitness is <= tol (``converged=True``).
+
+    The initial swarm is uniform in the box (plus ``initial``), velocities start at zero; a
+    position leaving the box is clipped to the bound and that velocity component zeroed; see the
+    module docstring for the update.
+    """
+    box = Box.from_bounds(lower, upper)
+    population = check_int("population", population, 2)
+    iterations = check_int("iterations", iterations, 0)
+    velocity_clamp = check_float("velocity_clamp", velocity_clamp, 0.0, open_low=True)
+    w0, c10, c20 = constriction(phi1, phi2, kappa)
+    w = w0 if w is None else check_float("w", w, 0.0)
+    c1 = c10 if c1 is None else check_float("c1", c1, 0.0)
+    c2 = c20 if c2 is None else check_float("c2", c2, 0.0)
+    rng = make_rng(seed)
+    swarm = SwarmPhase(
+        box,
+        iterations=iterations,
+        w=[w] * iterations,
+        c1=[c1] * iterations,
+        c2=[c2] * iterations,
+        velocity_clamp=velocity_clamp,
+    )
+    return minimise(
+        objective,
+        box,
+        [swarm],
+        method="pso",
+        population=population,
+        rng=rng,
+        initial=initial,
+        callback=callback,
+        tol=tol,
+    )

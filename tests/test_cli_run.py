@@ -1,0 +1,46 @@
+"""The CLI end to end: `robotctl run` and `robotctl list` through Typer's runner."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import yaml
+from typer.testing import CliRunner
+
+from robotctl.cli import app
+
+runner = CliRunner()
+
+
+def test_run_end_to_end(short_compare: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["run", str(short_compare), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "asinh" in result.output and "L2 (deg)" in result.output
+    assert f"run folder: {out}" in result.output.replace("\n", "")
+    assert len(pd.read_csv(out / "metrics.csv")) == 3
+
+
+def test_bad_spec_exits_2_with_the_field_named_and_no_traceback(short_compare: Path, tmp_path: Path) -> None:
+    data = yaml.safe_load(short_compare.read_text())
+    data["controllers"][0]["gains"]["kp"] = [1.0, 2.0]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    result = runner.invoke(app, ["run", str(bad), "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert "controllers[0].gains.kp: expected 3 values" in result.output.replace("\n", "")
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "x").exists()  # nothing ran, nothing was written
+
+
+def test_missing_spec_file_exits_2(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["run", str(tmp_path / "nope.yaml")])
+    assert result.exit_code == 2 and "no such spec file" in result.output
+
+
+def test_list_names_the_registry() -> None:
+    result = runner.invoke(app, ["list"])
+    assert result.exit_code == 0
+    for name in ("reyes_3dof", "amiri_5dof", "pd", "atanh", "asinh", "pid", "setpoint", "random_setpoints"):
+        assert name in result.output

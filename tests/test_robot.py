@@ -1,0 +1,66 @@
+"""Any MJCF arm: controlled joints from motor actuators, limits from ctrlrange / forcerange."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robotctl.errors import ModelError, UnknownNameError
+from robotctl.robot import Robot
+
+ARM = """
+<mujoco>
+  <worldbody>
+    <body name="a"><joint name="j1" axis="0 1 0"/><geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>
+      <body name="b" pos="0.3 0 0"><joint name="j2" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="0.5"/>
+        <site name="end_effector" pos="0.2 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>{actuators}</actuator>
+</mujoco>
+"""
+
+
+def write(tmp_path: Path, actuators: str) -> Path:
+    path = tmp_path / "arm.xml"
+    path.write_text(ARM.format(actuators=actuators))
+    return path
+
+
+def test_a_user_model_is_read_from_its_motors(tmp_path: Path) -> None:
+    path = write(tmp_path, '<motor joint="j2" ctrlrange="-3 3" gear="2"/><motor joint="j1" forcerange="-5 5"/>')
+    robot = Robot.load(str(path))
+    assert robot.joint_names == ("j2", "j1")  # actuator order
+    np.testing.assert_array_equal(robot.torque_limits, [6.0, 5.0])
+    assert robot.encoder_counts is None  # none in the MJCF: exact measurement
+    assert robot.ee_site is not None
+
+
+def test_a_model_without_torque_actuators_is_rejected(tmp_path: Path) -> None:
+    path = write(tmp_path, '<position joint="j1" kp="10" ctrlrange="-1 1"/>')
+    with pytest.raises(ModelError, match="no torque actuators"):
+        Robot.load(str(path))
+
+
+def test_a_motor_without_limits_is_rejected(tmp_path: Path) -> None:
+    path = write(tmp_path, '<motor name="m1" joint="j1"/>')
+    with pytest.raises(ModelError, match="'m1' has no torque limit"):
+        Robot.load(str(path))
+
+
+def test_unknown_robot_name_lists_the_builtins() -> None:
+    with pytest.raises(UnknownNameError, match="reyes_3dof") as info:
+        Robot.load("no_such_arm")
+    assert "amiri_5dof" in str(info.value)
+
+
+def test_batched_gravity_equals_one_at_a_time() -> None:
+    robot = Robot.load("amiri_5dof")
+    q = np.random.default_rng(0).uniform(-1, 1, size=(5, robot.n_joints))
+    batched = robot.gravity_torque(q)
+    for row, g in zip(q, batched, strict=True):
+        np.testing.assert_array_equal(robot.gravity_torque(row), g)

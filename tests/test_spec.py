@@ -1,0 +1,105 @@
+"""Spec validation: bad input is rejected before anything runs, with the field and the file named."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from robotctl.build import build
+from robotctl.errors import SpecError
+from robotctl.spec import load_spec, parse_number
+
+from .conftest import CONFIGS
+
+
+def write_variant(tmp_path: Path, edit) -> Path:
+    data = yaml.safe_load((CONFIGS / "compare_setpoint.yaml").read_text())
+    edit(data)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def check(path: Path) -> None:
+    build(load_spec(path))
+
+
+BAD = {
+    "unknown key": (lambda d: d["sim"].update(dt=0.001), "sim.dt: unknown key"),
+    "unknown top-level key": (lambda d: d.update(gains=1), "gains: unknown key"),
+    "wrong type": (lambda d: d["sim"].update(control_dt="fast"), "sim.control_dt"),
+    "non-integer ratio": (lambda d: d["sim"].update(control_dt=0.0012), "integer multiple of physics_dt"),
+    "negative gain": (lambda d: d["controllers"][0]["gains"].update(kp=[1, -2, 3]), "controllers[0].gains"),
+    "wrong vector length": (
+        lambda d: d["controllers"][1]["gains"].update(kv=[1, 2]),
+        "controllers[1].gains.kv: expected 3 values",
+    ),
+    "unknown controller": (lambda d: d["controllers"][0].update(kind="lqr"), "known: asinh, atanh, pd, pid"),
+    "missing gain": (lambda d: d["controllers"][0]["gains"].pop("kv"), "missing kv"),
+    "unknown robot": (lambda d: d["robot"].update(model="ur5"), "robot.model: unknown robot 'ur5'"),
+    "unknown task kind": (lambda d: d["task"].update(kind="spiral"), "task"),
+    "missing key": (lambda d: d.pop("robot"), "robot: required key is missing"),
+    "duplicate labels": (lambda d: d["controllers"][1].update(kind="pd"), "labels must be unique"),
+    "bad pi expression": (lambda d: d["task"].update(q_d="pi/0"), "task.q_d"),
+    "q0 length": (lambda d: d["task"].update(q0=[0, 0, 0, 0]), "task.q0: expected 3 values"),
+}
+
+
+@pytest.mark.parametrize("case", BAD)
+def test_bad_specs_name_the_field_and_the_file(tmp_path: Path, case: str) -> None:
+    edit, expected = BAD[case]
+    path = write_variant(tmp_path, edit)
+    with pytest.raises(SpecError) as info:
+        check(path)
+    message = str(info.value)
+    assert expected in message
+    assert message.startswith(str(path))
+    assert "\n" not in message
+
+
+def test_invalid_yaml_gives_the_line(tmp_path: Path) -> None:
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: x\nrobot: [unclosed\n")
+    with pytest.raises(SpecError, match="not valid YAML at line"):
+        load_spec(path)
+
+
+def test_missing_file() -> None:
+    with pytest.raises(SpecError, match="no such spec file"):
+        load_spec("does/not/exist.yaml")
+
+
+def test_pi_arithmetic_and_broadcast() -> None:
+    assert parse_number("pi/4") == pytest.approx(0.7853981633974483)
+    assert parse_number("-0.5*pi") == pytest.approx(-1.5707963267948966)
+    with pytest.raises(ValueError):
+        parse_number("__import__('os')")
+    exp = build(load_spec(CONFIGS / "asinh.yaml"))
+    assert exp.schedule.segments[0].q_d.tolist() == [0.7853981633974483] * 3
+
+
+def test_resolved_spec_has_defaults_filled_in() -> None:
+    spec = load_spec(CONFIGS / "asinh.yaml")
+    data = yaml.safe_load(spec.to_yaml())
+    assert data["sensors"]["encoder_counts"] == "robot"
+    assert data["sim"] == {"physics_dt": 0.0005, "control_dt": 0.0025}
+    assert data["task"]["q_d"] == [0.7853981633974483]
+
+
+def test_outside_joint_limits_is_rejected(tmp_path: Path) -> None:
+    data = yaml.safe_load((CONFIGS / "pid_arm5.yaml").read_text())
+    data["task"]["q_d"][1] = 3.0
+    path = tmp_path / "limits.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(SpecError, match="joint joint2 = 3.0000 rad is outside its limits"):
+        check(path)
+
+
+@pytest.mark.parametrize("config", sorted(p.name for p in CONFIGS.glob("*.yaml")))
+def test_every_shipped_experiment_spec_is_valid(config: str) -> None:
+    data = yaml.safe_load((CONFIGS / config).read_text())
+    if not (isinstance(data, dict) and "task" in data):
+        pytest.skip("not an experiment spec (a data file such as a target list)")
+    build(load_spec(CONFIGS / config))
