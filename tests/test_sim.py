@@ -103,8 +103,10 @@ def test_nan_torque_stops_the_run_and_keeps_what_was_computed() -> None:
     assert len(traj.time) == 101 and np.isfinite(traj.q_true).all()
 
 
-def test_unstable_physics_is_caught_as_a_mujoco_warning() -> None:
+def test_unstable_physics_is_caught_as_a_mujoco_warning(tmp_path: Path, monkeypatch) -> None:
     from robotctl.robot import Robot
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working directory
 
     robot = Robot.load("reyes_3dof", physics_dt=0.0025)
     robot.torque_limits = np.full(3, 1e30)  # no saturation to save it

@@ -154,22 +154,25 @@ def simulate(
     controller.reset((n,))
     prev = measure(qpos[qi])
 
+    step, maximum, minimum, subtract = mujoco.mj_step, np.maximum, np.minimum, np.subtract
+    vel = np.empty(n)
+
     status, message, rows = STATUS_OK, "", K + 1
     k = 0
     try:
         while k < K:
             start, stop = k, min(k + CHUNK_TICKS, K)
             for k in range(start, stop):  # noqa: B020 - the loop variable is the tick counter
-                qt = qpos[qi]
-                q_true[k] = qt
+                q_true[k] = qt = qpos[qi]
                 qm = measure(qt)
-                tau = torque(ref[k] - qm, (qm - prev) * inv_dt, gravity(qm))
+                subtract(qm, prev, out=vel)
+                vel *= inv_dt
+                tau_cmd[k] = tau = torque(ref[k] - qm, vel, gravity(qm))
                 prev = qm
-                tau_cmd[k] = tau
-                np.minimum(np.maximum(tau, lo, out=buf), hi, out=ctrl_out)
+                minimum(maximum(tau, lo, out=buf), hi, out=ctrl_out)
                 if scatter:
                     d.ctrl[ai] = ctrl_out
-                mujoco.mj_step(m, d, substeps)
+                step(m, d, substeps)
                 sim_time[k] = d.time
             bad = _first_bad_tick(start, stop, sim_time, control_dt, tau_cmd, d, n_warn)
             k = stop

@@ -25,4 +25,7 @@ class Encoders:
         """Measured position (rad) for true position ``q`` (rad), shape ``(n,)`` or ``(B, n)``."""
         if self._per_rad is None:
             return np.array(q, dtype=float)
-        return np.rint(q * self._per_rad) * self.resolution
+        counts = q * self._per_rad
+        np.rint(counts, out=counts)
+        counts *= self.resolution
+        return counts
