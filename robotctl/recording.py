@@ -1,0 +1,529 @@
+"""The rerun recording of a run: ``run.rrd``, the arm in 3D beside its errors and torques.
+
+Everything is logged column-wise (``send_columns``) on one timeline, :data:`TIMELINE` (``sim_time``,
+a duration in seconds), into a per-run :class:`rerun.RecordingStream` (never the global one).
+
+Entity paths (``<c>`` = controller label, ``<j>`` = joint name, ``<b>`` = body, ``<g>`` = geom):
+
+- ``/<c>/joint/<j>/q_ref``: reference, rad; logged only where it changes (plus the first and last
+  sample) and drawn as a step, so its latest-at value at every sample equals the time series';
+- ``/<c>/joint/<j>/q_meas``: measured (encoder) position, rad, every control tick;
+- ``/<c>/joint/<j>/error_deg``: position error q_ref - q_true, deg, every control tick;
+- ``/<c>/joint/<j>/tau_applied``: applied torque after clipping, Nm, every control tick;
+- ``/<c>/joint/<j>/tau_cmd``: commanded torque, Nm, drawn as points and logged only at the ticks where
+  it was clipped; at every other tick it equals ``tau_applied`` (so nothing is lost);
+- ``/robot/joint/<j>/tau_limit``: the actuator limit, +limit and -limit, at the first and last time;
+- ``/<c>/arm/<b>``: world pose of each body (static for bodies welded to the world), from
+  ``mujoco.mj_kinematics`` at q_true, at most :data:`POSE_RATE_HZ` (always the last sample too);
+- ``/<c>/arm/<b>/<g>``: each visible MJCF geom (box, capsule, cylinder, sphere, ellipsoid, mesh) as
+  a static shape with its pose in the body, tinted with the controller's colour;
+- ``/<c>/arm/end_effector_path``: the end-effector site's path (static line strip), if the arm has one;
+- ``/targets``: Cartesian target points (:func:`log_targets`, e.g. IK targets); ``/spec``: the spec.
+
+Why this split: a row costs ~14 bytes of row id and time on top of its value, so the 100 s, three
+controller random set-point run would be ~50 MB if everything went in at every tick. Logging the
+reference only where it changes and the commanded torque only where it differs from the applied one
+is lossless; the body poses, which only animate the 3D view, are sampled at 50 Hz (every 8th tick
+at 2.5 ms), which keeps that run near 26 MB.
+
+The default blueprint puts the 3D view beside one error plot per joint (all controllers overlaid)
+and one torque plot per joint (applied, clipped commands, limits), with positions on a second tab.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import uuid
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from robotctl.errors import RobotctlError
+from robotctl.plots import controller_rgb
+from robotctl.robot import Robot
+from robotctl.sim.loop import Trajectory
+
+TIMELINE = "sim_time"
+"""The one timeline of every recording: simulated time, a duration in seconds."""
+
+APPLICATION_ID = "robotctl"
+"""Application id of the recordings (the viewer groups recordings by it)."""
+
+RECORDING_FILE = "run.rrd"
+"""File name of the recording in a run folder."""
+
+POSE_RATE_HZ = 50.0
+"""Highest rate at which body poses are logged (they only animate the 3D view)."""
+
+LIMIT_GREY = (130, 130, 130)
+
+_VISIBLE_GROUPS = 3  # MuJoCo's viewer shows geom groups 0, 1 and 2 by default; 3+ are collision / hidden
+_DRAWABLE = {
+    int(mujoco.mjtGeom.mjGEOM_SPHERE),
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+    int(mujoco.mjtGeom.mjGEOM_ELLIPSOID),
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER),
+    int(mujoco.mjtGeom.mjGEOM_BOX),
+    int(mujoco.mjtGeom.mjGEOM_MESH),
+}
+
+
+def application_id(name: str) -> str:
+    """``robotctl-<experiment>``: the viewer groups a spec's runs together (rerun allows ``[A-Za-z0-9_-]``)."""
+    experiment = re.sub(r"[^A-Za-z0-9_-]+", "_", name.split("/", 1)[0]).strip("_")
+    return f"{APPLICATION_ID}-{experiment}" if experiment else APPLICATION_ID
+
+
+class ViewerError(RobotctlError):
+    """The rerun viewer cannot be opened (no display, missing recording)."""
+
+
+def _path(*parts: str) -> str:
+    return "/" + "/".join(rr.escape_entity_path_part(p) for p in parts)
+
+
+def _times(t: np.ndarray) -> rr.TimeColumn:
+    """Seconds as an exact nanosecond duration column (no float truncation)."""
+    return rr.TimeColumn(TIMELINE, duration=np.round(np.asarray(t) * 1e9).astype("timedelta64[ns]"))
+
+
+def _xyzw(wxyz: np.ndarray) -> np.ndarray:
+    return np.asarray(wxyz)[..., [1, 2, 3, 0]]
+
+
+def has_display() -> bool:
+    """True unless this is Linux without ``DISPLAY`` or ``WAYLAND_DISPLAY``."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+NO_DISPLAY = "no display (neither DISPLAY nor WAYLAND_DISPLAY is set): use --web to serve the web viewer instead"
+
+
+def require_display() -> None:
+    """Raise :class:`ViewerError` (one line, suggesting ``--web``) when no native window can open."""
+    if not has_display():
+        raise ViewerError(NO_DISPLAY)
+
+
+# --- the arm ---------------------------------------------------------------------------------
+
+
+def _name(m: mujoco.MjModel, kind: mujoco.mjtObj, i: int, prefix: str) -> str:
+    return mujoco.mj_id2name(m, kind, i) or f"{prefix}{i}"
+
+
+def visible_geoms(m: mujoco.MjModel) -> list[int]:
+    """Geoms drawn in the 3D view: groups 0-2, not transparent, a shape rerun can draw."""
+    return [
+        g
+        for g in range(m.ngeom)
+        if int(m.geom_type[g]) in _DRAWABLE and m.geom_group[g] < _VISIBLE_GROUPS and _geom_rgba(m, g)[3] > 0
+    ]
+
+
+def _geom_rgba(m: mujoco.MjModel, g: int) -> np.ndarray:
+    mat = m.geom_matid[g]
+    return m.mat_rgba[mat] if mat >= 0 else m.geom_rgba[g]
+
+
+def _shape(m: mujoco.MjModel, g: int, rgba: np.ndarray) -> rr.AsComponents:
+    size, kind = m.geom_size[g], int(m.geom_type[g])
+    color = [rgba]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[size], colors=color, fill_mode="solid")
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:  # rerun's capsule runs from 0 to +length along z
+        return rr.Capsules3D(
+            lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=color, fill_mode="solid"
+        )
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:  # centred, along z, like MuJoCo's
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=color, fill_mode="solid")
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=color, fill_mode="solid")
+    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=[size], colors=color, fill_mode="solid")
+    mesh = m.geom_dataid[g]  # mjGEOM_MESH
+    v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
+    f0, nf = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
+    return rr.Mesh3D(
+        vertex_positions=m.mesh_vert[v0 : v0 + nv],
+        triangle_indices=m.mesh_face[f0 : f0 + nf],
+        albedo_factor=rgba,
+    )
+
+
+def drawn_bodies(m: mujoco.MjModel) -> list[int]:
+    """Bodies that carry at least one visible geom, in body order."""
+    return sorted({int(m.geom_bodyid[g]) for g in visible_geoms(m)})
+
+
+def body_poses(
+    robot: Robot, q: np.ndarray, bodies: Sequence[int], *, site: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """World poses of ``bodies`` at each row of ``q`` (controlled joints, rad, ``(K, n)``).
+
+    Returns ``xpos (K, B, 3)``, ``xquat (K, B, 4)`` (w, x, y, z) and, if ``site`` is given, the
+    site's position ``(K, 3)``. Uses one MjData and ``mj_kinematics``; other joints stay at qpos0.
+    """
+    m = robot.model
+    d = mujoco.MjData(m)
+    idx = np.asarray(bodies, dtype=int)
+    k = len(q)
+    xpos, xquat = np.empty((k, idx.size, 3)), np.empty((k, idx.size, 4))
+    site_pos = np.empty((k, 3)) if site is not None else None
+    qi = robot._qpos_index
+    for row in range(k):
+        d.qpos[qi] = q[row]
+        mujoco.mj_kinematics(m, d)
+        xpos[row] = d.xpos[idx]
+        xquat[row] = d.xquat[idx]
+        if site_pos is not None:
+            site_pos[row] = d.site_xpos[site]
+    return xpos, xquat, site_pos
+
+
+def pose_rows(time: np.ndarray, rate_hz: float = POSE_RATE_HZ) -> np.ndarray:
+    """Sample indices at which body poses are logged: every ``1/rate_hz`` s or more often, and the last."""
+    if len(time) < 2:
+        return np.arange(len(time))
+    dt = float(time[1] - time[0])
+    stride = max(1, int(np.floor(1.0 / (rate_hz * dt) + 1e-9)))
+    rows = np.arange(0, len(time), stride)
+    if rows[-1] != len(time) - 1:
+        rows = np.append(rows, len(time) - 1)
+    return rows
+
+
+def _tint(rgba: np.ndarray, rgb: tuple[int, int, int]) -> np.ndarray:
+    mixed = 0.5 * np.asarray(rgba[:3]) + 0.5 * np.asarray(rgb) / 255.0
+    return np.append(mixed, rgba[3])
+
+
+def log_arm(rec: rr.RecordingStream, robot: Robot, label: str, *, rgb: tuple[int, int, int]) -> None:
+    """The arm's geometry under ``/<label>/arm`` (static): one entity per body, one per geom."""
+    m = robot.model
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    for g in visible_geoms(m):
+        b = int(m.geom_bodyid[g])
+        path = _path(
+            label, "arm", _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body"), _name(m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom")
+        )
+        rgba = _tint(_geom_rgba(m, g), rgb)
+        rec.log(
+            path,
+            rr.Transform3D(translation=m.geom_pos[g], quaternion=_xyzw(m.geom_quat[g])),
+            _shape(m, g, rgba),
+            static=True,
+        )
+    for b in drawn_bodies(m):
+        if m.body_weldid[b] == 0:  # welded to the world: one static pose
+            path = _path(label, "arm", _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body"))
+            rec.log(path, rr.Transform3D(translation=d.xpos[b], quaternion=_xyzw(d.xquat[b])), static=True)
+
+
+def log_targets(
+    recording: rr.RecordingStream,
+    points: np.ndarray,
+    labels: Sequence[str] | None = None,
+    *,
+    path: str = "targets",
+    radius: float = 0.012,
+    color: tuple[int, int, int] = (230, 40, 40),
+) -> None:
+    """Cartesian target points (m, world frame, ``(N, 3)``), e.g. IK targets, as static labelled points."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if labels is not None and len(labels) != len(pts):
+        raise ValueError(f"{len(pts)} target points but {len(labels)} labels")
+    recording.log(
+        _path(*path.strip("/").split("/")),
+        rr.Points3D(pts, radii=radius, colors=[color], labels=list(labels) if labels is not None else None),
+        static=True,
+    )
+
+
+# --- the blueprint ---------------------------------------------------------------------------
+
+
+def blueprint(
+    labels: Sequence[str],
+    joint_names: Sequence[str],
+    *,
+    torque_limits: Sequence[float] | None = None,
+    center: Sequence[float] = (0.0, 0.0, 0.5),
+    extent: float = 1.0,
+) -> rrb.Blueprint:
+    """3D view | error per joint (positions on a second tab) | torque per joint; controllers overlaid.
+
+    The torque plots are scaled to +-1.25 x the limit (commanded torques beyond it are the clipped
+    ones; zoom out to see how far); their legends are hidden, the error plots' name the colours.
+    ``center`` and ``extent`` (the model's ``stat``) place the 3D camera.
+    """
+    c = np.asarray(center, dtype=float)
+    arm = rrb.Spatial3DView(
+        name="arm",
+        origin="/",
+        contents=[f"+ {_path(label, 'arm')}/**" for label in labels] + ["+ /targets/**"],
+        eye_controls=rrb.EyeControls3D(
+            position=c + extent * np.array([1.2, -1.5, 0.7]), look_target=c, eye_up=[0.0, 0.0, 1.0]
+        ),
+    )
+    errors = rrb.Vertical(
+        *[
+            rrb.TimeSeriesView(
+                name=f"{j} error (deg)",
+                contents=[_path(label, "joint", j, "error_deg") for label in labels],
+                plot_legend=rrb.PlotLegend(corner="RightTop"),
+            )
+            for j in joint_names
+        ],
+        name="errors",
+    )
+    positions = rrb.Vertical(
+        *[
+            rrb.TimeSeriesView(
+                name=f"{j} position (rad)",
+                contents=[_path(label, "joint", j, q) for label in labels for q in ("q_ref", "q_meas")],
+                plot_legend=rrb.PlotLegend(visible=False),
+            )
+            for j in joint_names
+        ],
+        name="positions",
+    )
+    torque_views = []
+    for k, j in enumerate(joint_names):
+        limit = float(torque_limits[k]) if torque_limits is not None else None
+        torque_views.append(
+            rrb.TimeSeriesView(
+                name=f"{j} torque (Nm)",
+                contents=[_path("robot", "joint", j, "tau_limit")]
+                + [_path(label, "joint", j, q) for label in labels for q in ("tau_applied", "tau_cmd")],
+                axis_y=rrb.ScalarAxis(range=(-1.25 * limit, 1.25 * limit)) if limit else None,
+                plot_legend=rrb.PlotLegend(visible=False),
+            )
+        )
+    torques = rrb.Vertical(*torque_views, name="torques")
+    return rrb.Blueprint(
+        rrb.Horizontal(arm, rrb.Tabs(errors, positions), torques, column_shares=[2, 1.4, 1.4]),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
+        collapse_panels=False,
+    )
+
+
+# --- the recorder ----------------------------------------------------------------------------
+
+
+class Recorder:
+    """Streams one run into a rerun recording: the scene first, then each controller as it finishes.
+
+    ``path`` writes an ``.rrd`` file; ``spawn`` also starts a native viewer (after checking there is a
+    display) and streams to it live. Use as a context manager or call :meth:`close`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        labels: Sequence[str],
+        *,
+        duration: float,
+        path: str | Path | None = None,
+        spawn: bool = False,
+        name: str = "run",
+        spec_yaml: str | None = None,
+        port: int = 9876,
+    ) -> None:
+        if spawn:
+            require_display()
+        if path is None and not spawn:
+            raise ValueError("a Recorder needs a path, spawn=True, or both")
+        self.robot = robot
+        self.labels = list(labels)
+        self.path = Path(path) if path is not None else None
+        self.rec = rr.RecordingStream(application_id(name), recording_id=uuid.uuid4())
+        sinks: list = []
+        if spawn:
+            rr.spawn(port=port, connect=False, recording=self.rec, executable_path=str(viewer_executable()))
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(self.path))
+        self.rec.set_sinks(*sinks)
+        bp = blueprint(
+            self.labels,
+            robot.joint_names,
+            torque_limits=robot.torque_limits,
+            center=robot.model.stat.center,
+            extent=float(robot.model.stat.extent),
+        )
+        self.rec.send_blueprint(bp, make_active=True, make_default=True)
+        self.rec.send_recording_name(name)
+        self._bodies = drawn_bodies(robot.model)
+        self._scene(duration, spec_yaml)
+
+    def _scene(self, duration: float, spec_yaml: str | None) -> None:
+        rec = self.rec
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        if spec_yaml is not None:
+            rec.log("/spec", rr.TextDocument(f"```yaml\n{spec_yaml}```", media_type="text/markdown"), static=True)
+        for name, limit in zip(self.robot.joint_names, self.robot.torque_limits, strict=True):
+            path = _path("robot", "joint", name, "tau_limit")
+            rec.log(
+                path, rr.SeriesLines(colors=[LIMIT_GREY] * 2, names=["+limit", "-limit"], widths=[1, 1]), static=True
+            )
+            rec.send_columns(
+                path,
+                indexes=[_times(np.array([0.0, duration]))],
+                columns=rr.Scalars.columns(scalars=np.array([[limit, -limit], [limit, -limit]])),
+            )
+        for i, label in enumerate(self.labels):
+            log_arm(rec, self.robot, label, rgb=controller_rgb(i))
+
+    def add(self, label: str, traj: Trajectory) -> None:
+        """Send one controller's trajectory (all its columns) to the recording."""
+        rec, robot = self.rec, self.robot
+        i = self.labels.index(label) if label in self.labels else len(self.labels)
+        rgb = controller_rgb(i)
+        light = tuple(int(255 - 0.45 * (255 - c)) for c in rgb)
+        t = traj.time
+        if len(t) == 0:
+            return
+        every = [_times(t)]
+        error_deg = np.degrees(traj.error)
+        for j, joint in enumerate(robot.joint_names):
+
+            def path(q: str, _joint: str = joint) -> str:
+                return _path(label, "joint", _joint, q)
+
+            styles = {
+                "q_ref": rr.SeriesLines(colors=[light], names=[f"{label} reference"], interpolation_mode="StepAfter"),
+                "q_meas": rr.SeriesLines(colors=[rgb], names=[f"{label} measured"]),
+                "error_deg": rr.SeriesLines(colors=[rgb], names=[label]),
+                "tau_applied": rr.SeriesLines(colors=[rgb], names=[f"{label} applied"]),
+                "tau_cmd": rr.SeriesPoints(colors=[rgb], names=[f"{label} commanded (clipped)"], marker_sizes=[2.0]),
+            }
+            for q, style in styles.items():
+                rec.log(path(q), style, static=True)
+            ref = traj.q_ref[:, j]
+            changes = np.flatnonzero(np.diff(ref) != 0) + 1
+            rows = np.unique(np.concatenate([[0], changes, [len(t) - 1]]))
+            rec.send_columns(path("q_ref"), indexes=[_times(t[rows])], columns=rr.Scalars.columns(scalars=ref[rows]))
+            for q, values in (
+                ("q_meas", traj.q_meas[:, j]),
+                ("error_deg", error_deg[:, j]),
+                ("tau_applied", traj.tau_applied[:, j]),
+            ):
+                rec.send_columns(path(q), indexes=every, columns=rr.Scalars.columns(scalars=values))
+            clipped = np.flatnonzero(~(traj.tau_cmd[:, j] == traj.tau_applied[:, j]))
+            if clipped.size:
+                rec.send_columns(
+                    path("tau_cmd"),
+                    indexes=[_times(t[clipped])],
+                    columns=rr.Scalars.columns(scalars=traj.tau_cmd[clipped, j]),
+                )
+        self._poses(label, traj, rgb)
+
+    def _poses(self, label: str, traj: Trajectory, rgb: tuple[int, int, int]) -> None:
+        m = self.robot.model
+        moving = [b for b in self._bodies if m.body_weldid[b] != 0]
+        rows = pose_rows(traj.time)
+        site = self.robot.ee_site
+        xpos, xquat, ee = body_poses(self.robot, traj.q_true[rows], moving, site=site)
+        index = [_times(traj.time[rows])]
+        for k, b in enumerate(moving):
+            self.rec.send_columns(
+                _path(label, "arm", _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")),
+                indexes=index,
+                columns=rr.Transform3D.columns(translation=xpos[:, k], quaternion=_xyzw(xquat[:, k])),
+            )
+        if ee is not None:
+            self.rec.log(
+                _path(label, "arm", "end_effector_path"),
+                rr.LineStrips3D([ee], colors=[rgb], radii=0.002),
+                static=True,
+            )
+
+    def close(self) -> None:
+        """Flush everything and close the file (writing its footer) and the viewer connection."""
+        self.rec.flush()
+        self.rec.disconnect()
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def write_recording(
+    path: str | Path,
+    *,
+    robot: Robot,
+    trajectories: dict[str, Trajectory],
+    duration: float,
+    name: str = "run",
+    spec_yaml: str | None = None,
+) -> Path:
+    """Write a whole run's trajectories to ``path`` in one go; returns the path."""
+    with Recorder(robot, list(trajectories), duration=duration, path=path, name=name, spec_yaml=spec_yaml) as rec:
+        for label, traj in trajectories.items():
+            rec.add(label, traj)
+    return Path(path)
+
+
+# --- the viewer ------------------------------------------------------------------------------
+
+
+def resolve_recording(path: str | Path) -> Path:
+    """An ``.rrd`` file, or the :data:`RECORDING_FILE` inside a run folder; :class:`ViewerError` if missing."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / RECORDING_FILE
+        if not p.is_file():
+            raise ViewerError(f"{path}: no {RECORDING_FILE} in this folder (was the run made with --no-rerun?)")
+        return p
+    if not p.is_file():
+        raise ViewerError(f"{path}: no such recording")
+    return p
+
+
+def viewer_executable() -> Path:
+    """The ``rerun`` viewer binary shipped inside rerun-sdk (found without PATH, as ``python -m rerun_cli`` does)."""
+    import rerun_cli
+
+    if os.environ.get("RERUN_CLI_PATH"):
+        return Path(os.environ["RERUN_CLI_PATH"])
+    base = Path(rerun_cli.__file__).parent
+    if sys.platform == "darwin" and (base / "Rerun.app").exists():
+        return base / "Rerun.app" / "Contents" / "MacOS" / "Rerun"
+    return base / ("rerun.exe" if sys.platform.startswith("win") else "rerun")
+
+
+def viewer_command(path: Path, *, web: bool = False, port: int = 9090) -> list[str]:
+    """The command that opens ``path`` in the rerun viewer shipped with rerun-sdk (``rerun_cli``)."""
+    cmd = [str(viewer_executable()), str(path)]
+    if web:
+        cmd += ["--web-viewer", "--web-viewer-port", str(port)]
+    return cmd
+
+
+def web_address(port: int = 9090, grpc_port: int = 9876) -> str:
+    """Where ``rerun --web-viewer`` serves the viewer, connected to its gRPC server."""
+    return f"http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
+
+
+def open_viewer(path: str | Path, *, web: bool = False, port: int = 9090) -> int:
+    """Open a recording in the viewer and wait until it closes; returns the viewer's exit code."""
+    rrd = resolve_recording(path)
+    if not web:
+        require_display()
+    return subprocess.call(viewer_command(rrd, web=web, port=port))

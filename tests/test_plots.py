@@ -1,0 +1,134 @@
+"""Figures: written as non-empty PNGs of the stated pixel size; zoom exact, full view decimated faithfully."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from robotctl import plots
+from robotctl.runner import run
+from robotctl.spec import spec_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+JOINTS = ("base", "shoulder", "elbow")
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    """Width and height from a PNG's IHDR chunk."""
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", f"{path.name} is not a PNG"
+    return struct.unpack(">II", head[16:24])
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    data = yaml.safe_load((ROOT / "configs" / "compare_setpoint.yaml").read_text())
+    data["task"]["duration"] = 2.0  # longer than the zoom, short enough to be quick
+    data["outputs"] = {"rerun": False, "report": False}
+    spec = spec_from_dict(data, source=ROOT / "configs" / "compare_setpoint.yaml")
+    return run(spec, out=tmp_path_factory.mktemp("run"))
+
+
+def test_every_figure_is_a_png_of_the_expected_size(result):
+    run_dir = result.run_dir
+    expected = ["compare_errors.png", "compare_torques.png", "l2_index.png"]
+    expected += [f"{kind}_{label}.png" for label in ("pd", "asinh", "atanh") for kind in ("errors", "torques")]
+    for name in expected:
+        path = run_dir / name
+        assert path.is_file(), name
+        assert path.stat().st_size > 10_000, f"{name} looks empty"
+        size = plots.BAR_SIZE_IN if name == "l2_index.png" else None
+        want = (round(size[0] * plots.DPI), round(size[1] * plots.DPI)) if size else plots.figure_size_px(3)
+        assert png_size(path) == want, name
+
+
+def test_single_controller_has_no_comparison(result, tmp_path):
+    one = result.metrics[result.metrics["controller"] == "asinh"]
+    frame = result.timeseries[result.timeseries["controller"] == "asinh"]
+    written = plots.write_figures(
+        tmp_path, timeseries=frame, metrics=one, joint_names=JOINTS, torque_limits=(60, 100, 4)
+    )
+    assert [p.name for p in written] == ["errors_asinh.png", "torques_asinh.png", "l2_index.png"]
+
+
+def test_zoom_is_exact_and_full_view_is_an_envelope(result):
+    frame = result.timeseries[result.timeseries["controller"] == "pd"]
+    fig = plots.controller_figure(frame, "error_deg", label="pd", joint_names=JOINTS)
+    t = frame["time"].to_numpy()
+    for j, joint in enumerate(JOINTS):
+        full, zoom = fig.axes[2 * j], fig.axes[2 * j + 1]
+        zt, zy = zoom.lines[-1].get_data()
+        k = np.searchsorted(t, plots.ZOOM_S, side="right")
+        np.testing.assert_array_equal(zt, t[:k])
+        np.testing.assert_array_equal(zy, frame[f"error_deg.{joint}"].to_numpy()[:k])
+        ft, fy = full.lines[-1].get_data()
+        assert ft[-1] == t[-1]
+        assert zoom.get_xlim() == (0.0, plots.ZOOM_S)
+
+
+def test_envelope_keeps_every_extreme_and_both_ends():
+    rng = np.random.default_rng(1)
+    t = np.arange(40_001) * 0.0025
+    y = np.cumsum(rng.normal(size=t.size))
+    y[12_345] = 1e3  # a one-sample spike must survive
+    te, ye = plots.envelope(t, y)
+    assert len(te) <= 2 * plots.ENVELOPE_BUCKETS + 2
+    assert np.all(np.diff(te) > 0)
+    assert te[0] == t[0] and te[-1] == t[-1]
+    assert ye.max() == y.max() and ye.min() == y.min()
+    assert 1e3 in ye
+    short_t, short_y = plots.envelope(t[:100], y[:100])
+    np.testing.assert_array_equal(short_t, t[:100])
+    np.testing.assert_array_equal(short_y, y[:100])
+
+
+def test_long_run_figures_stay_fast(tmp_path):
+    """100 s at 400 Hz (one controller of the random set-point run)."""
+    import time
+
+    t = np.arange(40_001) * 0.0025
+    rng = np.random.default_rng(0)
+    frames, rows = [], []
+    for label in ("pd",):
+        cols = {"time": t, "controller": label}
+        for q in ("error_deg", "tau_applied"):
+            for j in JOINTS:
+                cols[f"{q}.{j}"] = rng.normal(size=t.size)
+        frames.append(pd.DataFrame(cols))
+        rows.append({"controller": label, "segment": "0", "l2_deg": 1.0})
+    start = time.perf_counter()
+    written = plots.write_figures(
+        tmp_path,
+        timeseries=pd.concat(frames, ignore_index=True),
+        metrics=pd.DataFrame(rows),
+        joint_names=JOINTS,
+        torque_limits=(60, 100, 4),
+    )
+    assert len(written) == 3
+    assert time.perf_counter() - start < 8  # ~0.6 s here; the bound only catches a lost decimation
+
+
+def test_l2_bar_chart_marks_the_paper(tmp_path):
+    metrics = pd.DataFrame(
+        [
+            {"controller": c, "segment": s, "l2_deg": v}
+            for c in ("pd", "asinh")
+            for s, v in (("0", 10.0), ("1", 12.0), ("mean", 11.0))
+        ]
+    )
+    fig = plots.l2_figure(metrics, reference={"pd": 11.55})
+    ax = fig.axes[0]
+    assert [p.get_height() for p in ax.patches] == [11.0, 11.0]
+    assert any(line.get_label() == "paper" for line in ax.lines)
+    assert ax.get_xticklabels()[0].get_text().startswith("pd")
+
+
+def test_safe_names_and_colours():
+    assert plots.safe_name("asinh (tuned) #2") == "asinh_tuned_2"
+    assert plots.controller_rgb(0) == (0x1F, 0x77, 0xB4)
+    assert plots.controller_color(len(plots.PALETTE)) == plots.PALETTE[0]
