@@ -1,0 +1,266 @@
+"""IK as minimisation (second paper, eq. 17) on the 5-DOF arm: the nine Table 5 targets, the
+reachability verdict, determinism, and the `robotctl ik` command (single solve and statistics).
+
+Budgets: gso and pso use the paper's set 3 in full (population 40; GSO GA 300 + PSO 300; PSO 400
+iterations); ga is cut to 150 generations to keep the suite fast, with its stated tolerance 1e-3 m
+(set-3 GA reaches ~1e-6 m, the paper reports a mean of 2.8e-5 m) or --refine. Stated tolerances:
+gso 1e-12 m, pso and dls 1e-9 m, every refined method 1e-12 m.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from robotctl.cli import app
+from robotctl.cli.ik import STAT_COLUMNS
+from robotctl.errors import SpecError, UnknownNameError
+from robotctl.ik import TABLE5_TARGETS, IkSolver, load_targets, parse_methods
+from robotctl.robot import Robot
+
+runner = CliRunner()
+
+# Second paper, Table 5, "Coordinates" (world frame, m); the file must say the same
+TABLE5 = {
+    "A": (0.11, 0.25, 0.14),
+    "B": (0.21, 0.32, 0.22),
+    "C": (0.12, 0.14, 0.12),
+    "D": (0.19, 0.14, 0.05),
+    "E": (0.19, -0.10, 0.50),
+    "F": (0.21, -0.16, 0.70),
+    "G": (0.15, 0.10, 0.30),
+    "H": (0.14, -0.11, 0.14),
+    "I": (0.12, 0.15, 0.05),
+}
+SEEDS = (0, 1, 2)
+CASES = {  # label: (method, solve keywords, stated tolerance in m)
+    "gso": ("gso", {"tol": 1e-12}, 1e-12),
+    "gso+refine": ("gso", {"refine": True}, 1e-12),
+    "pso": ("pso", {}, 1e-9),
+    "ga (150 generations)": ("ga", {"tol": 1e-3, "options": {"iterations": 150}}, 1e-3),
+    "ga (150 generations)+refine": ("ga", {"refine": True, "options": {"iterations": 150}}, 1e-12),
+    "dls": ("dls", {}, 1e-9),
+    "dls+refine": ("dls", {"refine": True}, 1e-12),
+}
+
+
+@pytest.fixture(scope="module")
+def solver() -> IkSolver:
+    return IkSolver(Robot.load("amiri_5dof"))
+
+
+def test_table5_file_holds_the_papers_coordinates() -> None:
+    targets = load_targets(TABLE5_TARGETS)
+    assert list(targets) == list(TABLE5)
+    for name, xyz in TABLE5.items():
+        np.testing.assert_array_equal(targets[name], xyz)
+
+
+def test_default_fixes_the_wrist_and_searches_the_first_four_joints(solver: IkSolver) -> None:
+    assert solver.fixed == {"joint5": 1.57}  # eq. 25
+    np.testing.assert_array_equal(solver.free, [0, 1, 2, 3])
+    np.testing.assert_array_equal(solver.lower, [-3.02, -0.13, -2.22, -2.03])  # eq. 21-24
+    np.testing.assert_array_equal(solver.upper, [2.89, 2.16, 2.05, 1.87])
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_every_method_reaches_the_nine_table5_targets(solver: IkSolver, case: str) -> None:
+    method, kwargs, stated = CASES[case]
+    lim = solver.robot.joint_limits
+    for seed in SEEDS:
+        for name, target in TABLE5.items():
+            r = solver.solve(target, method=method, seed=seed, **kwargs)
+            assert r.reached and r.residual < stated, f"{case} seed {seed} target {name}: {r.message}"
+            assert ((r.q >= lim[:, 0]) & (r.q <= lim[:, 1])).all(), f"{case} {name}: {r.q} outside the limits"
+            assert r.q[4] == 1.57
+            np.testing.assert_allclose(np.linalg.norm(solver.position(r.q[:4]) - target), r.residual, atol=1e-15)
+
+
+@pytest.mark.parametrize("method", ["gso", "ga", "pso", "dls"])
+def test_same_seed_gives_identical_angles(solver: IkSolver, method: str) -> None:
+    options = {"iterations": 60} if method in ("ga", "pso") else None
+    if method == "gso":
+        options = {"ga_iterations": 60, "pso_iterations": 60}
+    a = solver.solve(TABLE5["G"], method=method, seed=11, options=options)
+    b = solver.solve(TABLE5["G"], method=method, seed=11, options=options)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert a.residual == b.residual
+    if method != "dls":  # a different seed explores differently
+        c = solver.solve(TABLE5["G"], method=method, seed=12, options=options)
+        assert not np.array_equal(a.q, c.q)
+
+
+def test_a_target_beyond_reach_is_reported_at_once(solver: IkSolver) -> None:
+    r = solver.solve((2.0, 0.0, 0.3), method="gso")
+    assert r.verdict == "unreachable" and not r.reached
+    assert r.distance == pytest.approx(2.0) and r.reach == pytest.approx(0.52)
+    assert r.nfev == 0 and r.attempts == 0  # the optimiser never ran
+    np.testing.assert_allclose(r.closest, [0.52, 0.0, 0.3], atol=1e-6)  # the arm stretched towards it
+    assert r.residual == pytest.approx(1.48, abs=1e-6)
+
+
+def test_a_target_the_limits_forbid_is_reported_with_the_closest_point(solver: IkSolver) -> None:
+    # Straight behind the yaw axis, below the shoulder: turning round needs theta_1 = pi, outside
+    # [-3.02, 2.89] (eq. 21), and leaning back over the top cannot get that low. The closest reachable
+    # point is the target's projection on the arm's vertical plane at the nearer yaw limit, -3.02 rad:
+    # r sin(pi - 3.02) away, r = 0.2 m its distance from the yaw axis.
+    target = np.array([-0.2, 0.0, 0.1])
+    r = solver.solve(target, method="dls")
+    assert r.verdict == "limits" and not r.reached
+    assert r.distance < r.reach
+    expected = 0.2 * math.sin(math.pi - 3.02)
+    assert r.closest_distance == pytest.approx(expected, abs=1e-6)
+    assert r.q[0] == pytest.approx(-3.02)
+    assert "not reachable within the joint limits" in r.message and "closest reachable point" in r.message
+
+
+def test_fixed_joints_are_checked(solver: IkSolver) -> None:
+    robot = solver.robot
+    with pytest.raises(UnknownNameError, match="joint1, joint2"):
+        IkSolver(robot, fixed={"elbow": 0.0})
+    with pytest.raises(SpecError, match="outside its limits"):
+        IkSolver(robot, fixed={"joint2": 3.0})
+    free = IkSolver(robot, fixed={})
+    assert free.n_free == 5
+    held = IkSolver(robot, fixed={"joint5": 1.57, "joint3": -1.0})
+    r = held.solve(TABLE5["A"], method="dls")
+    assert r.q[2] == -1.0 and r.q[4] == 1.57 and r.reached
+
+
+def test_method_names_and_options_are_checked(solver: IkSolver) -> None:
+    assert parse_methods("ga,pso, gso") == ["ga", "pso", "gso"]
+    with pytest.raises(UnknownNameError, match="known: dls, ga, gso, pso"):
+        parse_methods("gso,cmaes")
+    with pytest.raises(SpecError, match="not an option of gso"):
+        solver.solve(TABLE5["A"], options={"iterations": 5})
+
+
+# ---- the command line ---------------------------------------------------------------------------
+
+
+def test_cli_solves_a_target_and_exits_0() -> None:
+    result = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--method", "dls", "--refine"])
+    assert result.exit_code == 0, result.output
+    out = result.output
+    assert "joint1" in out and "joint5" in out and "fixed" in out and "residual" in out and "reached" in out
+
+
+def test_cli_json_is_machine_readable() -> None:
+    result = runner.invoke(app, ["ik", "--target", "0.19", "-0.1", "0.5", "--seed", "3", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["reached"] and data["method"] == "gso" and data["residual_m"] < 1e-9
+    assert set(data["q"]) == {"joint1", "joint2", "joint3", "joint4", "joint5"} and data["q"]["joint5"] == 1.57
+    assert data["time_s"] > 0
+
+
+def test_cli_unreachable_target_exits_1_with_distance_and_reach() -> None:
+    result = runner.invoke(app, ["ik", "--target", "2", "0", "0.3"])
+    assert result.exit_code == 1, result.output
+    out = " ".join(result.output.split())
+    assert "unreachable" in out and "is 2 m from the reach centre (0, 0, 0.3)" in out
+    assert "reach of 0.52 m" in out
+    assert "joint1" in out  # the best attempt is printed anyway
+
+
+def test_cli_limits_forbidden_target_exits_1() -> None:
+    result = runner.invoke(app, ["ik", "--target", "-0.2", "0", "0.1", "--method", "dls", "--json"])
+    assert result.exit_code == 1
+    data = json.loads(result.output)
+    assert data["verdict"] == "limits" and data["closest_point"] is not None
+    assert data["closest_distance_m"] == pytest.approx(0.2 * math.sin(math.pi - 3.02), abs=1e-6)
+
+
+def test_cli_fix_option() -> None:
+    result = runner.invoke(app, ["ik", "--target", "0.11", "0.25", "0.14", "-m", "dls", "--fix", "joint3=-1", "--json"])
+    assert result.exit_code == 0, result.output
+    q = json.loads(result.output)["q"]
+    assert q["joint3"] == -1.0 and q["joint5"] == 1.57  # merged onto the default
+    result = runner.invoke(app, ["ik", "--target", "0.11", "0.25", "0.14", "-m", "dls", "--fix", "none", "--json"])
+    assert json.loads(result.output)["fixed"] == {}
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--target", "0.1", "0.1", "0.1", "--method", "nope"], "unknown IK method 'nope'; known: dls, ga, gso, pso"),
+        (["--target", "0.1", "0.1", "0.1", "--fix", "joint9=1"], "unknown joint 'joint9'"),
+        (["--target", "0.1", "0.1", "0.1", "--fix", "joint5"], "expected joint=value"),
+        (["--target", "0.1", "0.1", "0.1", "-O", "bogus=1"], "not an option of gso"),
+        ([], "exactly one of --target"),
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line(args: list[str], message: str) -> None:
+    result = runner.invoke(app, ["ik", *args])
+    assert result.exit_code == 2, result.output
+    assert message in " ".join(result.output.split())
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("targets: {A: [0.1, 0.2]}\n", "targets.A: expected [x, y, z]"),
+        ("targets: {A: [0.1, x, 0.2]}\n", "targets.A"),
+        ("points: {A: [0.1, 0.2, 0.3]}\n", "`targets:` key"),
+        ("targets: {A: [0.1, 0.2, 0.3]\n", "not valid YAML"),
+        ("targets: {A: [0.1, 0.2, 0.3]}\nframe: base\n", "world frame"),
+    ],
+)
+def test_cli_malformed_targets_file_exits_2(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "targets.yaml"
+    path.write_text(text)
+    result = runner.invoke(app, ["ik", "--targets", str(path), "--runs", "1"])
+    assert result.exit_code == 2, result.output
+    assert message in " ".join(result.output.split())
+    assert len(result.output.strip().splitlines()) == 1
+
+
+def test_cli_statistics_over_runs(tmp_path: Path) -> None:
+    targets = tmp_path / "two.yaml"
+    targets.write_text("targets:\n  A: [0.11, 0.25, 0.14]\n  G: [0.15, 0.10, 0.30]\n")
+    out = tmp_path / "stats.csv"
+    # reduced budgets (the statistics, not the accuracy, are under test here)
+    args = ["ik", "--targets", str(targets), "--runs", "4", "--method", "ga,pso,gso", "--seed", "5"]
+    args += ["-O", "iterations=40", "-O", "ga_iterations=30", "-O", "pso_iterations=30", "--out", str(out)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    for header in ("mean residual (m)", "max residual (m)", "variance (m²)", "mean time (s)", "H", "p"):
+        assert header in result.output
+    stats = pd.read_csv(out)
+    assert tuple(stats.columns) == STAT_COLUMNS
+    assert len(stats) == 3 * 3  # (A, G, all) x (ga, pso, gso)
+    assert (stats.loc[stats["target"] != "all", "runs"] == 4).all()
+    assert (stats.loc[stats["target"] == "all", "runs"] == 8).all()
+    assert stats["kruskal_h"].notna().all() and stats["kruskal_p"].between(0, 1).all()
+    raw = pd.read_csv(out.with_name("stats.runs.csv"))
+    assert len(raw) == 2 * 4 * 3
+    # the statistics are those of the raw runs; every method ran with the same seeds
+    a_ga = raw[(raw["target"] == "A") & (raw["method"] == "ga")]["residual_m"]
+    row = stats[(stats["target"] == "A") & (stats["method"] == "ga")].iloc[0]
+    assert row["mean_residual_m"] == pytest.approx(a_ga.mean())
+    assert row["max_residual_m"] == pytest.approx(a_ga.max())
+    assert row["var_residual_m2"] == pytest.approx(a_ga.var(ddof=1))
+    seeds = raw.groupby("method")["seed"].apply(list)
+    assert seeds["ga"] == seeds["pso"] == seeds["gso"]
+    assert len(set(seeds["ga"])) == 8
+    # the same command again gives the same residuals
+    again = runner.invoke(app, args[:-2] + ["--out", str(tmp_path / "again.csv")])
+    assert again.exit_code == 0
+    pd.testing.assert_series_equal(
+        pd.read_csv(tmp_path / "again.csv")["mean_residual_m"], stats["mean_residual_m"], check_exact=True
+    )
+
+
+def test_cli_statistics_as_json_keep_full_precision() -> None:
+    result = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--runs", "2", "--method", "dls", "--json"])
+    assert result.exit_code == 0, result.output
+    (row,) = json.loads(result.output)
+    assert tuple(row) == STAT_COLUMNS
+    assert 0 < row["mean_residual_m"] < 1e-9 and row["runs"] == 2 and row["kruskal_h"] is None
