@@ -1,0 +1,224 @@
+"""Gain tuning (robotctl.tune, `robotctl tune`) on shortened real-MuJoCo specs (0.5 s, small swarms)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+import robotctl.tune as tune_module
+from robotctl.build import build
+from robotctl.cli import app
+from robotctl.errors import SpecError, UnknownNameError
+from robotctl.metrics import l2_index
+from robotctl.robot import MJCF_DIR
+from robotctl.sim import simulate
+from robotctl.spec import load_spec, spec_from_dict
+from robotctl.tune import CONFIGS_DIR, DEFAULT_SPEC, PAPER_BOX, make_problem, tune
+
+SMALL = {"population": 6, "iterations": 3, "seed": 7}
+
+
+def short_spec_data(config: str = "asinh.yaml", duration: float = 0.5) -> dict:
+    data = yaml.safe_load((CONFIGS_DIR / config).read_text())
+    data["task"]["duration"] = duration
+    return data
+
+
+def short_spec(config: str = "asinh.yaml", duration: float = 0.5, **tune_section):
+    data = short_spec_data(config, duration)
+    if tune_section:
+        data["tune"] = tune_section
+    return spec_from_dict(data, source=CONFIGS_DIR / config)
+
+
+def history_values(result) -> pd.DataFrame:
+    return result.history.drop(columns=["elapsed_s"])
+
+
+def rerun(spec, label, gains):
+    """The single-run loop (what `robotctl run` does) with the given gains."""
+    exp = build(spec)
+    c = exp.controllers[label]
+    one = type(c)({k: np.asarray(v) for k, v in gains.items()}, control_dt=exp.control_dt)
+    return exp, simulate(exp.robot, one, exp.schedule, control_dt=exp.control_dt, encoders=exp.encoders)
+
+
+def test_tuning_never_worse_than_start_and_respects_torque_limits(tmp_path):
+    spec = short_spec()
+    result = tune(spec, method="pso", out=tmp_path, **SMALL)
+    assert result.best["fitness"] <= result.start["fitness"]
+    best_per_iteration = result.history["best"].to_numpy()
+    assert np.all(np.diff(best_per_iteration) <= 0)
+    # Table 2's gains saturate the 4 Nm elbow on this model: penalised, and the tuned gains do not
+    assert result.start["saturated_fraction"] > 0
+    assert result.start["fitness"] > tune_module.TuneSpec().penalty
+    assert result.best["saturated_fraction"] == 0 and result.best["fitness"] < 1e6
+    # the tuned gains, re-run through the single-run loop: no clipped tick, same fitness
+    exp, traj = rerun(spec, "asinh", result.tuned_gains)
+    assert not (np.abs(traj.tau_cmd[:-1]) > exp.robot.torque_limits).any()
+    l2 = l2_index(traj.time, np.degrees(traj.error))
+    assert l2 == pytest.approx(result.best["l2_deg"], rel=1e-12)
+    assert l2**2 == pytest.approx(result.best["fitness"], rel=1e-12)
+    for gain, (lo, hi) in PAPER_BOX.items():
+        assert np.all(np.array(result.tuned_gains[gain]) >= lo) and np.all(np.array(result.tuned_gains[gain]) <= hi)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["rollouts"] == 6 * (3 + 1) and summary["iterations_run"] == 3
+    for name in ("tuned.yaml", "history.csv", "convergence.png", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_same_seed_same_history_any_workers_and_methods():
+    spec = short_spec(duration=0.25)
+    a = tune(spec, method="pso", workers=1, write=False, **SMALL)
+    b = tune(spec, method="pso", workers=2, write=False, **SMALL)
+    pd.testing.assert_frame_equal(history_values(a), history_values(b))
+    assert a.tuned_gains == b.tuned_gains
+    c = tune(spec, method="pso", write=False, **{**SMALL, "seed": 8})
+    assert not history_values(a).equals(history_values(c))
+    for method in ("ga", "gso"):
+        r = tune(spec, method=method, write=False, population=4, iterations=2, seed=1)
+        assert r.best["fitness"] <= r.start["fitness"]
+        assert len(r.history) == 3 and r.history["phase"].iloc[-1] == ("pso" if method == "gso" else "ga")
+
+
+@pytest.mark.parametrize("objective", ["paper", "abs_error"])
+def test_objectives_match_their_definitions(objective):
+    spec = short_spec(duration=0.25, objective=objective, steady_window=0.4, sigma_kv=2.0)
+    result = tune(spec, write=False, population=3, iterations=1, seed=0)
+    exp, traj = rerun(spec, "asinh", result.tuned_gains)
+    err = np.degrees(traj.error)
+    dt, T = exp.control_dt, exp.schedule.duration
+    if objective == "paper":  # eq. 18a + 18b
+        h = (1 - 0.01 * np.exp(-0.01 * np.cosh(traj.qdot_est))) ** 2
+        expected = np.sum(err**2) * dt / T + 2.0 * np.sum(h) * dt / T
+    else:  # eq. 42 over the last 40 % of the segment
+        window = traj.time >= T - 0.4 * T - 1e-9
+        expected = np.abs(err[window]).sum(axis=1).mean()
+    assert result.best["objective"] == pytest.approx(expected, rel=1e-10)
+    penalised = result.best["saturated_fraction"] > 0
+    assert result.best["fitness"] == pytest.approx(
+        expected + (1e6 * (1 + result.best["saturated_fraction"]) if penalised else 0.0), rel=1e-10
+    )
+
+
+def test_search_space_rules():
+    # reyes_3dof with kp/kv: the paper's box, kp_1..kp_3, kv_1..kv_3
+    spec = short_spec()
+    exp = build(spec)
+    p = make_problem(spec, exp, "asinh", tune_module.TuneSpec())
+    assert p.free == [("kp", 0), ("kp", 1), ("kp", 2), ("kv", 0), ("kv", 1), ("kv", 2)]
+    assert p.lower.tolist() == PAPER_BOX["kp"][0] + PAPER_BOX["kv"][0]
+    # other robots: [0.1 x, 10 x] the starting gains
+    spec5 = short_spec("pid_arm5.yaml")
+    exp5 = build(spec5)
+    p5 = make_problem(spec5, exp5, "pid", tune_module.TuneSpec())
+    assert p5.dim == 15 and np.allclose(p5.upper / p5.lower, 100.0)
+    # explicit bounds: lower == upper fixes a joint, a gain left out keeps its start value
+    settings = tune_module.TuneSpec(bounds={"kp": ([1.0, 2.0, 3.0], [10.0, 2.0, 4.0])})
+    p = make_problem(spec, exp, "asinh", settings)
+    assert p.free == [("kp", 0), ("kp", 2)]
+    gains = p.gains(np.array([[5.0, 3.5]]))
+    assert gains["kp"].tolist() == [[5.0, 2.0, 3.5]] and gains["kv"].tolist() == [[13.2, 11.5, 2.64]]
+    with pytest.raises(SpecError, match="no gain 'kd'"):
+        make_problem(spec, exp, "asinh", tune_module.TuneSpec(bounds={"kd": (1.0, 2.0)}))
+    with pytest.raises(SpecError, match=r"expected 3 values"):
+        make_problem(spec, exp, "asinh", tune_module.TuneSpec(bounds={"kp": ([1.0, 2.0], [3.0, 4.0])}))
+    data = short_spec_data("pid_arm5.yaml")
+    data["controllers"][0]["gains"]["ki"] = 0
+    zero = spec_from_dict(data)
+    with pytest.raises(SpecError, match="give tune.bounds.ki"):
+        make_problem(zero, build(zero), "pid", tune_module.TuneSpec())
+    with pytest.raises(UnknownNameError, match="known: asinh"):
+        tune(spec, controller="nope", write=False)
+
+
+def test_stop_after_current_iteration_still_writes(tmp_path):
+    spec = short_spec(duration=0.25)
+
+    def ctrl_c(record, done, total):
+        if record.iteration == 1:
+            os.kill(os.getpid(), signal.SIGINT)  # what Ctrl-C sends; handled: stop after this iteration
+
+    result = tune(spec, out=tmp_path, progress=ctrl_c, **{**SMALL, "iterations": 5})
+    assert result.interrupted and list(result.history["iteration"]) == [0, 1]
+    assert json.loads((tmp_path / "summary.json").read_text())["interrupted"] is True
+    assert (tmp_path / "tuned.yaml").is_file()
+
+
+def test_ray_backend_gives_the_local_result():
+    ray = pytest.importorskip("ray")  # the optional extra: pip install -e ".[ray]"
+    spec = short_spec(duration=0.25)
+    local = tune(spec, backend="local", write=False, **SMALL)
+    ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
+    try:
+        remote = tune(spec, backend="ray", write=False, **SMALL)
+        remote3 = tune(spec, backend="ray", workers=3, write=False, **SMALL)
+    finally:
+        ray.shutdown()
+    pd.testing.assert_frame_equal(history_values(local), history_values(remote))
+    pd.testing.assert_frame_equal(history_values(local), history_values(remote3))
+    assert remote.summary["workers"] == 2 and remote.summary["backend"] == "ray"
+
+
+runner = CliRunner()
+
+
+def test_cli_writes_a_tuned_spec_that_run_accepts(tmp_path, monkeypatch):
+    # a spec in another folder, naming its robot by a relative path
+    spec_dir = tmp_path / "specs"
+    spec_dir.mkdir()
+    data = short_spec_data(duration=0.25)
+    data["robot"]["model"] = os.path.relpath(MJCF_DIR / "reyes_3dof" / "scene.xml", spec_dir)
+    (spec_dir / "mine.yaml").write_text(yaml.safe_dump(data))
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "tuned"
+    res = runner.invoke(
+        app,
+        ["tune", "specs/mine.yaml", "--method", "pso", "--population", "4", "--iterations", "2", "--out", str(out)],
+    )
+    assert res.exit_code == 0, res.output
+    assert "tuned" in res.output and "L2 (deg)" in res.output
+    tuned = out / "tuned.yaml"
+    loaded = load_spec(tuned)
+    assert loaded.name == "asinh-tuned" and os.path.isabs(loaded.robot.model)
+    history = pd.read_csv(out / "history.csv")
+    assert list(history.columns[:5]) == ["iteration", "phase", "best", "mean", "worst"]
+    assert "kp.base" in history.columns
+    run = runner.invoke(app, ["run", str(tuned), "--out", str(tmp_path / "run"), "--quiet"])
+    assert run.exit_code == 0, run.output
+    metrics = pd.read_csv(tmp_path / "run" / "metrics.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    assert metrics["l2_deg"].iloc[0] == pytest.approx(summary["best"]["l2_deg"], rel=1e-12)
+
+
+def test_cli_bad_input_exits_2_with_one_line(tmp_path):
+    res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--method", "nelder-mead"])
+    assert res.exit_code == 2
+    assert "unknown optimiser 'nelder-mead'; known: ga, gso, pso" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+    res = runner.invoke(app, ["tune", str(tmp_path / "missing.yaml")])
+    assert res.exit_code == 2 and "no such spec file" in res.output
+    res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--backend", "slurm"])
+    assert res.exit_code == 2 and "unknown backend 'slurm'" in res.output
+
+
+def test_cli_interrupted_exits_130(tmp_path, monkeypatch):
+    real = tune_module.tune
+    spec = tmp_path / "short.yaml"
+    spec.write_text(yaml.safe_dump(short_spec_data(duration=0.25)))
+    monkeypatch.setattr(tune_module, "tune", lambda *a, **k: real(*a, **k, stop=lambda: True))
+    res = runner.invoke(app, ["tune", str(spec), "--population", "3", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 130, res.output
+    assert (tmp_path / "o" / "tuned.yaml").is_file()
+
+
+def test_default_spec_is_the_papers_asinh_experiment():
+    spec = load_spec(DEFAULT_SPEC)
+    assert spec.name == "asinh" and spec.controllers[0].kind == "asinh"
