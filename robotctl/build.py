@@ -14,7 +14,7 @@ from robotctl.control import Controller, build_controller
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import Robot
 from robotctl.sim import Encoders
-from robotctl.spec import ControllerSpec, RandomSetpointsTask, SetpointTask, Spec
+from robotctl.spec import ControllerSpec, IkWaypointsTask, RandomSetpointsTask, SetpointTask, Spec
 from robotctl.tasks import Schedule, random_setpoints, setpoint
 
 
@@ -75,6 +75,10 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
             raise SpecError(f"{spec.where}: task.high must not be below task.low")
         seed = spec.seed if task.seed is None else task.seed
         sched = random_setpoints(q0, count=task.count, hold=task.hold, low=low, high=high, seed=seed)
+    elif isinstance(task, IkWaypointsTask):
+        from robotctl.ik import waypoint_schedule  # IK runs here: every target is solved before the run
+
+        sched = waypoint_schedule(spec, robot, q0)
     else:  # pragma: no cover - the spec's discriminated union admits no other kind
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
     if sched.n_ticks(spec.sim.control_dt) * spec.sim.control_dt < sched.duration - 1e-9:

@@ -13,9 +13,17 @@ Units: errors in degrees, torques in Nm, times in s (the papers' units).
 A multi-segment task (random set-points) gets one row per segment and a ``mean`` row: the mean of
 every figure over the segments (tick counts are summed), which is how the first paper reports its
 random set-point experiment.
+
+Segments solved from a Cartesian target (``ik_waypoints``) also get the segment's ``info``
+(target name, IK residual), ``cartesian_error_m``: the distance of the end-effector from the
+target at the end of the segment (the end of its hold), and per joint
+``mean_abs_error_rad.<joint>``: the mean of |q_ref - q| over the segment's samples, in rad (the
+second paper's Table 7 measure). The ``mean`` row adds ``max_cartesian_error_m``.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -81,8 +89,12 @@ def segment_metrics(
     joint_names: tuple[str, ...],
     error_times: list[float],
     settling_band_deg: float,
+    ee_position: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> dict[str, float | int | str]:
-    """Figures of one segment of a trajectory (samples with start <= t <= end, error to its q_d)."""
+    """Figures of one segment of a trajectory (samples with start <= t <= end, error to its q_d).
+
+    ``ee_position(q) -> (3,)`` (m, world) gives the Cartesian error of a segment with a target.
+    """
     rows = np.flatnonzero((traj.time >= segment.start - 1e-9) & (traj.time <= segment.end + 1e-9))
     complete = rows.size > 0 and traj.time[rows[-1]] >= segment.end - 1e-9
     out: dict[str, float | int | str] = {"t_start": segment.start, "t_end": segment.end}
@@ -111,6 +123,13 @@ def segment_metrics(
         out[f"peak_torque_nm.{name}"] = float(np.abs(traj.tau_applied[applied, j]).max())
         out[f"final_error_deg.{name}"] = float(abs(err_deg[-1, j]))
         out[f"saturated_fraction.{name}"] = float(saturated[:, j].mean())
+    if segment.target is not None:
+        out.update(segment.info)
+        at_end = ee_position(q[-1]) if ee_position is not None and complete else None
+        out["cartesian_error_m"] = float(np.linalg.norm(at_end - segment.target)) if at_end is not None else np.nan
+        abs_err = np.abs(traj.q_ref[rows] - q).mean(axis=0)
+        for j, name in enumerate(joint_names):
+            out[f"mean_abs_error_rad.{name}"] = float(abs_err[j])
     return out
 
 
@@ -124,6 +143,7 @@ def run_metrics(
     joint_names: tuple[str, ...],
     error_times: list[float],
     settling_band_deg: float,
+    ee_position: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> pd.DataFrame:
     """One row per segment (column ``segment``: "0", "1", ...), plus a ``mean`` row when there are several."""
     rows = []
@@ -136,6 +156,7 @@ def run_metrics(
             joint_names=joint_names,
             error_times=error_times,
             settling_band_deg=settling_band_deg,
+            ee_position=ee_position,
         )
         rows.append({"controller": label, "segment": str(i), **m})
     frame = pd.DataFrame(rows)
@@ -150,5 +171,7 @@ def _mean_row(frame: pd.DataFrame, label: str, status: str) -> pd.DataFrame:
     for col in ("saturated_ticks", "atanh_clipped_ticks"):
         mean[col] = numeric[col].sum()
     mean["t_start"], mean["t_end"] = frame["t_start"].min(), frame["t_end"].max()
+    if "cartesian_error_m" in numeric:
+        mean["max_cartesian_error_m"] = numeric["cartesian_error_m"].max()
     row = {"controller": label, "segment": "mean", **mean.to_dict(), "status": status}
     return pd.DataFrame([row])

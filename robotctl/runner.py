@@ -56,15 +56,22 @@ def run(
     out: str | Path | None = None,
     write: bool = True,
     progress: Progress | None = None,
+    spawn: bool = False,
 ) -> RunResult:
     """Run every controller of ``spec`` (a :class:`Spec` or a YAML path) and write the run folder.
 
-    ``out`` overrides the run folder; ``write=False`` keeps everything in memory.
+    ``out`` overrides the run folder; ``write=False`` keeps everything in memory. ``spawn`` opens a
+    rerun viewer and streams each controller to it as soon as it has run (needs a display).
     """
     if not isinstance(spec, Spec):
         spec = load_spec(spec)
     exp = build(spec)  # every check happens here, before anything runs
+    if spawn:
+        from robotctl.recording import require_display
+
+        require_display()
     run_dir = new_run_dir(spec, out) if write else None
+    recorder = _recorder(spec, exp, run_dir, spawn=spawn)
     started = _time.perf_counter()
     trajectories: dict[str, Trajectory] = {}
     walls: dict[str, float] = {}
@@ -76,8 +83,12 @@ def run(
         )
         walls[label] = _time.perf_counter() - t0
         trajectories[label] = traj
+        if recorder is not None:
+            recorder.add(label, traj)
         if traj.status == STATUS_INTERRUPTED:
             break
+    if recorder is not None:
+        recorder.close()
     wall = _time.perf_counter() - started
 
     metrics = pd.concat([_metrics(exp, label, traj) for label, traj in trajectories.items()], ignore_index=True)
@@ -103,6 +114,9 @@ def run(
         "status": statuses,
         "messages": {k: t.message for k, t in trajectories.items() if t.message},
     }
+    if exp.schedule.warnings:  # e.g. ik_waypoints targets that were skipped as unreachable
+        summary["warnings"] = list(exp.schedule.warnings)
+        summary["messages"]["task"] = "; ".join(exp.schedule.warnings)
     if run_dir is not None:
         summary["run_dir"] = str(run_dir)
         write_tables(
@@ -112,11 +126,12 @@ def run(
             timeseries=timeseries if spec.outputs.timeseries else None,
             summary=summary,
         )
+        _write_figures_and_report(run_dir, exp, metrics=metrics, timeseries=timeseries, summary=summary)
     return RunResult(spec, exp, metrics, timeseries, trajectories, summary, run_dir, statuses)
 
 
 def _metrics(exp: Experiment, label: str, traj: Trajectory) -> pd.DataFrame:
-    return run_metrics(
+    frame = run_metrics(
         traj,
         exp.schedule,
         label=label,
@@ -125,4 +140,70 @@ def _metrics(exp: Experiment, label: str, traj: Trajectory) -> pd.DataFrame:
         joint_names=exp.robot.joint_names,
         error_times=exp.spec.metrics.error_times,
         settling_band_deg=exp.spec.metrics.settling_band_deg,
+        ee_position=_ee_position(exp),
     )
+    if exp.schedule.skipped:
+        frame["skipped_targets"] = ", ".join(exp.schedule.skipped)
+    return frame
+
+
+def _ee_position(exp: Experiment) -> Any:
+    """End-effector position (m, world) of a joint vector, when some segment has a Cartesian target."""
+    if exp.robot.ee_site is None or all(seg.target is None for seg in exp.schedule.segments):
+        return None
+    from robotctl.kinematics import kinematics_for
+
+    m = exp.robot.model
+    kin = kinematics_for(m, exp.robot.ee_site, [int(m.actuator_trnid[a, 0]) for a in exp.robot.actuator_ids])
+    return kin.position
+
+
+def _recorder(spec: Spec, exp: Experiment, run_dir: Path | None, *, spawn: bool) -> Any:
+    """The rerun recorder of this run (``run.rrd`` and/or a live viewer), or None when neither is wanted."""
+    to_file = run_dir is not None and spec.outputs.rerun
+    if not (to_file or spawn):
+        return None
+    from robotctl.recording import RECORDING_FILE, Recorder
+
+    return Recorder(
+        exp.robot,
+        list(exp.controllers),
+        duration=exp.schedule.duration,
+        path=run_dir / RECORDING_FILE if to_file and run_dir is not None else None,
+        spawn=spawn,
+        name=f"{spec.name}/{run_dir.name}" if run_dir is not None else spec.name,
+        spec_yaml=spec.to_yaml(),
+    )
+
+
+def _write_figures_and_report(
+    run_dir: Path, exp: Experiment, *, metrics: pd.DataFrame, timeseries: pd.DataFrame, summary: dict[str, Any]
+) -> None:
+    """The PNG figures and ``report.md``, when the spec's outputs ask for them."""
+    spec, robot = exp.spec, exp.robot
+    figures: list[Path] = []
+    if spec.outputs.figures:
+        from robotctl.paper import reference_l2
+        from robotctl.plots import write_figures
+
+        figures = write_figures(
+            run_dir,
+            timeseries=timeseries,
+            metrics=metrics,
+            joint_names=robot.joint_names,
+            torque_limits=robot.torque_limits,
+            reference_l2=reference_l2(spec),
+        )
+    if spec.outputs.report:
+        from robotctl.report import write_report
+
+        write_report(
+            run_dir,
+            spec=spec,
+            metrics=metrics,
+            summary=summary,
+            figures=figures,
+            timeseries=timeseries,
+            joint_names=robot.joint_names,
+            torque_limits=robot.torque_limits,
+        )

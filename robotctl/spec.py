@@ -163,7 +163,41 @@ class RandomSetpointsTask(StrictModel):
     seed: int | None = Field(None, description="seed of the draw; the spec's seed if unset")
 
 
-TaskSpec = Annotated[SetpointTask | RandomSetpointsTask, Field(discriminator="kind")]
+class IkSpec(StrictModel):
+    """How an ``ik_waypoints`` task turns Cartesian targets into joint set-points (:mod:`robotctl.ik`)."""
+
+    method: Literal["gso", "ga", "pso", "dls"] = Field("gso", description="IK method (second paper: gso)")
+    refine: bool = Field(False, description="finish the method with damped least-squares steps")
+    tol: Number = Field(1e-9, ge=0, description="residual, m, below which a target counts as reached")
+    attempts: int = Field(3, ge=1, description="runs of the method per target when a run ends above tol")
+    fix: dict[str, Number] | None = Field(
+        None, description="joints held during IK, rad; unset = the robot's default (amiri_5dof: joint5 = 1.57)"
+    )
+    options: dict[str, Any] = Field(default_factory=dict, description="method options, e.g. iterations (default set 3)")
+    seed: int | None = Field(None, ge=0, description="seed of the IK runs; the spec's seed if unset")
+
+
+class IkWaypointsTask(StrictModel):
+    """Cartesian targets solved by IK, then held ``hold`` s each, optionally after a smooth transition.
+
+    Each segment is ``transition`` s of minimum-jerk motion from the previous set-point (q0 for the
+    first) followed by ``hold`` s at the IK solution. Targets the arm cannot reach are reported and
+    skipped.
+    """
+
+    kind: Literal["ik_waypoints"] = "ik_waypoints"
+    q0: Vector = Field(default_factory=lambda: [0.0], description="initial joint positions, rad")
+    targets: str | dict[str, list[Number]] | list[list[Number]] | None = Field(
+        None,
+        description="targets file (relative to the spec), or name: [x, y, z] / a list of [x, y, z] in m, world "
+        "frame; unset = the nine of the second paper's Table 5 (configs/table5_targets.yaml)",
+    )
+    hold: Number = Field(3.0, gt=0, description="time each target is held, s")
+    transition: Number = Field(0.0, ge=0, description="minimum-jerk move to each target before its hold, s (0 = step)")
+    ik: IkSpec = Field(default_factory=IkSpec)
+
+
+TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask, Field(discriminator="kind")]
 
 
 class ControllerSpec(StrictModel):
@@ -202,6 +236,50 @@ class OutputSpec(StrictModel):
 
     dir: str | None = Field(None, description="run folder; default experiments/<name>/<timestamp>/")
     timeseries: bool = Field(True, description="write timeseries.parquet")
+    rerun: bool = Field(True, description="write run.rrd, the rerun recording (3D arm, errors, torques)")
+    figures: bool = Field(True, description="write PNG figures: errors and torques per controller, L2 index")
+    report: bool = Field(True, description="write report.md: the spec in brief, metrics, figures, paper numbers")
+
+
+class TuneSpec(StrictModel):
+    """How ``robotctl tune`` searches one controller's gains (see :mod:`robotctl.tune` for the rules).
+
+    ``bounds`` maps a gain to ``[lower, upper]``, each a per-joint vector (or one value for every
+    joint); a joint whose lower equals its upper is held at that value, and a gain left out of
+    ``bounds`` keeps its starting value. Without ``bounds``: the first paper's box for reyes_3dof
+    with a kp/kv controller, else ``[0.1 x, 10 x]`` the starting gains.
+    """
+
+    controller: str | None = Field(None, description="label of the controller to tune; the spec's first if unset")
+    method: str = Field("pso", description="optimiser: pso, ga or gso (`robotctl list`)")
+    population: int | None = Field(None, ge=2, description="candidates per iteration (default 25)")
+    iterations: int | None = Field(
+        None, ge=1, description="iterations after the initial population (default 15; gso: half GA, half PSO)"
+    )
+    seed: int | None = Field(None, ge=0, description="optimiser seed; the spec's seed if unset")
+    options: dict[str, Any] = Field(default_factory=dict, description="extra keyword options of the optimiser")
+    bounds: dict[str, tuple[Vector, Vector]] | None = Field(
+        None, description="search box per gain: [[lower per joint], [upper per joint]]"
+    )
+    objective: Literal["l2", "paper", "abs_error"] = Field(
+        "l2", description="l2: L2 index squared; paper: first paper eq. 18a + 18b; abs_error: second paper eq. 42"
+    )
+    penalty: Number = Field(1e6, gt=0, description="saturating rollout: fitness + penalty * (1 + saturated fraction)")
+    sigma_kp: Number = Field(1.0, ge=0, description="weight of eq. 18a (objective paper)")
+    sigma_kv: Number = Field(1.0, ge=0, description="weight of eq. 18b (objective paper)")
+    steady_window: Number = Field(
+        0.2, gt=0, le=1, description="abs_error: final fraction of each segment that counts as steady state"
+    )
+
+    @field_validator("bounds")
+    @classmethod
+    def _ordered(cls, bounds: dict[str, tuple[list[float], list[float]]] | None) -> Any:
+        for name, (lo, hi) in (bounds or {}).items():
+            if any(not math.isfinite(x) or x < 0 for x in lo + hi):
+                raise ValueError(f"bounds of {name} must be finite and non-negative")
+            if len(lo) == len(hi) and any(a > b for a, b in zip(lo, hi, strict=True)):
+                raise ValueError(f"bounds of {name}: lower {lo} exceeds upper {hi}")
+        return bounds
 
 
 class Spec(StrictModel):
@@ -217,6 +295,9 @@ class Spec(StrictModel):
     controllers: list[ControllerSpec] = Field(min_length=1, description="one or more controllers (a comparison)")
     metrics: MetricsSpec = Field(default_factory=MetricsSpec)
     outputs: OutputSpec = Field(default_factory=OutputSpec)
+    tune: TuneSpec | None = Field(
+        None, exclude_if=lambda v: v is None, description="gain tuning settings for `robotctl tune` (optional)"
+    )
 
     source: Path | None = Field(None, exclude=True, description="the YAML file this spec came from")
 
@@ -254,7 +335,7 @@ def _format_loc(loc: tuple[Any, ...]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("setpoint", "random_setpoints", "function-after", "function-before"):
+        elif part in ("setpoint", "random_setpoints", "ik_waypoints", "function-after", "function-before"):
             continue  # pydantic's union tags and validator names are not fields the user wrote
         else:
             out += f".{part}" if out else str(part)
@@ -289,15 +370,19 @@ def spec_from_dict(data: Any, *, source: Path | None = None) -> Spec:
     return spec
 
 
-def load_spec(path: str | Path) -> Spec:
-    """Read and validate a YAML spec file (stage 1: without the robot)."""
+def read_yaml(path: str | Path, *, what: str = "spec") -> Any:
+    """The parsed content of a YAML file; a missing file or bad YAML is a one-line SpecError."""
     path = Path(path)
     if not path.is_file():
-        raise SpecError(f"{path}: no such spec file")
+        raise SpecError(f"{path}: no such {what} file")
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise SpecError(f"{path}: not valid YAML{at}: {getattr(exc, 'problem', exc)}") from None
-    return spec_from_dict(data, source=path)
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a YAML spec file (stage 1: without the robot)."""
+    return spec_from_dict(read_yaml(path), source=Path(path))

@@ -10,6 +10,7 @@ import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 app = typer.Typer(
     name="robotctl",
@@ -27,10 +28,13 @@ EXIT_INTERRUPTED = 130
 
 
 def fail(message: str, code: int = EXIT_ERROR) -> None:
-    """Print ``error: message`` on stderr and exit with ``code`` (never returns)."""
-    err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    """Print ``error: message`` on stderr and exit with ``code`` (never returns).
+
+    The message is printed literally: brackets in it (``[x, y, z]``) are not rich markup.
+    """
+    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
 
 
 # Each command module registers itself on `app` when imported.
-from robotctl.cli import listing, run  # noqa: E402, F401
+from robotctl.cli import ik, listing, run, tune, view  # noqa: E402, F401

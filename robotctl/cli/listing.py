@@ -6,6 +6,7 @@ from rich.table import Table
 
 from robotctl.cli import app, console
 from robotctl.control import CONTROLLERS
+from robotctl.optim import OPTIMIZERS
 from robotctl.robot import BUILTIN_ROBOTS, MJCF_DIR
 
 
@@ -23,4 +24,8 @@ def list_names() -> None:
         table.add_row("controller", name, f"gains {', '.join(cls.gain_names)}: {cls.description}")
     table.add_row("task", "setpoint", "q0 -> q_d, held for duration s")
     table.add_row("task", "random_setpoints", r"count set-points in \[low, high], each held hold s")
+    table.add_row("task", "ik_waypoints", "Cartesian targets solved by IK, each reached and held hold s")
+    for name in OPTIMIZERS.names():
+        table.add_row("optimiser", name, "robotctl tune --method / robotctl ik --method")
+    table.add_row("ik method", "dls", "damped least squares on MuJoCo's site Jacobian (robotctl ik only)")
     console.print(table)

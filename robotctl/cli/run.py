@@ -52,13 +52,23 @@ def run(
         Path | None, typer.Option("--out", "-o", help="run folder (default experiments/<name>/<stamp>/)")
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar, no table")] = False,
+    no_rerun: Annotated[bool, typer.Option("--no-rerun", help="do not write run.rrd (the rerun recording)")] = False,
+    spawn: Annotated[
+        bool, typer.Option("--spawn", help="open the rerun viewer and stream the run to it as it goes")
+    ] = False,
 ) -> None:
     """Run an experiment spec: every controller on the same task; write metrics and time series."""
     from robotctl.runner import run as run_spec
     from robotctl.spec import load_spec
 
     try:
+        if spawn:
+            from robotctl.recording import require_display
+
+            require_display()  # fail before anything runs
         loaded = load_spec(spec)
+        if no_rerun:
+            loaded.outputs.rerun = False
         with Progress(
             TextColumn("{task.description}"),
             BarColumn(),
@@ -75,7 +85,7 @@ def run(
                     tasks[label] = bar.add_task(label, total=total)
                 bar.update(tasks[label], completed=done)
 
-            result = run_spec(loaded, out=out, progress=progress)
+            result = run_spec(loaded, out=out, progress=progress, spawn=spawn)
     except RobotctlError as exc:
         fail(str(exc))
         return
