@@ -32,3 +32,11 @@ controllers:
       ki: [295.5165, 242.1184, 175.8795, 183.7764, 183.7764] # Nm/(rad s)
       kd: [0.2556, 8.4769, 3.3379, 4.1200, 4.1200]           # Nm s/rad
     gravity_compensation: false
+  # Not from the paper: a PD with gravity compensation that holds this model, for comparison with Table 6's
+  # PID (whose joint-1 PI loop is unstable on the arm's real yaw inertia; see the README).
+  - kind: pd
+    label: pd_gravity
+    gains:
+      kp: [150, 200, 80, 30, 5]      # Nm/rad
+      kv: [8, 10, 4, 1.5, 0.3]       # Nm s/rad
+    gravity_compensation: true

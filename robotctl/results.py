@@ -98,7 +98,12 @@ def write_tables(
     metrics.to_csv(run_dir / "metrics.csv", index=False)
     if timeseries is not None:
         timeseries.to_parquet(run_dir / "timeseries.parquet", index=False)
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+    write_json(run_dir / "summary.json", summary)
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write ``data`` as indented JSON; numpy scalars and arrays and paths are converted."""
+    path.write_text(json.dumps(data, indent=2, default=_jsonable) + "\n")
 
 
 def _jsonable(value: Any) -> Any:

@@ -48,7 +48,6 @@ absolute, so it runs from anywhere),
 from __future__ import annotations
 
 import inspect
-import json
 import multiprocessing
 import signal
 import sys
@@ -72,7 +71,7 @@ from robotctl.build import Experiment, build, per_joint
 from robotctl.control import CONTROLLERS, Controller, build_controller
 from robotctl.errors import RobotctlError, SpecError, UnknownNameError
 from robotctl.optim import IterationRecord, OptimResult, get_optimizer
-from robotctl.results import EXPERIMENTS_DIR, versions
+from robotctl.results import EXPERIMENTS_DIR, versions, write_json
 from robotctl.robot import BUILTIN_ROBOTS, Robot
 from robotctl.sim.batch import BatchSimulator, BatchTrajectories, check_workers
 from robotctl.sim.loop import STATUS_INTERRUPTED
@@ -752,7 +751,7 @@ def write_tune_dir(result: TuneResult, out: str | Path | None = None) -> Path:
     result.history.to_csv(run_dir / "history.csv", index=False)
     _convergence_plot(result, run_dir / "convergence.png")
     summary = {**s, "run_dir": str(run_dir), "files": ["tuned.yaml", "history.csv", "convergence.png", "summary.json"]}
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+    write_json(run_dir / "summary.json", summary)
     result.summary = summary
     return run_dir
 
@@ -781,13 +780,3 @@ def _convergence_plot(result: TuneResult, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

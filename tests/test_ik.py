@@ -24,20 +24,10 @@ from robotctl.errors import SpecError, UnknownNameError
 from robotctl.ik import TABLE5_TARGETS, IkSolver, load_targets, parse_methods
 from robotctl.robot import Robot
 
+from .conftest import TABLE5
+
 runner = CliRunner()
 
-# Second paper, Table 5, "Coordinates" (world frame, m); the file must say the same
-TABLE5 = {
-    "A": (0.11, 0.25, 0.14),
-    "B": (0.21, 0.32, 0.22),
-    "C": (0.12, 0.14, 0.12),
-    "D": (0.19, 0.14, 0.05),
-    "E": (0.19, -0.10, 0.50),
-    "F": (0.21, -0.16, 0.70),
-    "G": (0.15, 0.10, 0.30),
-    "H": (0.14, -0.11, 0.14),
-    "I": (0.12, 0.15, 0.05),
-}
 SEEDS = (0, 1, 2)
 CASES = {  # label: (method, solve keywords, stated tolerance in m)
     "gso": ("gso", {"tol": 1e-12}, 1e-12),

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
+from .conftest import TABLE5
+
 MODEL_DIR = Path(__file__).resolve().parents[1] / "mjcf" / "amiri_5dof"
 SCENE = MODEL_DIR / "scene.xml"
 ROBOT = MODEL_DIR / "robot.xml"
@@ -25,18 +27,6 @@ FRICTION = np.array([0.72, 0.83, 0.95, 1.88, 0.83])
 # eq. 21-24 of the paper; joint 5 is not given there (README step 6)
 RANGES = np.array([[-3.02, 2.89], [-0.13, 2.16], [-2.22, 2.05], [-2.03, 1.87]])
 THETA5 = 1.57  # eq. 25
-# Table 5 of the paper, world frame, metres
-TARGETS = {
-    "A": (0.11, 0.25, 0.14),
-    "B": (0.21, 0.32, 0.22),
-    "C": (0.12, 0.14, 0.12),
-    "D": (0.19, 0.14, 0.05),
-    "E": (0.19, -0.10, 0.50),
-    "F": (0.21, -0.16, 0.70),
-    "G": (0.15, 0.10, 0.30),
-    "H": (0.14, -0.11, 0.14),
-    "I": (0.12, 0.15, 0.05),
-}
 WARNINGS = [w for w in mujoco.mjtWarning.__members__.values() if w.name != "mjNWARNING"]
 
 
@@ -166,11 +156,11 @@ def test_torque_limits_hold_against_gravity(model: mujoco.MjModel) -> None:
     assert np.all(2.0 * g0 <= limit)
 
 
-@pytest.mark.parametrize("name", sorted(TARGETS))
+@pytest.mark.parametrize("name", sorted(TABLE5))
 def test_table5_target_reachable(model: mujoco.MjModel, name: str) -> None:
     data = mujoco.MjData(model)
     site = model.site("end_effector").id
-    target = np.array(TARGETS[name])
+    target = np.array(TABLE5[name])
     lo, hi = model.jnt_range[:4, 0], model.jnt_range[:4, 1]
     jacp = np.zeros((3, model.nv))
 

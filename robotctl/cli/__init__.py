@@ -36,5 +36,14 @@ def fail(message: str, code: int = EXIT_ERROR) -> None:
     raise typer.Exit(code)
 
 
+def cell(value: object, digits: int = 4) -> str:
+    """A table cell: floats to ``digits`` significant figures (whole numbers as integers), NaN as nan."""
+    if isinstance(value, float):
+        if value != value:
+            return "nan"
+        return str(int(value)) if value.is_integer() and abs(value) < 1e12 else f"{value:.{digits}g}"
+    return str(value)
+
+
 # Each command module registers itself on `app` when imported.
 from robotctl.cli import ik, listing, run, tune, view  # noqa: E402, F401

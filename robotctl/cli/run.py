@@ -10,7 +10,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail
+from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail
 from robotctl.errors import RobotctlError
 
 HEADLINE = {
@@ -35,14 +35,8 @@ def metrics_table(frame: pd.DataFrame, *, title: str) -> Table:
         header = HEADLINE.get(c) or c.removeprefix("error_at_").removesuffix("_deg") + " (deg)"
         table.add_column(header, justify="left" if c in ("controller", "status") else "right")
     for _, row in frame.iterrows():
-        table.add_row(*[_fmt(row[c]) for c in cols])
+        table.add_row(*[cell(row[c]) for c in cols])
     return table
-
-
-def _fmt(value: object) -> str:
-    if isinstance(value, float):
-        return "nan" if value != value else f"{value:.4g}"
-    return str(value)
 
 
 @app.command()

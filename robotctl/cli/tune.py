@@ -9,7 +9,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail
+from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail
 from robotctl.errors import RobotctlError
 
 
@@ -25,15 +25,11 @@ def comparison_table(result, *, title: str) -> Table:  # noqa: ANN001 - a robotc
     for name, c in (("start", result.start), ("tuned", result.best)):
         cells = [name]
         cells += [", ".join(f"{v:.4g}" for v in c["gains"][g]) for g in gain_names]
-        cells += [_fmt(c["fitness"]), _fmt(c["objective"]), _fmt(c["l2_deg"])]
+        cells += [cell(c["fitness"], 6), cell(c["objective"], 6), cell(c["l2_deg"], 6)]
         sat = c["saturated_fraction"]
         cells += ["nan" if sat != sat else f"{100 * sat:.2f} %", c["status"]]
         table.add_row(*cells)
     return table
-
-
-def _fmt(value: float) -> str:
-    return "nan" if value != value else f"{value:.6g}"
 
 
 @app.command()

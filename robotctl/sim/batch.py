@@ -198,11 +198,19 @@ class BatchSimulator:
         if controller.gravity_compensation:
             gbatch, gqpos, gbias = self._gravity()
             gbatch.reset(stage=_STAGE_NONE)
-            gforward = gbatch.forward
-            zero = None
+
+            def gravity(qm: np.ndarray) -> np.ndarray:
+                """g(q_meas) of the members still stepping (``ids``, read when called), ``(B, n)``."""
+                gqpos[:, qi] = qm
+                gbatch.forward(ids, _STAGE_VEL)
+                return gbias[:, di]
+
         else:
-            gbatch = gqpos = gbias = gforward = None
             zero = np.zeros((B, n))
+
+            def gravity(qm: np.ndarray) -> np.ndarray:
+                return zero
+
         torque = controller.torque
         controller.reset((B, n))
         step = b.step
@@ -219,13 +227,7 @@ class BatchSimulator:
                         qt = qpos[:, qi]
                         q_true[k] = qt
                         qm = measure(qt)
-                        if zero is None:
-                            gqpos[:, qi] = qm
-                            gforward(ids, _STAGE_VEL)
-                            grav = gbias[:, di]
-                        else:
-                            grav = zero
-                        tau = torque(ref[k] - qm, (qm - prev) * inv_dt, grav)
+                        tau = torque(ref[k] - qm, (qm - prev) * inv_dt, gravity(qm))
                         prev = qm
                         tau_cmd[k] = tau
                         np.minimum(np.maximum(tau, lo, out=buf), hi, out=buf)
@@ -248,13 +250,7 @@ class BatchSimulator:
                 else:  # the closing sample at t = T: measured and computed, not applied
                     q_true[K] = qpos[:, qi]
                     qm = measure(q_true[K])
-                    if zero is None:
-                        gqpos[:, qi] = qm
-                        gforward(ids, _STAGE_VEL)
-                        grav = gbias[:, di]
-                    else:
-                        grav = zero
-                    tau_cmd[K] = torque(ref[K] - qm, (qm - prev) * inv_dt, grav)
+                    tau_cmd[K] = torque(ref[K] - qm, (qm - prev) * inv_dt, gravity(qm))
             except KeyboardInterrupt:
                 for i in np.flatnonzero(active):
                     status[i], rows[i] = STATUS_INTERRUPTED, k
