@@ -44,3 +44,28 @@ def test_list_names_the_registry() -> None:
     assert result.exit_code == 0
     for name in ("reyes_3dof", "amiri_5dof", "pd", "atanh", "asinh", "pid", "setpoint", "random_setpoints"):
         assert name in result.output
+
+
+def test_ctrl_c_on_a_real_run_writes_the_finished_part_and_exits_130(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from .conftest import CONFIGS
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "robotctl", "run", str(CONFIGS / "random_setpoints.yaml"), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and not out.exists() and time.monotonic() < deadline:
+        time.sleep(0.02)  # the run folder is made once the spec is checked, just before the first controller
+    time.sleep(1.0)  # well inside the first controller's 100 s of simulated time (about 1.2 s of wall time)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert "interrupted at t =" in err
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert (metrics["status"] == "interrupted").any()
+    assert len(pd.read_parquet(out / "timeseries.parquet")) > 0

@@ -83,6 +83,9 @@ def run(
     except RobotctlError as exc:
         fail(str(exc))
         return
+    except KeyboardInterrupt:  # outside the simulation (loading, writing): files written so far stay
+        fail("interrupted while loading or writing; the run folder may be incomplete", EXIT_INTERRUPTED)
+        return
     if not quiet:
         console.print(metrics_table(result.metrics, title=f"{loaded.name}: {loaded.description}".rstrip(": ")))
     console.print(f"run folder: {result.run_dir}")
