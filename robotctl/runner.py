@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from robotctl.build import Experiment, build
@@ -72,6 +73,12 @@ def run(
         require_display()
     run_dir = new_run_dir(spec, out) if write else None
     recorder = _recorder(spec, exp, run_dir, spawn=spawn)
+    targets = [(seg.info.get("target", str(i)), seg.target) for i, seg in enumerate(exp.schedule.segments)]
+    if recorder is not None and any(t is not None for _, t in targets):
+        from robotctl.recording import log_targets
+
+        named = [(name, t) for name, t in targets if t is not None]
+        log_targets(recorder.rec, np.array([t for _, t in named]), [str(name) for name, _ in named])
     started = _time.perf_counter()
     trajectories: dict[str, Trajectory] = {}
     walls: dict[str, float] = {}

@@ -122,3 +122,16 @@ def test_minimum_jerk_transitions_and_constant_segments() -> None:
     assert minimum_jerk(np.array([h]))[0] < 1e-16 and 1 - minimum_jerk(np.array([1 - h]))[0] < 1e-16
     # without a transition a segment is the constant set-point it always was
     np.testing.assert_array_equal(setpoint(q0, points[0], 1.0).reference(0.01), np.tile(points[0], (101, 1)))
+
+
+def test_the_recording_of_an_ik_run_shows_the_targets_as_points(tmp_path: Path) -> None:
+    from rerun.chunk import RrdReader
+
+    data = _ik_spec(targets={"A": [0.11, 0.25, 0.14], "G": [0.15, 0.10, 0.30]}, hold=0.1)
+    data["outputs"]["rerun"] = True
+    result = run(spec_from_dict(data, source=CONFIGS / "ik_targets.yaml"), out=tmp_path / "run")
+    store = RrdReader(result.run_dir / "run.rrd").stream().collect()
+    table = store.reader(index=None, contents="/targets").to_arrow_table()
+    positions = table.column("/targets:Points3D:positions").combine_chunks().flatten().flatten().to_numpy()
+    np.testing.assert_allclose(positions.reshape(-1, 3), [[0.11, 0.25, 0.14], [0.15, 0.10, 0.30]], atol=1e-6)
+    assert table.column("/targets:Points3D:labels").to_pylist()[0] == ["A", "G"]
