@@ -34,3 +34,9 @@ class UnknownNameError(RobotctlError, KeyError):
 
 class ModelError(RobotctlError):
     """An MJCF model cannot be used as a controlled arm (no torque actuators, bad file...)."""
+
+
+def first_line(exc: BaseException, default: str = "") -> str:
+    """The first non-empty line of an exception's message (for one-line errors), else ``default``."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else (default or type(exc).__name__)

@@ -15,7 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from robotctl.errors import ModelError, UnknownNameError
+from robotctl.errors import ModelError, UnknownNameError, first_line
 
 MJCF_DIR = Path(__file__).resolve().parent.parent / "mjcf"
 """Folder of the built-in models, one Menagerie-style folder each."""
@@ -110,8 +110,7 @@ class Robot:
         try:
             m = mujoco.MjModel.from_xml_path(str(path))
         except ValueError as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else "cannot compile"
-            raise ModelError(f"robot {model!r} ({path}): {first}") from None
+            raise ModelError(f"robot {model!r} ({path}): {first_line(exc, 'cannot compile')}") from None
         motors = [a for a in range(m.nu) if _is_motor(m, a)]
         if not motors:
             raise ModelError(
