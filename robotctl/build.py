@@ -81,11 +81,26 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
         sched = waypoint_schedule(spec, robot, q0)
     else:  # pragma: no cover - the spec's discriminated union admits no other kind
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
-    if sched.n_ticks(spec.sim.control_dt) * spec.sim.control_dt < sched.duration - 1e-9:
-        raise SpecError(f"{spec.where}: task duration must be a whole number of control periods")
+    _check_on_the_tick_grid(sched, spec)
     _check_limits(q0[None], "task.q0", robot, spec)
     _check_limits(sched.q_d_matrix(), "task set-points", robot, spec)
     return sched
+
+
+def _check_on_the_tick_grid(sched: Schedule, spec: Spec) -> None:
+    """Every segment must start and end on a control tick (durations are whole control periods)."""
+    dt = spec.sim.control_dt
+    field = {SetpointTask: "task.duration", RandomSetpointsTask: "task.hold"}.get(
+        type(spec.task), "task.hold / task.transition"
+    )
+    for seg in sched.segments:
+        for t in (seg.start, seg.end):
+            ticks = t / dt
+            if abs(ticks - round(ticks)) > 1e-9 * max(1.0, ticks):
+                raise SpecError(
+                    f"{spec.where}: {field}: {seg.duration:g} s is not a whole number of control periods "
+                    f"({dt:g} s): {seg.duration / dt:g} ticks"
+                )
 
 
 def _check_limits(q: np.ndarray, field: str, robot: Robot, spec: Spec) -> None:

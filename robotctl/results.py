@@ -36,21 +36,25 @@ TIMESERIES_QUANTITIES = {
 """Per-joint columns of ``timeseries.parquet``: ``<quantity>.<joint>``, with their units."""
 
 
-def new_run_dir(spec: Spec, out: str | Path | None = None) -> Path:
-    """Create the run folder: ``out``, the spec's ``outputs.dir``, or ``experiments/<name>/<stamp>/``."""
-    if out is None and spec.outputs.dir is not None:
-        out = spec.resolve_path(spec.outputs.dir)
+def new_folder(base: Path, out: str | Path | None = None) -> Path:
+    """Create and return ``out``, or else ``base/<YYYYmmdd-HHMMSS>/`` (``-2``, ``-3``... if taken)."""
     if out is None:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        base = EXPERIMENTS_DIR / spec.name / stamp
-        path, i = base, 1
+        path, i = base / stamp, 1
         while path.exists():
             i += 1
-            path = base.with_name(f"{stamp}-{i}")
+            path = base / f"{stamp}-{i}"
     else:
         path = Path(out)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def new_run_dir(spec: Spec, out: str | Path | None = None) -> Path:
+    """Create the run folder: ``out``, the spec's ``outputs.dir``, or ``experiments/<name>/<stamp>/``."""
+    if out is None and spec.outputs.dir is not None:
+        out = spec.resolve_path(spec.outputs.dir)
+    return new_folder(EXPERIMENTS_DIR / spec.name, out)
 
 
 def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[str, ...], label: str) -> pd.DataFrame:

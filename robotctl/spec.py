@@ -4,7 +4,7 @@ A spec names a robot, the simulation timing, the sensor model, a task, one or mo
 and the outputs. Validation happens in two stages, both before anything runs:
 
 1. :func:`load_spec` parses the YAML and checks types, unknown keys, signs and timing;
-2. :func:`check_against_robot` checks every per-joint vector against the loaded robot.
+2. :func:`robotctl.build.build` checks every per-joint vector against the loaded robot.
 
 Every failure is a :class:`SpecError` with one line: ``<file>: <field path>: <what is wrong>``.
 
@@ -28,6 +28,7 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    FiniteFloat,
     ValidationError,
     field_validator,
     model_validator,
@@ -72,14 +73,15 @@ def _number(value: Any) -> Any:
 
 def _vector(value: Any) -> Any:
     if isinstance(value, str | int | float) and not isinstance(value, bool):
-        return [_number(value)]  # one value: broadcast to every joint by check_against_robot
+        return [_number(value)]  # one value: broadcast to every joint by robotctl.build.per_joint
     if isinstance(value, list | tuple):
         return [_number(v) for v in value]
     return value
 
 
-Number = Annotated[float, BeforeValidator(_number)]
-Vector = Annotated[list[float], BeforeValidator(_vector)]
+Number = Annotated[FiniteFloat, BeforeValidator(_number)]
+"""A finite number, possibly written as arithmetic on pi."""
+Vector = Annotated[list[FiniteFloat], BeforeValidator(_vector)]
 """A per-joint vector: a list with one value per controlled joint, or one value for all joints."""
 
 
@@ -160,7 +162,7 @@ class RandomSetpointsTask(StrictModel):
     hold: Number = Field(5.0, gt=0, description="time each set-point is held, s")
     low: Vector = Field(default_factory=lambda: [0.0], description="lower bound per joint, rad")
     high: Vector = Field(default_factory=lambda: [math.pi / 4], description="upper bound per joint, rad")
-    seed: int | None = Field(None, description="seed of the draw; the spec's seed if unset")
+    seed: int | None = Field(None, ge=0, description="seed of the draw; the spec's seed if unset")
 
 
 class IkSpec(StrictModel):
@@ -225,7 +227,7 @@ class ControllerSpec(StrictModel):
 class MetricsSpec(StrictModel):
     """Extra figures computed from each trajectory."""
 
-    error_times: list[Number] = Field(
+    error_times: list[Annotated[Number, Field(ge=0)]] = Field(
         default_factory=list, description="times (s from segment start) at which ||q~|| is reported"
     )
     settling_band_deg: Number = Field(0.5, gt=0, description="settling band around the set-point, deg")
@@ -285,9 +287,12 @@ class TuneSpec(StrictModel):
 class Spec(StrictModel):
     """A whole experiment."""
 
-    name: str = Field(description="experiment name (run folder experiments/<name>/...)")
+    name: str = Field(
+        pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$",
+        description="experiment name (run folder experiments/<name>/...): letters, digits, _ . + -",
+    )
     description: str = ""
-    seed: int = Field(0, description="seed of every random choice in the run")
+    seed: int = Field(0, ge=0, description="seed of every random choice in the run")
     robot: RobotSpec
     sim: SimSpec = Field(default_factory=SimSpec)
     sensors: SensorSpec = Field(default_factory=SensorSpec)
@@ -300,6 +305,13 @@ class Spec(StrictModel):
     )
 
     source: Path | None = Field(None, exclude=True, description="the YAML file this spec came from")
+
+    @field_validator("name")
+    @classmethod
+    def _no_parent_dir(cls, name: str) -> str:
+        if ".." in name:
+            raise ValueError("name must not contain '..' (it names a folder under experiments/)")
+        return name
 
     @model_validator(mode="after")
     def _unique_labels(self) -> Spec:
@@ -348,7 +360,12 @@ def spec_error_from_validation(exc: ValidationError, where: str) -> SpecError:
     first = errors[0]
     loc = _format_loc(first["loc"])
     msg = first["msg"]
-    if first["type"] == "extra_forbidden":
+    if first["type"] == "union_tag_invalid":  # e.g. task.kind
+        ctx = first.get("ctx", {})
+        known = sorted(t.strip(" '") for t in str(ctx.get("expected_tags", "")).split(","))
+        loc = f"{loc}.{str(ctx.get('discriminator', 'kind')).strip(chr(39))}"
+        msg = f"unknown kind {ctx.get('tag')!r}; known: {', '.join(known)}"
+    elif first["type"] == "extra_forbidden":
         msg = "unknown key"
     elif first["type"] == "missing":
         msg = "required key is missing"
@@ -376,7 +393,9 @@ def read_yaml(path: str | Path, *, what: str = "spec") -> Any:
     if not path.is_file():
         raise SpecError(f"{path}: no such {what} file")
     try:
-        return yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: cannot read the {what} file: {exc.__class__.__name__}: {exc}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

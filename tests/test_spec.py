@@ -39,7 +39,18 @@ BAD = {
     "unknown controller": (lambda d: d["controllers"][0].update(kind="lqr"), "known: asinh, atanh, pd, pid"),
     "missing gain": (lambda d: d["controllers"][0]["gains"].pop("kv"), "missing kv"),
     "unknown robot": (lambda d: d["robot"].update(model="ur5"), "robot.model: unknown robot 'ur5'"),
-    "unknown task kind": (lambda d: d["task"].update(kind="spiral"), "task"),
+    "unknown task kind": (
+        lambda d: d["task"].update(kind="spiral"),
+        "task.kind: unknown kind 'spiral'; known: ik_waypoints, random_setpoints, setpoint",
+    ),
+    "duration off the tick grid": (
+        lambda d: d["task"].update(duration=0.0113),
+        "task.duration: 0.0113 s is not a whole",
+    ),
+    "negative error time": (lambda d: d["metrics"].update(error_times=[-0.5]), "metrics.error_times[0]"),
+    "negative seed": (lambda d: d.update(seed=-1), "seed: Input should be greater than or equal to 0"),
+    "infinite duration": (lambda d: d["task"].update(duration=float("inf")), "task.duration: Input should be a finite"),
+    "name with a path": (lambda d: d.update(name="../escape"), "name: String should match pattern"),
     "missing key": (lambda d: d.pop("robot"), "robot: required key is missing"),
     "duplicate labels": (lambda d: d["controllers"][1].update(kind="pd"), "labels must be unique"),
     "bad pi expression": (lambda d: d["task"].update(q_d="pi/0"), "task.q_d"),
@@ -63,6 +74,13 @@ def test_invalid_yaml_gives_the_line(tmp_path: Path) -> None:
     path = tmp_path / "broken.yaml"
     path.write_text("name: x\nrobot: [unclosed\n")
     with pytest.raises(SpecError, match="not valid YAML at line"):
+        load_spec(path)
+
+
+def test_a_file_that_is_not_text(tmp_path: Path) -> None:
+    path = tmp_path / "binary.yaml"
+    path.write_bytes(b"name: \xff\xfe\x00")
+    with pytest.raises(SpecError, match="cannot read the spec file: UnicodeDecodeError"):
         load_spec(path)
 
 
