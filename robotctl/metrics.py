@@ -24,23 +24,16 @@ second paper's Table 7 measure). The ``mean`` row adds ``max_cartesian_error_m``
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-from robotctl.control import Controller
-from robotctl.sim.loop import Trajectory
 from robotctl.tasks import Schedule, Segment
+from robotctl.trajectory import Trajectory
 
-PER_JOINT = (
-    "overshoot_pct",
-    "rise_time_s",
-    "settling_time_s",
-    "peak_torque_nm",
-    "final_error_deg",
-    "saturated_fraction",
-)
-"""Per-joint metric names; columns are ``<name>.<joint>``."""
+if TYPE_CHECKING:
+    from robotctl.control import Controller
 
 
 def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float:

@@ -48,7 +48,7 @@ import rerun.blueprint as rrb
 from robotctl.errors import RobotctlError
 from robotctl.plots import controller_rgb
 from robotctl.robot import Robot
-from robotctl.sim.loop import Trajectory
+from robotctl.trajectory import Trajectory
 
 TIMELINE = "sim_time"
 """The one timeline of every recording: simulated time, a duration in seconds."""

@@ -17,9 +17,9 @@ import numpy as np
 import pandas as pd
 
 import robotctl
-from robotctl.sim.loop import Trajectory
 from robotctl.spec import Spec
 from robotctl.tasks import Schedule
+from robotctl.trajectory import Trajectory
 
 EXPERIMENTS_DIR = Path("experiments")
 """Default parent of run folders, relative to the working directory."""

@@ -9,6 +9,7 @@ always clips commanded torque to a limit. Encoder counts per revolution come fro
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -80,17 +81,16 @@ class Robot:
     joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
     ee_site: int | None  # site id of END_EFFECTOR_SITE, None if the model has none
-    _scratch: mujoco.MjData = field(repr=False)
-    _bias: np.ndarray = field(init=False, repr=False)
+    _gravity: Callable[[np.ndarray], np.ndarray] = field(init=False, repr=False)
     _qpos_index: slice | np.ndarray = field(init=False, repr=False)
     _dof_index: slice | np.ndarray = field(init=False, repr=False)
     _actuator_index: slice | np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self._bias = np.empty(self.model.nv)
         self._qpos_index = _as_slice(self.qpos_adr)
         self._dof_index = _as_slice(self.dof_adr)
         self._actuator_index = _as_slice(self.actuator_ids)
+        self._gravity = self.gravity_function()
 
     @classmethod
     def load(
@@ -98,13 +98,11 @@ class Robot:
         model: str,
         *,
         base_dir: Path | None = None,
-        damping: np.ndarray | None = None,
-        frictionloss: np.ndarray | None = None,
         physics_dt: float | None = None,
     ) -> Robot:
-        """Load a built-in robot or an MJCF file; optionally override friction and the time step.
+        """Load a built-in robot or an MJCF file (relative paths against ``base_dir``).
 
-        ``damping`` (Nm s/rad) and ``frictionloss`` (Nm) are per controlled joint, shape ``(n,)``.
+        ``physics_dt`` (s) overrides the MJCF's time step.
         """
         path = robot_path(model, base_dir=base_dir)
         try:
@@ -124,10 +122,6 @@ class Robot:
             raise ModelError(f"robot {model!r}: more than one motor drives the same joint")
         limits = np.array([_torque_limit(m, a, n) for a, n in zip(motors, act_names, strict=True)])
         dof = m.jnt_dofadr[joints].astype(int)
-        if damping is not None:
-            m.dof_damping[dof] = damping
-        if frictionloss is not None:
-            m.dof_frictionloss[dof] = frictionloss
         if physics_dt is not None:
             m.opt.timestep = physics_dt
         jl = np.tile([-np.inf, np.inf], (len(joints), 1))
@@ -146,7 +140,6 @@ class Robot:
             joint_limits=jl,
             encoder_counts=_encoder_counts(m, len(joints)),
             ee_site=site if site >= 0 else None,
-            _scratch=mujoco.MjData(m),
         )
 
     @property
@@ -164,25 +157,38 @@ class Robot:
         """Static (dry) friction per joint, Nm."""
         return self.model.dof_frictionloss[self.dof_adr].copy()
 
-    def gravity_torque(self, q: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+    def gravity_function(self) -> Callable[[np.ndarray], np.ndarray]:
+        """A lean g(q) for hot loops: ``q`` (rad, ``(n,)``) -> g(q) (Nm, ``(n,)``).
+
+        The model's own generalised gravity force at zero velocity: forward kinematics, then
+        recursive Newton-Euler without inertial terms (not ``qfrc_bias``, which also holds Coriolis
+        terms), on an ``MjData`` of its own, so no simulation's state is touched. Joints that are not
+        controlled sit at the model's reference position. The result is a view of a buffer that the
+        next call overwrites: copy it to keep it.
+        """
+        m, d = self.model, mujoco.MjData(self.model)
+        qi, di, bias = self._qpos_index, self._dof_index, np.zeros(self.model.nv)
+        kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
+        view = bias[di] if isinstance(di, slice) else None
+
+        def gravity(q: np.ndarray) -> np.ndarray:
+            d.qpos[qi] = q
+            kinematics(m, d)
+            com_pos(m, d)
+            rne(m, d, 0, bias)
+            return view if view is not None else bias[di]
+
+        return gravity
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque g(q) in Nm at joint positions ``q`` (rad), shape ``(n,)`` or ``(B, n)``.
 
-        This is the model's own generalised gravity force at zero velocity (recursive Newton-Euler
-        without inertial terms), i.e. the torque that holds the arm still at ``q``. Joints that are
-        not controlled sit at the model's reference position.
+        The torque that holds the arm still at ``q`` (see :meth:`gravity_function`); a new array.
         """
         q = np.asarray(q, dtype=float)
         if q.ndim == 2:
-            return np.stack([self.gravity_torque(row) for row in q])
-        d = self._scratch
-        d.qpos[self._qpos_index] = q
-        mujoco.mj_kinematics(self.model, d)
-        mujoco.mj_comPos(self.model, d)
-        mujoco.mj_rne(self.model, d, 0, self._bias)
-        if out is None:
-            return self._bias[self._dof_index].copy()
-        out[:] = self._bias[self._dof_index]
-        return out
+            return np.stack([self._gravity(row).copy() for row in q])
+        return self._gravity(q).copy()
 
     def joint_index(self, name: str) -> int:
         """Index of a controlled joint by name; :class:`UnknownNameError` lists the joints."""

@@ -20,8 +20,8 @@ from robotctl.build import Experiment, build
 from robotctl.metrics import run_metrics
 from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
 from robotctl.sim import simulate
-from robotctl.sim.loop import STATUS_INTERRUPTED, STATUS_OK, Trajectory
 from robotctl.spec import Spec, load_spec
+from robotctl.trajectory import STATUS_INTERRUPTED, STATUS_OK, Trajectory
 
 Progress = Callable[[str, int, int], None]
 """``progress(controller_label, done_ticks, total_ticks)``."""

@@ -96,7 +96,7 @@ def test_divergence_is_per_member(tmp_path, monkeypatch):
         one = build_controller("asinh", {"kp": X[i, :3], "kv": X[i, 3:]}, control_dt=exp.control_dt)
         single = simulate(exp.robot, one, exp.schedule, control_dt=exp.control_dt, encoders=exp.encoders)
         assert_same(single, res.trajectory(i))
-    assert res.trajectory(1).status == STATUS_DIVERGED and len(res.trajectory(1).time) == 1
+    assert res.trajectory(1).status == STATUS_DIVERGED and len(res.trajectory(1).time) == 0  # NaN from tick 0
 
 
 def test_batch_size_is_checked():

@@ -100,7 +100,8 @@ def test_nan_torque_stops_the_run_and_keeps_what_was_computed() -> None:
     )
     assert traj.status == STATUS_DIVERGED
     assert "diverged at t = 0.2500 s" in traj.message
-    assert len(traj.time) == 101 and np.isfinite(traj.q_true).all()
+    assert len(traj.time) == 100  # ticks 0-99; tick 100's NaN torque is not kept
+    assert np.isfinite(traj.q_true).all() and np.isfinite(traj.tau_cmd).all()
 
 
 def test_unstable_physics_is_caught_as_a_mujoco_warning(tmp_path: Path, monkeypatch) -> None:
@@ -132,3 +133,54 @@ def test_ctrl_c_keeps_the_finished_ticks(atanh_exp) -> None:
 
 def test_a_clean_run_is_ok(atanh_exp) -> None:
     assert run_exp(atanh_exp).status == STATUS_OK
+
+
+class _Spy(Controller):
+    """PD-like torque; records exactly what the loop handed to it at every tick."""
+
+    gain_names = ()
+
+    def reset(self, shape):
+        self.seen = []
+
+    def torque(self, error, qdot, gravity):
+        self.seen.append((error.copy(), qdot.copy(), gravity.copy()))
+        return 20.0 * error - 2.0 * qdot + gravity
+
+
+def test_the_controller_sees_encoder_positions_backward_differences_and_gravity_there(atanh_exp) -> None:
+    exp = atanh_exp
+    spy = _Spy({}, control_dt=exp.control_dt, gravity_compensation=True)
+    traj = simulate(exp.robot, spy, exp.schedule, control_dt=exp.control_dt, encoders=exp.encoders)
+    error, qdot, gravity = (np.array(x) for x in zip(*spy.seen, strict=True))
+    assert len(error) == len(traj.time)
+    step = 2 * np.pi / exp.robot.encoder_counts
+    q_meas = traj.q_ref - error  # what the controller saw as the measured position
+    np.testing.assert_allclose(q_meas / step, np.round(q_meas / step), atol=1e-6)  # whole counts
+    assert (np.abs(q_meas - traj.q_true) <= step / 2 + 1e-12).all()  # of the true position
+    np.testing.assert_allclose(qdot[1:], np.diff(q_meas, axis=0) / exp.control_dt, rtol=1e-9, atol=1e-9)
+    assert (qdot[0] == 0).all()
+    np.testing.assert_allclose(gravity, exp.robot.gravity_torque(q_meas), rtol=0, atol=1e-12)
+    assert not np.allclose(gravity, exp.robot.gravity_torque(traj.q_true), rtol=0, atol=1e-12)
+
+
+def test_ctrl_c_in_the_middle_of_a_chunk_keeps_the_ticks_before_it(atanh_exp) -> None:
+    class _InterruptAt(_Spy):
+        def torque(self, error, qdot, gravity):
+            if len(self.seen) == 77:
+                raise KeyboardInterrupt
+            return super().torque(error, qdot, gravity)
+
+    exp = atanh_exp
+    c = _InterruptAt({}, control_dt=exp.control_dt)
+    traj = simulate(exp.robot, c, exp.schedule, control_dt=exp.control_dt, encoders=exp.encoders)
+    assert traj.status == STATUS_INTERRUPTED and len(traj.time) == 77
+    assert np.isfinite(traj.tau_cmd).all() and np.isfinite(traj.q_true).all()
+
+
+def test_a_control_period_that_is_not_a_whole_number_of_physics_steps_is_refused(atanh_exp) -> None:
+    from robotctl.errors import RobotctlError
+
+    exp = atanh_exp
+    with pytest.raises(RobotctlError, match="integer multiple of the physics step"):
+        simulate(exp.robot, exp.controllers["atanh"], exp.schedule, control_dt=0.0026, encoders=exp.encoders)

@@ -40,7 +40,15 @@ from mujoco import batch as mjbatch
 from robotctl.control import Controller
 from robotctl.errors import RobotctlError
 from robotctl.robot import Robot
-from robotctl.sim.loop import CHUNK_TICKS, STATUS_DIVERGED, STATUS_INTERRUPTED, STATUS_OK, Trajectory
+from robotctl.sim.loop import (
+    CHUNK_TICKS,
+    STATUS_DIVERGED,
+    STATUS_INTERRUPTED,
+    STATUS_OK,
+    Trajectory,
+    rows_kept,
+    substeps_of,
+)
 from robotctl.sim.sensors import Encoders
 from robotctl.tasks import Schedule
 
@@ -168,7 +176,7 @@ class BatchSimulator:
         """
         robot, B = self.robot, self.size
         m = robot.model
-        substeps = round(control_dt / m.opt.timestep)
+        substeps = substeps_of(control_dt, m.opt.timestep)
         n = robot.n_joints
         K = schedule.n_ticks(control_dt)
         ref = schedule.reference(control_dt)
@@ -218,7 +226,7 @@ class BatchSimulator:
         ids: np.ndarray | None = None  # None: every member steps
         prev = measure(qpos[:, qi])
 
-        k = 0
+        k = start = 0
         with np.errstate(all="ignore"):  # a diverging member may overflow; its rows are dropped
             try:
                 while k < K:
@@ -239,7 +247,7 @@ class BatchSimulator:
                         start, stop, active, sim_time, control_dt, tau_cmd, warning, n_warn, warnings_before, time
                     )
                     for i, bad, message in newly:
-                        status[i], rows[i], messages[i] = STATUS_DIVERGED, bad + 1, message
+                        status[i], rows[i], messages[i] = STATUS_DIVERGED, rows_kept(bad, tau_cmd[:, i]), message
                         active[i] = False
                     if newly:
                         if not active.any():
@@ -252,9 +260,18 @@ class BatchSimulator:
                     qm = measure(q_true[K])
                     tau_cmd[K] = torque(ref[K] - qm, (qm - prev) * inv_dt, gravity(qm))
             except KeyboardInterrupt:
+                unfinished = (
+                    self._check_chunk(
+                        start, k, active, sim_time, control_dt, tau_cmd, warning, n_warn, warnings_before, time
+                    )
+                    if k > start
+                    else []
+                )
                 for i in np.flatnonzero(active):
                     status[i], rows[i] = STATUS_INTERRUPTED, k
                     messages[i] = f"interrupted at t = {time[k]:.4f} s"
+                for i, bad, message in unfinished:  # diverged in the unfinished chunk, before the interrupt
+                    status[i], rows[i], messages[i] = STATUS_DIVERGED, rows_kept(bad, tau_cmd[:, i]), message
         return BatchTrajectories(
             time=time,
             q_ref=ref,

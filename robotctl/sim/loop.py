@@ -18,79 +18,30 @@ stops the run; what was logged up to the last good tick is kept and the status s
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from robotctl.control import Controller
+from robotctl.errors import RobotctlError
 from robotctl.robot import Robot
 from robotctl.sim.sensors import Encoders
 from robotctl.tasks import Schedule
+from robotctl.trajectory import STATUS_DIVERGED, STATUS_INTERRUPTED, STATUS_OK, Trajectory
+
+__all__ = [
+    "CHUNK_TICKS",
+    "STATUS_DIVERGED",
+    "STATUS_INTERRUPTED",
+    "STATUS_OK",
+    "Trajectory",
+    "rows_kept",
+    "simulate",
+    "substeps_of",
+]
 
 CHUNK_TICKS = 400
 """Ticks between divergence checks and progress updates (1 s of control at 2.5 ms)."""
-
-STATUS_OK, STATUS_DIVERGED, STATUS_INTERRUPTED = "ok", "diverged", "interrupted"
-
-
-@dataclass
-class Trajectory:
-    """Logged samples of one run; every array has ``len(time)`` rows, per-joint arrays ``(K + 1, n)``.
-
-    Units: s, rad, rad/s, Nm. ``tau_cmd`` is what the controller asked for, ``tau_applied`` what
-    the actuators received after clipping (held until the next sample).
-    """
-
-    time: np.ndarray
-    q_ref: np.ndarray
-    q_meas: np.ndarray
-    q_true: np.ndarray
-    qdot_est: np.ndarray
-    tau_cmd: np.ndarray
-    tau_applied: np.ndarray
-    status: str = STATUS_OK
-    message: str = ""
-
-    @property
-    def error(self) -> np.ndarray:
-        """Position error q~ = q_ref - q_true, rad, ``(K + 1, n)`` (what the paper's figures show)."""
-        return self.q_ref - self.q_true
-
-    @property
-    def error_meas(self) -> np.ndarray:
-        """Position error the controller saw, q_ref - q_meas, rad."""
-        return self.q_ref - self.q_meas
-
-    @classmethod
-    def from_log(
-        cls,
-        time: np.ndarray,
-        q_ref: np.ndarray,
-        q_true: np.ndarray,
-        tau_cmd: np.ndarray,
-        *,
-        encoders: Encoders,
-        torque_limits: np.ndarray,
-        control_dt: float,
-    ) -> Trajectory:
-        """Rebuild what the controller saw from the logged true positions and commanded torques.
-
-        Uses the very operations of the loop, so the values are bit-identical to those it used.
-        """
-        q_meas = encoders.measure(q_true)
-        qdot = np.zeros_like(q_meas)
-        qdot[1:] = (q_meas[1:] - q_meas[:-1]) * (1.0 / control_dt)
-        tau_applied = np.minimum(np.maximum(tau_cmd, -torque_limits), torque_limits)
-        return cls(time, q_ref, q_meas, q_true, qdot, tau_cmd, tau_applied)
-
-    def truncated(self, rows: int, status: str, message: str) -> Trajectory:
-        """The first ``rows`` samples, marked with ``status``."""
-        arrays = {name: getattr(self, name)[:rows] for name in _ARRAYS}
-        return Trajectory(**arrays, status=status, message=message)
-
-
-_ARRAYS = ("time", "q_ref", "q_meas", "q_true", "qdot_est", "tau_cmd", "tau_applied")
 
 
 def _warning_count(data: mujoco.MjData) -> int:
@@ -120,7 +71,7 @@ def simulate(
     ``progress(done_ticks, total_ticks)`` is called after every chunk of ticks.
     """
     m = robot.model
-    substeps = round(control_dt / m.opt.timestep)
+    substeps = substeps_of(control_dt, m.opt.timestep)
     d = mujoco.MjData(m)
     d.qpos[robot.qpos_adr] = schedule.q0
     mujoco.mj_forward(m, d)
@@ -148,7 +99,7 @@ def simulate(
     lo = -hi
     inv_dt = 1.0 / control_dt
     measure = encoders.measure
-    gravity = _gravity_at(robot) if controller.gravity_compensation else (lambda q: zero)
+    gravity = robot.gravity_function() if controller.gravity_compensation else (lambda q: zero)
     zero = np.zeros(n)
     torque = controller.torque
     controller.reset((n,))
@@ -158,7 +109,7 @@ def simulate(
     vel = np.empty(n)
 
     status, message, rows = STATUS_OK, "", K + 1
-    k = 0
+    k = start = 0
     try:
         while k < K:
             start, stop = k, min(k + CHUNK_TICKS, K)
@@ -177,7 +128,7 @@ def simulate(
             bad = _first_bad_tick(start, stop, sim_time, control_dt, tau_cmd, d, n_warn)
             k = stop
             if bad is not None:
-                status, rows = STATUS_DIVERGED, bad + 1
+                status, rows = STATUS_DIVERGED, rows_kept(bad, tau_cmd)
                 message = f"diverged at t = {time[bad]:.4f} s ({_warning_names(d, warnings_before) or 'NaN torque'})"
                 break
             if progress is not None:
@@ -188,26 +139,28 @@ def simulate(
             tau_cmd[K] = torque(ref[K] - qm, (qm - prev) * inv_dt, gravity(qm))
     except KeyboardInterrupt:
         status, rows, message = STATUS_INTERRUPTED, k, f"interrupted at t = {time[k]:.4f} s"
+        bad = _first_bad_tick(start, k, sim_time, control_dt, tau_cmd, d, n_warn) if k > start else None
+        if bad is not None:  # the unfinished chunk had diverged before the interrupt
+            status, rows = STATUS_DIVERGED, rows_kept(bad, tau_cmd)
+            message = f"diverged at t = {time[bad]:.4f} s ({_warning_names(d, warnings_before) or 'NaN torque'})"
     traj = Trajectory.from_log(time, ref, q_true, tau_cmd, encoders=encoders, torque_limits=hi, control_dt=control_dt)
     return traj if status == STATUS_OK else traj.truncated(rows, status, message)
 
 
-def _gravity_at(robot: Robot) -> Callable[[np.ndarray], np.ndarray]:
-    """A lean g(q) for the hot loop: returns a view of a buffer that the next call overwrites."""
-    m, d = robot.model, mujoco.MjData(robot.model)
-    qi, di, bias = robot._qpos_index, robot._dof_index, np.zeros(robot.model.nv)
-    view = isinstance(di, slice)
-    out = bias[di]
-    kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
+def substeps_of(control_dt: float, physics_dt: float) -> int:
+    """Physics steps per control tick; :class:`RobotctlError` unless ``control_dt / physics_dt`` is whole."""
+    ratio = control_dt / physics_dt
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise RobotctlError(
+            f"control_dt ({control_dt:g} s) must be an integer multiple of the physics step ({physics_dt:g} s); "
+            f"the ratio is {ratio:g}"
+        )
+    return round(ratio)
 
-    def gravity(q: np.ndarray) -> np.ndarray:
-        d.qpos[qi] = q
-        kinematics(m, d)
-        com_pos(m, d)
-        rne(m, d, 0, bias)
-        return out if view else bias[di]
 
-    return gravity
+def rows_kept(bad: int, tau_cmd: np.ndarray) -> int:
+    """Rows of a diverged run to keep: up to tick ``bad``, without it when its torque was not finite."""
+    return bad + int(np.isfinite(tau_cmd[bad]).all())
 
 
 def _first_bad_tick(

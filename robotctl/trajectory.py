@@ -1,0 +1,73 @@
+"""The logged samples of one closed-loop run (numpy only: metrics and tables use it without MuJoCo)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from robotctl.sim.sensors import Encoders
+
+STATUS_OK, STATUS_DIVERGED, STATUS_INTERRUPTED = "ok", "diverged", "interrupted"
+
+
+@dataclass
+class Trajectory:
+    """Logged samples of one run; every array has ``len(time)`` rows, per-joint arrays ``(K + 1, n)``.
+
+    Units: s, rad, rad/s, Nm. ``tau_cmd`` is what the controller asked for, ``tau_applied`` what
+    the actuators received after clipping, held until the next sample (the closing sample's torque
+    is computed but never applied).
+    """
+
+    time: np.ndarray
+    q_ref: np.ndarray
+    q_meas: np.ndarray
+    q_true: np.ndarray
+    qdot_est: np.ndarray
+    tau_cmd: np.ndarray
+    tau_applied: np.ndarray
+    status: str = STATUS_OK
+    message: str = ""
+
+    @property
+    def error(self) -> np.ndarray:
+        """Position error q~ = q_ref - q_true, rad, ``(K + 1, n)`` (what the paper's figures show)."""
+        return self.q_ref - self.q_true
+
+    @property
+    def error_meas(self) -> np.ndarray:
+        """Position error the controller saw, q_ref - q_meas, rad."""
+        return self.q_ref - self.q_meas
+
+    @classmethod
+    def from_log(
+        cls,
+        time: np.ndarray,
+        q_ref: np.ndarray,
+        q_true: np.ndarray,
+        tau_cmd: np.ndarray,
+        *,
+        encoders: Encoders,
+        torque_limits: np.ndarray,
+        control_dt: float,
+    ) -> Trajectory:
+        """Rebuild what the controller saw from the logged true positions and commanded torques.
+
+        Uses the very operations of the loop, so the values are bit-identical to those it used.
+        """
+        q_meas = encoders.measure(q_true)
+        qdot = np.zeros_like(q_meas)
+        qdot[1:] = (q_meas[1:] - q_meas[:-1]) * (1.0 / control_dt)
+        tau_applied = np.minimum(np.maximum(tau_cmd, -torque_limits), torque_limits)
+        return cls(time, q_ref, q_meas, q_true, qdot, tau_cmd, tau_applied)
+
+    def truncated(self, rows: int, status: str, message: str) -> Trajectory:
+        """The first ``rows`` samples, marked with ``status``."""
+        arrays = {name: getattr(self, name)[:rows] for name in _ARRAYS}
+        return Trajectory(**arrays, status=status, message=message)
+
+
+_ARRAYS = ("time", "q_ref", "q_meas", "q_true", "qdot_est", "tau_cmd", "tau_applied")
