@@ -7,6 +7,8 @@ the current tick; what was finished is still written and the result says it was 
 
 from __future__ import annotations
 
+import signal
+import threading
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,10 +47,12 @@ class RunResult:
         """True when every controller ran to the end without diverging."""
         return all(s == STATUS_OK for s in self.statuses.values())
 
+    interrupted_by_user: bool = False
+
     @property
     def interrupted(self) -> bool:
-        """True when Ctrl-C stopped the run."""
-        return STATUS_INTERRUPTED in self.statuses.values()
+        """True when Ctrl-C stopped the run (during a simulation, or while results were written)."""
+        return self.interrupted_by_user or STATUS_INTERRUPTED in self.statuses.values()
 
 
 def run(
@@ -82,6 +86,7 @@ def run(
     started = _time.perf_counter()
     trajectories: dict[str, Trajectory] = {}
     walls: dict[str, float] = {}
+    held = _HeldInterrupt()
     for label, controller in exp.controllers.items():
         t0 = _time.perf_counter()
         report = (lambda done, total, _label=label: progress(_label, done, total)) if progress else None
@@ -90,13 +95,29 @@ def run(
         )
         walls[label] = _time.perf_counter() - t0
         trajectories[label] = traj
-        if recorder is not None:
-            recorder.add(label, traj)
-        if traj.status == STATUS_INTERRUPTED:
+        with held:
+            if recorder is not None:
+                recorder.add(label, traj)
+        if traj.status == STATUS_INTERRUPTED or held.caught:
             break
+    with held:  # from here on Ctrl-C waits until the run folder is complete
+        result = _finish(spec, exp, trajectories, walls, _time.perf_counter() - started, run_dir, recorder)
+    result.interrupted_by_user = held.caught
+    return result
+
+
+def _finish(
+    spec: Spec,
+    exp: Experiment,
+    trajectories: dict[str, Trajectory],
+    walls: dict[str, float],
+    wall: float,
+    run_dir: Path | None,
+    recorder: Any,
+) -> RunResult:
+    """Metrics, tables, summary, recording, figures and report of the finished trajectories."""
     if recorder is not None:
         recorder.close()
-    wall = _time.perf_counter() - started
 
     metrics = pd.concat([_metrics(exp, label, traj) for label, traj in trajectories.items()], ignore_index=True)
     timeseries = pd.concat(
@@ -135,6 +156,30 @@ def run(
         )
         _write_figures_and_report(run_dir, exp, metrics=metrics, timeseries=timeseries, summary=summary)
     return RunResult(spec, exp, metrics, timeseries, trajectories, summary, run_dir, statuses)
+
+
+class _HeldInterrupt:
+    """``with held:`` holds Ctrl-C until the block is done; ``held.caught`` says one came.
+
+    Only in the main thread (where Python delivers SIGINT); elsewhere the block runs as it is.
+    """
+
+    def __init__(self) -> None:
+        self.caught = False
+        self._previous: Any = None
+
+    def __enter__(self) -> _HeldInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._note)
+        return self
+
+    def _note(self, signum: int, frame: Any) -> None:
+        self.caught = True
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 def _metrics(exp: Experiment, label: str, traj: Trajectory) -> pd.DataFrame:

@@ -80,3 +80,25 @@ def test_ctrl_c_writes_what_was_finished(short_compare: Path, tmp_path: Path) ->
     metrics = pd.read_csv(tmp_path / "run" / "metrics.csv")
     assert list(metrics["status"]) == ["ok", "interrupted"]
     assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 801 + 400
+
+
+def test_ctrl_c_while_the_run_folder_is_written_waits_until_it_is_complete(
+    short_compare: Path, tmp_path: Path, monkeypatch
+) -> None:
+    import os
+    import signal
+
+    import robotctl.runner as runner
+
+    real = runner.write_tables
+
+    def interrupted_write(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # a real Ctrl-C, in the middle of writing
+        real(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "write_tables", interrupted_write)
+    result = robotctl.run(short_compare, out=tmp_path / "run")
+    assert result.interrupted and result.interrupted_by_user
+    assert result.statuses == {"pd": "ok", "asinh": "ok", "atanh": "ok"}
+    for name in ("metrics.csv", "timeseries.parquet", "summary.json", "report.md", "run.rrd"):
+        assert (tmp_path / "run" / name).stat().st_size > 0

@@ -91,5 +91,7 @@ def run(
     console.print(f"run folder: {result.run_dir}")
     for label, message in result.summary["messages"].items():
         err_console.print(f"[yellow]{label}:[/] {message}")
+    if result.interrupted_by_user:
+        err_console.print("[yellow]interrupted:[/] what had finished was written; the rest did not run")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
