@@ -11,8 +11,11 @@ At every control tick ``k`` (time ``t_k = k * control_dt``):
    ``control_dt / physics_dt`` physics steps until the next tick.
 
 One more sample is taken at ``t_K = T`` (measured, not applied), so the logs have ``K + 1`` rows
-covering ``[0, T]``. A NaN, a MuJoCo warning (which makes MuJoCo reset the state) or Ctrl-C
-stops the run; what was logged up to the last good tick is kept and the status says why.
+covering ``[0, T]``. A NaN torque, a MuJoCo warning or Ctrl-C stops the run; what was logged up
+to the last good tick is kept and the status says why. Divergence is checked every
+:data:`CHUNK_TICKS` ticks: a NaN torque, and a warning after which MuJoCo reset the state (its
+clock jumps back), are located at their exact tick; any other warning ends the run at the end of
+the chunk in which it was raised.
 """
 
 from __future__ import annotations
