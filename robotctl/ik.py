@@ -51,7 +51,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from robotctl.errors import ModelError, SpecError, UnknownNameError
+from robotctl.errors import ModelError, RobotctlError, SpecError, UnknownNameError
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
 from robotctl.robot import Robot
 from robotctl.spec import read_yaml
@@ -353,23 +353,32 @@ class IkSolver:
         restarts: int,
         steps: int,
         damping: float,
+        iterations: int | None = None,
         start: np.ndarray | None = None,
     ) -> tuple[np.ndarray, float, int]:
-        """Damped least squares with restarts; returns (best q, its residual, steps taken in all)."""
+        """Damped least squares with restarts; returns (best q, its residual, steps taken in all).
+
+        ``steps`` bounds each start's descent, ``iterations`` (None: no bound) the steps of all
+        starts together.
+        """
         best_q, best_r = None, math.inf
         total = 0
         for k in range(restarts + 1):
+            budget = steps if iterations is None else min(steps, iterations - total)
+            if k > 0 and budget <= 0:
+                break
             if k == 0:
                 q0 = 0.5 * (self.lower + self.upper) if start is None else start
             else:
                 q0 = self.lower + (self.upper - self.lower) * rng.random(self.n_free)
-            q, r, taken = self._dls_descend(q0, target, steps=steps, tol=tol, mu=damping)
+            q, r, taken = self._dls_descend(q0, target, steps=max(budget, 0), tol=tol, mu=damping)
             total += taken
-            if r < best_r:
+            if best_q is None or r < best_r:
                 best_q, best_r = q, r
             if best_r <= tol:
                 break
-        assert best_q is not None
+        if best_q is None:  # restarts < 0: the options are checked before, so this is a caller's bug
+            raise RobotctlError(f"damped least squares: expected restarts >= 0, got {restarts!r}")
         return best_q, best_r, total
 
     def refine(self, q_free: np.ndarray, target: np.ndarray, *, steps: int = _REFINE_STEPS) -> tuple[np.ndarray, float]:
@@ -395,7 +404,7 @@ class IkSolver:
 
         ``attempts``: a run that ends above ``tol`` is repeated with a fresh seed (derived from
         ``seed``) up to this many runs in all; the best is kept, time and nfev count every run.
-        ``options`` override the method's :data:`SET3` defaults (e.g. ``iterations``). With
+        ``options`` override the method's :data:`SET3` defaults (:func:`resolve_options`). With
         ``diagnose=False`` a result above ``tol`` gets the verdict ``not_converged`` without the
         multi-start search that tells the limits from the method (statistics runs).
         """
@@ -409,7 +418,7 @@ class IkSolver:
         seed = int(seed)
         if isinstance(attempts, bool) or not isinstance(attempts, int | np.integer) or attempts < 1:
             raise SpecError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
-        opts = _method_options(method, options)
+        opts = resolve_options(method, options)
         distance = float(np.linalg.norm(target - self.centre))
         base = {
             "target": target,
@@ -459,7 +468,8 @@ class IkSolver:
                 best = (q, r)
             if best[1] <= tol:
                 break
-        assert best is not None
+        if best is None:  # attempts >= 1 is checked above
+            raise RobotctlError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
         rescued = False
         if refine and best[1] > tol and method != "dls":
             # every run ended in a basin without the target: damped least squares from seeded
@@ -557,33 +567,67 @@ class IkSolver:
         starts += [self.lower + (self.upper - self.lower) * rng.random(self.n_free) for _ in range(restarts)]
         for q0 in starts:
             q, r, _ = self._dls_descend(q0, target, steps=300, tol=tol, mu=1e-4, stall=12)
-            if r < best_r:
+            if best_q is None or r < best_r:
                 best_q, best_r = q, r
             if best_r <= tol:
                 break
-        assert best_q is not None
+        if best_q is None:  # there is always the centre start; kept as a planned error, not an assert
+            raise RobotctlError("closest-point search: no start point")
         return best_q, best_r
 
 
 def method_options(method: str) -> set[str]:
-    """Names of the options ``method`` takes (``options=`` of :meth:`IkSolver.solve`)."""
+    """Names of the options ``method`` takes (``options=`` of :meth:`IkSolver.solve`).
+
+    Every method takes ``iterations``, its budget (see :func:`resolve_options`).
+    """
     if method == "dls":
-        return set(SET3["dls"])
+        return set(SET3["dls"]) | {"iterations"}
     from robotctl.optim import get_optimizer
 
     params = inspect.signature(get_optimizer(method)).parameters
-    return {n for n, p in params.items() if p.kind == p.KEYWORD_ONLY} - {"seed", "tol", "initial", "callback"}
+    names = {n for n, p in params.items() if p.kind == p.KEYWORD_ONLY} - {"seed", "tol", "initial", "callback"}
+    return names | {"iterations"}
 
 
-def _method_options(method: str, options: Mapping[str, Any] | None) -> dict[str, Any]:
+def _check_int(method: str, key: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise SpecError(f"IK option {key} of {method}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def resolve_options(method: str, options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The keyword arguments of one run of ``method``: its :data:`SET3` defaults with ``options`` on top.
+
+    An option ``method`` does not take, or a bad ``dls`` value, is a one-line :class:`SpecError`
+    naming the option (the optimisers check their own). ``iterations`` is the method's budget:
+    ga and pso generations / iterations; gso half GA, half PSO (``ga_iterations = iterations // 2``,
+    ``pso_iterations`` the rest; either given too wins); dls damped least-squares steps over all
+    its restarts together.
+    """
     opts = dict(SET3[method])
-    if not options:
-        return opts
+    options = dict(options or {})
     known = method_options(method)
-    for key, value in options.items():
+    for key in options:
         if key not in known:
             raise SpecError(f"IK option {key!r} is not an option of {method}; known: {', '.join(sorted(known))}")
-        opts[key] = value
+    if method == "gso" and "iterations" in options:
+        n = _check_int(method, "iterations", options.pop("iterations"), 0)
+        opts.update(ga_iterations=n // 2, pso_iterations=n - n // 2)
+    opts.update(options)
+    if method == "dls":
+        opts["restarts"] = _check_int(method, "restarts", opts["restarts"], 0)
+        opts["steps"] = _check_int(method, "steps", opts["steps"], 1)
+        if opts.get("iterations") is not None:
+            opts["iterations"] = _check_int(method, "iterations", opts["iterations"], 0)
+        damping = opts["damping"]
+        if (
+            isinstance(damping, bool)
+            or not isinstance(damping, int | float | np.integer | np.floating)
+            or not (math.isfinite(damping) and damping > 0)
+        ):
+            raise SpecError(f"IK option damping of dls: expected a finite number > 0, got {damping!r}")
+        opts["damping"] = float(damping)
     return opts
 
 

@@ -36,14 +36,19 @@ if TYPE_CHECKING:
     from robotctl.control import Controller
 
 
-def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float:
+def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float | np.ndarray:
     """L2 index (eq. 19) of an error signal: sqrt(integral ||e||^2 dt / T), T = time[-1] - time[0].
 
-    ``time`` (s) has shape ``(K,)``, ``error_deg`` shape ``(K, n)`` or ``(K,)``; trapezoid rule.
+    ``time`` (s) has shape ``(K,)``; ``error_deg`` shape ``(K,)`` or ``(K, n)`` gives a float, and
+    ``(K, B, n)`` (a batch of runs) an array ``(B,)``. Trapezoid rule over the samples.
     """
-    e2 = np.square(error_deg).reshape(len(time), -1).sum(axis=1)
+    e = np.asarray(error_deg)
+    e2 = np.square(e).sum(axis=-1) if e.ndim > 1 else np.square(e)  # ||e||^2 per sample (and run)
     span = time[-1] - time[0]
-    return float(np.sqrt(np.trapezoid(e2, time) / span)) if span > 0 else float("nan")
+    if span <= 0:
+        return float("nan") if e.ndim < 3 else np.full(e.shape[1], np.nan)
+    value = np.sqrt(np.trapezoid(e2, time, axis=0) / span)
+    return float(value) if e.ndim < 3 else value
 
 
 def _first_time(t: np.ndarray, mask: np.ndarray) -> float:

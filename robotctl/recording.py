@@ -484,7 +484,10 @@ def write_recording(
 
 
 def resolve_recording(path: str | Path) -> Path:
-    """An ``.rrd`` file, or the :data:`RECORDING_FILE` inside a run folder; :class:`ViewerError` if missing."""
+    """An ``.rrd`` file, or the :data:`RECORDING_FILE` inside a run folder.
+
+    :class:`ViewerError` if missing, or if ``path`` is a file that is not an ``.rrd``.
+    """
     p = Path(path)
     if p.is_dir():
         p = p / RECORDING_FILE
@@ -493,6 +496,8 @@ def resolve_recording(path: str | Path) -> Path:
         return p
     if not p.is_file():
         raise ViewerError(f"{path}: no such recording")
+    if p.suffix.lower() != ".rrd":
+        raise ViewerError(f"{path}: expected a .rrd recording or a run folder holding {RECORDING_FILE}")
     return p
 
 
@@ -524,6 +529,8 @@ def web_address(port: int = 9090, grpc_port: int = 9876) -> str:
 def open_viewer(path: str | Path, *, web: bool = False, port: int = 9090) -> int:
     """Open a recording in the viewer and wait until it closes; returns the viewer's exit code."""
     rrd = resolve_recording(path)
+    if web and not (isinstance(port, int) and 1 <= port <= 65535):
+        raise ViewerError(f"web viewer port: expected an integer in 1..65535, got {port!r}")
     if not web:
         require_display()
     return subprocess.call(viewer_command(rrd, web=web, port=port))

@@ -59,7 +59,6 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -69,9 +68,10 @@ import yaml
 
 from robotctl.build import Experiment, build, per_joint
 from robotctl.control import CONTROLLERS, Controller, build_controller
-from robotctl.errors import RobotctlError, SpecError, UnknownNameError
+from robotctl.errors import RobotctlError, SpecError, UnknownNameError, first_line
+from robotctl.metrics import l2_index
 from robotctl.optim import IterationRecord, OptimResult, get_optimizer
-from robotctl.results import EXPERIMENTS_DIR, versions, write_json
+from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_json
 from robotctl.robot import BUILTIN_ROBOTS, Robot
 from robotctl.sim.batch import BatchSimulator, BatchTrajectories, check_workers
 from robotctl.sim.loop import STATUS_INTERRUPTED
@@ -189,13 +189,11 @@ class TuneProblem:
         K = len(time) - 1
         ok = res.ok
         with np.errstate(all="ignore"):
-            l2_sq_segments = []
+            l2_segments = []
             for seg in self.schedule.segments:
                 rows = np.flatnonzero((time >= seg.start - 1e-9) & (time <= seg.end + 1e-9))
-                t = time[rows] - seg.start
-                e2 = np.square(np.degrees(seg.q_d - q[rows])).sum(axis=2)  # (R, B), as metrics.l2_index
-                l2_sq_segments.append(np.trapezoid(np.ascontiguousarray(e2.T), t, axis=-1) / (t[-1] - t[0]))
-            l2_sq = np.asarray(l2_sq_segments)  # (S, B)
+                l2_segments.append(l2_index(time[rows], np.degrees(seg.q_d - q[rows])))  # (B,)
+            l2_sq = np.square(l2_segments)  # (S, B)
             l2_deg = np.sqrt(l2_sq).mean(axis=0)
             if self.objective == "l2":
                 J = l2_sq.mean(axis=0)
@@ -413,7 +411,7 @@ class RayEvaluator:
             try:
                 ray.init(address=address, **kwargs)
             except Exception as exc:  # ConnectionError, ValueError, RuntimeError from ray.init
-                first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                first = first_line(exc)
                 raise RobotctlError(
                     f"backend ray: cannot start or reach Ray at {address or 'local'}: {first}"
                 ) from None
@@ -428,7 +426,7 @@ class RayEvaluator:
         try:
             return Scores.concat(self._ray.get(futures))
         except self._ray.exceptions.RayError as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            first = first_line(exc)
             raise RobotctlError(f"backend ray: a rollout task failed: {first}") from None
 
     def close(self) -> None:
@@ -723,17 +721,7 @@ def tuned_spec_of(spec: Spec, label: str, gains: dict[str, list[float]], *, meth
 
 def tune_dir(spec: Spec, method: str, out: str | Path | None = None) -> Path:
     """``out``, or ``experiments/<name>-tune-<method>/<stamp>/`` (a new folder)."""
-    if out is not None:
-        path = Path(out)
-    else:
-        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        base = EXPERIMENTS_DIR / f"{spec.name}-tune-{method}" / stamp
-        path, i = base, 1
-        while path.exists():
-            i += 1
-            path = base.with_name(f"{stamp}-{i}")
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    return new_folder(EXPERIMENTS_DIR / f"{spec.name}-tune-{method}", out)
 
 
 def write_tune_dir(result: TuneResult, out: str | Path | None = None) -> Path:

@@ -73,6 +73,24 @@ def test_run_folder_without_recording(tmp_path, no_viewer):
     assert not no_viewer
 
 
+def test_a_file_that_is_not_a_recording_exits_2_with_one_line(tmp_path, display, no_viewer):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("name: x\n")
+    result = runner.invoke(app, ["view", str(spec)])
+    assert result.exit_code == 2
+    line = one_line(result.output)
+    assert "spec.yaml" in line and "expected a .rrd recording or a run folder" in line
+    assert not no_viewer
+
+
+@pytest.mark.parametrize("port", ["0", "99999", "-1"])
+def test_web_port_outside_1_to_65535_exits_2(rrd, headless, no_viewer, port):
+    result = runner.invoke(app, ["view", str(rrd), "--web", "--port", port])
+    assert result.exit_code == 2, result.output
+    assert "--port" in result.output
+    assert not no_viewer  # rerun never sees the port
+
+
 def test_no_display_says_so_and_suggests_web(rrd, headless, no_viewer):
     result = runner.invoke(app, ["view", str(rrd)])
     assert result.exit_code == 2

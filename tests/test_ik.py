@@ -11,6 +11,11 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -128,7 +133,41 @@ def test_method_names_and_options_are_checked(solver: IkSolver) -> None:
     with pytest.raises(UnknownNameError, match="known: dls, ga, gso, pso"):
         parse_methods("gso,cmaes")
     with pytest.raises(SpecError, match="not an option of gso"):
-        solver.solve(TABLE5["A"], options={"iterations": 5})
+        solver.solve(TABLE5["A"], options={"restarts": 5})
+
+
+def test_iterations_is_the_budget_of_every_method(solver: IkSolver) -> None:
+    # gso: half GA, half PSO; the same run as giving the halves
+    split = solver.solve(TABLE5["G"], seed=3, attempts=1, options={"iterations": 21})
+    halves = solver.solve(TABLE5["G"], seed=3, attempts=1, options={"ga_iterations": 10, "pso_iterations": 11})
+    np.testing.assert_array_equal(split.q, halves.q)
+    assert split.nfev == halves.nfev
+    # an explicit half wins over the split
+    ga_only = solver.solve(TABLE5["G"], seed=3, attempts=1, options={"iterations": 21, "pso_iterations": 0})
+    assert ga_only.iterations == 10
+    # dls: damped least-squares steps over all restarts together
+    for budget in (0, 5, 70):
+        r = solver.solve(TABLE5["A"], method="dls", attempts=1, tol=0.0, options={"iterations": budget})
+        assert r.iterations <= budget
+    assert solver.solve(TABLE5["A"], method="dls", attempts=1, tol=0.0, options={"iterations": 70}).iterations > 60
+    for method in ("ga", "pso"):
+        assert solver.solve(TABLE5["A"], method=method, attempts=1, tol=0.0, options={"iterations": 7}).iterations == 7
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"restarts": -1}, "IK option restarts of dls: expected an integer >= 0, got -1"),
+        ({"restarts": 1.5}, "IK option restarts of dls: expected an integer >= 0"),
+        ({"steps": 0}, "IK option steps of dls: expected an integer >= 1"),
+        ({"damping": 0.0}, "IK option damping of dls: expected a finite number > 0"),
+        ({"damping": math.nan}, "IK option damping of dls: expected a finite number > 0"),
+        ({"iterations": -3}, "IK option iterations of dls: expected an integer >= 0"),
+    ],
+)
+def test_dls_options_are_checked(solver: IkSolver, options: dict, message: str) -> None:
+    with pytest.raises(SpecError, match=re.escape(message)):
+        solver.solve(TABLE5["A"], method="dls", options=options)
 
 
 # ---- the command line ---------------------------------------------------------------------------
@@ -183,6 +222,9 @@ def test_cli_fix_option() -> None:
         (["--target", "0.1", "0.1", "0.1", "--fix", "joint9=1"], "unknown joint 'joint9'"),
         (["--target", "0.1", "0.1", "0.1", "--fix", "joint5"], "expected joint=value"),
         (["--target", "0.1", "0.1", "0.1", "-O", "bogus=1"], "not an option of gso"),
+        (["--target", "0.1", "0.1", "0.1", "-m", "dls", "-O", "restarts=-1"], "option restarts of dls"),
+        (["--target", "0.1", "0.1", "0.1", "-m", "dls", "-O", "damping=-1"], "option damping of dls"),
+        (["--targets", str(TABLE5_TARGETS), "-m", "ga,dls", "-O", "restarts=-1"], "option restarts of dls"),
         ([], "exactly one of --target"),
     ],
 )
@@ -190,7 +232,20 @@ def test_cli_bad_input_exits_2_with_one_line(args: list[str], message: str) -> N
     result = runner.invoke(app, ["ik", *args])
     assert result.exit_code == 2, result.output
     assert message in " ".join(result.output.split())
+    assert len(result.output.strip().splitlines()) == 1, result.output
     assert "Traceback" not in result.output
+
+
+def test_cli_iterations_option_works_for_the_default_method() -> None:
+    # the example of the -O help text, with the default method (gso)
+    result = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "-O", "iterations=100"])
+    assert result.exit_code in (0, 1), result.output
+    assert "residual" in result.output
+    # and with every method at once (statistics)
+    args = ["ik", "--target", "0.15", "0.10", "0.30", "--runs", "1", "-m", "ga,pso,gso,dls", "-O", "iterations=20"]
+    result = runner.invoke(app, [*args, "--json"])
+    assert result.exit_code == 0, result.output
+    assert [row["method"] for row in json.loads(result.output)] == ["ga", "pso", "gso", "dls"]
 
 
 @pytest.mark.parametrize(
@@ -254,3 +309,75 @@ def test_cli_statistics_as_json_keep_full_precision() -> None:
     (row,) = json.loads(result.output)
     assert tuple(row) == STAT_COLUMNS
     assert 0 < row["mean_residual_m"] < 1e-9 and row["runs"] == 2 and row["kruskal_h"] is None
+
+
+def test_cli_ctrl_c_in_statistics_keeps_the_finished_solves(tmp_path: Path) -> None:
+    out = tmp_path / "stats.csv"
+    # many more solves (~15 ms each) than finish before the Ctrl-C
+    cmd = [sys.executable, "-m", "robotctl", "ik", "--targets", str(TABLE5_TARGETS), "--runs", "200"]
+    cmd += ["--method", "ga,pso,gso", "--out", str(out)]
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a shell's background job inherits SIGINT ignored; Python then never raises KeyboardInterrupt
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        time.sleep(4.0)  # about 1 s of imports, then solves
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    match = re.search(r"interrupted after (\d+) of 5400 solves", stderr)
+    assert match, stderr
+    done = int(match.group(1))
+    raw = pd.read_csv(out.with_name("stats.runs.csv"))
+    assert 0 < len(raw) == done < 5400
+    stats = pd.read_csv(out)
+    assert tuple(stats.columns) == STAT_COLUMNS
+    per_target = stats[stats["target"] != "all"]
+    assert per_target["runs"].sum() == done
+    assert "mean residual (m)" in stdout and "interrupted after" in stdout  # the table of what finished
+
+
+def test_cli_ctrl_c_mid_target_gives_partial_statistics(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    real = IkSolver.solve
+    calls = []
+
+    def solve(self, *args, **kwargs):  # Ctrl-C during the 8th solve: A's 2 runs x 3 methods, then B ga
+        calls.append(kwargs["method"])
+        if len(calls) == 8:
+            raise KeyboardInterrupt
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(IkSolver, "solve", solve)
+    targets = tmp_path / "two.yaml"
+    targets.write_text("targets:\n  A: [0.11, 0.25, 0.14]\n  B: [0.15, 0.10, 0.30]\n")
+    out = tmp_path / "stats.csv"
+    args = ["ik", "--targets", str(targets), "--runs", "2", "-m", "ga,pso,gso", "-O", "iterations=10"]
+    result = runner.invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 130, result.output
+    assert "interrupted after 7 of 12 solves" in result.output
+    assert len(pd.read_csv(out.with_name("stats.runs.csv"))) == 7
+    stats = pd.read_csv(out).set_index(["target", "method"])
+    assert stats.loc[("A", "gso"), "runs"] == 2 and stats.loc[("B", "ga"), "runs"] == 1
+    assert stats.loc[("B", "pso"), "runs"] == 0 and math.isnan(stats.loc[("B", "pso"), "mean_residual_m"])
+    assert math.isnan(stats.loc[("B", "ga"), "kruskal_h"])  # no test with a method without runs
+    assert not math.isnan(stats.loc[("A", "ga"), "kruskal_h"]) and stats.loc[("all", "ga"), "runs"] == 3
+
+
+def test_cli_ctrl_c_before_any_solve_exits_130(monkeypatch: pytest.MonkeyPatch) -> None:
+    def solve(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(IkSolver, "solve", solve)
+    result = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--runs", "3"])
+    assert result.exit_code == 130, result.output
+    assert "interrupted after 0 of 3 solves" in result.output

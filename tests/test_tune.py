@@ -209,6 +209,36 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     assert res.exit_code == 2 and "unknown backend 'slurm'" in res.output
 
 
+@pytest.mark.parametrize(
+    ("args", "option"),
+    [
+        (["--iterations", "0"], "--iterations"),
+        (["--population", "1"], "--population"),
+        (["--population", "0"], "--population"),
+    ],
+)
+def test_cli_budget_below_the_minimum_exits_2(tmp_path, monkeypatch, args, option):
+    def no_tuning(*a, **k):  # pragma: no cover - reaching this means the bad value was accepted
+        raise AssertionError("tune() was called")
+
+    monkeypatch.setattr(tune_module, "tune", no_tuning)
+    res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), *args, "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2, res.output
+    assert option in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_tune_dir_stamps_a_new_folder_each_time(tmp_path, monkeypatch):
+    monkeypatch.setattr(tune_module, "EXPERIMENTS_DIR", tmp_path)
+    spec = load_spec(DEFAULT_SPEC)
+    first = tune_module.tune_dir(spec, "pso")
+    second = tune_module.tune_dir(spec, "pso")
+    assert first.parent == second.parent == tmp_path / f"{spec.name}-tune-pso"
+    assert first != second and first.is_dir() and second.is_dir()
+    assert tune_module.tune_dir(spec, "pso", tmp_path / "given") == tmp_path / "given"
+    assert (tmp_path / "given").is_dir()
+
+
 def test_cli_interrupted_exits_130(tmp_path, monkeypatch):
     real = tune_module.tune
     spec = tmp_path / "short.yaml"

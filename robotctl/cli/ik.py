@@ -8,6 +8,8 @@ Statistics (``--targets FILE``, or several methods, or ``--runs``): every method
 target ``--runs`` times with seeds derived from ``--seed`` (numpy SeedSequence, the same seeds
 for every method); per target and method: mean, max and variance of the residual and the mean
 wall time, plus the Kruskal-Wallis H and p across methods (scipy.stats.kruskal). Exit 0.
+Ctrl-C keeps the solves finished so far: their table is printed and written (``--out``), and the
+exit code is 130.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from robotctl.cli import app, console, err_console, fail
+from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail
 from robotctl.errors import RobotctlError, SpecError
 
 EXIT_NOT_REACHED = 1
@@ -121,7 +123,15 @@ def ik(
     ] = None,
     option: Annotated[
         list[str] | None,
-        typer.Option("--option", "-O", help="method option key=value, e.g. -O iterations=100 (repeatable)"),
+        typer.Option(
+            "--option",
+            "-O",
+            help=(
+                "method option key=value (repeatable), e.g. -O iterations=100, the budget of every method: "
+                "ga generations, pso iterations, gso half GA and half PSO (ga_iterations = iterations // 2, "
+                "pso_iterations the rest), dls steps over all restarts"
+            ),
+        ),
     ] = None,
     out: Annotated[Path | None, typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv)")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
@@ -158,7 +168,7 @@ def ik(
                 options=options,
             )
         else:
-            stats, raw = _statistics(
+            stats, raw, interrupted = _statistics(
                 solver,
                 points,
                 methods=methods,
@@ -181,28 +191,36 @@ def ik(
         if not result.reached:
             raise typer.Exit(EXIT_NOT_REACHED)
         return
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        stats.to_csv(out, index=False)
-        raw.to_csv(out.with_name(out.stem + ".runs.csv"), index=False)
-    if as_json:
-        records = stats.astype(object).where(stats.notna(), None).to_dict(orient="records")
-        print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
-        return
-    n_runs = int(raw["run"].max()) + 1
-    title = (
-        f"IK on {arm.name}: {n_runs} runs per target and method, seed {seed}, tol {tol:g} m"
-        f"{', refined' if refine else ''}"
-    )
-    console.print(_stats_table(stats, title=title))
-    if out is not None:
-        console.print(f"statistics: {out}  runs: {out.with_name(out.stem + '.runs.csv')}")
+    total = len(points) * len(methods) * (10 if runs is None else runs)
+    if stats is not None:
+        if out is not None:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            stats.to_csv(out, index=False)
+            raw.to_csv(out.with_name(out.stem + ".runs.csv"), index=False)
+        if as_json:
+            records = stats.astype(object).where(stats.notna(), None).to_dict(orient="records")
+            print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
+        else:
+            n_runs = int(raw["run"].max()) + 1
+            how = (
+                f"interrupted after {len(raw)} of {total} solves"
+                if interrupted
+                else f"{n_runs} runs per target and method"
+            )
+            title = f"IK on {arm.name}: {how}, seed {seed}, tol {tol:g} m{', refined' if refine else ''}"
+            console.print(_stats_table(stats, title=title))
+            if out is not None:
+                console.print(f"statistics: {out}  runs: {out.with_name(out.stem + '.runs.csv')}")
+    if interrupted:
+        done = 0 if raw is None else len(raw)
+        err_console.print(f"[yellow]interrupted after {done} of {total} solves[/]", highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED)
 
 
 def _read_robot(path: Path) -> str | None:
-    import yaml
+    from robotctl.spec import read_yaml
 
-    data = yaml.safe_load(path.read_text())
+    data = read_yaml(path, what="targets")
     name = data.get("robot") if isinstance(data, dict) else None
     return str(name) if name else None
 
@@ -245,17 +263,25 @@ def _statistics(
     attempts: int,
     options: dict[str, Any],
     quiet: bool,
-) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Solve every (target, run, method); return (statistics, raw runs)."""
-    from robotctl.ik import method_options
+) -> tuple[pd.DataFrame | None, pd.DataFrame | None, bool]:
+    """Solve every (target, run, method); return (statistics, raw runs, interrupted).
+
+    Ctrl-C stops the solves: the statistics are those of the solves finished before it (both
+    None if none had), and ``interrupted`` is True.
+    """
+    from robotctl.ik import method_options, resolve_options
 
     known = {m: method_options(m) for m in methods}
     for key in options:
         if not any(key in known[m] for m in methods):
             every = sorted(set().union(*known.values()))
             raise SpecError(f"--option {key!r} is an option of none of {', '.join(methods)}; known: {', '.join(every)}")
+    per_method = {m: {k: v for k, v in options.items() if k in known[m]} for m in methods}
+    for m in methods:  # bad values fail before the first solve, not halfway through
+        resolve_options(m, per_method[m])
     children = np.random.SeedSequence(seed).spawn(len(points))
-    rows = []
+    rows: list[dict[str, Any]] = []
+    interrupted = False
     total = len(points) * runs * len(methods)
     with Progress(
         TextColumn("{task.description}"),
@@ -267,45 +293,53 @@ def _statistics(
         transient=True,
     ) as bar:
         task = bar.add_task("IK solves", total=total)
-        for (name, point), child in zip(points.items(), children, strict=True):
-            run_seeds = child.generate_state(runs)
-            for r, run_seed in enumerate(run_seeds):
-                for m in methods:
-                    bar.update(task, description=f"{name} run {r + 1}/{runs} {m}")
-                    res = solver.solve(
-                        point,
-                        method=m,
-                        seed=int(run_seed),
-                        tol=tol,
-                        refine=refine,
-                        attempts=attempts,
-                        options={k: v for k, v in options.items() if k in known[m]},
-                        diagnose=False,
-                    )
-                    row = {
-                        "target": name,
-                        "x": point[0],
-                        "y": point[1],
-                        "z": point[2],
-                        "method": m,
-                        "run": r,
-                        "seed": int(run_seed),
-                        "residual_m": res.residual,
-                        "time_s": res.time_s,
-                        "reached": res.reached,
-                        "verdict": res.verdict,
-                        "attempts": res.attempts,
-                        "nfev": res.nfev,
-                    }
-                    row.update({f"q.{j}": v for j, v in zip(res.joint_names, res.q.tolist(), strict=True)})
-                    rows.append(row)
-                    bar.advance(task)
+        try:
+            for (name, point), child in zip(points.items(), children, strict=True):
+                run_seeds = child.generate_state(runs)
+                for r, run_seed in enumerate(run_seeds):
+                    for m in methods:
+                        bar.update(task, description=f"{name} run {r + 1}/{runs} {m}")
+                        res = solver.solve(
+                            point,
+                            method=m,
+                            seed=int(run_seed),
+                            tol=tol,
+                            refine=refine,
+                            attempts=attempts,
+                            options=per_method[m],
+                            diagnose=False,
+                        )
+                        row = {
+                            "target": name,
+                            "x": point[0],
+                            "y": point[1],
+                            "z": point[2],
+                            "method": m,
+                            "run": r,
+                            "seed": int(run_seed),
+                            "residual_m": res.residual,
+                            "time_s": res.time_s,
+                            "reached": res.reached,
+                            "verdict": res.verdict,
+                            "attempts": res.attempts,
+                            "nfev": res.nfev,
+                        }
+                        row.update({f"q.{j}": v for j, v in zip(res.joint_names, res.q.tolist(), strict=True)})
+                        rows.append(row)
+                        bar.advance(task)
+        except KeyboardInterrupt:
+            interrupted = True
+    if not rows:
+        return None, None, interrupted
     raw = pd.DataFrame(rows)
-    return statistics_table(raw, methods=methods), raw
+    return statistics_table(raw, methods=methods), raw, interrupted
 
 
 def statistics_table(raw: pd.DataFrame, *, methods: list[str]) -> pd.DataFrame:
-    """Per target and method (and over all targets): the columns of :data:`STAT_COLUMNS`."""
+    """Per target and method (and over all targets): the columns of :data:`STAT_COLUMNS`.
+
+    A method with no runs of a target (statistics cut short by Ctrl-C) gets ``runs`` 0 and nan.
+    """
     from scipy.stats import kruskal
 
     out = []
@@ -315,7 +349,7 @@ def statistics_table(raw: pd.DataFrame, *, methods: list[str]) -> pd.DataFrame:
     for name, frame in groups:
         samples = [frame.loc[frame["method"] == m, "residual_m"].to_numpy() for m in methods]
         h, p = math.nan, math.nan
-        if len(methods) > 1:
+        if len(methods) > 1 and all(len(v) for v in samples):  # a method without runs (Ctrl-C): no test
             with contextlib.suppress(ValueError), warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # every residual identical: H, p are nan
                 h, p = (float(v) for v in kruskal(*samples))
@@ -326,10 +360,10 @@ def statistics_table(raw: pd.DataFrame, *, methods: list[str]) -> pd.DataFrame:
                     "target": name,
                     "method": m,
                     "runs": len(values),
-                    "mean_residual_m": float(values.mean()),
-                    "max_residual_m": float(values.max()),
+                    "mean_residual_m": float(values.mean()) if len(values) else math.nan,
+                    "max_residual_m": float(values.max()) if len(values) else math.nan,
                     "var_residual_m2": float(values.var(ddof=1)) if len(values) > 1 else math.nan,
-                    "mean_time_s": float(sub["time_s"].mean()),
+                    "mean_time_s": float(sub["time_s"].mean()) if len(values) else math.nan,
                     "reached": int(sub["reached"].sum()),
                     "kruskal_h": h,
                     "kruskal_p": p,

@@ -40,9 +40,10 @@ def tune(
     ] = None,
     method: Annotated[str | None, typer.Option("--method", "-m", help="optimiser: pso, ga or gso")] = None,
     iterations: Annotated[
-        int | None, typer.Option(help="iterations after the initial population (default 15; gso: half GA, half PSO)")
+        int | None,
+        typer.Option(help="iterations after the initial population (default 15; gso: half GA, half PSO)", min=1),
     ] = None,
-    population: Annotated[int | None, typer.Option(help="candidates per iteration (default 25)")] = None,
+    population: Annotated[int | None, typer.Option(help="candidates per iteration (default 25)", min=2)] = None,
     seed: Annotated[int | None, typer.Option(help="optimiser seed (default: the spec's)")] = None,
     workers: Annotated[int | None, typer.Option(help="parallel workers (default: every core)")] = None,
     backend: Annotated[str, typer.Option(help="where rollouts run: local or ray")] = "local",

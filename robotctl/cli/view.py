@@ -17,7 +17,9 @@ def view(
     web: Annotated[
         bool, typer.Option("--web", help="serve the web viewer over HTTP and print its address (no window needed)")
     ] = False,
-    port: Annotated[int, typer.Option("--port", help="HTTP port of the web viewer (with --web)")] = 9090,
+    port: Annotated[
+        int, typer.Option("--port", help="HTTP port of the web viewer (with --web)", min=1, max=65535)
+    ] = 9090,
 ) -> None:
     """Replay a recording in the rerun viewer: a native window, or the web viewer with --web."""
     from robotctl import recording
@@ -35,5 +37,8 @@ def view(
         code = recording.open_viewer(rrd, web=web, port=port)
     except KeyboardInterrupt:  # the way to stop the web viewer's server
         code = 0
+    except RobotctlError as exc:
+        fail(str(exc))
+        return
     if code:
         fail(f"the rerun viewer exited with code {code}")
