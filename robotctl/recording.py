@@ -106,12 +106,16 @@ def has_display() -> bool:
 
 
 NO_DISPLAY = "no display (neither DISPLAY nor WAYLAND_DISPLAY is set): use --web to serve the web viewer instead"
+NO_DISPLAY_SPAWN = (
+    "no display (neither DISPLAY nor WAYLAND_DISPLAY is set) for --spawn: run without it and replay the run "
+    "folder with `robotctl view --web RUN_FOLDER`"
+)
 
 
-def require_display() -> None:
-    """Raise :class:`ViewerError` (one line, suggesting ``--web``) when no native window can open."""
+def require_display(message: str = NO_DISPLAY) -> None:
+    """Raise :class:`ViewerError` with ``message`` (one line) when no native window can open."""
     if not has_display():
-        raise ViewerError(NO_DISPLAY)
+        raise ViewerError(message)
 
 
 # --- the arm ---------------------------------------------------------------------------------

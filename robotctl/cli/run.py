@@ -57,9 +57,9 @@ def run(
 
     try:
         if spawn:
-            from robotctl.recording import require_display
+            from robotctl.recording import NO_DISPLAY_SPAWN, require_display
 
-            require_display()  # fail before anything runs
+            require_display(NO_DISPLAY_SPAWN)  # fail before anything runs
         loaded = load_spec(spec)
         if no_rerun:
             loaded.outputs.rerun = False
