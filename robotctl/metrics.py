@@ -93,7 +93,7 @@ def segment_metrics(
 
     ``ee_position(q) -> (3,)`` (m, world) gives the Cartesian error of a segment with a target.
     """
-    rows = np.flatnonzero((traj.time >= segment.start - 1e-9) & (traj.time <= segment.end + 1e-9))
+    rows = segment.sample_rows(traj.time)
     complete = rows.size > 0 and traj.time[rows[-1]] >= segment.end - 1e-9
     out: dict[str, float | int | str] = {"t_start": segment.start, "t_end": segment.end}
     if rows.size < 2:

@@ -119,7 +119,10 @@ def _finish(
     if recorder is not None:
         recorder.close()
 
-    metrics = pd.concat([_metrics(exp, label, traj) for label, traj in trajectories.items()], ignore_index=True)
+    ee_position = _ee_position(exp)  # built once, shared by every controller's metrics
+    metrics = pd.concat(
+        [_metrics(exp, label, traj, ee_position) for label, traj in trajectories.items()], ignore_index=True
+    )
     timeseries = pd.concat(
         [timeseries_frame(traj, exp.schedule, exp.robot.joint_names, label) for label, traj in trajectories.items()],
         ignore_index=True,
@@ -182,7 +185,7 @@ class _HeldInterrupt:
             self._previous = None
 
 
-def _metrics(exp: Experiment, label: str, traj: Trajectory) -> pd.DataFrame:
+def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any) -> pd.DataFrame:
     frame = run_metrics(
         traj,
         exp.schedule,
@@ -192,7 +195,7 @@ def _metrics(exp: Experiment, label: str, traj: Trajectory) -> pd.DataFrame:
         joint_names=exp.robot.joint_names,
         error_times=exp.spec.metrics.error_times,
         settling_band_deg=exp.spec.metrics.settling_band_deg,
-        ee_position=_ee_position(exp),
+        ee_position=ee_position,
     )
     if exp.schedule.skipped:
         frame["skipped_targets"] = ", ".join(exp.schedule.skipped)

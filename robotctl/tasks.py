@@ -42,6 +42,11 @@ class Segment:
         """Length of the segment, s."""
         return self.end - self.start
 
+    def sample_rows(self, time: np.ndarray, *, start: float | None = None) -> np.ndarray:
+        """Indices of the samples ``time`` (s) with ``start <= t <= end`` (``start`` defaults to the segment's)."""
+        begin = self.start if start is None else start
+        return np.flatnonzero((time >= begin - 1e-9) & (time <= self.end + 1e-9))
+
 
 @dataclass(frozen=True)
 class Schedule:

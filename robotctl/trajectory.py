@@ -59,8 +59,7 @@ class Trajectory:
         Uses the very operations of the loop, so the values are bit-identical to those it used.
         """
         q_meas = encoders.measure(q_true)
-        qdot = np.zeros_like(q_meas)
-        qdot[1:] = (q_meas[1:] - q_meas[:-1]) * (1.0 / control_dt)
+        qdot = backward_difference(q_meas, control_dt)
         tau_applied = np.minimum(np.maximum(tau_cmd, -torque_limits), torque_limits)
         return cls(time, q_ref, q_meas, q_true, qdot, tau_cmd, tau_applied)
 
@@ -71,3 +70,14 @@ class Trajectory:
 
 
 _ARRAYS = ("time", "q_ref", "q_meas", "q_true", "qdot_est", "tau_cmd", "tau_applied")
+
+
+def backward_difference(q_meas: np.ndarray, control_dt: float) -> np.ndarray:
+    """Velocity estimate (rad/s) of successive measured positions along axis 0, zero for the first.
+
+    The same floating-point operations as the control loop, ``(q_k - q_{k-1}) * (1 / control_dt)``,
+    so the result is bit-identical to what the controller was fed.
+    """
+    qdot = np.zeros_like(q_meas)
+    qdot[1:] = (q_meas[1:] - q_meas[:-1]) * (1.0 / control_dt)
+    return qdot

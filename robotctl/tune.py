@@ -78,6 +78,7 @@ from robotctl.sim.loop import STATUS_INTERRUPTED
 from robotctl.sim.sensors import Encoders
 from robotctl.spec import Spec, TuneSpec, load_spec
 from robotctl.tasks import Schedule
+from robotctl.trajectory import backward_difference
 
 CONFIGS_DIR = Path(__file__).resolve().parent.parent / "configs"
 """The repository's example specs (beside ``mjcf/``, like :data:`robotctl.robot.MJCF_DIR`)."""
@@ -191,7 +192,7 @@ class TuneProblem:
         with np.errstate(all="ignore"):
             l2_segments = []
             for seg in self.schedule.segments:
-                rows = np.flatnonzero((time >= seg.start - 1e-9) & (time <= seg.end + 1e-9))
+                rows = seg.sample_rows(time)
                 l2_segments.append(l2_index(time[rows], np.degrees(seg.q_d - q[rows])))  # (B,)
             l2_sq = np.square(l2_segments)  # (S, B)
             l2_deg = np.sqrt(l2_sq).mean(axis=0)
@@ -217,17 +218,14 @@ class TuneProblem:
     def _paper(self, res: BatchTrajectories) -> np.ndarray:
         dt, T = self.control_dt, self.schedule.duration
         e2 = np.square(np.degrees(res.q_ref[:, None, :] - res.q_true)).sum(axis=2)  # (K + 1, B)
-        qm = self.encoders.measure(res.q_true)
-        qdot = np.zeros_like(qm)
-        qdot[1:] = (qm[1:] - qm[:-1]) * (1.0 / dt)
+        qdot = backward_difference(self.encoders.measure(res.q_true), dt)
         h = np.square(1.0 - 0.01 * np.exp(-0.01 * np.cosh(qdot))).sum(axis=2)
         return self.sigma_kp * e2.sum(axis=0) * dt / T + self.sigma_kv * h.sum(axis=0) * dt / T
 
     def _abs_error(self, res: BatchTrajectories) -> np.ndarray:
         time, parts = res.time, []
         for seg in self.schedule.segments:
-            begin = seg.end - self.steady_window * seg.duration
-            rows = np.flatnonzero((time >= max(begin, seg.start) - 1e-9) & (time <= seg.end + 1e-9))
+            rows = seg.sample_rows(time, start=max(seg.end - self.steady_window * seg.duration, seg.start))
             parts.append(np.abs(np.degrees(seg.q_d - res.q_true[rows])).sum(axis=2).mean(axis=0))
         return np.mean(parts, axis=0)
 
