@@ -106,18 +106,18 @@ def baselines(exp, torques: list[np.ndarray], workers: int) -> tuple[float, floa
         qpos, ctrl = b.bind("qpos"), b.bind("ctrl")
         n_steps = tau.shape[1] * substeps
         controls = np.zeros((tau.shape[0], n_steps, robot.model.nu))
-        controls[:, :, robot._actuator_index] = np.repeat(tau, substeps, axis=1)
+        controls[:, :, robot.actuator_index] = np.repeat(tau, substeps, axis=1)
         record = {"qpos": np.empty((tau.shape[0], n_steps, robot.model.nq))}
 
         b.reset(stage=_NONE)
-        qpos[:, robot._qpos_index] = exp.schedule.q0
-        ctrl[:, robot._actuator_index] = rng.uniform(-0.5, 0.5, (tau.shape[0], robot.n_joints)) * robot.torque_limits
+        qpos[:, robot.qpos_index] = exp.schedule.q0
+        ctrl[:, robot.actuator_index] = rng.uniform(-0.5, 0.5, (tau.shape[0], robot.n_joints)) * robot.torque_limits
         t0 = time.perf_counter()
         b.step(None, n_steps)
         bare += time.perf_counter() - t0
 
         b.reset(stage=_NONE)
-        qpos[:, robot._qpos_index] = exp.schedule.q0
+        qpos[:, robot.qpos_index] = exp.schedule.q0
         t0 = time.perf_counter()
         b.rollout(n_steps, control=controls, record=("qpos",), out=record)
         replay += time.perf_counter() - t0
@@ -148,8 +148,8 @@ def loop_baseline(exp, torques: list[np.ndarray], workers: int) -> float:  # noq
         model=robot.model,
         substeps=round(exp.control_dt / robot.model.opt.timestep),
         q0=exp.schedule.q0,
-        qi=robot._qpos_index,
-        ai=robot._actuator_index,
+        qi=robot.qpos_index,
+        ai=robot.actuator_index,
         rollouts=[row for batch in torques for row in batch],
     )
     parts = [p.tolist() for p in np.array_split(np.arange(len(_LOOP["rollouts"])), workers)]

@@ -73,7 +73,7 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
         high = per_joint(task.high, "task.high", robot, spec)
         if np.any(high < low):
             raise SpecError(f"{spec.where}: task.high must not be below task.low")
-        seed = spec.seed if task.seed is None else task.seed
+        seed = spec.seed_of(task.seed)
         sched = random_setpoints(q0, count=task.count, hold=task.hold, low=low, high=high, seed=seed)
     elif isinstance(task, IkWaypointsTask):
         from robotctl.ik import waypoint_schedule  # IK runs here: every target is solved before the run

@@ -237,7 +237,7 @@ class IkSolver:
         self.free = np.array([j for j in range(robot.n_joints) if j not in fixed_idx], dtype=int)
         if self.free.size == 0:
             raise SpecError("every joint is fixed: nothing left for IK to move")
-        joint_ids = np.array([int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids])
+        joint_ids = robot.joint_ids
         self._joint_ids = joint_ids
         lower, upper = lim[self.free, 0].copy(), lim[self.free, 1].copy()
         for k, j in enumerate(self.free):
@@ -681,7 +681,7 @@ def waypoint_schedule(spec: Any, robot: Robot, q0: np.ndarray) -> Any:
         raise SpecError(f"{where}: task.ik.fix: {exc}") from None
     except ModelError as exc:
         raise SpecError(f"{where}: task: {exc}") from None
-    seed = spec.seed if settings.seed is None else settings.seed
+    seed = spec.seed_of(settings.seed)
     q_points, targets, infos, warnings, skipped = [], [], [], [], []
     for (name, point), s in zip(points.items(), derived_seeds(seed, len(points)), strict=True):
         try:

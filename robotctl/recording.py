@@ -183,7 +183,7 @@ def body_poses(
     k = len(q)
     xpos, xquat = np.empty((k, idx.size, 3)), np.empty((k, idx.size, 4))
     site_pos = np.empty((k, 3)) if site is not None else None
-    qi = robot._qpos_index
+    qi = robot.qpos_index
     for row in range(k):
         d.qpos[qi] = q[row]
         mujoco.mj_kinematics(m, d)

@@ -77,7 +77,7 @@ def _task(spec: Spec) -> str:
             f"T = {task.duration:g} s"
         )
     if isinstance(task, RandomSetpointsTask):
-        seed = spec.seed if task.seed is None else task.seed
+        seed = spec.seed_of(task.seed)
         return (
             f"{task.count} random set-points, each held {task.hold:g} s ({task.count * task.hold:g} s), drawn "
             f"uniformly in [{_vec(task.low)}, {_vec(task.high)}] rad (seed {seed}), from q0 = {_vec(task.q0, 'rad')}"

@@ -75,21 +75,25 @@ class Robot:
     model: mujoco.MjModel = field(repr=False)
     joint_names: tuple[str, ...]
     actuator_ids: np.ndarray  # (n,) int, actuator index of each controlled joint
+    joint_ids: np.ndarray  # (n,) int, MuJoCo joint id of each controlled joint
     qpos_adr: np.ndarray  # (n,) int, address of each joint in qpos
     dof_adr: np.ndarray  # (n,) int, address of each joint in qvel / qfrc
     torque_limits: np.ndarray  # (n,) Nm, symmetric: |tau| <= limit
     joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
     ee_site: int | None  # site id of END_EFFECTOR_SITE, None if the model has none
+    qpos_index: slice | np.ndarray = field(init=False, repr=False)
+    """``qpos_adr`` as a slice when contiguous (cheaper to index with), else the array."""
+    dof_index: slice | np.ndarray = field(init=False, repr=False)
+    """``dof_adr`` likewise: indexes qvel, qfrc_* and the rows of the mass matrix."""
+    actuator_index: slice | np.ndarray = field(init=False, repr=False)
+    """``actuator_ids`` likewise: indexes ctrl."""
     _gravity: Callable[[np.ndarray], np.ndarray] = field(init=False, repr=False)
-    _qpos_index: slice | np.ndarray = field(init=False, repr=False)
-    _dof_index: slice | np.ndarray = field(init=False, repr=False)
-    _actuator_index: slice | np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self._qpos_index = _as_slice(self.qpos_adr)
-        self._dof_index = _as_slice(self.dof_adr)
-        self._actuator_index = _as_slice(self.actuator_ids)
+        self.qpos_index = _as_slice(self.qpos_adr)
+        self.dof_index = _as_slice(self.dof_adr)
+        self.actuator_index = _as_slice(self.actuator_ids)
         self._gravity = self.gravity_function()
 
     @classmethod
@@ -134,6 +138,7 @@ class Robot:
             model=m,
             joint_names=names,
             actuator_ids=np.array(motors, dtype=int),
+            joint_ids=np.array(joints, dtype=int),
             qpos_adr=m.jnt_qposadr[joints].astype(int),
             dof_adr=dof,
             torque_limits=limits,
@@ -167,7 +172,7 @@ class Robot:
         next call overwrites: copy it to keep it.
         """
         m, d = self.model, mujoco.MjData(self.model)
-        qi, di, bias = self._qpos_index, self._dof_index, np.zeros(self.model.nv)
+        qi, di, bias = self.qpos_index, self.dof_index, np.zeros(self.model.nv)
         kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
         view = bias[di] if isinstance(di, slice) else None
 

@@ -208,8 +208,7 @@ def _ee_position(exp: Experiment) -> Any:
         return None
     from robotctl.kinematics import kinematics_for
 
-    m = exp.robot.model
-    kin = kinematics_for(m, exp.robot.ee_site, [int(m.actuator_trnid[a, 0]) for a in exp.robot.actuator_ids])
+    kin = kinematics_for(exp.robot.model, exp.robot.ee_site, exp.robot.joint_ids)
     return kin.position
 
 

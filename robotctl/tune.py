@@ -570,7 +570,7 @@ def tune(
     problem = make_problem(spec, exp, label, settings)
     pop = population if population is not None else (settings.population or DEFAULT_POPULATION)
     its = iterations if iterations is not None else (settings.iterations or DEFAULT_ITERATIONS)
-    seed = seed if seed is not None else (settings.seed if settings.seed is not None else spec.seed)
+    seed = seed if seed is not None else spec.seed_of(settings.seed)
     kwargs, total = _method_kwargs(fn, method, pop, its, seed, settings.options, spec.where)
 
     x0 = problem.x_start()

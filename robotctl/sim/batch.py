@@ -181,7 +181,7 @@ class BatchSimulator:
         K = schedule.n_ticks(control_dt)
         ref = schedule.reference(control_dt)
         time = np.arange(K + 1) * control_dt
-        qi, ai, di = robot._qpos_index, robot._actuator_index, robot._dof_index
+        qi, ai, di = robot.qpos_index, robot.actuator_index, robot.dof_index
 
         b = self._physics
         b.reset(stage=_STAGE_NONE)

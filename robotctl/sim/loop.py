@@ -94,7 +94,7 @@ def simulate(
     sim_time = np.full(K + 1, np.nan)
 
     qpos = d.qpos
-    qi, ai = robot._qpos_index, robot._actuator_index
+    qi, ai = robot.qpos_index, robot.actuator_index
     buf = np.empty(n)
     ctrl_out = d.ctrl[ai] if isinstance(ai, slice) else buf  # a view of d.ctrl when contiguous
     scatter = not isinstance(ai, slice)
