@@ -7,15 +7,19 @@ runs; a vector of one value is broadcast to every joint.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robotctl.control import Controller, build_controller
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import Robot
-from robotctl.sim import Encoders
+from robotctl.sensors import Encoders
 from robotctl.spec import ControllerSpec, IkWaypointsTask, RandomSetpointsTask, SetpointTask, Spec
 from robotctl.tasks import Schedule, random_setpoints, setpoint
+
+if TYPE_CHECKING:
+    from robotctl.sim import Engine
 
 
 @dataclass
@@ -32,6 +36,12 @@ class Experiment:
     def control_dt(self) -> float:
         """Control period, s."""
         return self.spec.sim.control_dt
+
+    def engine(self, size: int = 1, *, threads: int = 1) -> Engine:
+        """The sampled-data engine for ``size`` rollouts of this experiment's robot, timing and sensors."""
+        from robotctl.sim import Engine
+
+        return Engine(self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders, threads=threads)
 
 
 def per_joint(values: list[float], field: str, robot: Robot, spec: Spec) -> np.ndarray:
@@ -129,9 +139,7 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
     where = f"controllers[{index}]"
     gains = {k: per_joint(v, f"{where}.gains.{k}", robot, spec) for k, v in c.gains.items()}
     try:
-        return build_controller(
-            c.kind, gains, control_dt=spec.sim.control_dt, gravity_compensation=c.gravity_compensation
-        )
+        return build_controller(c.kind, gains, gravity_compensation=c.gravity_compensation)
     except SpecError as exc:
         raise SpecError(f"{spec.where}: {where}.gains: {exc}") from None
     except KeyError as exc:  # UnknownNameError

@@ -2,9 +2,15 @@
 
 The controlled joints are the hinge joints driven by ``motor`` actuators (fixed gain, no bias, no
 activation dynamics), in actuator order. Each actuator's torque limit is the tighter of
-``ctrlrange * gear`` and ``forcerange``; an actuator with neither is rejected, because robotctl
-always clips commanded torque to a limit. Encoder counts per revolution come from the MJCF's
-``<custom><numeric name="encoder_counts" .../></custom>`` when present.
+``ctrlrange * gain * gear`` and ``forcerange``; an actuator with neither is rejected, because
+robotctl always clips commanded torque to a limit. Encoder counts per revolution come from the
+MJCF's ``<custom><numeric name="encoder_counts" .../></custom>`` when present.
+
+robotctl commands joint torque, so at load every controlled actuator of the compiled model is
+normalised to unit gain and gear with ``ctrlrange = [-limit, limit]`` (control = joint torque, in
+Nm) and MuJoCo's control clamp is kept on: MuJoCo's own clamp of the control to its range is the
+torque saturation, applied before the torque acts (bit for bit ``min(max(tau, -limit), limit)``).
+The file on disk is never edited.
 """
 
 from __future__ import annotations
@@ -78,7 +84,6 @@ class Robot:
     joint_ids: np.ndarray  # (n,) int, MuJoCo joint id of each controlled joint
     qpos_adr: np.ndarray  # (n,) int, address of each joint in qpos
     dof_adr: np.ndarray  # (n,) int, address of each joint in qvel / qfrc
-    torque_limits: np.ndarray  # (n,) Nm, symmetric: |tau| <= limit
     joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
     ee_site: int | None  # site id of END_EFFECTOR_SITE, None if the model has none
@@ -125,6 +130,7 @@ class Robot:
         if len(set(joints)) != len(joints):
             raise ModelError(f"robot {model!r}: more than one motor drives the same joint")
         limits = np.array([_torque_limit(m, a, n) for a, n in zip(motors, act_names, strict=True)])
+        _drive_by_torque(m, motors, limits)
         dof = m.jnt_dofadr[joints].astype(int)
         if physics_dt is not None:
             m.opt.timestep = physics_dt
@@ -141,7 +147,6 @@ class Robot:
             joint_ids=np.array(joints, dtype=int),
             qpos_adr=m.jnt_qposadr[joints].astype(int),
             dof_adr=dof,
-            torque_limits=limits,
             joint_limits=jl,
             encoder_counts=_encoder_counts(m, len(joints)),
             ee_site=site if site >= 0 else None,
@@ -151,6 +156,20 @@ class Robot:
     def n_joints(self) -> int:
         """Number of controlled joints."""
         return len(self.joint_names)
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """Torque limit per joint, Nm, symmetric: the applied torque is clipped to +-limit (a copy).
+
+        The limit lives in the model (its controls' range, see the module docstring); setting this
+        property sets that range.
+        """
+        return self.model.actuator_ctrlrange[self.actuator_ids, 1].copy()
+
+    @torque_limits.setter
+    def torque_limits(self, limits: np.ndarray) -> None:
+        limits = np.broadcast_to(np.asarray(limits, dtype=float), (self.n_joints,))
+        self.model.actuator_ctrlrange[self.actuator_ids] = np.stack([-limits, limits], axis=1)
 
     @property
     def damping(self) -> np.ndarray:
@@ -201,6 +220,15 @@ class Robot:
             return self.joint_names.index(name)
         except ValueError:
             raise UnknownNameError("joint", name, list(self.joint_names)) from None
+
+
+def _drive_by_torque(m: mujoco.MjModel, actuators: list[int], limits: np.ndarray) -> None:
+    """Controls of ``actuators`` become joint torques (Nm) clamped by MuJoCo to +-``limits``."""
+    m.actuator_gainprm[actuators, 0] = 1.0
+    m.actuator_gear[actuators, 0] = 1.0
+    m.actuator_ctrllimited[actuators] = 1
+    m.actuator_ctrlrange[actuators] = np.stack([-limits, limits], axis=1)
+    m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:

@@ -21,9 +21,8 @@ import pandas as pd
 from robotctl.build import Experiment, build
 from robotctl.metrics import run_metrics
 from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
-from robotctl.sim import simulate
 from robotctl.spec import Spec, load_spec
-from robotctl.trajectory import STATUS_INTERRUPTED, STATUS_OK, Trajectory
+from robotctl.trajectory import Status, Trajectory
 
 Progress = Callable[[str, int, int], None]
 """``progress(controller_label, done_ticks, total_ticks)``."""
@@ -40,19 +39,19 @@ class RunResult:
     trajectories: dict[str, Trajectory]
     summary: dict[str, Any]
     run_dir: Path | None = None
-    statuses: dict[str, str] = field(default_factory=dict)
+    statuses: dict[str, Status] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
         """True when every controller ran to the end without diverging."""
-        return all(s == STATUS_OK for s in self.statuses.values())
+        return all(s == Status.OK for s in self.statuses.values())
 
     interrupted_by_user: bool = False
 
     @property
     def interrupted(self) -> bool:
         """True when Ctrl-C stopped the run (during a simulation, or while results were written)."""
-        return self.interrupted_by_user or STATUS_INTERRUPTED in self.statuses.values()
+        return self.interrupted_by_user or Status.INTERRUPTED in self.statuses.values()
 
 
 def run(
@@ -87,18 +86,17 @@ def run(
     trajectories: dict[str, Trajectory] = {}
     walls: dict[str, float] = {}
     held = _HeldInterrupt()
+    engine = exp.engine()
     for label, controller in exp.controllers.items():
         t0 = _time.perf_counter()
         report = (lambda done, total, _label=label: progress(_label, done, total)) if progress else None
-        traj = simulate(
-            exp.robot, controller, exp.schedule, control_dt=exp.control_dt, encoders=exp.encoders, progress=report
-        )
+        traj = engine.run(controller, exp.schedule, progress=report).trajectory(0)
         walls[label] = _time.perf_counter() - t0
         trajectories[label] = traj
         with held:
             if recorder is not None:
                 recorder.add(label, traj)
-        if traj.status == STATUS_INTERRUPTED or held.caught:
+        if traj.status == Status.INTERRUPTED or held.caught:
             break
     with held:  # from here on Ctrl-C waits until the run folder is complete
         result = _finish(spec, exp, trajectories, walls, _time.perf_counter() - started, run_dir, recorder)
@@ -129,7 +127,7 @@ def _finish(
     )
     statuses = {label: traj.status for label, traj in trajectories.items()}
     for label in exp.controllers:
-        statuses.setdefault(label, "not run")
+        statuses.setdefault(label, Status.NOT_RUN)
     summary = {
         "name": spec.name,
         "versions": versions(),

@@ -3,23 +3,28 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from enum import StrEnum
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from robotctl.sim.sensors import Encoders
 
-STATUS_OK, STATUS_DIVERGED, STATUS_INTERRUPTED = "ok", "diverged", "interrupted"
+class Status(StrEnum):
+    """How a rollout ended; the value is what tables and ``summary.json`` say."""
+
+    OK = "ok"
+    DIVERGED = "diverged"
+    INTERRUPTED = "interrupted"
+    NOT_RUN = "not run"
 
 
 @dataclass
 class Trajectory:
     """Logged samples of one run; every array has ``len(time)`` rows, per-joint arrays ``(K + 1, n)``.
 
-    Units: s, rad, rad/s, Nm. ``tau_cmd`` is what the controller asked for, ``tau_applied`` what
-    the actuators received after clipping, held until the next sample (the closing sample's torque
-    is computed but never applied).
+    Units: s, rad, rad/s, Nm. ``q_meas`` is what the sensors reported, ``qdot_est`` the controller's
+    velocity estimate from it, ``tau_cmd`` what the controller asked for, ``tau_applied`` what the
+    actuators received after clipping, held until the next sample (the closing sample's torque is
+    computed but never applied).
     """
 
     time: np.ndarray
@@ -29,7 +34,7 @@ class Trajectory:
     qdot_est: np.ndarray
     tau_cmd: np.ndarray
     tau_applied: np.ndarray
-    status: str = STATUS_OK
+    status: Status = Status.OK
     message: str = ""
 
     @property
@@ -42,28 +47,7 @@ class Trajectory:
         """Position error the controller saw, q_ref - q_meas, rad."""
         return self.q_ref - self.q_meas
 
-    @classmethod
-    def from_log(
-        cls,
-        time: np.ndarray,
-        q_ref: np.ndarray,
-        q_true: np.ndarray,
-        tau_cmd: np.ndarray,
-        *,
-        encoders: Encoders,
-        torque_limits: np.ndarray,
-        control_dt: float,
-    ) -> Trajectory:
-        """Rebuild what the controller saw from the logged true positions and commanded torques.
-
-        Uses the very operations of the loop, so the values are bit-identical to those it used.
-        """
-        q_meas = encoders.measure(q_true)
-        qdot = backward_difference(q_meas, control_dt)
-        tau_applied = np.minimum(np.maximum(tau_cmd, -torque_limits), torque_limits)
-        return cls(time, q_ref, q_meas, q_true, qdot, tau_cmd, tau_applied)
-
-    def truncated(self, rows: int, status: str, message: str) -> Trajectory:
+    def truncated(self, rows: int, status: Status, message: str) -> Trajectory:
         """The first ``rows`` samples, marked with ``status``."""
         arrays = {name: getattr(self, name)[:rows] for name in _ARRAYS}
         return Trajectory(**arrays, status=status, message=message)
@@ -75,7 +59,7 @@ _ARRAYS = ("time", "q_ref", "q_meas", "q_true", "qdot_est", "tau_cmd", "tau_appl
 def backward_difference(q_meas: np.ndarray, control_dt: float) -> np.ndarray:
     """Velocity estimate (rad/s) of successive measured positions along axis 0, zero for the first.
 
-    The same floating-point operations as the control loop, ``(q_k - q_{k-1}) * (1 / control_dt)``,
+    The same floating-point operations as the engine's tick, ``(q_k - q_{k-1}) * (1 / control_dt)``,
     so the result is bit-identical to what the controller was fed.
     """
     qdot = np.zeros_like(q_meas)

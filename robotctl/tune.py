@@ -73,12 +73,12 @@ from robotctl.metrics import l2_index
 from robotctl.optim import IterationRecord, OptimResult, get_optimizer
 from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_json
 from robotctl.robot import BUILTIN_ROBOTS, Robot
-from robotctl.sim.batch import BatchSimulator, BatchTrajectories, check_workers
-from robotctl.sim.loop import STATUS_INTERRUPTED
-from robotctl.sim.sensors import Encoders
+from robotctl.sensors import Encoders
+from robotctl.sim import Engine, Rollouts
+from robotctl.workers import check_workers
 from robotctl.spec import Spec, TuneSpec, load_spec
 from robotctl.tasks import Schedule
-from robotctl.trajectory import backward_difference
+from robotctl.trajectory import Status
 
 CONFIGS_DIR = Path(__file__).resolve().parent.parent / "configs"
 """The repository's example specs (beside ``mjcf/``, like :data:`robotctl.robot.MJCF_DIR`)."""
@@ -175,16 +175,17 @@ class TuneProblem:
         return out
 
     def controller(self, X: np.ndarray) -> Controller:
-        return build_controller(
-            self.kind, self.gains(X), control_dt=self.control_dt, gravity_compensation=self.gravity_compensation
-        )
+        return build_controller(self.kind, self.gains(X), gravity_compensation=self.gravity_compensation)
 
-    def evaluate(self, X: np.ndarray, sim: BatchSimulator) -> Scores:
-        """Roll out the candidates X (B, dim) on ``sim`` (size B) and score them."""
-        res = sim.run(self.controller(X), self.schedule, control_dt=self.control_dt, encoders=self.encoders)
-        return self.score(res)
+    def engine(self, size: int) -> Engine:
+        """A one-thread engine for ``size`` rollouts of this problem's robot, timing and sensors."""
+        return Engine(self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders)
 
-    def score(self, res: BatchTrajectories) -> Scores:
+    def evaluate(self, X: np.ndarray, engine: Engine) -> Scores:
+        """Roll out the candidates X (B, dim) on ``engine`` (size B) and score them."""
+        return self.score(engine.run(self.controller(X), self.schedule))
+
+    def score(self, res: Rollouts) -> Scores:
         """Objective, L2 index, saturated fraction and penalised fitness of every member."""
         time, q = res.time, res.q_true
         K = len(time) - 1
@@ -215,14 +216,13 @@ class TuneProblem:
             status=res.status.astype(str),
         )
 
-    def _paper(self, res: BatchTrajectories) -> np.ndarray:
+    def _paper(self, res: Rollouts) -> np.ndarray:
         dt, T = self.control_dt, self.schedule.duration
-        e2 = np.square(np.degrees(res.q_ref[:, None, :] - res.q_true)).sum(axis=2)  # (K + 1, B)
-        qdot = backward_difference(self.encoders.measure(res.q_true), dt)
-        h = np.square(1.0 - 0.01 * np.exp(-0.01 * np.cosh(qdot))).sum(axis=2)
+        e2 = np.square(np.degrees(res.q_ref - res.q_true)).sum(axis=2)  # (K + 1, B)
+        h = np.square(1.0 - 0.01 * np.exp(-0.01 * np.cosh(res.qdot_est))).sum(axis=2)
         return self.sigma_kp * e2.sum(axis=0) * dt / T + self.sigma_kv * h.sum(axis=0) * dt / T
 
-    def _abs_error(self, res: BatchTrajectories) -> np.ndarray:
+    def _abs_error(self, res: Rollouts) -> np.ndarray:
         time, parts = res.time, []
         for seg in self.schedule.segments:
             rows = seg.sample_rows(time, start=max(seg.end - self.steady_window * seg.duration, seg.start))
@@ -301,7 +301,7 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
 # --------------------------------------------------------------------------------------------
 
 
-_WORKER_SIMS: dict[tuple[str, int], BatchSimulator] = {}
+_WORKER_SIMS: dict[tuple[str, int], Engine] = {}
 """Per worker process (local or Ray): batch simulators by (problem key, chunk size), reused."""
 
 _WORKER_PROBLEM: list[TuneProblem] = []
@@ -314,7 +314,7 @@ def _chunk(problem: TuneProblem, X: np.ndarray) -> Scores:
     if sim is None:
         if len(_WORKER_SIMS) > 16:
             _WORKER_SIMS.clear()
-        sim = _WORKER_SIMS[(problem.key, X.shape[0])] = BatchSimulator(problem.robot, X.shape[0], workers=1)
+        sim = _WORKER_SIMS[(problem.key, X.shape[0])] = problem.engine(X.shape[0])
     return problem.evaluate(X, sim)
 
 
@@ -341,7 +341,7 @@ class LocalEvaluator:
     def __init__(self, problem: TuneProblem, *, workers: int | None = None) -> None:
         self.problem = problem
         self.workers = check_workers(workers)
-        self._sims: dict[int, BatchSimulator] = {}
+        self._sims: dict[int, Engine] = {}
         self._procs = None
         self._threads: ThreadPoolExecutor | None = None
         if self.workers > 1:
@@ -365,10 +365,10 @@ class LocalEvaluator:
             return Scores.concat([f.result() for f in futures])
         return self.problem.evaluate(X, self._sim(X.shape[0], 0))
 
-    def _sim(self, size: int, slot: int) -> BatchSimulator:
+    def _sim(self, size: int, slot: int) -> Engine:
         sim = self._sims.get(size * 1000 + slot)
         if sim is None:
-            sim = self._sims[size * 1000 + slot] = BatchSimulator(self.problem.robot, size, workers=1)
+            sim = self._sims[size * 1000 + slot] = self.problem.engine(size)
         return sim
 
     def close(self) -> None:
@@ -596,7 +596,7 @@ def tune(
                 raise _Stop from None
             raise
         state["rollout_s"] += _time.perf_counter() - t0
-        if np.any(scores.status == STATUS_INTERRUPTED):
+        if np.any(scores.status == Status.INTERRUPTED):
             raise _Stop
         state["rollouts"] += X.shape[0]
         if state["start"] is None and not outside:

@@ -46,7 +46,7 @@ def rerun(spec, label, gains):
     """The single-run loop (what `robotctl run` does) with the given gains."""
     exp = build(spec)
     c = exp.controllers[label]
-    one = type(c)({k: np.asarray(v) for k, v in gains.items()}, control_dt=exp.control_dt)
+    one = type(c)({k: np.asarray(v) for k, v in gains.items()})
     return exp, simulate(exp.robot, one, exp.schedule, control_dt=exp.control_dt, encoders=exp.encoders)
 
 

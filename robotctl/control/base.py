@@ -7,6 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from robotctl.control.context import ControlContext
 from robotctl.errors import SpecError
 from robotctl.registry import Registry
 
@@ -15,21 +16,19 @@ class Controller:
     """Base class: per-joint gains, an optional gravity-compensation term, optional state.
 
     Subclasses set :attr:`gain_names` (the gains a spec must give, e.g. ``("kp", "kv")``),
-    :attr:`gravity_compensation_default` and implement :meth:`torque`. Stateful controllers
-    (PID) override :meth:`reset`.
+    :attr:`gravity_compensation_default` and implement :meth:`torque`. The engine calls
+    :meth:`reset` once before the first tick of every run, with the run's context (its shape
+    ``(B, n)`` and control period ``dt`` are then final), and :meth:`torque` at every tick.
+
+    Gains are ``(n,)`` (the same for every rollout) or ``(B, n)`` (one row per rollout, e.g. the
+    candidates of a tuning iteration).
     """
 
     gain_names: ClassVar[tuple[str, ...]] = ()
     gravity_compensation_default: ClassVar[bool] = True
     description: ClassVar[str] = ""
 
-    def __init__(
-        self,
-        gains: Mapping[str, np.ndarray],
-        *,
-        control_dt: float,
-        gravity_compensation: bool | None = None,
-    ) -> None:
+    def __init__(self, gains: Mapping[str, np.ndarray], *, gravity_compensation: bool | None = None) -> None:
         missing = [g for g in self.gain_names if g not in gains]
         extra = [g for g in gains if g not in self.gain_names]
         if missing or extra:
@@ -38,16 +37,24 @@ class Controller:
                 + (f"missing {', '.join(missing)}" if missing else f"unknown {', '.join(extra)}")
             )
         self.gains = {k: np.asarray(gains[k], dtype=float) for k in self.gain_names}
-        self.control_dt = float(control_dt)
         self.gravity_compensation = (
             self.gravity_compensation_default if gravity_compensation is None else bool(gravity_compensation)
         )
 
-    def reset(self, shape: tuple[int, ...]) -> None:
-        """Clear internal state before a run; ``shape`` is ``(n,)`` or ``(B, n)``."""
+    @property
+    def uses_gravity(self) -> bool:
+        """Whether :attr:`ControlContext.gravity` must be computed (it costs a MuJoCo call per tick)."""
+        return self.gravity_compensation
 
-    def torque(self, error: np.ndarray, qdot: np.ndarray, gravity: np.ndarray) -> np.ndarray:
-        """Commanded torque (Nm) for position error (rad), velocity (rad/s), gravity torque (Nm)."""
+    def gain_rows(self, shape: tuple[int, int]) -> dict[str, np.ndarray]:
+        """Every gain broadcast to ``shape`` ``(B, n)``, contiguous (same-shape operands are cheapest)."""
+        return {k: np.ascontiguousarray(np.broadcast_to(v, shape)) for k, v in self.gains.items()}
+
+    def reset(self, ctx: ControlContext) -> None:
+        """Prepare for a run: clear state, size buffers to ``ctx.shape``; ``ctx.dt`` is the period."""
+
+    def torque(self, ctx: ControlContext) -> np.ndarray:
+        """Commanded torque (Nm, ``(B, n)``) at this tick; may be a buffer the next call overwrites."""
         raise NotImplementedError
 
     def clipped_ticks(self, error: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -64,12 +71,8 @@ CONTROLLERS: Registry[type[Controller]] = Registry("controller")
 
 
 def build_controller(
-    kind: str,
-    gains: Mapping[str, np.ndarray],
-    *,
-    control_dt: float,
-    gravity_compensation: bool | None = None,
+    kind: str, gains: Mapping[str, np.ndarray], *, gravity_compensation: bool | None = None
 ) -> Controller:
     """Instantiate the registered controller ``kind`` (:class:`UnknownNameError` lists the known)."""
     cls = CONTROLLERS.get(kind)
-    return cls(gains, control_dt=control_dt, gravity_compensation=gravity_compensation)
+    return cls(gains, gravity_compensation=gravity_compensation)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from robotctl.control.base import CONTROLLERS, Controller
+from robotctl.control.context import ControlContext
 
 
 @CONTROLLERS.register("pid")
@@ -22,13 +23,15 @@ class PID(Controller):
     gravity_compensation_default = False
     description = "tau = Kp e + Ki int(e) - Kd qdot [+ g(q)]   (eq. 40; derivative on measurement)"
 
-    def reset(self, shape: tuple[int, ...]) -> None:
-        """Zero the integrator, shape ``(n,)`` or ``(B, n)``."""
-        self.integral = np.zeros(shape)
+    def reset(self, ctx: ControlContext) -> None:
+        """Zero the integrator, shape ``(B, n)``; the integration step is the engine's ``dt``."""
+        self.integral = np.zeros(ctx.shape)
+        self._dt = ctx.dt
 
-    def torque(self, error: np.ndarray, qdot: np.ndarray, gravity: np.ndarray) -> np.ndarray:
-        self.integral += error * self.control_dt
-        tau = self.gains["kp"] * error + self.gains["ki"] * self.integral - self.gains["kd"] * qdot
+    def torque(self, ctx: ControlContext) -> np.ndarray:
+        error = ctx.error
+        self.integral += error * self._dt
+        tau = self.gains["kp"] * error + self.gains["ki"] * self.integral - self.gains["kd"] * ctx.qdot_est
         if self.gravity_compensation:
-            tau += gravity
+            tau += ctx.gravity
         return tau

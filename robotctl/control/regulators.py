@@ -5,6 +5,12 @@
     asinh: tau = Kp asinh(q~) - Kv asinh(qdot) + g(q)
 
 Gains are diagonal: one value per joint (Kp in Nm/rad for PD, Nm for the hyperbolic laws).
+
+The three share one tick: the shaping function is applied once to the stacked pair
+``(q~, qdot)`` (:attr:`ControlContext.error_and_qdot`), the result is multiplied by the stacked
+gains ``(Kp, -Kv)`` and the two rows are added. ``Kp f(q~) + (-Kv) f(qdot)`` is bit for bit
+``Kp f(q~) - Kv f(qdot)`` (IEEE negation and subtraction are exact), in four numpy calls on
+preallocated buffers.
 """
 
 from __future__ import annotations
@@ -15,27 +21,37 @@ from typing import ClassVar
 import numpy as np
 
 from robotctl.control.base import CONTROLLERS, Controller
+from robotctl.control.context import ControlContext
 
 ATANH_LIMIT = 1.0 - 1e-9
 """atanh is defined on (-1, 1) only: its arguments are clipped to +-ATANH_LIMIT (and counted)."""
 
+Shape = Callable[[np.ndarray, np.ndarray], object]
+"""``shape(x, out)``: an odd elementwise function of ``x`` written into ``out``."""
+
 
 class _ShapedPD(Controller):
-    """tau = Kp f(q~) - Kv f(qdot) + g, for an odd shaping function f."""
+    """tau = Kp f(q~) - Kv f(qdot) + g, for an odd shaping function f (None: the identity)."""
 
     gain_names = ("kp", "kv")
-    shape: ClassVar[Callable[[np.ndarray], np.ndarray]]
+    shape: ClassVar[Shape | None] = None
 
-    def __init__(self, gains, *, control_dt, gravity_compensation=None) -> None:  # noqa: ANN001
-        super().__init__(gains, control_dt=control_dt, gravity_compensation=gravity_compensation)
-        self._kp, self._kv = self.gains["kp"], self.gains["kv"]
+    def reset(self, ctx: ControlContext) -> None:
+        rows = self.gain_rows(ctx.shape)
+        self._gains = np.stack([rows["kp"], -rows["kv"]])  # (2, B, n)
+        self._shaped = np.empty((2, *ctx.shape))
+        self._p, self._d = self._shaped[0], self._shaped[1]
 
-    def torque(self, error: np.ndarray, qdot: np.ndarray, gravity: np.ndarray) -> np.ndarray:
-        f = self.shape
-        tau = self._kp * f(error)
-        tau -= self._kv * f(qdot)
+    def torque(self, ctx: ControlContext) -> np.ndarray:
+        shaped, tau = self._shaped, ctx.tau
+        if self.shape is None:
+            np.multiply(ctx.error_and_qdot, self._gains, shaped)
+        else:
+            self.shape(ctx.error_and_qdot, shaped)
+            shaped *= self._gains
+        np.add(self._p, self._d, tau)
         if self.gravity_compensation:
-            tau += gravity
+            tau += ctx.gravity
         return tau
 
 
@@ -44,11 +60,13 @@ class PD(_ShapedPD):
     """Linear PD with gravity compensation (eq. 16a)."""
 
     description = "tau = Kp q~ - Kv qdot + g(q)   (eq. 16a)"
-    shape = staticmethod(np.asarray)
 
 
-def _clipped_atanh(x: np.ndarray) -> np.ndarray:
-    return np.arctanh(np.clip(x, -ATANH_LIMIT, ATANH_LIMIT))
+def clipped_atanh(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """atanh of ``x`` clipped to +-ATANH_LIMIT (never NaN), into ``out`` if given."""
+    out = np.maximum(x, -ATANH_LIMIT, out=out)
+    np.minimum(out, ATANH_LIMIT, out=out)
+    return np.arctanh(out, out=out)
 
 
 @CONTROLLERS.register("atanh")
@@ -56,7 +74,7 @@ class Atanh(_ShapedPD):
     """atanh regulator (eq. 16b); arguments outside (-1, 1) are clipped, so never NaN."""
 
     description = "tau = Kp atanh(q~) - Kv atanh(qdot) + g(q)   (eq. 16b; args clipped to (-1, 1))"
-    shape = staticmethod(_clipped_atanh)
+    shape = staticmethod(clipped_atanh)
 
     def clipped_ticks(self, error: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Ticks where q~ or qdot of a joint lay outside +-ATANH_LIMIT, per joint."""

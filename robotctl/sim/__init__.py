@@ -1,7 +1,10 @@
-"""The sampled-data loop: physics substeps, zero-order hold, encoder model, torque saturation."""
+"""The sampled-data engine: physics substeps, zero-order hold, sensor model, torque saturation.
 
-from robotctl.sim.batch import BatchSimulator, BatchTrajectories, simulate_batch
-from robotctl.sim.loop import Trajectory, simulate
-from robotctl.sim.sensors import Encoders
+:class:`Engine` runs B >= 1 rollouts of one arm (a single run is B = 1) and returns
+:class:`Rollouts`; :func:`simulate` is one rollout as a :class:`~robotctl.trajectory.Trajectory`.
+"""
 
-__all__ = ["BatchSimulator", "BatchTrajectories", "Encoders", "Trajectory", "simulate", "simulate_batch"]
+from robotctl.sim.engine import CHUNK_TICKS, Engine, simulate, substeps_of
+from robotctl.sim.rollouts import Rollouts, applied_torque
+
+__all__ = ["CHUNK_TICKS", "Engine", "Rollouts", "applied_torque", "simulate", "substeps_of"]

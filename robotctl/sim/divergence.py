@@ -1,0 +1,69 @@
+"""The one divergence rule of the engine: where a rollout stopped being trustworthy.
+
+A rollout diverges at the first tick whose commanded torque is not finite, or during whose
+physics steps MuJoCo raised a warning (bad position, velocity or acceleration, after which it
+resets the state; a full contact or constraint buffer; a bad control). The check runs once per
+chunk of ticks, never inside the tick loop: a chunk with no new warning and only finite torques
+is clean (one comparison of counters, one ``isfinite`` over the chunk's torques). When a
+simulation's counters rose, its physics is replayed from the state saved at the chunk's start
+under the torques it was given (bit-identical, so the warning reappears at the same tick) to find
+the exact tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robotctl.sim.physics import Physics, warning_names
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """Rollout ``member`` diverged at tick ``tick``; ``rows`` of its log are valid."""
+
+    member: int
+    tick: int
+    rows: int
+    message: str
+
+
+class DivergenceCheck:
+    """Finds the rollouts that diverged in a chunk ``[start, stop)`` of ticks (``time``: every tick's, s)."""
+
+    def __init__(self, physics: Physics, *, time: np.ndarray, substeps: int) -> None:
+        self.physics, self.time, self.substeps = physics, time, substeps
+        self.baseline = physics.warnings()  # after the initial forward
+        self._counts = self.baseline.sum(axis=1)
+        self._state = physics.state()
+
+    def chunk_starts(self) -> None:
+        """Save the integration states a replay of the coming chunk starts from."""
+        self._state = self.physics.state()
+
+    def check(self, start: int, stop: int, tau_cmd: np.ndarray, active: np.ndarray) -> list[Divergence]:
+        """The active rollouts that diverged in ticks ``[start, stop)``; ``tau_cmd`` is ``(K + 1, B, n)``."""
+        if stop <= start:
+            return []
+        finite = np.isfinite(tau_cmd[start:stop]).all(axis=2)  # (ticks, B)
+        warnings = self.physics.warnings()
+        suspect = active & ((warnings.sum(axis=1) != self._counts) | ~finite.all(axis=0))
+        return [self._locate(int(i), start, stop, finite[:, i], tau_cmd, warnings[i]) for i in np.flatnonzero(suspect)]
+
+    def _locate(
+        self, i: int, start: int, stop: int, finite: np.ndarray, tau_cmd: np.ndarray, warnings: np.ndarray
+    ) -> Divergence:
+        not_finite = np.flatnonzero(~finite)
+        end = start + int(not_finite[0]) if not_finite.size else stop  # ticks before the first NaN torque
+        raised = warnings - self.baseline[i]
+        bad = end
+        if raised.any() and end > start:
+            hit = self.physics.replay(i, self._state[i], tau_cmd[start:end, i], self.substeps)
+            if hit is not None:
+                bad = start + hit
+        if bad >= stop:  # counters rose, yet the replay saw nothing: the chunk's last tick
+            bad = stop - 1
+        rows = bad + int(np.isfinite(tau_cmd[bad, i]).all())  # a tick with a NaN torque is not kept
+        names = ", ".join(warning_names(raised)) or "NaN torque"
+        return Divergence(i, bad, rows, f"diverged at t = {self.time[bad]:.4f} s ({names})")

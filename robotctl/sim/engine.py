@@ -1,0 +1,268 @@
+"""The sampled-data engine: B >= 1 closed-loop rollouts of one arm under a digital controller.
+
+One engine serves a single run (B = 1) and a batch (the candidates of a tuning iteration, the
+samples of a sweep) with the same code and the same floating-point operations, so a rollout's
+numbers do not depend on the company it runs in. At every control tick ``k`` (``t_k = k dt``):
+
+1. the sensor model reads the true joint positions (encoders: whole counts), ``(B, n)``;
+2. the velocity estimate is the backward difference of successive measurements (0 at tick 0);
+3. the controller gets one :class:`~robotctl.control.ControlContext`: t, q_ref(t_k), q_meas,
+   qdot_est, q~ = q_ref - q_meas and, if it uses it, the nominal model's g(q_meas);
+4. its torque is clipped to the actuator limits and held (zero-order hold) for the
+   ``dt / physics_dt`` physics steps until the next tick.
+
+One more sample is taken at ``t_K = T`` (measured and computed, not applied), so the logs have
+``K + 1`` rows covering ``[0, T]``. The engine owns ``dt``: it hands it to the controller
+(:attr:`ControlContext.dt`) and refuses a period that is not a whole number of physics steps.
+
+Divergence (a non-finite torque, or a MuJoCo warning) is checked per rollout every
+:data:`CHUNK_TICKS` ticks by one :class:`~robotctl.sim.divergence.DivergenceCheck`, which locates
+the exact tick; a diverged rollout stops stepping and keeps its rows up to its last good tick.
+Ctrl-C stops every rollout at the current tick, keeps what was finished, and marks them
+interrupted. Nothing in the tick loop allocates: every array is a preallocated buffer of one
+shape ``(B, n)``, so each numpy call costs its minimum (about 0.2 us).
+
+Seams for what varies between rollouts: ``models`` (one compiled model per rollout, e.g. from
+``mujoco.MjSpec`` edits; the controller's g(q) stays the nominal model's), the sensor model
+(``sensors``: encoders today), per-rollout references (a list of schedules), per-rollout gains
+(``(B, n)`` controller gains). The actuation step (clip, hold) is where a delay line goes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from robotctl.control import ControlContext, Controller
+from robotctl.errors import RobotctlError
+from robotctl.robot import Robot
+from robotctl.sensors import Encoders
+from robotctl.sim.divergence import Divergence, DivergenceCheck
+from robotctl.sim.physics import Gravity, make_physics
+from robotctl.sim.rollouts import Rollouts
+from robotctl.tasks import Schedule
+from robotctl.trajectory import Status, Trajectory
+
+CHUNK_TICKS = 400
+"""Ticks between divergence checks and progress updates (1 s of control at 2.5 ms)."""
+
+Progress = Callable[[int, int], None]
+"""``progress(done_ticks, total_ticks)``, called after every chunk of ticks."""
+
+
+def substeps_of(control_dt: float, physics_dt: float) -> int:
+    """Physics steps per control tick; :class:`RobotctlError` unless ``control_dt / physics_dt`` is whole."""
+    ratio = control_dt / physics_dt
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise RobotctlError(
+            f"control_dt ({control_dt:g} s) must be an integer multiple of the physics step ({physics_dt:g} s); "
+            f"the ratio is {ratio:g}"
+        )
+    return round(ratio)
+
+
+class Engine:
+    """Reusable: B rollouts of ``robot`` at control period ``control_dt`` (s); create once, run many.
+
+    ``sensors`` defaults to the robot's encoders. ``threads`` step the physics (results do not
+    depend on it). ``models`` gives each rollout a model of its own (same layout as the robot's,
+    same time step). The robot's model is copied when the engine is made: later edits are not seen.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        control_dt: float,
+        size: int = 1,
+        sensors: Encoders | None = None,
+        threads: int = 1,
+        models: Sequence[mujoco.MjModel] | None = None,
+    ) -> None:
+        if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < 1:
+            raise RobotctlError(f"batch size: expected a whole number >= 1, found {size!r}")
+        if models is not None and len(models) != size:
+            raise RobotctlError(f"models: expected one per rollout ({size}), found {len(models)}")
+        self.robot, self.size, self.control_dt = robot, int(size), float(control_dt)
+        self.substeps = substeps_of(self.control_dt, robot.model.opt.timestep)
+        for m in models or ():
+            substeps_of(self.control_dt, m.opt.timestep)
+            if m.opt.timestep != robot.model.opt.timestep:
+                raise RobotctlError("models: every rollout's model must have the robot's physics step")
+        self.sensors = sensors if sensors is not None else Encoders(robot.encoder_counts)
+        self.physics = make_physics(robot, self.size, threads=threads, models=models)
+        self._gravity: tuple[Gravity, Gravity] | None = None
+
+    def gravity_slots(self) -> tuple[Gravity, Gravity]:
+        """Two evaluators of the nominal model's g(q) for B rollouts (this tick's and the last one's)."""
+        if self._gravity is None:
+            self._gravity = (Gravity(self.robot, self.size), Gravity(self.robot, self.size))
+        return self._gravity
+
+    def run(
+        self, controller: Controller, schedule: Schedule | Sequence[Schedule], *, progress: Progress | None = None
+    ) -> Rollouts:
+        """Run every rollout through ``schedule`` (one, or one per rollout of equal length) under ``controller``."""
+        return _Run(self, controller, schedule).execute(progress)
+
+
+def simulate(
+    robot: Robot,
+    controller: Controller,
+    schedule: Schedule,
+    *,
+    control_dt: float,
+    encoders: Encoders | None = None,
+    progress: Progress | None = None,
+) -> Trajectory:
+    """One rollout (B = 1) of ``controller`` on ``robot`` through ``schedule``, as a :class:`Trajectory`."""
+    engine = Engine(robot, control_dt=control_dt, sensors=encoders)
+    return engine.run(controller, schedule, progress=progress).trajectory(0)
+
+
+def _references(schedule: Schedule | Sequence[Schedule], dt: float, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """(q0 ``(B, n)``, reference ``(K + 1, B, n)``) of one schedule for all rollouts, or one each."""
+    schedules = [schedule] if isinstance(schedule, Schedule) else list(schedule)
+    if len(schedules) not in (1, size):
+        raise RobotctlError(f"schedules: expected one, or one per rollout ({size}), found {len(schedules)}")
+    ticks = {s.n_ticks(dt) for s in schedules}
+    if len(ticks) != 1:
+        raise RobotctlError(f"schedules: every rollout's schedule must have the same length; found {sorted(ticks)} ticks")
+    q0 = np.stack([s.q0 for s in schedules])
+    ref = np.stack([s.reference(dt) for s in schedules], axis=1)
+    shape = (ref.shape[0], size, ref.shape[2])
+    return np.ascontiguousarray(np.broadcast_to(q0, shape[1:])), np.ascontiguousarray(np.broadcast_to(ref, shape))
+
+
+class _Run:
+    """One run of an engine: the logs, the context, the tick loop and the bookkeeping of statuses.
+
+    Measured positions live in two alternating ``(B, n)`` buffers (this tick's and the previous
+    one's, for the backward difference); when the controller uses gravity compensation they are
+    the input arrays of two :class:`Gravity` evaluators, so measuring is writing g's input. The
+    torque is written straight into the actuators' controls, which MuJoCo clamps to the limits.
+    """
+
+    def __init__(self, engine: Engine, controller: Controller, schedule: Schedule | Sequence[Schedule]) -> None:
+        B, n, dt = engine.size, engine.robot.n_joints, engine.control_dt
+        self.engine, self.controller, self.shape, self.physics = engine, controller, (B, n), engine.physics
+        q0, self.ref = _references(schedule, dt, B)
+        self.K = self.ref.shape[0] - 1
+        self.time = np.arange(self.K + 1) * dt
+        self.times = self.time.tolist()
+        self.q_true, self.tau_cmd = np.full((self.K + 1, B, n), np.nan), np.full((self.K + 1, B, n), np.nan)
+        self.status = np.full(B, Status.OK, dtype=object)
+        self.rows = np.full(B, self.K + 1)
+        self.messages = [""] * B
+        self.active = np.ones(B, dtype=bool)
+        self.ids: np.ndarray | None = None  # None: every rollout steps
+        self.slots = engine.gravity_slots() if controller.uses_gravity else None
+        self.measured = [s.q for s in self.slots] if self.slots else [np.zeros(self.shape), np.zeros(self.shape)]
+        self.quantum = engine.sensors.quantum(self.shape)
+        self.inv_dt = np.full(self.shape, 1.0 / dt)
+        self.ctx = ControlContext(self.shape, dt=dt)
+        ctrl = self.physics.ctrl
+        self.ctx.tau = ctrl if ctrl is not None else np.zeros(self.shape)
+        self.physics.start(q0)
+        self.check = DivergenceCheck(self.physics, time=self.time, substeps=engine.substeps)
+        controller.reset(self.ctx)
+
+    def execute(self, progress: Progress | None) -> Rollouts:
+        """Every chunk of ticks, then the closing sample; Ctrl-C and divergence end rollouts early."""
+        K, k = self.K, 0
+        with np.errstate(all="ignore"):  # a diverging rollout may overflow; its rows are dropped
+            # the "previous" measurement of tick 0 is its own, so its velocity estimate is 0
+            np.copyto(self.measured[1], self.engine.sensors.measure(self.physics.positions()))
+            while k < K and self.active.any():
+                stop = min(k + CHUNK_TICKS, K)
+                self.check.chunk_starts()
+                done = self._ticks(k, stop)
+                self._diverged(self.check.check(k, done, self.tau_cmd, self.active))
+                if done < stop:
+                    return self._interrupted(done)
+                k = stop
+                try:
+                    if progress is not None:
+                        progress(k, K)
+                except KeyboardInterrupt:
+                    return self._interrupted(k)
+            if self.active.any():
+                self._ticks(K, K + 1, closing=True)
+        return self._rollouts()
+
+    def _ticks(self, start: int, stop: int, *, closing: bool = False) -> int:
+        """Ticks ``[start, stop)``; returns the first tick not finished (``stop`` unless Ctrl-C came).
+
+        ``closing``: the sample at t = T, measured and computed but never applied.
+        """
+        q_true, tau_cmd, ref, time, ids = self.q_true, self.tau_cmd, self.ref, self.times, self.ids
+        ctx, torque, inv_dt, physics = self.ctx, self.controller.torque, self.inv_dt, self.physics
+        error, qdot, ctrl, q_view = ctx.error, ctx.qdot_est, ctx.tau, physics.q
+        qm, prev = self.measured[start % 2], self.measured[1 - start % 2]
+        slots = self.slots or (None, None)
+        slot, slot_prev = slots[start % 2], slots[1 - start % 2]
+        exact, scatter = self.quantum is None, physics.ctrl is None
+        counts_per_rad, rad_per_count = self.quantum or (None, None)
+        step, (s0, s1, s2) = physics.step, physics.step_args(ids, self.engine.substeps)
+        subtract, multiply, rint = np.subtract, np.multiply, np.rint
+        k = start
+        try:
+            for k in range(start, stop):  # noqa: B020 - the loop variable is the tick counter
+                qt = q_view if q_view is not None else physics.positions()
+                q_true[k] = qt
+                if exact:
+                    np.copyto(qm, qt)
+                else:  # Encoders.measure, inlined: whole counts
+                    multiply(qt, counts_per_rad, qm)
+                    rint(qm, qm)
+                    multiply(qm, rad_per_count, qm)
+                subtract(qm, prev, qdot)
+                qdot *= inv_dt
+                rk = ref[k]
+                subtract(rk, qm, error)
+                if slot is not None:
+                    slot.compute(ids)
+                    ctx.gravity = slot.g
+                ctx.t, ctx.q_ref, ctx.q_meas = time[k], rk, qm
+                tau = torque(ctx)
+                if tau is not ctrl:
+                    ctrl[...] = tau
+                tau_cmd[k] = ctrl
+                if closing:
+                    break
+                if scatter:
+                    physics.actuate(ctrl)
+                step(s0, s1, s2)
+                qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
+        except KeyboardInterrupt:
+            return k
+        return stop
+
+    def _diverged(self, found: list[Divergence]) -> None:
+        for d in found:
+            self.status[d.member], self.rows[d.member], self.messages[d.member] = Status.DIVERGED, d.rows, d.message
+            self.active[d.member] = False
+        if found:
+            self.ids = np.flatnonzero(self.active)
+
+    def _interrupted(self, k: int) -> Rollouts:
+        for i in np.flatnonzero(self.active):
+            self.status[i], self.rows[i] = Status.INTERRUPTED, k
+            self.messages[i] = f"interrupted at t = {self.time[k]:.4f} s"
+        return self._rollouts()
+
+    def _rollouts(self) -> Rollouts:
+        return Rollouts(
+            time=self.time,
+            q_ref=self.ref,
+            q_true=self.q_true,
+            tau_cmd=self.tau_cmd,
+            status=self.status,
+            rows=self.rows,
+            messages=self.messages,
+            torque_limits=self.engine.robot.torque_limits,
+            control_dt=self.engine.control_dt,
+            sensors=self.engine.sensors,
+        )

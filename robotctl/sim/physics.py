@@ -1,0 +1,228 @@
+"""The MuJoCo side of the engine: B integration states of the arm, and g(q) of the nominal model.
+
+:class:`Physics` holds B >= 1 simulations on :class:`mujoco.batch.Batch` (MuJoCo >= 4.0), one
+integration-state row each, stepped with the GIL released and bit-identical to one ``MjData`` per
+simulation at any thread count. Every simulation may run on a model of its own (``models``, as
+compiled from one ``mujoco.MjSpec`` with different parameters: payloads, friction, masses), while
+the controller's gravity compensation keeps the nominal model (:class:`Gravity`), so that model
+error is real.
+
+:class:`Gravity` computes g(q) at the measured positions: the model's generalised gravity force
+at zero velocity (recursive Newton-Euler without inertial terms, not ``qfrc_bias`` at the true
+velocity, which also holds Coriolis terms). One rollout uses an ``MjData`` and three MuJoCo calls
+(``mj_kinematics``, ``mj_comPos``, ``mj_rne``: 1.1 us on the 3-DOF arm); a batch uses a second
+:class:`~mujoco.batch.Batch` of the model with constraints, passive forces, actuation and sensors
+disabled (they do not enter g), forwarded to the velocity stage, where ``qfrc_bias`` at zero
+velocity is exactly g. Both give the same numbers to the bit.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Sequence
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from robotctl.robot import Robot
+
+NWARN = int(mujoco.mjtWarning.mjNWARNING)
+_STAGE_NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
+_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+_INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+_NOT_IN_GRAVITY = (
+    mujoco.mjtDisableBit.mjDSBL_CONSTRAINT,
+    mujoco.mjtDisableBit.mjDSBL_SPRING,
+    mujoco.mjtDisableBit.mjDSBL_DAMPER,
+    mujoco.mjtDisableBit.mjDSBL_ACTUATION,
+    mujoco.mjtDisableBit.mjDSBL_SENSOR,
+)
+"""Pipeline parts that do not enter g(q): the gravity batch skips them."""
+
+
+def warning_names(raised: np.ndarray) -> list[str]:
+    """Names of the MuJoCo warnings whose counter is positive in ``raised`` (``(NWARN,)``)."""
+    return [mujoco.mjtWarning(w).name for w in range(NWARN) if raised[w] > 0]
+
+
+class Physics:
+    """B simulations of the robot, seen through live ``(B, n)`` arrays of its joints and actuators.
+
+    ``q`` and ``ctrl`` are live views of the controlled joints' positions and the actuators'
+    controls when the joints (actuators) are contiguous in ``qpos`` (``ctrl``), as in every model
+    robotctl ships; otherwise they are None, :meth:`positions` gathers and :meth:`actuate` scatters.
+    ``step(*step_args(ids, substeps))`` advances the rollouts ``ids`` (None: all) by ``substeps``
+    physics steps: one call with no Python in between, whichever backend.
+    """
+
+    step: Callable[..., object]
+
+    def __init__(self, robot: Robot, size: int, qpos: np.ndarray, ctrl: np.ndarray) -> None:
+        self.robot, self.size = robot, size
+        qi, ai = robot.qpos_index, robot.actuator_index
+        self._qpos, self._ctrl_all = qpos, ctrl
+        self.q = qpos[:, qi] if isinstance(qi, slice) else None
+        self.ctrl = ctrl[:, ai] if isinstance(ai, slice) else None
+
+    def model(self, i: int) -> mujoco.MjModel:
+        """The model simulation ``i`` runs on."""
+        return self.robot.model
+
+    def start(self, q0: np.ndarray) -> None:
+        """Reset every simulation to the model's defaults with the controlled joints at ``q0``.
+
+        ``q0`` is ``(n,)`` or ``(B, n)``, rad. Forwarded once (as ``mj_forward`` before a loop), so
+        warnings raised here are the baseline of :meth:`warnings`.
+        """
+        raise NotImplementedError
+
+    def step_args(self, ids: np.ndarray | None, substeps: int) -> tuple[object, ...]:
+        """The arguments of :attr:`step` that advance the rollouts ``ids`` by ``substeps`` physics steps."""
+        raise NotImplementedError
+
+    def warnings(self) -> np.ndarray:
+        """Warning counters so far, ``(B, NWARN)`` int (a copy)."""
+        raise NotImplementedError
+
+    def state(self) -> np.ndarray:
+        """Integration states, ``(B, nstate)`` (a copy): what :meth:`replay` starts from."""
+        raise NotImplementedError
+
+    def positions(self) -> np.ndarray:
+        """Controlled joints' positions, ``(B, n)`` rad: the live view, or a gathered copy."""
+        return self.q if self.q is not None else self._qpos[:, self.robot.qpos_index]
+
+    def actuate(self, tau: np.ndarray) -> None:
+        """Write ``tau`` (``(B, n)``) to the controls of the robot's actuators."""
+        self._ctrl_all[:, self.robot.actuator_index] = tau
+
+    def replay(self, i: int, state: np.ndarray, controls: np.ndarray, substeps: int) -> int | None:
+        """Re-run simulation ``i`` from ``state`` under ``controls`` (``(ticks, n)`` Nm, one row a tick,
+        clamped by MuJoCo as in the run).
+
+        Returns the first tick after whose physics steps a MuJoCo warning had been raised, or None.
+        The physics is bit-identical to the run's, so the tick is exactly where the run failed.
+        """
+        m = self.model(i)
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, state, _INTEGRATION)
+        ai = self.robot.actuator_index
+        for tick, tau in enumerate(controls):
+            d.ctrl[ai] = tau
+            mujoco.mj_step(m, d, substeps)
+            if d.warning.number.any():
+                return tick
+        return None
+
+
+class DataPhysics(Physics):
+    """One simulation on one ``MjData`` (B = 1): ``mj_step(m, d, substeps)``, no batch overhead."""
+
+    def __init__(self, robot: Robot, model: mujoco.MjModel | None = None) -> None:
+        self._m = robot.model if model is None else model
+        self._d = mujoco.MjData(self._m)
+        super().__init__(robot, 1, self._d.qpos[None, :], self._d.ctrl[None, :])
+        self.step = mujoco.mj_step
+        self._state = np.empty((1, mujoco.mj_stateSize(self._m, _INTEGRATION)))
+
+    def model(self, i: int) -> mujoco.MjModel:
+        return self._m
+
+    def start(self, q0: np.ndarray) -> None:
+        mujoco.mj_resetData(self._m, self._d)
+        self._qpos[:, self.robot.qpos_index] = q0
+        mujoco.mj_forward(self._m, self._d)
+
+    def step_args(self, ids: np.ndarray | None, substeps: int) -> tuple[object, ...]:
+        return self._m, self._d, substeps
+
+    def warnings(self) -> np.ndarray:
+        return self._d.warning.number[None, :].copy()
+
+    def state(self) -> np.ndarray:
+        mujoco.mj_getState(self._m, self._d, self._state[0], _INTEGRATION)
+        return self._state.copy()
+
+
+class BatchPhysics(Physics):
+    """B simulations on :class:`mujoco.batch.Batch`, ``threads`` stepping them, each on ``models[i]`` if given."""
+
+    def __init__(
+        self, robot: Robot, size: int, *, threads: int = 1, models: Sequence[mujoco.MjModel] | None = None
+    ) -> None:
+        self.batch = mjbatch.Batch(robot.model, size, max(1, min(threads, size)))
+        self._models = list(models) if models is not None else None
+        if self._models is not None:
+            self.batch.set_models(self._models)
+        super().__init__(robot, size, self.batch.bind("qpos"), self.batch.bind("ctrl"))
+        self.step = self.batch.step
+        self._warning = self.batch.warning  # (B, NWARN, 2): lastinfo, number
+
+    def model(self, i: int) -> mujoco.MjModel:
+        return self.robot.model if self._models is None else self._models[i]
+
+    def start(self, q0: np.ndarray) -> None:
+        self.batch.reset(stage=_STAGE_NONE)
+        self._qpos[:, self.robot.qpos_index] = q0
+        self.batch.forward()
+
+    def step_args(self, ids: np.ndarray | None, substeps: int) -> tuple[object, ...]:
+        return ids, substeps, _STAGE_NONE
+
+    def warnings(self) -> np.ndarray:
+        return self._warning[:, :, 1].copy()
+
+    def state(self) -> np.ndarray:
+        return self.batch.state.copy()
+
+
+def make_physics(
+    robot: Robot, size: int, *, threads: int = 1, models: Sequence[mujoco.MjModel] | None = None
+) -> Physics:
+    """One ``MjData`` for a single rollout, a :class:`~mujoco.batch.Batch` for more (bit-identical numbers)."""
+    if size == 1:
+        return DataPhysics(robot, None if models is None else models[0])
+    return BatchPhysics(robot, size, threads=threads, models=models)
+
+
+class Gravity:
+    """g(q) of the robot's (nominal) model for B rollouts, at positions written into :attr:`q`.
+
+    Write measured positions into ``q`` (``(B, n)``, rad), call ``compute(ids)`` (``ids``: the
+    rollouts to update, None for all), read ``g`` (``(B, n)``, Nm). ``q`` and ``g`` are live arrays
+    of MuJoCo's own memory where the joints are contiguous, so nothing is copied in between.
+    """
+
+    def __init__(self, robot: Robot, size: int) -> None:
+        m, qi, di = robot.model, robot.qpos_index, robot.dof_index
+        if not (isinstance(qi, slice) and isinstance(di, slice)):
+            self.q, self.g = np.zeros((size, robot.n_joints)), np.zeros((size, robot.n_joints))
+
+            def compute(ids: np.ndarray | None) -> None:
+                self.g[...] = robot.gravity_torque(self.q)
+
+        elif size == 1:  # one MjData, three MuJoCo calls: 1.1 us on the 3-DOF arm
+            d, bias = mujoco.MjData(m), np.zeros(m.nv)
+            self.q, self.g = d.qpos[None, qi], bias[None, di]
+            kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
+
+            def compute(ids: np.ndarray | None) -> None:
+                kinematics(m, d)
+                com_pos(m, d)
+                rne(m, d, 0, bias)
+
+        else:
+            gm = copy.deepcopy(m)
+            for bit in _NOT_IN_GRAVITY:
+                gm.opt.disableflags |= int(bit)
+            # on the calling thread only: a thread pool beside the physics one costs more than g(q)
+            batch = mjbatch.Batch(gm, size, 1)
+            batch.reset(stage=_STAGE_NONE)
+            self.q, self.g = batch.bind("qpos")[:, qi], batch.bind("qfrc_bias")[:, di]
+            forward = batch.forward
+
+            def compute(ids: np.ndarray | None) -> None:
+                forward(ids, _STAGE_VEL)
+
+        self.compute = compute

@@ -1,0 +1,79 @@
+"""What the engine returns: the logs of B rollouts, and each one as a :class:`Trajectory`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robotctl.sensors import Encoders
+from robotctl.trajectory import Status, Trajectory, backward_difference
+
+
+def applied_torque(tau_cmd: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """What the actuators receive for commanded torques ``tau_cmd`` (Nm, ``(..., n)``): clipped to +-``limits``.
+
+    The operations of the engine's tick (maximum, then minimum), so the values are bit-identical.
+    """
+    return np.minimum(np.maximum(tau_cmd, -limits), limits)
+
+
+@dataclass
+class Rollouts:
+    """The logs of ``B`` rollouts; per-joint arrays are ``(K + 1, B, n)`` (tick first, as logged).
+
+    Rows after a rollout's last good tick hold what the engine computed before it noticed, and are
+    not part of that rollout's trajectory: ``rows[i]`` says how many rows are. Units: s, rad, Nm.
+    """
+
+    time: np.ndarray  # (K + 1,) s
+    q_ref: np.ndarray  # (K + 1, B, n) rad
+    q_true: np.ndarray  # (K + 1, B, n) rad
+    tau_cmd: np.ndarray  # (K + 1, B, n) Nm, what the controller asked for
+    status: np.ndarray  # (B,) Status
+    rows: np.ndarray  # (B,) int, valid rows per rollout
+    messages: list[str]
+    torque_limits: np.ndarray  # (n,) Nm
+    control_dt: float  # s
+    sensors: Encoders  # what measured q_true
+
+    @property
+    def q_meas(self) -> np.ndarray:
+        """What the sensors reported, ``(K + 1, B, n)`` rad, bit-identical to what the controller saw."""
+        return self.sensors.measure(self.q_true)
+
+    @property
+    def size(self) -> int:
+        """Number of rollouts, B."""
+        return int(self.status.shape[0])
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(B,) bool: rollouts that ran to the end."""
+        return self.status == Status.OK
+
+    @property
+    def qdot_est(self) -> np.ndarray:
+        """The controller's velocity estimate, ``(K + 1, B, n)`` rad/s, bit-identical to what it was fed."""
+        return backward_difference(self.q_meas, self.control_dt)
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """Torque the actuators received, ``(K + 1, B, n)`` Nm: the command clipped to the limits."""
+        return applied_torque(self.tau_cmd, self.torque_limits)
+
+    def trajectory(self, i: int) -> Trajectory:
+        """Rollout ``i`` as a :class:`Trajectory`, truncated to its valid rows."""
+        q_meas, tau_cmd = self.sensors.measure(self.q_true[:, i]), self.tau_cmd[:, i]
+        traj = Trajectory(
+            time=self.time,
+            q_ref=self.q_ref[:, i],
+            q_meas=q_meas,
+            q_true=self.q_true[:, i],
+            qdot_est=backward_difference(q_meas, self.control_dt),
+            tau_cmd=tau_cmd,
+            tau_applied=applied_torque(tau_cmd, self.torque_limits),
+        )
+        if self.status[i] == Status.OK:
+            return traj
+        return traj.truncated(int(self.rows[i]), Status(self.status[i]), self.messages[i])

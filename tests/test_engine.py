@@ -1,0 +1,307 @@
+"""The sampled-data engine on real MuJoCo models: one rollout (B = 1) and batches, same numbers.
+
+Saturation, zero-order hold, encoders, backward differences, what the controller is handed,
+divergence at its exact tick, Ctrl-C, determinism, and bit-identity between a single run and the
+same gains inside a batch.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from robotctl.build import build
+from robotctl.control import build_controller
+from robotctl.control.base import Controller
+from robotctl.errors import RobotctlError
+from robotctl.robot import Robot
+from robotctl.sensors import Encoders
+from robotctl.sim import Engine, simulate
+from robotctl.spec import load_spec
+from robotctl.tasks import setpoint
+from robotctl.trajectory import Status
+
+from .conftest import short_spec_file
+
+FIELDS = ("time", "q_ref", "q_meas", "q_true", "qdot_est", "tau_cmd", "tau_applied")
+PAPER_BOX = (np.array([0.58, 1.7, 0.97, 2.4, 3.1, 1.55]), np.array([83.2, 138.6, 5.5, 28.4, 32.3, 3.1]))
+
+
+@pytest.fixture
+def atanh_exp(tmp_path: Path):
+    """The atanh experiment (it saturates) shortened to 0.3 s."""
+    return build(load_spec(short_spec_file(tmp_path, "atanh.yaml", duration=0.3)))
+
+
+def experiment(tmp_path: Path, config: str, duration: float = 0.5):
+    return build(load_spec(short_spec_file(tmp_path, config, duration=duration)))
+
+
+def run_exp(exp, label=None, **kw):
+    label = label or next(iter(exp.controllers))
+    return exp.engine().run(exp.controllers[label], exp.schedule, **kw).trajectory(0)
+
+
+def assert_bit_identical(a, b) -> None:
+    assert a.status == b.status and a.message == b.message
+    for name in FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        assert np.array_equal(x, y, equal_nan=True), (name, np.nanmax(np.abs(x - y)))
+
+
+def kp_kv(X: np.ndarray) -> dict[str, np.ndarray]:
+    return {"kp": X[..., :3], "kv": X[..., 3:]}
+
+
+def test_torque_applied_by_mujoco_never_exceeds_a_limit_and_is_held_between_ticks(atanh_exp) -> None:
+    forces = []  # actuator force of the previous physics step, read at the start of every forward pass
+    mujoco.set_mjcb_control(lambda m, d: forces.append(d.actuator_force.copy()))
+    try:
+        traj = run_exp(atanh_exp)
+    finally:
+        mujoco.set_mjcb_control(None)
+    limits = atanh_exp.robot.torque_limits
+    assert (np.abs(traj.tau_cmd) > limits).any(), "this experiment should ask for more than the limits"
+    substeps = round(atanh_exp.control_dt / atanh_exp.robot.model.opt.timestep)
+    ticks = len(traj.time) - 1
+    assert len(forces) == 1 + substeps * ticks  # one mj_forward at the start, then every physics step
+    applied = np.array(forces[2:] + [forces[-1]]).reshape(ticks, substeps, 3)  # the last step's is not seen
+    assert (np.abs(applied) <= limits).all()
+    assert (applied[:, :-1] == applied[:, :1]).all(), "torque changed between two control ticks"
+    np.testing.assert_array_equal(applied[:, 0], traj.tau_applied[:-1])
+    np.testing.assert_array_equal(traj.tau_applied, np.clip(traj.tau_cmd, -limits, limits))
+
+
+def test_measured_positions_are_whole_encoder_counts(atanh_exp) -> None:
+    traj = run_exp(atanh_exp)
+    step = 2 * np.pi / atanh_exp.robot.encoder_counts
+    counts = traj.q_meas / step
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
+    assert (np.abs(traj.q_meas - traj.q_true) <= step / 2 + 1e-12).all()
+    assert not np.array_equal(traj.q_meas, traj.q_true)
+
+
+def test_velocity_is_the_backward_difference_of_measured_positions(atanh_exp) -> None:
+    traj = run_exp(atanh_exp)
+    np.testing.assert_allclose(traj.qdot_est[1:], np.diff(traj.q_meas, axis=0) / atanh_exp.control_dt, rtol=1e-12)
+    assert (traj.qdot_est[0] == 0).all()
+
+
+def test_same_inputs_give_identical_trajectories_on_a_reused_or_a_fresh_engine(atanh_exp) -> None:
+    engine = atanh_exp.engine()
+    c = atanh_exp.controllers["atanh"]
+    a, b = (engine.run(c, atanh_exp.schedule).trajectory(0) for _ in range(2))
+    assert_bit_identical(a, b)
+    assert_bit_identical(a, run_exp(atanh_exp))
+
+
+class _Spy(Controller):
+    """PD-like torque; records exactly what the engine handed to it at every tick."""
+
+    gain_names = ()
+
+    def reset(self, ctx):
+        self.seen, self.dt = [], ctx.dt
+
+    def torque(self, ctx):
+        self.seen.append(
+            (ctx.t, ctx.q_ref.copy(), ctx.q_meas.copy(), ctx.error.copy(), ctx.qdot_est.copy(), ctx.gravity.copy())
+        )
+        return 20.0 * ctx.error - 2.0 * ctx.qdot_est + ctx.gravity
+
+
+def test_the_controller_sees_encoder_positions_backward_differences_and_gravity_there(atanh_exp) -> None:
+    exp = atanh_exp
+    spy = _Spy({}, gravity_compensation=True)
+    traj = exp.engine().run(spy, exp.schedule).trajectory(0)
+    columns = list(zip(*spy.seen, strict=True))
+    t = np.array(columns[0])
+    q_ref, q_meas, error, qdot, gravity = (np.array(c)[:, 0] for c in columns[1:])  # (ticks, n) of rollout 0
+    assert spy.dt == exp.control_dt  # the engine hands the controller its period
+    np.testing.assert_array_equal(t, traj.time)
+    np.testing.assert_array_equal(q_ref, traj.q_ref)
+    np.testing.assert_array_equal(q_meas, traj.q_meas)
+    np.testing.assert_array_equal(error, q_ref - q_meas)
+    step = 2 * np.pi / exp.robot.encoder_counts
+    np.testing.assert_allclose(q_meas / step, np.round(q_meas / step), atol=1e-6)  # whole counts
+    assert (np.abs(q_meas - traj.q_true) <= step / 2 + 1e-12).all()  # of the true position
+    np.testing.assert_allclose(qdot[1:], np.diff(q_meas, axis=0) / exp.control_dt, rtol=1e-9, atol=1e-9)
+    assert (qdot[0] == 0).all()
+    np.testing.assert_allclose(gravity, exp.robot.gravity_torque(q_meas), rtol=0, atol=1e-12)
+    assert not np.allclose(gravity, exp.robot.gravity_torque(traj.q_true), rtol=0, atol=1e-12)
+
+
+def test_gravity_is_not_computed_for_a_controller_that_does_not_use_it(atanh_exp) -> None:
+    spy = _Spy({}, gravity_compensation=False)
+    atanh_exp.engine().run(spy, atanh_exp.schedule)
+    assert all((g == 0).all() for *_, g in spy.seen)
+
+
+class _NanAfter(Controller):
+    """Zero torque, then NaN from tick 100 on (a broken user controller)."""
+
+    gain_names = ()
+
+    def reset(self, ctx):
+        self.k = 0
+
+    def torque(self, ctx):
+        self.k += 1
+        return np.full(ctx.shape, np.nan if self.k > 100 else 0.0)
+
+
+def test_nan_torque_stops_the_run_and_keeps_what_was_computed() -> None:
+    robot = Robot.load("reyes_3dof")
+    traj = simulate(
+        robot,
+        _NanAfter({}, gravity_compensation=False),
+        setpoint(np.zeros(3), np.ones(3), 2.0),
+        control_dt=0.0025,
+        encoders=Encoders(None),
+    )
+    assert traj.status == Status.DIVERGED
+    assert "diverged at t = 0.2500 s" in traj.message
+    assert len(traj.time) == 100  # ticks 0-99; tick 100's NaN torque is not kept
+    assert np.isfinite(traj.q_true).all() and np.isfinite(traj.tau_cmd).all()
+
+
+def unstable_robot() -> Robot:
+    robot = Robot.load("reyes_3dof", physics_dt=0.0025)
+    robot.torque_limits = np.full(3, 1e30)  # no saturation to save it
+    return robot
+
+
+def test_unstable_physics_is_a_mujoco_warning_located_at_its_tick(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working directory
+    robot = unstable_robot()
+    c = build_controller("pd", {"kp": np.full(3, 1e12), "kv": np.full(3, 1e12)})
+    traj = simulate(robot, c, setpoint(np.zeros(3), np.ones(3), 2.0), control_dt=0.0025, encoders=Encoders(None))
+    assert traj.status == Status.DIVERGED and "mjWARN_BAD" in traj.message
+    assert np.isfinite(traj.q_true).all()
+    # an independent replay of the applied torques: the warning comes during the last kept tick
+    m = robot.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    for k, tau in enumerate(traj.tau_applied):
+        d.ctrl[:] = tau
+        mujoco.mj_step(m, d)
+        if d.warning.number.any():
+            break
+    assert k == len(traj.time) - 1
+    assert f"diverged at t = {traj.time[-1]:.4f} s" in traj.message
+
+
+def test_ctrl_c_keeps_the_finished_ticks(atanh_exp) -> None:
+    def interrupt(done, total):
+        raise KeyboardInterrupt
+
+    exp = atanh_exp
+    exp.schedule = setpoint(exp.schedule.q0, exp.schedule.segments[0].q_d, 2.0)
+    traj = run_exp(exp, progress=interrupt)
+    assert traj.status == Status.INTERRUPTED
+    assert len(traj.time) == 400  # one chunk of ticks finished
+    assert np.isfinite(traj.tau_cmd).all()
+
+
+def test_ctrl_c_in_the_middle_of_a_chunk_keeps_the_ticks_before_it(atanh_exp) -> None:
+    class _InterruptAt(_Spy):
+        def torque(self, ctx):
+            if len(self.seen) == 77:
+                raise KeyboardInterrupt
+            return super().torque(ctx)
+
+    exp = atanh_exp
+    traj = exp.engine().run(_InterruptAt({}), exp.schedule).trajectory(0)
+    assert traj.status == Status.INTERRUPTED and len(traj.time) == 77
+    assert traj.message == "interrupted at t = 0.1925 s"
+    assert np.isfinite(traj.tau_cmd).all() and np.isfinite(traj.q_true).all()
+
+
+def test_a_clean_run_is_ok(atanh_exp) -> None:
+    assert run_exp(atanh_exp).status == Status.OK
+
+
+def test_a_control_period_that_is_not_a_whole_number_of_physics_steps_is_refused(atanh_exp) -> None:
+    with pytest.raises(RobotctlError, match="integer multiple of the physics step"):
+        Engine(atanh_exp.robot, control_dt=0.0026)
+
+
+@pytest.mark.parametrize("kind", ["asinh", "pd", "atanh"])
+def test_a_rollout_in_a_batch_of_25_is_bit_identical_to_the_same_gains_alone(tmp_path: Path, kind: str) -> None:
+    exp = experiment(tmp_path, "asinh.yaml")
+    rng = np.random.default_rng(3)
+    X = PAPER_BOX[0] + (PAPER_BOX[1] - PAPER_BOX[0]) * rng.random((25, 6))
+    batch = exp.engine(25, threads=2).run(build_controller(kind, kp_kv(X)), exp.schedule)
+    assert batch.q_true.shape == (201, 25, 3)
+    for i in (0, 7, 24):
+        single = exp.engine().run(build_controller(kind, kp_kv(X[i])), exp.schedule)
+        assert_bit_identical(single.trajectory(0), batch.trajectory(i))
+
+
+def test_batch_pid_without_gravity_amiri_5dof(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "pid_arm5.yaml")
+    gains = {k: np.array([[1.0], [0.5], [1.5]]) * v for k, v in exp.controllers["pid"].gains.items()}
+    res = exp.engine(3).run(build_controller("pid", gains, gravity_compensation=False), exp.schedule)
+    one = build_controller("pid", {k: v[2] for k, v in gains.items()}, gravity_compensation=False)
+    assert_bit_identical(exp.engine().run(one, exp.schedule).trajectory(0), res.trajectory(2))
+
+
+def test_results_do_not_depend_on_threads_or_reuse(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    X = np.tile([[37.6, 62.8, 5.4, 13.2, 11.5, 2.64]], (3, 1)) * np.array([[1.0], [0.7], [1.2]])
+    ctrl = build_controller("asinh", kp_kv(X))
+    runs = []
+    for threads in (1, 2):
+        engine = exp.engine(3, threads=threads)
+        runs += [engine.run(ctrl, exp.schedule) for _ in range(2)]  # an engine is reset at every run
+    for other in runs[1:]:
+        assert np.array_equal(runs[0].q_true, other.q_true)
+        assert np.array_equal(runs[0].tau_cmd, other.tau_cmd)
+
+
+def test_divergence_is_per_rollout(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warning to MUJOCO_LOG.TXT in the working directory
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    X = np.array([[37.6, 62.8, 5.4, 13.2, 11.5, 2.64]] * 3)
+    X[1, 0] = np.nan  # a NaN gain: NaN torque at the first tick
+    res = exp.engine(3).run(build_controller("asinh", kp_kv(X)), exp.schedule)
+    assert list(res.status) == [Status.OK, Status.DIVERGED, Status.OK]
+    for i in range(3):
+        single = exp.engine().run(build_controller("asinh", kp_kv(X[i])), exp.schedule).trajectory(0)
+        assert_bit_identical(single, res.trajectory(i))
+    assert len(res.trajectory(1).time) == 0  # NaN from tick 0
+
+
+def test_each_rollout_may_follow_its_own_schedule(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    schedules = [setpoint(np.full(3, q0), np.full(3, qd), 0.25) for q0, qd in ((0.0, 0.3), (0.1, 0.7), (-0.2, 0.5))]
+    c = exp.controllers["asinh"]
+    res = exp.engine(3).run(c, schedules)
+    for i, sched in enumerate(schedules):
+        assert_bit_identical(exp.engine().run(c, sched).trajectory(0), res.trajectory(i))
+    with pytest.raises(RobotctlError, match="same length"):
+        exp.engine(2).run(c, [schedules[0], setpoint(np.zeros(3), np.ones(3), 0.5)])
+
+
+def test_each_rollout_may_run_on_its_own_model_with_the_nominal_gravity(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    heavy = Robot.load("reyes_3dof").model
+    heavy.body_mass[heavy.body("link3").id] *= 1.5  # model error: the controller still compensates the nominal g
+    models = [exp.robot.model, heavy]
+    c = exp.controllers["asinh"]
+    res = Engine(exp.robot, control_dt=exp.control_dt, size=2, sensors=exp.encoders, models=models).run(c, exp.schedule)
+    for i, m in enumerate(models):
+        alone = Engine(exp.robot, control_dt=exp.control_dt, sensors=exp.encoders, models=[m]).run(c, exp.schedule)
+        assert_bit_identical(alone.trajectory(0), res.trajectory(i))
+    assert not np.array_equal(res.q_true[:, 0], res.q_true[:, 1])
+    with pytest.raises(RobotctlError, match="one per rollout"):
+        Engine(exp.robot, control_dt=exp.control_dt, size=3, models=models)
+
+
+def test_batch_size_is_checked(atanh_exp) -> None:
+    with pytest.raises(RobotctlError, match="batch size"):
+        Engine(atanh_exp.robot, control_dt=atanh_exp.control_dt, size=0)
