@@ -1,16 +1,25 @@
-"""Speed of the sampled-data loop against bare MuJoCo, measured in one process.
+"""Speed of the sampled-data engine against bare MuJoCo, measured side by side in one process.
 
-Runs the first paper's 5 s asinh experiment (configs/asinh.yaml: 2000 control ticks, 10 000
-physics steps) through the harness, and on the same model two bare loops of the same number of
-``mujoco.mj_step`` calls:
+Two figures, each a ratio against a bare Python loop over ``mujoco.mj_step`` that replays the
+very torques the harness applied (the same motion, so MuJoCo's solver does the same work; what
+is left is the harness's own cost):
 
-- ``bare``:   ``for _ in range(n): mj_step(m, d)`` with zero torque (the literal baseline);
-- ``replay``: the same loop replaying the harness's applied torques tick by tick (the same motion,
-  so MuJoCo's constraint solver does the same work; this isolates the harness's own overhead).
+1. one run of the first paper's 5 s asinh experiment (configs/asinh.yaml: 2000 control ticks,
+   10 000 physics steps) through ``Engine.run`` (B = 1), target <= 1.25 against ``replay``;
+2. a whole ``robotctl.run`` of the same set-point held 40 s, outputs off (``write=False``: the
+   experiment is built from the spec, run, and its metrics computed; nothing is written), target
+   <= 1.3 against the replay of its 16 000 ticks.
 
-Prints the median of ``--repeats`` runs of each and the ratios harness / baseline. Target: <= 1.5.
+Baselines (each repeated, interleaved with the harness; the ratio of the fastest runs is the
+figure, since noise on a shared machine only ever adds time; the ratio of medians is printed
+beside it):
 
-    python benchmarks/sim_speed.py [--repeats 7] [--spec configs/asinh.yaml]
+- ``replay``:   ``d.ctrl[:] = tau_k; for _ in range(substeps): mj_step(m, d)`` per tick, one
+  ``mj_step`` call per physics step (the baseline the targets are set against);
+- ``replay_n``: ``d.ctrl[:] = tau_k; mj_step(m, d, substeps)`` per tick (tighter: one call per tick,
+  as the engine itself steps).
+
+    python benchmarks/sim_speed.py [--repeats 31] [--spec configs/asinh.yaml] [--long 40]
 """
 
 from __future__ import annotations
@@ -21,58 +30,93 @@ import time
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
+import robotctl
 from robotctl.build import build
-from robotctl.sim import simulate
-from robotctl.spec import load_spec
+from robotctl.spec import load_spec, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def replays(m: mujoco.MjModel, q0: np.ndarray, qi: slice | np.ndarray, torques: np.ndarray, substeps: int):
+    """The two bare loops replaying ``torques`` ((ticks, n), applied, one row per control tick)."""
+
+    def replay() -> None:
+        d = mujoco.MjData(m)
+        d.qpos[qi] = q0
+        for tau in torques:
+            d.ctrl[:] = tau
+            for _ in range(substeps):
+                mujoco.mj_step(m, d)
+
+    def replay_n() -> None:
+        d = mujoco.MjData(m)
+        d.qpos[qi] = q0
+        for tau in torques:
+            d.ctrl[:] = tau
+            mujoco.mj_step(m, d, substeps)
+
+    return replay, replay_n
+
+
+def timed(fns: dict[str, object], repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """(fastest, median) seconds of each function over ``repeats`` interleaved runs."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()  # type: ignore[operator]
+            times[name].append(time.perf_counter() - t0)
+    return {k: min(v) for k, v in times.items()}, {k: statistics.median(v) for k, v in times.items()}
+
+
+def report(best: dict[str, float], med: dict[str, float], harness: str, target: float) -> None:
+    """Times and the two ratios of ``harness`` against each replay."""
+    for name in best:
+        print(f"   {name:9s} fastest {best[name] * 1e3:8.2f} ms   median {med[name] * 1e3:8.2f} ms")
+    for base in ("replay", "replay_n"):
+        goal = f"   (target <= {target:g})" if base == "replay" else ""
+        print(
+            f"   ratio {harness} / {base:8s} = {best[harness] / best[base]:.3f} fastest, "
+            f"{med[harness] / med[base]:.3f} median{goal}"
+        )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", default=str(ROOT / "configs" / "asinh.yaml"))
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=31)
+    parser.add_argument("--long", type=float, default=40.0, help="duration of the whole-run figure, s")
     args = parser.parse_args()
 
-    exp = build(load_spec(args.spec))
+    spec = load_spec(args.spec)
+    exp = build(spec)
     label, controller = next(iter(exp.controllers.items()))
-    m = exp.robot.model
-    substeps = round(exp.control_dt / m.opt.timestep)
-    ticks = exp.schedule.n_ticks(exp.control_dt)
-    n_steps = ticks * substeps
+    robot, engine = exp.robot, exp.engine()
+    substeps = round(exp.control_dt / robot.model.opt.timestep)
 
-    def harness() -> object:
-        return simulate(exp.robot, controller, exp.schedule, control_dt=exp.control_dt, encoders=exp.encoders)
+    def single() -> object:
+        return engine.run(controller, exp.schedule)
 
-    traj = harness()  # warm-up, and the torques to replay
-    torques = traj.tau_applied[:-1]
+    torques = single().trajectory(0).tau_applied[:-1]
+    replay, replay_n = replays(robot.model, exp.schedule.q0, robot.qpos_index, torques, substeps)
+    best, med = timed({"engine": single, "replay": replay, "replay_n": replay_n}, args.repeats)
+    ticks = len(torques)
+    print(f"1. {Path(args.spec).name}, {label}, B = 1: {ticks} ticks x {substeps} substeps, {args.repeats} runs")
+    report(best, med, "engine", 1.25)
+    print(f"   real-time factor {exp.schedule.duration / best['engine']:.1f}x")
 
-    def bare() -> None:
-        d = mujoco.MjData(m)
-        for _ in range(n_steps):
-            mujoco.mj_step(m, d)
-
-    def replay() -> None:
-        d = mujoco.MjData(m)
-        for k in range(ticks):
-            d.ctrl[:] = torques[k]
-            for _ in range(substeps):
-                mujoco.mj_step(m, d)
-
-    times: dict[str, list[float]] = {"harness": [], "bare": [], "replay": []}
-    for _ in range(args.repeats):  # interleaved, so machine noise hits all three alike
-        for name, fn in (("harness", harness), ("bare", bare), ("replay", replay)):
-            t0 = time.perf_counter()
-            fn()
-            times[name].append(time.perf_counter() - t0)
-    med = {k: statistics.median(v) for k, v in times.items()}
-    sim_time = exp.schedule.duration
-    print(f"spec: {args.spec}  controller: {label}  {ticks} ticks x {substeps} substeps = {n_steps} mj_step")
-    for name in ("harness", "bare", "replay"):
-        print(f"{name:8s} {med[name] * 1e3:8.2f} ms   real-time factor {sim_time / med[name]:7.1f}x")
-    print(f"ratio harness / bare   = {med['harness'] / med['bare']:.2f}")
-    print(f"ratio harness / replay = {med['harness'] / med['replay']:.2f}")
+    data = spec.model_dump(mode="json")
+    data["task"]["duration"] = args.long
+    long_spec = spec_from_dict(data, source=spec.source)
+    whole = robotctl.run(long_spec, write=False)
+    long_torques = whole.trajectories[label].tau_applied[:-1]
+    replay, replay_n = replays(robot.model, exp.schedule.q0, robot.qpos_index, long_torques, substeps)
+    repeats = max(5, args.repeats // 4)
+    best, med = timed({"run": lambda: robotctl.run(long_spec, write=False), "replay": replay, "replay_n": replay_n}, repeats)
+    print(f"2. robotctl.run, {args.long:g} s set-point, outputs off: {len(long_torques)} ticks, {repeats} runs")
+    report(best, med, "run", 1.3)
 
 
 if __name__ == "__main__":

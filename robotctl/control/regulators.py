@@ -38,20 +38,20 @@ class _ShapedPD(Controller):
 
     def reset(self, ctx: ControlContext) -> None:
         rows = self.gain_rows(ctx.shape)
-        self._gains = np.stack([rows["kp"], -rows["kv"]])  # (2, B, n)
-        self._shaped = np.empty((2, *ctx.shape))
-        self._p, self._d = self._shaped[0], self._shaped[1]
+        gains = np.stack([rows["kp"], -rows["kv"]])  # (2, B, n)
+        shaped = np.empty((2, *ctx.shape))
+        self._tick = (ctx.error_and_qdot, gains, shaped, shaped[0], shaped[1], ctx.tau, self.shape)
 
     def torque(self, ctx: ControlContext) -> np.ndarray:
-        shaped, tau = self._shaped, ctx.tau
-        if self.shape is None:
-            np.multiply(ctx.error_and_qdot, self._gains, shaped)
+        pair, gains, shaped, p, d, tau, shape = self._tick  # the run's buffers, bound once in reset
+        if shape is None:
+            np.multiply(pair, gains, shaped)
         else:
-            self.shape(ctx.error_and_qdot, shaped)
-            shaped *= self._gains
-        np.add(self._p, self._d, tau)
+            shape(pair, shaped)
+            np.multiply(shaped, gains, shaped)
+        np.add(p, d, tau)
         if self.gravity_compensation:
-            tau += ctx.gravity
+            np.add(tau, ctx.gravity, tau)
         return tau
 
 

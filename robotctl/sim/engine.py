@@ -203,6 +203,8 @@ class _Run:
         qm, prev = self.measured[start % 2], self.measured[1 - start % 2]
         slots = self.slots or (None, None)
         slot, slot_prev = slots[start % 2], slots[1 - start % 2]
+        compute, compute_prev = (slot.compute, slot_prev.compute) if slot is not None else (None, None)
+        g, g_prev = (slot.g, slot_prev.g) if slot is not None else (ctx.gravity, ctx.gravity)
         exact, scatter = self.quantum is None, physics.ctrl is None
         counts_per_rad, rad_per_count = self.quantum or (None, None)
         step, (s0, s1, s2) = physics.step, physics.step_args(ids, self.engine.substeps)
@@ -222,10 +224,9 @@ class _Run:
                 qdot *= inv_dt
                 rk = ref[k]
                 subtract(rk, qm, error)
-                if slot is not None:
-                    slot.compute(ids)
-                    ctx.gravity = slot.g
-                ctx.t, ctx.q_ref, ctx.q_meas = time[k], rk, qm
+                if compute is not None:
+                    compute(ids)
+                ctx.t, ctx.q_ref, ctx.q_meas, ctx.gravity = time[k], rk, qm, g
                 tau = torque(ctx)
                 if tau is not ctrl:
                     ctrl[...] = tau
@@ -235,7 +236,7 @@ class _Run:
                 if scatter:
                     physics.actuate(ctrl)
                 step(s0, s1, s2)
-                qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
+                qm, prev, compute, compute_prev, g, g_prev = prev, qm, compute_prev, compute, g_prev, g
         except KeyboardInterrupt:
             return k
         return stop
