@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from robotctl.errors import RobotctlError, UnknownNameError
-from robotctl.optim import OPTIMIZERS, IterationRecord, OptimResult, get_optimizer
+from robotctl.optim import OPTIMIZERS, IterationRecord, Optimizer, OptimResult, get_optimizer
 from robotctl.optim.gso import tvac_schedule
 from robotctl.optim.pso import constriction
 
@@ -120,7 +120,9 @@ def in_box(objective, lower, upper, seen: list | None = None):
 def test_registry_holds_the_three_methods():
     assert set(METHODS) == {"pso", "ga", "gso"}
     for name in METHODS:
-        assert get_optimizer(name) is OPTIMIZERS.get(name)
+        record = OPTIMIZERS.get(name)
+        assert isinstance(record, Optimizer) and record.name == name
+        assert get_optimizer(name) is record.function
 
 
 def test_unknown_name_lists_the_known_ones():

@@ -1,22 +1,101 @@
 """Box-bounded, batched, seeded minimisers: PSO, GA and GSO (GA then PSO), pure numpy.
 
-Each optimiser is ``method(objective, lower, upper, *, population, ..., seed, initial, callback,
-tol) -> OptimResult``, registered by name in :data:`OPTIMIZERS`; see :mod:`robotctl.optim.base`
-for the shared contract (objective shape, iteration numbering, callback, tolerance, history).
+Using an optimiser (tuning, IK, anything else)
+----------------------------------------------
+
+Each optimiser is registered by name in :data:`OPTIMIZERS` as an :class:`Optimizer` record:
+``.name``, ``.options`` (its frozen options dataclass: :class:`PsoOptions`, :class:`GaOptions`,
+:class:`GsoOptions`; every field with its default, unit and check), ``.run(objective, lower,
+upper, options, *, seed, initial=None, callback=None, tol=None) -> OptimResult`` and
+``.function`` (the keyword form below). Two steps, untyped settings to a result::
+
+    options = optimiser_options("gso", {"crossover": 0.8}, population=25, iterations=15)
+    # GsoOptions(population=25, ga_iterations=7, pso_iterations=8, crossover=0.8, ...)
+    options.total_iterations          # 15: GA + PSO iterations, for a progress bar
+    result = run_optimiser("gso", objective, lower, upper, options, seed=0, initial=x0[None], callback=cb)
+    options.as_dict()                 # the fields, for a summary
+
+:func:`optimiser_options` (``Options.from_mapping``) is the one place the settings are checked:
+an unknown name is an :class:`UnknownOptionError` (a :class:`~robotctl.errors.SpecError`)
+naming the option and the method and listing the known names (``exc.within("tune.options:
+option")`` rewords its start for the caller's context); a bad value is a RobotctlError naming the option.
+``iterations`` is the *budget* every method takes: ga generations, pso iterations, and for gso
+``ga_iterations = iterations // 2``, ``pso_iterations = iterations - iterations // 2``; a field
+given explicitly in the mapping (``ga_iterations``, ``population``, ...) wins over the budget and
+the ``population`` argument. Defaults other than the dataclass's: ``defaults=`` of
+``from_mapping`` (IK starts from the second paper's set 3).
+
+The keyword forms ``pso(objective, lower, upper, *, population=25, iterations=15, seed=0, ...)``,
+``ga(...)``, ``gso(...)`` (and :func:`get_optimizer`, which returns them) build the options from
+their keywords and call ``run``: same checks, same numbers.
+
+See :mod:`robotctl.optim.base` for the shared contract (objective shape, iteration numbering,
+callback, tolerance, history).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from typing import Any
 
-from robotctl.optim.base import OPTIMIZERS, IterationRecord, OptimResult
-from robotctl.optim.ga import ga
-from robotctl.optim.gso import gso
-from robotctl.optim.pso import pso
+from robotctl.optim.base import OPTIMIZERS, Callback, IterationRecord, Objective, Optimizer, OptimResult
+from robotctl.optim.ga import GaOptions, ga
+from robotctl.optim.gso import GsoOptions, gso
+from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError
+from robotctl.optim.pso import PsoOptions, pso
 
-__all__ = ["OPTIMIZERS", "IterationRecord", "OptimResult", "ga", "get_optimizer", "gso", "pso"]
+__all__ = [
+    "OPTIMIZERS",
+    "GaOptions",
+    "GsoOptions",
+    "IterationRecord",
+    "MethodOptions",
+    "OptimOptions",
+    "OptimResult",
+    "Optimizer",
+    "PsoOptions",
+    "UnknownOptionError",
+    "ga",
+    "get_optimizer",
+    "gso",
+    "optimiser_options",
+    "pso",
+    "run_optimiser",
+]
 
 
 def get_optimizer(name: str) -> Callable[..., OptimResult]:
-    """The optimiser registered as ``name``; UnknownNameError (listing the known names) otherwise."""
-    return OPTIMIZERS.get(name)
+    """The keyword form of the optimiser ``name`` (e.g. :func:`pso`); UnknownNameError listing the known names."""
+    return OPTIMIZERS.get(name).function
+
+
+def optimiser_options(
+    method: str,
+    mapping: Mapping[str, Any] | None = None,
+    *,
+    population: int | None = None,
+    iterations: int | None = None,
+) -> OptimOptions:
+    """The checked options of ``method``: its defaults, then ``population``, the ``iterations`` budget, ``mapping``.
+
+    See the module docstring for the budget rule and the errors (``Options.from_mapping``).
+    """
+    return OPTIMIZERS.get(method).options.from_mapping(mapping, population=population, iterations=iterations)
+
+
+def run_optimiser(
+    method: str,
+    objective: Objective,
+    lower: object,
+    upper: object,
+    options: OptimOptions,
+    *,
+    seed: int,
+    initial: object = None,
+    callback: Callback | None = None,
+    tol: float | None = None,
+) -> OptimResult:
+    """Minimise ``objective`` over [lower, upper] by ``method`` with ``options`` (:meth:`Optimizer.run`)."""
+    return OPTIMIZERS.get(method).run(
+        objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol
+    )

@@ -14,6 +14,8 @@ population, or the previous phase's final one), ``ask`` proposes the next rows t
 ``tell`` takes their fitness, ``population`` hands the current population on. :func:`minimise`
 owns everything else, once: bounds, the random generator, the initial population with injected
 rows, evaluation counting, best-so-far tracking, the history, the callback and the tolerance.
+An optimiser is registered in :data:`OPTIMIZERS` as an :class:`Optimizer`: its options type
+(:mod:`robotctl.optim.options`), its phases, and :meth:`Optimizer.run`, which is this driver.
 
 Iteration numbering: iteration 0 is the evaluation of the initial population; each later
 iteration is one ``ask``/evaluate/``tell`` round of the current phase. ``callback(record)`` is
@@ -27,12 +29,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from robotctl.errors import RobotctlError
 from robotctl.registry import Registry
+
+if TYPE_CHECKING:
+    from robotctl.optim.options import OptimOptions
 
 Objective = Callable[[np.ndarray], np.ndarray]
 """Batched objective: (population, dim) float -> (population,) float, lower is better."""
@@ -101,9 +106,6 @@ class OptimResult:
 
 
 _sum = np.add.reduce  # ndarray.sum without its Python wrapper (per-iteration hot path)
-
-OPTIMIZERS: Registry[Callable[..., OptimResult]] = Registry("optimiser")
-"""Every optimiser by name; each takes ``(objective, lower, upper, *, ...)``."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -320,3 +322,76 @@ def minimise(
         converged=converged,
         method=method,
     )
+
+
+PhaseBuilder = Callable[[Box, Any], list[Phase]]
+"""``phases(box, options) -> [Phase, ...]``: a method's phases for one run, from checked options."""
+
+
+@dataclass(frozen=True)
+class Optimizer:
+    """A registered optimiser: its name, its options type, how it builds its phases, its keyword form.
+
+    Attributes:
+        name: registry name (``"pso"``, ``"ga"``, ``"gso"``).
+        options: the frozen dataclass of its options (a :class:`~robotctl.optim.options.OptimOptions`).
+        phases: ``phases(box, options)``, the method's phases for one run.
+        function: the keyword form, ``function(objective, lower, upper, *, <options>, seed, initial,
+            callback, tol)``, e.g. :func:`robotctl.optim.pso.pso`.
+    """
+
+    name: str
+    options: type[OptimOptions]
+    phases: PhaseBuilder
+    function: Callable[..., OptimResult]
+
+    def run(
+        self,
+        objective: Objective,
+        lower: object,
+        upper: object,
+        options: OptimOptions,
+        *,
+        seed: int,
+        initial: object = None,
+        callback: Callback | None = None,
+        tol: float | None = None,
+    ) -> OptimResult:
+        """Minimise ``objective`` over the box [lower, upper] with ``options``; see the module docstring.
+
+        Args:
+            objective: batched, (population, dim) -> (population,), lower is better, inf = infeasible.
+            lower, upper: (dim,) finite bounds, lower < upper (the units of the objective's inputs).
+            options: an instance of :attr:`options` (checked when it was built).
+            seed: seed (int >= 0) of the one ``np.random.default_rng`` every draw comes from.
+            initial: optional (k, dim) rows (k <= population) placed in the initial population, clipped.
+            callback: called with each :class:`IterationRecord`; returning True stops after it.
+            tol: stop as soon as the best fitness is <= tol (``converged=True``).
+        """
+        if not isinstance(options, self.options):
+            raise RobotctlError(
+                f"optimiser {self.name}: expected {self.options.__name__}, found {type(options).__name__}"
+            )
+        box = Box.from_bounds(lower, upper)
+        return minimise(
+            objective,
+            box,
+            self.phases(box, options),
+            method=self.name,
+            population=options.population,
+            rng=make_rng(seed),
+            initial=initial,
+            callback=callback,
+            tol=tol,
+        )
+
+
+OPTIMIZERS: Registry[Optimizer] = Registry("optimiser")
+"""Every optimiser by name, as an :class:`Optimizer` record (options type, run, keyword form)."""
+
+
+def register_optimizer(optimizer: Optimizer) -> Optimizer:
+    """Put ``optimizer`` in :data:`OPTIMIZERS` under its name (names are unique); returns it."""
+    if optimizer.options.method != optimizer.name:
+        raise ValueError(f"optimiser {optimizer.name!r}: its options say method {optimizer.options.method!r}")
+    return OPTIMIZERS.register(optimizer.name)(optimizer)

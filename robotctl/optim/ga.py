@@ -14,26 +14,31 @@ One generation, on a population kept sorted by fitness (ascending, as in the pap
 
 The result of the GA is the first individual of the last sorted population (eq. 26), which is also
 the best point ever evaluated, because of elitism. :class:`GeneticPhase` holds the population and
-the generation step; :func:`ga` runs one, :func:`robotctl.optim.gso.gso` runs one before its PSO.
+the generation step, :class:`GaOptions` the options; :func:`ga` runs one GA,
+:func:`robotctl.optim.gso.gso` runs one before its PSO.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from robotctl.errors import RobotctlError
 from robotctl.optim.base import (
-    OPTIMIZERS,
     Box,
     Callback,
     Objective,
+    Optimizer,
     OptimResult,
+    Phase,
     check_float,
     check_int,
     check_pair,
-    make_rng,
-    minimise,
+    register_optimizer,
 )
+from robotctl.optim.options import OptimOptions
 
 
 class GeneticPhase:
@@ -45,7 +50,8 @@ class GeneticPhase:
         population: individuals (>= 2); each generation evaluates ``population - elite`` children.
         crossover: probability that a pair of parents is crossed (uniform crossover).
         mutation: probability that a gene is mutated.
-        elite: individuals kept unchanged per generation, 0 <= elite < population.
+        elite: individuals kept unchanged per generation, 0 <= elite < population (checked by
+            :class:`GeneticOptions`).
         mutation_scale: (first, last) Gaussian mutation scale as a fraction of the box width.
     """
 
@@ -61,8 +67,6 @@ class GeneticPhase:
         mutation_scale: tuple[float, float],
         name: str = "ga",
     ) -> None:
-        if elite >= population:
-            raise RobotctlError(f"ga option elite: expected fewer than population={population}, found {elite}")
         self.box = box
         self.iterations = iterations
         self.name = name
@@ -130,29 +134,77 @@ class GeneticPhase:
         return self.X.copy(), self.F.copy()
 
 
-def genetic_phase(
-    box: Box,
-    *,
-    iterations: int,
-    population: int,
-    crossover: float,
-    mutation: float,
-    elite: int,
-    mutation_scale: object,
-) -> GeneticPhase:
-    """Validate the GA options (RobotctlError naming the option) and build the phase."""
+@dataclass(frozen=True, kw_only=True)
+class GeneticOptions(OptimOptions):
+    """The GA options shared by :class:`GaOptions` and :class:`~robotctl.optim.gso.GsoOptions` (set-3 defaults)."""
+
+    population: int = 40
+    """Individuals (second paper: 40); >= 2."""
+    crossover: float = 0.7
+    """Probability of uniform crossover per pair of parents, in [0, 1] (second paper, set 3: 0.7)."""
+    mutation: float = 0.3
+    """Probability of Gaussian mutation per gene, in [0, 1] (second paper, set 3: 0.3)."""
+    elite: int = 2
+    """Best individuals carried over unchanged each generation; 0 <= elite < population."""
+    mutation_scale: tuple[float, float] = (0.1, 1e-4)
+    """(first, last) mutation sigma as a fraction of the box width, geometric in between; >= 0."""
+
+    def _check_genetic(self) -> None:
+        """Check and normalise the GA fields (population already checked)."""
+        self._set(
+            crossover=check_float("crossover", self.crossover, 0.0, 1.0),
+            mutation=check_float("mutation", self.mutation, 0.0, 1.0),
+            elite=check_int("elite", self.elite, 0),
+            mutation_scale=check_pair("mutation_scale", self.mutation_scale, 0.0),
+        )
+        if self.elite >= self.population:
+            raise RobotctlError(
+                f"ga option elite: expected fewer than population={self.population}, found {self.elite}"
+            )
+
+
+def genetic_phase(box: Box, options: GeneticOptions, iterations: int) -> GeneticPhase:
+    """The GA phase of ``options`` over ``box`` for ``iterations`` generations."""
     return GeneticPhase(
         box,
         iterations=iterations,
-        population=population,
-        crossover=check_float("crossover", crossover, 0.0, 1.0),
-        mutation=check_float("mutation", mutation, 0.0, 1.0),
-        elite=check_int("elite", elite, 0),
-        mutation_scale=check_pair("mutation_scale", mutation_scale, 0.0),
+        population=options.population,
+        crossover=options.crossover,
+        mutation=options.mutation,
+        elite=options.elite,
+        mutation_scale=options.mutation_scale,
     )
 
 
-@OPTIMIZERS.register("ga")
+@dataclass(frozen=True, kw_only=True)
+class GaOptions(GeneticOptions):
+    """Options of the real-coded GA (second paper, set 3 but 300 generations).
+
+    The budget ``iterations`` is :attr:`iterations` itself; nfev = population + iterations *
+    (population - elite) unless the run stops early.
+    """
+
+    method: ClassVar[str] = "ga"
+
+    iterations: int = 300
+    """Generations after the initial population (second paper: 300-400); >= 0."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._set(iterations=check_int("iterations", self.iterations, 0))
+        self._check_genetic()
+
+    @property
+    def total_iterations(self) -> int:
+        """Generations: :attr:`iterations`."""
+        return self.iterations
+
+
+def ga_phases(box: Box, options: GaOptions) -> list[Phase]:
+    """The one genetic phase of :func:`ga`."""
+    return [genetic_phase(box, options, options.iterations)]
+
+
 def ga(
     objective: Objective,
     lower: object,
@@ -171,44 +223,21 @@ def ga(
 ) -> OptimResult:
     """Minimise ``objective`` over the box [lower, upper] by a real-coded GA (second paper, set 3).
 
-    Args:
-        objective: batched, (population, dim) -> (population,), lower is better, inf = infeasible.
-        lower, upper: (dim,) finite bounds, lower < upper.
-        population: individuals (paper: 40).
-        iterations: generations after the initial population (paper: 300-400); nfev = population +
-            iterations * (population - elite) unless stopped early.
-        seed: seed of the one ``np.random.default_rng`` every draw comes from.
-        crossover: probability of uniform crossover per pair of parents (paper set 3: 0.7).
-        mutation: probability of mutation per gene (paper set 3: 0.3).
-        elite: best individuals carried over unchanged each generation.
-        mutation_scale: (first, last) Gaussian mutation sigma as a fraction of the box width,
-            geometric in between.
-        initial: optional (k, dim) rows (k <= population) placed in the initial population, clipped.
-        callback: called with each :class:`IterationRecord`; returning True stops after it.
-        tol: stop as soon as the best fitness is <= tol (``converged=True``).
-
-    Selection is a binary tournament, offspring are clipped into the box; see the module docstring.
+    The keyword form of ``GA.run(objective, lower, upper, GaOptions(...), seed=...)``: the options
+    are those of :class:`GaOptions` (units and defaults there), the other arguments those of
+    :meth:`robotctl.optim.base.Optimizer.run`. Selection is a binary tournament, offspring are
+    clipped into the box; see the module docstring.
     """
-    box = Box.from_bounds(lower, upper)
-    population = check_int("population", population, 2)
-    iterations = check_int("iterations", iterations, 0)
-    phase = genetic_phase(
-        box,
-        iterations=iterations,
+    options = GaOptions(
         population=population,
+        iterations=iterations,
         crossover=crossover,
         mutation=mutation,
         elite=elite,
         mutation_scale=mutation_scale,
     )
-    return minimise(
-        objective,
-        box,
-        [phase],
-        method="ga",
-        population=population,
-        rng=make_rng(seed),
-        initial=initial,
-        callback=callback,
-        tol=tol,
-    )
+    return GA.run(objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol)
+
+
+GA = register_optimizer(Optimizer("ga", GaOptions, ga_phases, ga))
+"""The real-coded GA in the registry."""

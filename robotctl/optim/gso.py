@@ -34,22 +34,24 @@ freezing, and its spread still shrinks as the personal bests close in.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
 from robotctl.optim.base import (
-    OPTIMIZERS,
     Box,
     Callback,
     Objective,
+    Optimizer,
     OptimResult,
     Phase,
     check_float,
     check_int,
     check_pair,
-    make_rng,
-    minimise,
+    register_optimizer,
 )
-from robotctl.optim.ga import genetic_phase
+from robotctl.optim.ga import GeneticOptions, genetic_phase
 from robotctl.optim.pso import SwarmPhase
 
 
@@ -67,7 +69,88 @@ def tvac_schedule(
     return ws.tolist(), c1s.tolist(), c2s.tolist()
 
 
-@OPTIMIZERS.register("gso")
+@dataclass(frozen=True, kw_only=True)
+class GsoOptions(GeneticOptions):
+    """Options of GSO, GA then PSO (second paper, set 3): population 40, 300 GA + 300 PSO iterations.
+
+    The budget ``iterations`` = n is split half and half: ``ga_iterations = n // 2``,
+    ``pso_iterations = n - n // 2`` (:meth:`split_budget`); nfev = population * (1 +
+    pso_iterations) + ga_iterations * (population - elite) unless the run stops early. The GA
+    options are those of :class:`~robotctl.optim.ga.GeneticOptions`.
+    """
+
+    method: ClassVar[str] = "gso"
+
+    ga_iterations: int = 300
+    """GA generations after the initial population (set 3: 300); >= 0."""
+    pso_iterations: int = 300
+    """PSO iterations, the hand-over swarm included (set 3: 300); >= 0."""
+    w: float = 1.2
+    """Initial inertia (dimensionless, second paper: 1.2); >= 0."""
+    w_damp: float = 0.95
+    """Inertia factor per iteration, in [0, 1] (eq. 34: 0.95, the printed 0.05 being a typo)."""
+    w_min: float = 0.3
+    """Floor of the damped inertia (0 = the paper's schedule; see the module docstring); >= 0."""
+    c1: tuple[float, float] = (3.9, 2.1)
+    """(first, last) cognitive coefficient (eq. 35: 3.9 -> 2.1); >= 0."""
+    c2: tuple[float, float] = (0.1, 1.9)
+    """(first, last) social coefficient (eq. 36: 0.1 -> 1.9); >= 0."""
+    velocity_clamp: float = 0.5
+    """vmax per iteration as a fraction of the box width (upper - lower); > 0."""
+    handover_radius: float = 0.25
+    """Hand-over box half-width r = handover_radius * (upper - lower) * U(0, 1), as a fraction; > 0."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._set(
+            ga_iterations=check_int("ga_iterations", self.ga_iterations, 0),
+            pso_iterations=check_int("pso_iterations", self.pso_iterations, 0),
+        )
+        self._check_genetic()
+        self._set(
+            w=check_float("w", self.w, 0.0),
+            w_damp=check_float("w_damp", self.w_damp, 0.0, 1.0),
+            w_min=check_float("w_min", self.w_min, 0.0),
+            c1=check_pair("c1", self.c1, 0.0),
+            c2=check_pair("c2", self.c2, 0.0),
+            velocity_clamp=check_float("velocity_clamp", self.velocity_clamp, 0.0, open_low=True),
+            handover_radius=check_float("handover_radius", self.handover_radius, 0.0, open_low=True),
+        )
+
+    @classmethod
+    def split_budget(cls, iterations: object) -> dict[str, int]:
+        """``iterations`` = n as n // 2 GA generations and n - n // 2 PSO iterations (the second paper's halves)."""
+        n = check_int("iterations", iterations, 0)
+        return {"ga_iterations": n // 2, "pso_iterations": n - n // 2}
+
+    @property
+    def total_iterations(self) -> int:
+        """GA generations and PSO iterations together."""
+        return self.ga_iterations + self.pso_iterations
+
+
+def gso_phases(box: Box, options: GsoOptions) -> list[Phase]:
+    """GSO's two phases: the GA, then the hand-over swarm with the time-varying coefficients."""
+    ws, c1s, c2s = tvac_schedule(
+        options.pso_iterations - 1,
+        w=options.w,
+        w_damp=options.w_damp,
+        w_min=options.w_min,
+        c1=options.c1,
+        c2=options.c2,
+    )
+    swarm = SwarmPhase(
+        box,
+        iterations=options.pso_iterations,
+        w=ws,
+        c1=c1s,
+        c2=c2s,
+        velocity_clamp=options.velocity_clamp,
+        handover_radius=options.handover_radius,
+    )
+    return [genetic_phase(box, options, options.ga_iterations), swarm]
+
+
 def gso(
     objective: Objective,
     lower: object,
@@ -94,64 +177,29 @@ def gso(
 ) -> OptimResult:
     """Minimise ``objective`` over [lower, upper] by GA then PSO (second paper, set 3 defaults).
 
-    Args:
-        objective: batched, (population, dim) -> (population,), lower is better, inf = infeasible.
-        lower, upper: (dim,) finite bounds, lower < upper.
-        population: GA individuals and PSO particles (paper: 40).
-        ga_iterations: GA generations after the initial population (set 3: 300).
-        pso_iterations: PSO iterations, the hand-over swarm included (set 3: 300); nfev =
-            population * (1 + pso_iterations) + ga_iterations * (population - elite).
-        seed: seed of the one ``np.random.default_rng`` every draw comes from.
-        crossover, mutation, elite, mutation_scale: GA options, see :func:`robotctl.optim.ga.ga`
-            (set 3: crossover 0.7, mutation 0.3).
-        w, w_damp: initial inertia (paper: 1.2) and its factor per iteration (eq. 34: 0.95).
-        w_min: floor of the damped inertia (0 = the paper's schedule); see the module docstring.
-        c1, c2: (first, last) cognitive and social coefficients (eq. 35-36: 3.9 -> 2.1, 0.1 -> 1.9).
-        velocity_clamp: vmax = velocity_clamp * (upper - lower).
-        handover_radius: the hand-over box half-width r is handover_radius * (upper - lower) * U(0, 1).
-        initial: optional (k, dim) rows (k <= population) placed in the initial population, clipped.
-        callback: called with each :class:`IterationRecord` (phase "ga" or "pso"); True stops.
-        tol: stop as soon as the best fitness is <= tol (``converged=True``), in either phase.
+    The keyword form of ``GSO.run(objective, lower, upper, GsoOptions(...), seed=...)``: the
+    options are those of :class:`GsoOptions` (units and defaults there), the other arguments those
+    of :meth:`robotctl.optim.base.Optimizer.run`; the callback sees records of phase "ga", then
+    "pso", and ``tol`` stops either phase.
     """
-    box = Box.from_bounds(lower, upper)
-    population = check_int("population", population, 2)
-    ga_iterations = check_int("ga_iterations", ga_iterations, 0)
-    pso_iterations = check_int("pso_iterations", pso_iterations, 0)
-    genetic = genetic_phase(
-        box,
-        iterations=ga_iterations,
+    options = GsoOptions(
         population=population,
+        ga_iterations=ga_iterations,
+        pso_iterations=pso_iterations,
         crossover=crossover,
         mutation=mutation,
         elite=elite,
         mutation_scale=mutation_scale,
+        w=w,
+        w_damp=w_damp,
+        w_min=w_min,
+        c1=c1,
+        c2=c2,
+        velocity_clamp=velocity_clamp,
+        handover_radius=handover_radius,
     )
-    ws, c1s, c2s = tvac_schedule(
-        pso_iterations - 1,
-        w=check_float("w", w, 0.0),
-        w_damp=check_float("w_damp", w_damp, 0.0, 1.0),
-        w_min=check_float("w_min", w_min, 0.0),
-        c1=check_pair("c1", c1, 0.0),
-        c2=check_pair("c2", c2, 0.0),
-    )
-    swarm = SwarmPhase(
-        box,
-        iterations=pso_iterations,
-        w=ws,
-        c1=c1s,
-        c2=c2s,
-        velocity_clamp=check_float("velocity_clamp", velocity_clamp, 0.0, open_low=True),
-        handover_radius=check_float("handover_radius", handover_radius, 0.0, open_low=True),
-    )
-    phases: list[Phase] = [genetic, swarm]
-    return minimise(
-        objective,
-        box,
-        phases,
-        method="gso",
-        population=population,
-        rng=make_rng(seed),
-        initial=initial,
-        callback=callback,
-        tol=tol,
-    )
+    return GSO.run(objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol)
+
+
+GSO = register_optimizer(Optimizer("gso", GsoOptions, gso_phases, gso))
+"""GSO (GA then PSO) in the registry."""

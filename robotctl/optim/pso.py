@@ -18,29 +18,33 @@ Rules that the paper leaves open, chosen here:
 - a position that leaves the box is clipped to the bound it crossed, and that velocity component is
   set to zero (the particle stops at the wall and is pulled back by the attractors).
 
-:class:`SwarmPhase` holds the swarm state and the update; :func:`pso` runs one with constant
-coefficients, :func:`robotctl.optim.gso.gso` runs one with time-varying ones after a GA.
+:class:`SwarmPhase` holds the swarm state and the update; :class:`PsoOptions` the options;
+:func:`pso` runs one swarm with constant coefficients, :func:`robotctl.optim.gso.gso` runs one with
+time-varying ones after a GA.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from robotctl.errors import RobotctlError
 from robotctl.optim.base import (
-    OPTIMIZERS,
     Box,
     Callback,
     Objective,
+    Optimizer,
     OptimResult,
+    Phase,
     check_float,
     check_int,
-    make_rng,
-    minimise,
+    register_optimizer,
 )
+from robotctl.optim.options import OptimOptions
 
 
 def constriction(phi1: float = 2.05, phi2: float = 2.05, kappa: float = 1.0) -> tuple[float, float, float]:
@@ -151,7 +155,69 @@ class SwarmPhase:
         return self.p.copy(), self.pf.copy()
 
 
-@OPTIMIZERS.register("pso")
+@dataclass(frozen=True, kw_only=True)
+class PsoOptions(OptimOptions):
+    """Options of constricted PSO (first paper, section 6.1); defaults: 25 particles, 15 iterations.
+
+    The budget ``iterations`` is :attr:`iterations` itself; nfev = population * (iterations + 1)
+    unless the run stops early.
+    """
+
+    method: ClassVar[str] = "pso"
+
+    population: int = 25
+    """Particles (first paper: 25); >= 2."""
+    iterations: int = 15
+    """Velocity updates after the initial swarm (first paper: 15); >= 0."""
+    phi1: float = 2.05
+    """Cognitive constriction parameter (dimensionless); phi1 + phi2 > 4."""
+    phi2: float = 2.05
+    """Social constriction parameter (dimensionless)."""
+    kappa: float = 1.0
+    """Constriction scale (dimensionless): chi = 2 kappa / |2 - phi - sqrt(phi^2 - 4 phi)|."""
+    w: float | None = None
+    """Inertia (dimensionless, >= 0); None: chi (0.7298 with the defaults)."""
+    c1: float | None = None
+    """Cognitive coefficient (>= 0); None: chi phi1 (1.4962)."""
+    c2: float | None = None
+    """Social coefficient (>= 0); None: chi phi2 (1.4962)."""
+    velocity_clamp: float = 0.5
+    """vmax per iteration as a fraction of the box width (upper - lower); > 0."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._set(
+            iterations=check_int("iterations", self.iterations, 0),
+            velocity_clamp=check_float("velocity_clamp", self.velocity_clamp, 0.0, open_low=True),
+        )
+        constriction(self.phi1, self.phi2, self.kappa)  # phi1 + phi2 > 4, else RobotctlError
+        for name in ("w", "c1", "c2"):
+            value = getattr(self, name)
+            if value is not None:
+                self._set(**{name: check_float(name, value, 0.0)})
+
+    def coefficients(self) -> tuple[float, float, float]:
+        """(w, c1, c2) of every velocity update: the given ones, else the constriction's chi, chi phi1, chi phi2."""
+        w0, c10, c20 = constriction(self.phi1, self.phi2, self.kappa)
+        return (
+            w0 if self.w is None else self.w,
+            c10 if self.c1 is None else self.c1,
+            c20 if self.c2 is None else self.c2,
+        )
+
+    @property
+    def total_iterations(self) -> int:
+        """Velocity updates: :attr:`iterations`."""
+        return self.iterations
+
+
+def swarm_phases(box: Box, options: PsoOptions) -> list[Phase]:
+    """The one swarm phase of :func:`pso`: constant coefficients, no hand-over."""
+    w, c1, c2 = options.coefficients()
+    n = options.iterations
+    return [SwarmPhase(box, iterations=n, w=[w] * n, c1=[c1] * n, c2=[c2] * n, velocity_clamp=options.velocity_clamp)]
+
+
 def pso(
     objective: Objective,
     lower: object,
@@ -173,49 +239,25 @@ def pso(
 ) -> OptimResult:
     """Minimise ``objective`` over the box [lower, upper] by constricted PSO (first paper, eq. 17).
 
-    Args:
-        objective: batched, (population, dim) -> (population,), lower is better, inf = infeasible.
-        lower, upper: (dim,) finite bounds, lower < upper (same units as the objective's inputs).
-        population: particles (paper: 25).
-        iterations: velocity updates after the initial swarm (paper: 15); nfev = population *
-            (iterations + 1) unless stopped early.
-        seed: seed of the one ``np.random.default_rng`` every draw comes from.
-        phi1, phi2, kappa: constriction parameters; w, c1, c2 default to chi, chi phi1, chi phi2
-            (0.7298, 1.4962, 1.4962) and each can be overridden.
-        velocity_clamp: vmax = velocity_clamp * (upper - lower).
-        initial: optional (k, dim) rows (k <= population) placed in the initial swarm, clipped.
-        callback: called with each :class:`IterationRecord`; returning True stops after it.
-        tol: stop as soon as the best fitness is <= tol (``converged=True``).
-
-    The initial swarm is uniform in the box (plus ``initial``), velocities start at zero; a
-    position leaving the box is clipped to the bound and that velocity component zeroed; see the
-    module docstring for the update.
+    The keyword form of ``PSO.run(objective, lower, upper, PsoOptions(...), seed=...)``: the
+    options are those of :class:`PsoOptions` (units and defaults there), the other arguments those
+    of :meth:`robotctl.optim.base.Optimizer.run`. The initial swarm is uniform in the box (plus
+    ``initial``), velocities start at zero; a position leaving the box is clipped to the bound and
+    that velocity component zeroed; see the module docstring for the update.
     """
-    box = Box.from_bounds(lower, upper)
-    population = check_int("population", population, 2)
-    iterations = check_int("iterations", iterations, 0)
-    velocity_clamp = check_float("velocity_clamp", velocity_clamp, 0.0, open_low=True)
-    w0, c10, c20 = constriction(phi1, phi2, kappa)
-    w = w0 if w is None else check_float("w", w, 0.0)
-    c1 = c10 if c1 is None else check_float("c1", c1, 0.0)
-    c2 = c20 if c2 is None else check_float("c2", c2, 0.0)
-    rng = make_rng(seed)
-    swarm = SwarmPhase(
-        box,
+    options = PsoOptions(
+        population=population,
         iterations=iterations,
-        w=[w] * iterations,
-        c1=[c1] * iterations,
-        c2=[c2] * iterations,
+        phi1=phi1,
+        phi2=phi2,
+        kappa=kappa,
+        w=w,
+        c1=c1,
+        c2=c2,
         velocity_clamp=velocity_clamp,
     )
-    return minimise(
-        objective,
-        box,
-        [swarm],
-        method="pso",
-        population=population,
-        rng=rng,
-        initial=initial,
-        callback=callback,
-        tol=tol,
-    )
+    return PSO.run(objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol)
+
+
+PSO = register_optimizer(Optimizer("pso", PsoOptions, swarm_phases, pso))
+"""Constricted PSO in the registry."""
