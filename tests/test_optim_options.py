@@ -14,6 +14,7 @@ from robotctl.optim import (
     OPTIMIZERS,
     GaOptions,
     GsoOptions,
+    Optimizer,
     PsoOptions,
     UnknownOptionError,
     optimiser_options,
@@ -25,6 +26,28 @@ from .test_optim import history_bytes, rastrigin, small
 METHODS = OPTIMIZERS.names()
 RUN_ARGUMENTS = {"seed", "initial", "callback", "tol"}
 
+# A valid value other than the default for every option of every method.
+NON_DEFAULT = {
+    "pso": dict(population=9, iterations=6, phi1=2.2, phi2=2.1, kappa=0.9, w=0.6, c1=1.2, c2=1.7, velocity_clamp=0.3),
+    "ga": dict(population=9, iterations=6, crossover=0.5, mutation=0.2, elite=1, mutation_scale=(0.2, 1e-3)),
+    "gso": dict(
+        population=9,
+        ga_iterations=4,
+        pso_iterations=5,
+        crossover=0.5,
+        mutation=0.2,
+        elite=1,
+        mutation_scale=(0.2, 1e-3),
+        w=1.0,
+        w_damp=0.9,
+        w_min=0.2,
+        c1=(3.0, 2.0),
+        c2=(0.2, 1.5),
+        velocity_clamp=0.3,
+        handover_radius=0.2,
+    ),
+}
+
 
 @pytest.mark.parametrize("method", METHODS)
 def test_options_are_the_keyword_forms_options_with_the_same_defaults(method: str) -> None:
@@ -34,7 +57,25 @@ def test_options_are_the_keyword_forms_options_with_the_same_defaults(method: st
     keywords = {n: p.default for n, p in params.items() if p.kind == p.KEYWORD_ONLY and n not in RUN_ARGUMENTS}
     fields = {f.name: f.default for f in dataclasses.fields(record.options)}
     assert keywords == fields  # same names, same defaults: the keyword form cannot drift from the options
+    assert set(params) == {"objective", "lower", "upper", *RUN_ARGUMENTS, *fields}  # nothing else to forward
     assert record.options.names() == tuple(sorted({*fields, "iterations"}))
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_the_keyword_form_forwards_every_option(method: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    record = OPTIMIZERS.get(method)
+    values = NON_DEFAULT[method]
+    assert set(values) == {f.name for f in dataclasses.fields(record.options)}, "add the new option to NON_DEFAULT"
+    defaults = record.options()
+    assert all(getattr(defaults, k) != v for k, v in values.items())
+    seen = []
+    monkeypatch.setattr(
+        Optimizer, "run", lambda self, objective, lower, upper, options, **kw: seen.append((options, kw))
+    )
+    record.function(rastrigin, [-1, -1], [1, 1], seed=7, tol=0.5, **values)
+    ((options, kw),) = seen
+    assert options == record.options(**values)
+    assert kw == {"seed": 7, "initial": None, "callback": None, "tol": 0.5}
 
 
 @pytest.mark.parametrize("method", METHODS)

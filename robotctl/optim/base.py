@@ -26,8 +26,9 @@ called after every iteration, 0 included; a truthy return stops the run after th
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -383,6 +384,26 @@ class Optimizer:
             initial=initial,
             callback=callback,
             tol=tol,
+        )
+
+    def call(self, arguments: Mapping[str, Any]) -> OptimResult:
+        """Run the keyword form with its ``arguments`` (its ``locals()``, taken first thing).
+
+        The option fields build :attr:`options`; ``objective``, ``lower``, ``upper``, ``seed``,
+        ``initial``, ``callback``, ``tol`` go to :meth:`run`. The keyword form's parameters are
+        exactly these (a test checks it), so no option can be dropped on the way.
+        """
+        names = {f.name for f in dataclasses.fields(self.options)}
+        options = self.options(**{k: v for k, v in arguments.items() if k in names})
+        return self.run(
+            arguments["objective"],
+            arguments["lower"],
+            arguments["upper"],
+            options,
+            seed=arguments["seed"],
+            initial=arguments["initial"],
+            callback=arguments["callback"],
+            tol=arguments["tol"],
         )
 
 

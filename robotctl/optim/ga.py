@@ -228,15 +228,7 @@ def ga(
     :meth:`robotctl.optim.base.Optimizer.run`. Selection is a binary tournament, offspring are
     clipped into the box; see the module docstring.
     """
-    options = GaOptions(
-        population=population,
-        iterations=iterations,
-        crossover=crossover,
-        mutation=mutation,
-        elite=elite,
-        mutation_scale=mutation_scale,
-    )
-    return GA.run(objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol)
+    return GA.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
 GA = register_optimizer(Optimizer("ga", GaOptions, ga_phases, ga))

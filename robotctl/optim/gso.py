@@ -182,23 +182,7 @@ def gso(
     of :meth:`robotctl.optim.base.Optimizer.run`; the callback sees records of phase "ga", then
     "pso", and ``tol`` stops either phase.
     """
-    options = GsoOptions(
-        population=population,
-        ga_iterations=ga_iterations,
-        pso_iterations=pso_iterations,
-        crossover=crossover,
-        mutation=mutation,
-        elite=elite,
-        mutation_scale=mutation_scale,
-        w=w,
-        w_damp=w_damp,
-        w_min=w_min,
-        c1=c1,
-        c2=c2,
-        velocity_clamp=velocity_clamp,
-        handover_radius=handover_radius,
-    )
-    return GSO.run(objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol)
+    return GSO.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
 GSO = register_optimizer(Optimizer("gso", GsoOptions, gso_phases, gso))

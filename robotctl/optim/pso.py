@@ -245,18 +245,7 @@ def pso(
     ``initial``), velocities start at zero; a position leaving the box is clipped to the bound and
     that velocity component zeroed; see the module docstring for the update.
     """
-    options = PsoOptions(
-        population=population,
-        iterations=iterations,
-        phi1=phi1,
-        phi2=phi2,
-        kappa=kappa,
-        w=w,
-        c1=c1,
-        c2=c2,
-        velocity_clamp=velocity_clamp,
-    )
-    return PSO.run(objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol)
+    return PSO.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
 PSO = register_optimizer(Optimizer("pso", PsoOptions, swarm_phases, pso))
