@@ -24,9 +24,9 @@ import pytest
 from typer.testing import CliRunner
 
 from robotctl.cli import app
-from robotctl.cli.ik import STAT_COLUMNS
+from robotctl.cli.ik_options import parse_methods
 from robotctl.errors import SpecError, UnknownNameError
-from robotctl.ik import TABLE5_TARGETS, IkSolver, load_targets, parse_methods
+from robotctl.ik import STAT_COLUMNS, TABLE5_TARGETS, IkSolver, load_targets
 from robotctl.robot import Robot
 
 from .conftest import TABLE5

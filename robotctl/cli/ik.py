@@ -10,74 +10,39 @@ for every method); per target and method: mean, max and variance of the residual
 wall time, plus the Kruskal-Wallis H and p across methods (scipy.stats.kruskal). Exit 0.
 Ctrl-C keeps the solves finished so far: their table is printed and written (``--out``), and the
 exit code is 130.
+
+The solving and the statistics are :mod:`robotctl.ik`'s; this module parses the flags
+(:mod:`robotctl.cli.ik_options`), calls the library and prints, and words errors in flags.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-import warnings
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
-import pandas as pd
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail
+from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_options
 from robotctl.errors import RobotctlError, SpecError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from robotctl.ik import IkResult, IkSolver, IkStatistics, IkStatisticsResult
 
 EXIT_NOT_REACHED = 1
 
-STAT_COLUMNS = (
-    "target",
-    "method",
-    "runs",
-    "mean_residual_m",
-    "max_residual_m",
-    "var_residual_m2",
-    "mean_time_s",
-    "reached",
-    "kruskal_h",
-    "kruskal_p",
-)
-"""Columns of the statistics table (and of the ``--out`` CSV), in order."""
+DEFAULT_RUNS = 10
+"""Solves per target and method in statistics mode unless ``--runs`` says otherwise."""
 
-
-def _parse_options(items: list[str]) -> dict[str, Any]:
-    from robotctl.spec import parse_number
-
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise SpecError(f"--option {item!r}: expected key=value, e.g. iterations=100")
-        text = value.strip()
-        try:
-            out[key.strip()] = int(text) if text.lstrip("-").isdigit() else parse_number(text)
-        except ValueError as exc:
-            raise SpecError(f"--option {item!r}: {exc}") from None
-    return out
-
-
-def _fixed(items: list[str], robot_name: str) -> dict[str, float] | None:
-    """--fix values merged onto the robot's default; ``--fix none`` clears the default."""
-    from robotctl.ik import DEFAULT_FIXED, parse_fix
-
-    if not items:
-        return None
-    base: dict[str, float] = dict(DEFAULT_FIXED.get(robot_name, {}))
-    rest = []
-    for item in items:
-        if item.strip().lower() == "none":
-            base = {}
-        else:
-            rest.append(item)
-    base.update(parse_fix(rest))
-    return base
+NOT_CONVERGED_ADVICE = "; raise the budget or use --refine"
+"""Appended to a single solve's ``not_converged`` message (the target is reachable, the method fell short)."""
 
 
 @app.command()
@@ -137,27 +102,19 @@ def ik(
     as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
 ) -> None:
     """Inverse kinematics: joint angles that put the end-effector on a target (eq. 17 minimised)."""
-    from robotctl.ik import DEFAULT_ATTEMPTS, IkSolver, load_targets, parse_methods, parse_targets
-    from robotctl.robot import Robot
+    from robotctl.ik import DEFAULT_ATTEMPTS
 
+    n_runs = DEFAULT_RUNS if runs is None else runs
     try:
         if (target is None) == (targets is None):
             raise SpecError("give exactly one of --target X Y Z or --targets FILE")
         if not (tol >= 0 and math.isfinite(tol)):
             raise SpecError(f"--tol: expected a finite number >= 0, got {tol}")
         methods = parse_methods(method)
-        options = _parse_options(option or [])
-        if targets is not None:
-            points = load_targets(targets)
-            file_robot = (_read_robot(targets) or "amiri_5dof") if robot is None else robot
-            robot_name = file_robot
-        else:
-            points = parse_targets({"target": list(target)}, where="--target")  # type: ignore[arg-type]
-            robot_name = robot or "amiri_5dof"
-        arm = Robot.load(robot_name)
-        solver = IkSolver(arm, fixed=_fixed(fix or [], arm.name))
-        stats_mode = targets is not None or runs is not None or len(methods) > 1
-        if not stats_mode:
+        options = parse_options(option or [])
+        points, robot_name = _targets(target, targets, robot)
+        solver = _solver(robot_name, fix or [])
+        if targets is None and runs is None and len(methods) == 1:
             result = solver.solve(
                 points["target"],
                 method=methods[0],
@@ -167,65 +124,72 @@ def ik(
                 attempts=DEFAULT_ATTEMPTS if attempts is None else attempts,
                 options=options,
             )
+            study = None
         else:
-            stats, raw, interrupted = _statistics(
-                solver,
-                points,
-                methods=methods,
-                runs=10 if runs is None else runs,
-                seed=seed,
-                tol=tol,
-                refine=refine,
-                attempts=1 if attempts is None else attempts,
-                options=options,
-                quiet=as_json,
+            once = 1 if attempts is None else attempts  # statistics: one run per solve, the paper's protocol
+            study = _study(
+                points, methods, runs=n_runs, seed=seed, tol=tol, refine=refine, attempts=once, options=options
             )
     except RobotctlError as exc:
         fail(str(exc))
         return
-    if not stats_mode:
-        if as_json:
-            print(json.dumps({"robot": arm.name, **result.as_dict()}))
-        else:
-            _print_result(result, arm.name)
-        if not result.reached:
-            raise typer.Exit(EXIT_NOT_REACHED)
+    if study is None:
+        _report_one(result, solver.robot.name, as_json=as_json)
         return
-    total = len(points) * len(methods) * (10 if runs is None else runs)
-    if stats is not None:
-        if out is not None:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            stats.to_csv(out, index=False)
-            raw.to_csv(out.with_name(out.stem + ".runs.csv"), index=False)
-        if as_json:
-            records = stats.astype(object).where(stats.notna(), None).to_dict(orient="records")
-            print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
-        else:
-            n_runs = int(raw["run"].max()) + 1
-            how = (
-                f"interrupted after {len(raw)} of {total} solves"
-                if interrupted
-                else f"{n_runs} runs per target and method"
-            )
-            title = f"IK on {arm.name}: {how}, seed {seed}, tol {tol:g} m{', refined' if refine else ''}"
-            console.print(_stats_table(stats, title=title))
-            if out is not None:
-                console.print(f"statistics: {out}  runs: {out.with_name(out.stem + '.runs.csv')}")
-    if interrupted:
-        done = 0 if raw is None else len(raw)
-        err_console.print(f"[yellow]interrupted after {done} of {total} solves[/]", highlight=False)
-        raise typer.Exit(EXIT_INTERRUPTED)
+    stats = _run_statistics(study, solver, quiet=as_json)
+    _report_statistics(stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json)
 
 
-def _read_robot(path: Path) -> str | None:
-    from robotctl.spec import read_yaml
+def _targets(
+    target: tuple[float, float, float] | None, targets: Path | None, robot: str | None
+) -> tuple[dict[str, np.ndarray], str]:
+    """The points of ``--target`` or ``--targets``, and the robot: ``--robot``, else the file's, else amiri_5dof."""
+    from robotctl.ik import load_targets, parse_targets, targets_robot
 
-    data = read_yaml(path, what="targets")
-    name = data.get("robot") if isinstance(data, dict) else None
-    return str(name) if name else None
+    if targets is not None:
+        return load_targets(targets), ((targets_robot(targets) or "amiri_5dof") if robot is None else robot)
+    return parse_targets({"target": list(target or ())}, where="--target"), robot or "amiri_5dof"
 
 
-def _print_result(result: Any, robot_name: str) -> None:
+def _solver(robot_name: str, fix: list[str]) -> IkSolver:
+    """The solver of ``robot_name`` with the ``--fix`` joints held."""
+    from robotctl.ik import IkSolver
+    from robotctl.robot import Robot
+
+    arm = Robot.load(robot_name)
+    return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
+
+
+def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -> IkStatistics:
+    """The checked statistics plan; an option none of the methods takes is worded as ``--option``."""
+    from robotctl.ik import IkStatistics
+    from robotctl.optim import UnknownOptionError
+
+    try:
+        return IkStatistics(points, methods, **settings)
+    except UnknownOptionError as exc:
+        raise exc.within("--option") from None
+
+
+def _message(result: IkResult) -> str:
+    """The result's message, with what to do about a method that fell short of a reachable target."""
+    from robotctl.ik import NOT_CONVERGED
+
+    return result.message + (NOT_CONVERGED_ADVICE if result.verdict == NOT_CONVERGED else "")
+
+
+def _report_one(result: IkResult, robot_name: str, *, as_json: bool) -> None:
+    """Print one solve (JSON or a table); exit 1 when the target was not reached."""
+    if as_json:
+        print(json.dumps({"robot": robot_name, **result.as_dict(), "message": _message(result)}))
+    else:
+        _print_result(result, robot_name)
+    if not result.reached:
+        raise typer.Exit(EXIT_NOT_REACHED)
+
+
+def _print_result(result: IkResult, robot_name: str) -> None:
+    """The angles table, the end-effector position, residual and time, and the verdict's message."""
     t = result.target
     console.print(
         f"target ({t[0]:.6g}, {t[1]:.6g}, {t[2]:.6g}) m on {robot_name}: {result.method}"
@@ -248,41 +212,11 @@ def _print_result(result: Any, robot_name: str) -> None:
         highlight=False,
     )
     style = "green" if result.reached else "yellow"
-    console.print(f"[{style}]{result.message}[/]", highlight=False, soft_wrap=True)
+    console.print(f"[{style}]{_message(result)}[/]", highlight=False, soft_wrap=True)
 
 
-def _statistics(
-    solver: Any,
-    points: dict[str, np.ndarray],
-    *,
-    methods: list[str],
-    runs: int,
-    seed: int,
-    tol: float,
-    refine: bool,
-    attempts: int,
-    options: dict[str, Any],
-    quiet: bool,
-) -> tuple[pd.DataFrame | None, pd.DataFrame | None, bool]:
-    """Solve every (target, run, method); return (statistics, raw runs, interrupted).
-
-    Ctrl-C stops the solves: the statistics are those of the solves finished before it (both
-    None if none had), and ``interrupted`` is True.
-    """
-    from robotctl.ik import method_options, resolve_options
-
-    known = {m: method_options(m) for m in methods}
-    for key in options:
-        if not any(key in known[m] for m in methods):
-            every = sorted(set().union(*known.values()))
-            raise SpecError(f"--option {key!r} is an option of none of {', '.join(methods)}; known: {', '.join(every)}")
-    per_method = {m: {k: v for k, v in options.items() if k in known[m]} for m in methods}
-    for m in methods:  # bad values fail before the first solve, not halfway through
-        resolve_options(m, per_method[m])
-    children = np.random.SeedSequence(seed).spawn(len(points))
-    rows: list[dict[str, Any]] = []
-    interrupted = False
-    total = len(points) * runs * len(methods)
+def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool) -> IkStatisticsResult:
+    """Run ``study`` under a progress bar on stderr (none with ``quiet``)."""
     with Progress(
         TextColumn("{task.description}"),
         BarColumn(),
@@ -292,87 +226,42 @@ def _statistics(
         disable=quiet,
         transient=True,
     ) as bar:
-        task = bar.add_task("IK solves", total=total)
-        try:
-            for (name, point), child in zip(points.items(), children, strict=True):
-                run_seeds = child.generate_state(runs)
-                for r, run_seed in enumerate(run_seeds):
-                    for m in methods:
-                        bar.update(task, description=f"{name} run {r + 1}/{runs} {m}")
-                        res = solver.solve(
-                            point,
-                            method=m,
-                            seed=int(run_seed),
-                            tol=tol,
-                            refine=refine,
-                            attempts=attempts,
-                            options=per_method[m],
-                            diagnose=False,
-                        )
-                        row = {
-                            "target": name,
-                            "x": point[0],
-                            "y": point[1],
-                            "z": point[2],
-                            "method": m,
-                            "run": r,
-                            "seed": int(run_seed),
-                            "residual_m": res.residual,
-                            "time_s": res.time_s,
-                            "reached": res.reached,
-                            "verdict": res.verdict,
-                            "attempts": res.attempts,
-                            "nfev": res.nfev,
-                        }
-                        row.update({f"q.{j}": v for j, v in zip(res.joint_names, res.q.tolist(), strict=True)})
-                        rows.append(row)
-                        bar.advance(task)
-        except KeyboardInterrupt:
-            interrupted = True
-    if not rows:
-        return None, None, interrupted
-    raw = pd.DataFrame(rows)
-    return statistics_table(raw, methods=methods), raw, interrupted
+        task = bar.add_task("IK solves", total=study.total)
+        return study.run(solver, progress=lambda what, done: bar.update(task, description=what, completed=done))
 
 
-def statistics_table(raw: pd.DataFrame, *, methods: list[str]) -> pd.DataFrame:
-    """Per target and method (and over all targets): the columns of :data:`STAT_COLUMNS`.
-
-    A method with no runs of a target (statistics cut short by Ctrl-C) gets ``runs`` 0 and nan.
-    """
-    from scipy.stats import kruskal
-
-    out = []
-    groups = [(name, raw[raw["target"] == name]) for name in raw["target"].unique()]
-    if len(groups) > 1:
-        groups.append(("all", raw))
-    for name, frame in groups:
-        samples = [frame.loc[frame["method"] == m, "residual_m"].to_numpy() for m in methods]
-        h, p = math.nan, math.nan
-        if len(methods) > 1 and all(len(v) for v in samples):  # a method without runs (Ctrl-C): no test
-            with contextlib.suppress(ValueError), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # every residual identical: H, p are nan
-                h, p = (float(v) for v in kruskal(*samples))
-        for m, values in zip(methods, samples, strict=True):
-            sub = frame[frame["method"] == m]
-            out.append(
-                {
-                    "target": name,
-                    "method": m,
-                    "runs": len(values),
-                    "mean_residual_m": float(values.mean()) if len(values) else math.nan,
-                    "max_residual_m": float(values.max()) if len(values) else math.nan,
-                    "var_residual_m2": float(values.var(ddof=1)) if len(values) > 1 else math.nan,
-                    "mean_time_s": float(sub["time_s"].mean()) if len(values) else math.nan,
-                    "reached": int(sub["reached"].sum()),
-                    "kruskal_h": h,
-                    "kruskal_p": p,
-                }
+def _report_statistics(
+    stats: IkStatisticsResult, *, robot_name: str, seed: int, tol: float, refine: bool, out: Path | None, as_json: bool
+) -> None:
+    """Write (``--out``) and print the statistics; exit 130 if Ctrl-C cut them short."""
+    table, raw = stats.table, stats.runs
+    if table is not None and raw is not None:
+        if out is not None:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            table.to_csv(out, index=False)
+            raw.to_csv(out.with_name(out.stem + ".runs.csv"), index=False)
+        if as_json:
+            records = table.astype(object).where(table.notna(), None).to_dict(orient="records")
+            print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
+        else:
+            how = (
+                f"interrupted after {stats.done} of {stats.total} solves"
+                if stats.interrupted
+                else f"{int(raw['run'].max()) + 1} runs per target and method"
             )
-    return pd.DataFrame(out, columns=list(STAT_COLUMNS))
+            title = f"IK on {robot_name}: {how}, seed {seed}, tol {tol:g} m{', refined' if refine else ''}"
+            console.print(_stats_table(table, title=title))
+            if out is not None:
+                console.print(f"statistics: {out}  runs: {out.with_name(out.stem + '.runs.csv')}")
+    if stats.interrupted:
+        err_console.print(f"[yellow]interrupted after {stats.done} of {stats.total} solves[/]", highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED)
 
 
 def _stats_table(stats: pd.DataFrame, *, title: str) -> Table:
+    """The statistics as a rich table: a target's name and H, p on its first row only."""
+    from robotctl.ik import STAT_COLUMNS
+
     table = Table(title=title)
     headers = {
         "target": "target",

@@ -1,0 +1,74 @@
+"""Parsing of ``robotctl ik``'s ``--method``, ``--fix`` and ``--option`` values; errors name the flag."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from robotctl.errors import SpecError
+from robotctl.spec import parse_number
+
+
+def parse_methods(text: str) -> list[str]:
+    """``--method "ga,pso,gso"`` -> the list; an unknown name is an error that lists the known ones."""
+    from robotctl.ik import METHODS, check_method
+
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise SpecError(f"--method {text!r}: expected one or more of {', '.join(METHODS)}")
+    for name in names:
+        check_method(name)
+    if len(set(names)) != len(names):
+        raise SpecError(f"--method {text!r}: a method is named twice")
+    return names
+
+
+def parse_fix(items: Sequence[str]) -> dict[str, float]:
+    """``--fix joint5=1.57 ...`` -> ``{"joint5": 1.57}``; values may use ``pi``."""
+    return _key_values(items, "--fix", "joint=value, e.g. joint5=1.57", parse_number, value_required=True)
+
+
+def fixed_joints(items: Sequence[str], robot_name: str) -> dict[str, float] | None:
+    """The held joints of ``--fix`` values: merged onto the robot's default; ``--fix none`` clears it.
+
+    None (no ``--fix``): the solver's default.
+    """
+    from robotctl.ik import DEFAULT_FIXED
+
+    if not items:
+        return None
+    base: dict[str, float] = dict(DEFAULT_FIXED.get(robot_name, {}))
+    rest = []
+    for item in items:
+        if item.strip().lower() == "none":
+            base = {}
+        else:
+            rest.append(item)
+    base.update(parse_fix(rest))
+    return base
+
+
+def parse_options(items: Sequence[str]) -> dict[str, Any]:
+    """``--option key=value ...`` -> a mapping; integers stay ints, other values are numbers (``pi`` allowed)."""
+    return _key_values(items, "--option", "key=value, e.g. iterations=100", _option_value, value_required=False)
+
+
+def _option_value(value: str) -> int | float:
+    text = value.strip()
+    return int(text) if text.lstrip("-").isdigit() else parse_number(text)
+
+
+def _key_values(
+    items: Sequence[str], flag: str, expected: str, parse: Callable[[str], Any], *, value_required: bool
+) -> dict[str, Any]:
+    """``key=value`` items of ``flag`` -> {key: parse(value)}; a malformed item is one line naming the flag."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or (value_required and not value.strip()):
+            raise SpecError(f"{flag} {item!r}: expected {expected}")
+        try:
+            out[key.strip()] = parse(value)
+        except ValueError as exc:
+            raise SpecError(f"{flag} {item!r}: {exc}") from None
+    return out

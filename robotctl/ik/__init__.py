@@ -1,0 +1,128 @@
+"""Inverse kinematics of an arm's end-effector site as minimisation, and a reachability verdict.
+
+IK is the second paper's minimisation (eq. 17): find joint angles within the joint limits
+(eq. 21-24) that minimise the Euclidean distance from the end-effector site to a target point
+(world frame, m). Joints named in ``fixed`` are held (the 5-DOF arm's wrist, joint 5, at
+1.57 rad: eq. 25); the others are the search variables.
+
+Methods:
+
+- ``gso``, ``ga``, ``pso``: the optimisers of :mod:`robotctl.optim` on the batched distance of
+  :mod:`robotctl.kinematics`, with the second paper's set-3 parameters as defaults (Table 3:
+  population 40; GSO = GA 300 generations then PSO 300 iterations; GA 400 generations, PSO 400
+  iterations; crossover 0.7, mutation 0.3). They stop early once the distance is <= ``tol``.
+- ``dls``: damped least squares (Levenberg-Marquardt) on MuJoCo's site Jacobian (``mj_jacSite``):
+  dq = J^T (J J^T + mu I)^-1 e, steps clipped to the joint limits (a joint at a limit that the
+  step pushes outward is frozen for that step), mu adapted (down on success, up on failure),
+  restarted from seeded random points when it stalls; the classic baseline.
+- ``refine=True`` finishes any method with damped least-squares steps from its answer (the
+  optimisers then stop at :data:`REFINE_HANDOVER` and the steps polish to rounding). When every
+  run of the method ends in a basin without the target (the polish stalls above ``tol``), the
+  ``dls`` method (restarts from seeded random points) finishes, and ``IkResult.rescued`` says so.
+- ``attempts``: a run that ends above ``tol`` is repeated with a fresh seed, up to
+  :data:`DEFAULT_ATTEMPTS` runs. A single GSO run with the set-3 budget lands in a wrong basin
+  for a few % of targets (local minima at joint-limit corners, e.g. the arm leaning back over the
+  top when the yaw limit forbids turning round); repeated runs fail together less often, but not
+  independently (the hard targets are hard for every seed).
+
+Verdict (:attr:`IkResult.verdict`, :mod:`robotctl.ik.reachability`): ``reached`` (distance <=
+``tol``), ``unreachable`` (beyond the reach sphere, said at once with the closest point found),
+``limits`` (inside the sphere, but the joint limits or the held joints forbid it: a multi-start
+search does no better than ``tol`` either), ``not_converged`` (the method fell short, the arm
+does not).
+
+Modules, one job each:
+
+- :mod:`~robotctl.ik.result`: :class:`IkResult`, the verdict names, :data:`DEFAULT_TOL`;
+- :mod:`~robotctl.ik.options`: each method's typed options (:class:`DlsOptions`; the
+  optimisers' from :mod:`robotctl.optim`), IK's defaults :data:`SET3`, :data:`METHODS`;
+- :mod:`~robotctl.ik.solver`: :class:`IkSolver` (variables, box, method runs, attempts, rescue);
+- :mod:`~robotctl.ik.dls`: damped least squares on ``mj_jacSite``, restarts, refinement;
+- :mod:`~robotctl.ik.reachability`: the closest-reachable-point search and the verdicts;
+- :mod:`~robotctl.ik.targets`: targets files, Table 5, the ``ik_waypoints`` schedule;
+- :mod:`~robotctl.ik.statistics`: statistics over runs (Tables 3 and 4), Kruskal-Wallis.
+
+The names below are imported lazily: ``import robotctl.ik`` loads none of mujoco, scipy or pandas.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+_EXPORTS = {
+    "result": ("DEFAULT_TOL", "LIMITS", "NOT_CONVERGED", "REACHED", "UNREACHABLE", "VERDICTS", "IkResult"),
+    "options": ("METHODS", "SET3", "DlsOptions", "check_method", "method_options", "resolve_options"),
+    "solver": ("DEFAULT_ATTEMPTS", "DEFAULT_FIXED", "REFINE_HANDOVER", "IkSolver", "derived_seeds", "solve_ik"),
+    "dls": ("DampedLeastSquares",),
+    "reachability": ("closest_point",),
+    "targets": ("TABLE5_TARGETS", "load_targets", "parse_targets", "targets_robot", "waypoint_schedule"),
+    "statistics": ("STAT_COLUMNS", "IkStatistics", "IkStatisticsResult", "options_per_method", "statistics_table"),
+}
+"""Submodule -> the public names it defines (imported on first use)."""
+
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = [
+    "DEFAULT_ATTEMPTS",
+    "DEFAULT_FIXED",
+    "DEFAULT_TOL",
+    "LIMITS",
+    "METHODS",
+    "NOT_CONVERGED",
+    "REACHED",
+    "REFINE_HANDOVER",
+    "SET3",
+    "STAT_COLUMNS",
+    "TABLE5_TARGETS",
+    "UNREACHABLE",
+    "VERDICTS",
+    "DampedLeastSquares",
+    "DlsOptions",
+    "IkResult",
+    "IkSolver",
+    "IkStatistics",
+    "IkStatisticsResult",
+    "check_method",
+    "closest_point",
+    "derived_seeds",
+    "load_targets",
+    "method_options",
+    "options_per_method",
+    "parse_targets",
+    "resolve_options",
+    "solve_ik",
+    "statistics_table",
+    "targets_robot",
+    "waypoint_schedule",
+]
+
+
+def __getattr__(name: str) -> Any:
+    """Import the submodule that defines ``name`` on first use (PEP 562)."""
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:
+    from robotctl.ik.dls import DampedLeastSquares
+    from robotctl.ik.options import METHODS, SET3, DlsOptions, check_method, method_options, resolve_options
+    from robotctl.ik.reachability import closest_point
+    from robotctl.ik.result import DEFAULT_TOL, LIMITS, NOT_CONVERGED, REACHED, UNREACHABLE, VERDICTS, IkResult
+    from robotctl.ik.solver import DEFAULT_ATTEMPTS, DEFAULT_FIXED, REFINE_HANDOVER, IkSolver, derived_seeds, solve_ik
+    from robotctl.ik.statistics import (
+        STAT_COLUMNS,
+        IkStatistics,
+        IkStatisticsResult,
+        options_per_method,
+        statistics_table,
+    )
+    from robotctl.ik.targets import TABLE5_TARGETS, load_targets, parse_targets, targets_robot, waypoint_schedule

@@ -1,0 +1,175 @@
+"""Damped least squares (Levenberg-Marquardt) on MuJoCo's site Jacobian, within the joint-limit box.
+
+One step from q (the free joints, (m,)) towards a target point (world, m)::
+
+    e = target - x(q)                         (3,) position error, m
+    dq = J^T (J J^T + mu I)^-1 e              J = d x / d q, (3, m), from ``mj_jacSite``
+    q <- clip(q + dq, lower, upper)
+
+A joint at a limit that the step pushes outward is frozen for that step (dq solved again without
+it); a step longer than 1 (rad or m) in any joint is scaled down to 1. A step that lowers the
+residual is accepted and mu falls (x 0.3); otherwise it is rejected and mu rises (x 4). A descent
+stops at ``tol``, after ``steps`` steps, or after ``stall`` rejected steps in a row.
+:meth:`DampedLeastSquares.solve` is the ``dls`` IK method (a descent from the box centre, then
+seeded random restarts), :meth:`DampedLeastSquares.refine` the polish of ``refine=True``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import mujoco
+import numpy as np
+
+from robotctl.errors import RobotctlError
+from robotctl.ik.options import DlsOptions
+from robotctl.robot import Robot
+
+REFINE_STEPS = 30
+"""Damped least-squares steps of a refinement at most."""
+
+_MU_DOWN, _MU_UP = 0.3, 4.0  # Levenberg-Marquardt damping factor after an accepted / a rejected step
+
+
+class DampedLeastSquares:
+    """Levenberg-Marquardt for the end-effector site of ``robot``, over the joints ``free``.
+
+    Args:
+        robot: the arm; its ``ee_site`` is the point moved.
+        free: (m,) indices (into the robot's controlled joints) of the IK variables.
+        lower, upper: (m,) finite box of the free joints (rad, m for slides).
+        fixed: held joints by name -> value (rad or m), set once in the private ``MjData``.
+
+    ``fk_calls`` counts the forward-kinematics evaluations (``mj_kinematics``) so far.
+    """
+
+    def __init__(
+        self, robot: Robot, free: np.ndarray, lower: np.ndarray, upper: np.ndarray, fixed: Mapping[str, float]
+    ) -> None:
+        self.model = robot.model
+        self.site_id = robot.ee_site
+        self.lower, self.upper = lower, upper
+        self._data = mujoco.MjData(self.model)
+        for name, value in fixed.items():
+            self._data.qpos[robot.qpos_adr[robot.joint_index(name)]] = value
+        self._qadr = robot.qpos_adr[free]
+        self._dadr = robot.dof_adr[free]
+        self._jacp = np.zeros((3, self.model.nv))
+        self.fk_calls = 0
+
+    @property
+    def n_free(self) -> int:
+        """Number of IK variables, m."""
+        return int(self._qadr.size)
+
+    def centre(self) -> np.ndarray:
+        """(m,) the middle of the box: the first start of every search."""
+        return 0.5 * (self.lower + self.upper)
+
+    def random_start(self, rng: np.random.Generator) -> np.ndarray:
+        """(m,) a point uniform in the box (one ``rng.random(m)`` draw)."""
+        return self.lower + (self.upper - self.lower) * rng.random(self.n_free)
+
+    def site(self, q_free: np.ndarray) -> np.ndarray:
+        """(3,) end-effector position (m, world) at ``q_free``; the data stays at that configuration."""
+        d = self._data
+        d.qpos[self._qadr] = q_free
+        mujoco.mj_kinematics(self.model, d)
+        self.fk_calls += 1
+        return d.site_xpos[self.site_id].copy()
+
+    def jacobian(self) -> np.ndarray:
+        """(3, m) site Jacobian at the configuration of the last :meth:`site` call (``mj_jacSite``)."""
+        m, d = self.model, self._data
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_jacSite(m, d, self._jacp, None, self.site_id)
+        return self._jacp[:, self._dadr]
+
+    def step(self, J: np.ndarray, e: np.ndarray, q: np.ndarray, mu: float) -> np.ndarray:
+        """(m,) the damped least-squares step for error ``e`` (3,), joints pushed out of the box frozen."""
+        lo, hi = self.lower, self.upper
+        eye = np.eye(3)
+        free = np.ones(q.size, dtype=bool)
+        dq = np.zeros_like(q)
+        for _ in range(q.size):
+            Jf = J[:, free]
+            dq[:] = 0.0
+            dq[free] = Jf.T @ np.linalg.solve(Jf @ Jf.T + mu * eye, e)
+            pushing = free & (((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0)))
+            if not pushing.any():
+                break
+            free &= ~pushing
+            if not free.any():
+                dq[:] = 0.0
+                break
+        step = float(np.abs(dq).max())
+        if step > 1.0:
+            dq *= 1.0 / step
+        return dq
+
+    def descend(
+        self, q: np.ndarray, target: np.ndarray, *, steps: int, tol: float, mu: float, stall: int = 10
+    ) -> tuple[np.ndarray, float, int]:
+        """Levenberg-Marquardt from ``q`` (m,) within the box; returns (q, residual in m, steps taken).
+
+        Stops at ``tol`` (m), after ``steps`` steps, or after ``stall`` rejected steps in a row;
+        ``mu`` is the initial damping (m^2).
+        """
+        lo, hi = self.lower, self.upper
+        q = np.clip(np.asarray(q, float), lo, hi)
+        e = target - self.site(q)
+        r = float(np.sqrt(e @ e))
+        taken = rejected = 0
+        while taken < steps and r > tol and rejected < stall:
+            taken += 1
+            q_new = np.clip(q + self.step(self.jacobian(), e, q, mu), lo, hi)
+            e_new = target - self.site(q_new)
+            r_new = float(np.sqrt(e_new @ e_new))
+            if r_new < r:
+                q, e, r = q_new, e_new, r_new
+                mu = max(mu * _MU_DOWN, 1e-15)
+                rejected = 0
+            else:
+                self.site(q)  # back to the accepted configuration for the next Jacobian
+                mu *= _MU_UP
+                rejected += 1
+        return q, r, taken
+
+    def solve(
+        self,
+        target: np.ndarray,
+        *,
+        rng: np.random.Generator,
+        tol: float,
+        options: DlsOptions,
+        start: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, float, int]:
+        """The ``dls`` method: descents with restarts; returns (best q, its residual in m, steps taken in all).
+
+        The first descent starts at ``start`` (None: the box centre), the ``options.restarts``
+        others at random points; each takes ``options.steps`` steps at most, all together
+        ``options.iterations`` (None: no bound). Stops at the first descent within ``tol``.
+        """
+        best_q, best_r = None, math.inf
+        total = 0
+        first = self.centre() if start is None else start
+        for k in range(options.restarts + 1):
+            budget = options.steps if options.iterations is None else min(options.steps, options.iterations - total)
+            if k > 0 and budget <= 0:
+                break
+            q0 = first if k == 0 else self.random_start(rng)
+            q, r, taken = self.descend(q0, target, steps=max(budget, 0), tol=tol, mu=options.damping)
+            total += taken
+            if best_q is None or r < best_r:
+                best_q, best_r = q, r
+            if best_r <= tol:
+                break
+        if best_q is None:  # restarts < 0: DlsOptions forbids it, so this is a caller's bug
+            raise RobotctlError(f"damped least squares: expected restarts >= 0, got {options.restarts!r}")
+        return best_q, best_r, total
+
+    def refine(self, q_free: np.ndarray, target: np.ndarray, *, steps: int = REFINE_STEPS) -> tuple[np.ndarray, float]:
+        """A few damped least-squares steps from ``q_free``, down to rounding or until they stall: (q, residual)."""
+        q, r, _ = self.descend(q_free, np.asarray(target, float), steps=steps, tol=0.0, mu=1e-6, stall=3)
+        return q, r

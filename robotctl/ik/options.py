@@ -1,0 +1,114 @@
+"""Typed options of every IK method: the optimisers' own, damped least squares', and IK's defaults (set 3).
+
+The optimisers' options are those of :mod:`robotctl.optim` (:class:`~robotctl.optim.GsoOptions`,
+:class:`~robotctl.optim.GaOptions`, :class:`~robotctl.optim.PsoOptions`); damped least squares
+has :class:`DlsOptions`. Every method starts from :data:`SET3`, the second paper's set 3 (Table
+3), and takes ``iterations`` as its budget: ga generations, pso iterations, gso half GA and half
+PSO (``ga_iterations = iterations // 2``, ``pso_iterations`` the rest; either given too wins),
+dls damped least-squares steps over all its restarts together.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, ClassVar
+
+import numpy as np
+
+from robotctl.errors import SpecError, UnknownNameError
+from robotctl.optim import GaOptions, GsoOptions, MethodOptions, PsoOptions, UnknownOptionError
+
+IK_OPTION = "IK option"
+"""How an IK option error starts ("IK option 'x' is not an option of gso; known: ...")."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class DlsOptions(MethodOptions):
+    """Options of the ``dls`` method: damped least squares from the box centre, then seeded random restarts.
+
+    The budget ``iterations`` is :attr:`iterations` itself.
+    """
+
+    method: ClassVar[str] = "dls"
+    context: ClassVar[str] = IK_OPTION
+
+    restarts: int = 20
+    """Descents from random points after the first one (from the box centre); >= 0."""
+    steps: int = 60
+    """Damped least-squares steps of one descent at most; >= 1."""
+    damping: float = 1e-4
+    """Initial Levenberg-Marquardt damping mu, m^2 (added to J J^T), adapted per step; finite, > 0."""
+    iterations: int | None = None
+    """Steps of all descents together at most (None: restarts + 1 descents of ``steps``); >= 0."""
+
+    def __post_init__(self) -> None:
+        self._set(restarts=self._int("restarts", self.restarts, 0), steps=self._int("steps", self.steps, 1))
+        if self.iterations is not None:
+            self._set(iterations=self._int("iterations", self.iterations, 0))
+        damping = self.damping
+        if (
+            isinstance(damping, bool)
+            or not isinstance(damping, int | float | np.integer | np.floating)
+            or not (math.isfinite(damping) and damping > 0)
+        ):
+            raise SpecError(f"IK option damping of dls: expected a finite number > 0, got {damping!r}")
+        self._set(damping=float(damping))
+
+    @staticmethod
+    def _int(key: str, value: Any, minimum: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+            raise SpecError(f"IK option {key} of dls: expected an integer >= {minimum}, got {value!r}")
+        return int(value)
+
+    @property
+    def total_iterations(self) -> int:
+        """Steps at most: :attr:`iterations`, else every descent's :attr:`steps`."""
+        return (self.restarts + 1) * self.steps if self.iterations is None else self.iterations
+
+
+SET3: Mapping[str, MethodOptions] = MappingProxyType(
+    {
+        "gso": GsoOptions(population=40, ga_iterations=300, pso_iterations=300, crossover=0.7, mutation=0.3),
+        "ga": GaOptions(population=40, iterations=400, crossover=0.7, mutation=0.3),
+        "pso": PsoOptions(population=40, iterations=400),
+        "dls": DlsOptions(restarts=20, steps=60, damping=1e-4),
+    }
+)
+"""Default options per IK method: the second paper's set 3 (Table 3) for the optimisers, in registry order."""
+
+METHODS = tuple(SET3)
+"""IK methods, registry order: gso, ga, pso, dls."""
+
+
+def check_method(method: str) -> str:
+    """``method`` if it is an IK method, else UnknownNameError listing :data:`METHODS`."""
+    if method not in METHODS:
+        raise UnknownNameError("IK method", method, list(METHODS))
+    return method
+
+
+def method_options(method: str) -> set[str]:
+    """Names of the options ``method`` takes (``options=`` of :meth:`IkSolver.solve`), ``iterations`` included."""
+    return set(type(SET3[check_method(method)]).names())
+
+
+def resolve_options(method: str, options: Mapping[str, Any] | MethodOptions | None) -> MethodOptions:
+    """The checked options of one run of ``method``: its :data:`SET3` defaults with ``options`` on top.
+
+    ``options`` is a mapping (names as :func:`method_options`, ``iterations`` the budget, see the
+    module docstring) or already an options object of ``method``'s type, used as it is. A name
+    the method does not take is an :class:`~robotctl.optim.UnknownOptionError` ("IK option ... is
+    not an option of gso; known: ..."), a bad value a one-line error naming the option.
+    """
+    defaults = SET3[check_method(method)]
+    if isinstance(options, MethodOptions):
+        if type(options) is not type(defaults):
+            raise SpecError(f"IK options of {method}: expected {type(defaults).__name__}, got {type(options).__name__}")
+        return options
+    try:
+        return type(defaults).from_mapping(options, defaults=defaults)
+    except UnknownOptionError as exc:
+        raise exc.within(IK_OPTION) from None

@@ -1,0 +1,81 @@
+"""One IK solve's outcome (:class:`IkResult`), the verdict names and the residual tolerance."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+REACHED, UNREACHABLE, LIMITS, NOT_CONVERGED = "reached", "unreachable", "limits", "not_converged"
+"""Verdicts of :attr:`IkResult.verdict`; see :mod:`robotctl.ik`."""
+
+VERDICTS = (REACHED, UNREACHABLE, LIMITS, NOT_CONVERGED)
+
+DEFAULT_TOL = 1e-9
+"""Residual (m) below which a target counts as reached."""
+
+
+@dataclass
+class IkResult:
+    """One IK solve. Angles in rad (m for slide joints), positions in m, world frame."""
+
+    target: np.ndarray  # (3,)
+    q: np.ndarray  # (n,) every controlled joint, fixed ones included
+    joint_names: tuple[str, ...]
+    position: np.ndarray  # (3,) end-effector at q
+    residual: float  # ||position - target||
+    method: str
+    refined: bool
+    seed: int
+    tol: float
+    time_s: float  # the method (and refinement) only, not the verdict search
+    nfev: int  # objective rows (optimisers) or forward-kinematics evaluations (dls, refine)
+    iterations: int
+    verdict: str
+    message: str
+    distance: float  # target from the reach centre
+    reach: float
+    centre: np.ndarray  # (3,)
+    attempts: int = 1  # runs of the method (a run above tol is repeated with a fresh seed)
+    rescued: bool = False  # refine: the method's runs all ended above tol, dls restarts finished
+    fixed: dict[str, float] = field(default_factory=dict)
+    closest: np.ndarray | None = None  # closest reachable point found (unreachable / limits)
+    closest_distance: float | None = None
+
+    @property
+    def reached(self) -> bool:
+        """True when the residual is below the tolerance."""
+        return self.verdict == REACHED
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-JSON form (what ``robotctl ik --json`` prints)."""
+        return {
+            "target": self.target.tolist(),
+            "method": self.method,
+            "refined": self.refined,
+            "seed": self.seed,
+            "reached": self.reached,
+            "verdict": self.verdict,
+            "message": self.message,
+            "q": dict(zip(self.joint_names, self.q.tolist(), strict=True)),
+            "fixed": self.fixed,
+            "position": self.position.tolist(),
+            "residual_m": self.residual,
+            "tol_m": self.tol,
+            "time_s": self.time_s,
+            "nfev": self.nfev,
+            "iterations": self.iterations,
+            "attempts": self.attempts,
+            "rescued": self.rescued,
+            "distance_m": self.distance,
+            "reach_m": self.reach,
+            "reach_centre": self.centre.tolist(),
+            "closest_point": None if self.closest is None else self.closest.tolist(),
+            "closest_distance_m": self.closest_distance,
+        }
+
+
+def format_point(p: np.ndarray) -> str:
+    """``(x, y, z)`` with 6 significant digits each (messages)."""
+    return "(" + ", ".join(f"{v:.6g}" for v in p) + ")"
