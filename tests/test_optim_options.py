@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import pickle
 import re
 
 import numpy as np
@@ -123,6 +124,12 @@ def test_an_option_of_another_method_is_unknown() -> None:
         PsoOptions.from_mapping({"crossover": 0.5})
     several = UnknownOptionError("foo", ("ga", "pso"), ["w", "elite", "w"], context="--option")
     assert str(several) == "--option 'foo' is an option of none of ga, pso; known: elite, w"
+    copy = pickle.loads(pickle.dumps(several))
+    assert str(copy) == str(several) and (copy.option, copy.method, copy.known) == (
+        "foo",
+        ("ga", "pso"),
+        ("elite", "w"),
+    )
 
 
 @pytest.mark.parametrize("n", [0, 1, 2, 21, 300, 601])

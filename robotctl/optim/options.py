@@ -28,7 +28,7 @@ BUDGET = "iterations"
 
 
 class UnknownOptionError(SpecError):
-    """An option name that the method (or none of several methods) takes; the message lists the known ones.
+    """An option name the method does not take (or none of several methods takes); the message lists the known ones.
 
     Attributes:
         option: the name given.
@@ -55,6 +55,15 @@ class UnknownOptionError(SpecError):
     def within(self, context: str) -> UnknownOptionError:
         """The same error, its message starting with ``context`` (e.g. ``"--option"``) instead."""
         return UnknownOptionError(self.option, self.method, self.known, context=context)
+
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable (worker processes), despite the keyword argument
+        return (_unknown_option, (self.option, self.method, self.known, self.context))
+
+
+def _unknown_option(
+    option: str, method: str | tuple[str, ...], known: Iterable[str], context: str
+) -> UnknownOptionError:
+    return UnknownOptionError(option, method, known, context=context)
 
 
 @dataclass(frozen=True, kw_only=True)
