@@ -1,0 +1,281 @@
+"""The IK solver of one arm: its variables and box, the method runs, attempts, rescue and verdict.
+
+:class:`IkSolver` holds what does not change between targets (the free joints and their box,
+the batched forward kinematics the optimisers minimise, the reach sphere, the damped
+least-squares engine); :meth:`IkSolver.solve` solves one target: the early exit for a target
+beyond the reach, up to ``attempts`` runs of the method (each optionally refined), the dls
+rescue of ``refine=True``, then the verdict (:mod:`robotctl.ik.reachability`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from robotctl.errors import ModelError, RobotctlError, SpecError
+from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
+from robotctl.ik.options import SET3, DlsOptions, check_method, resolve_options
+from robotctl.ik.reachability import beyond_reach, judge, unreachable
+from robotctl.ik.result import DEFAULT_TOL, IkResult
+from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
+from robotctl.optim import OPTIMIZERS, MethodOptions
+from robotctl.robot import Robot
+
+DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
+"""Joints held during IK unless told otherwise, per built-in robot (second paper, eq. 25)."""
+
+DEFAULT_ATTEMPTS = 3
+"""Runs of a method per solve at most: a run that ends above tol is repeated with a fresh seed."""
+
+REFINE_HANDOVER = 1e-6
+"""With refinement, the optimisers stop at this residual (m) and damped least squares finishes."""
+
+
+def derived_seeds(seed: int, count: int) -> list[int]:
+    """``count`` independent seeds from one (numpy SeedSequence), for runs or targets."""
+    return [int(s) for s in np.random.SeedSequence(int(seed)).generate_state(count)]
+
+
+class IkSolver:
+    """IK of one robot's end-effector site with some joints held; reuse it for many targets.
+
+    ``fixed`` maps joint names to held values; None means the robot's default
+    (:data:`DEFAULT_FIXED`: joint5 = 1.57 rad for amiri_5dof), ``{}`` holds nothing.
+
+    Attributes:
+        free: (m,) indices of the IK variables among the robot's controlled joints.
+        lower, upper: (m,) their box (joint limits; an unlimited hinge gets [-pi, pi]).
+        kinematics: batched forward kinematics of the free joints (what the optimisers minimise).
+        centre, reach: the reach sphere, (3,) m and m.
+        dls: the damped least-squares engine (``dls`` method, refinement, closest-point search).
+    """
+
+    def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
+        if robot.ee_site is None:
+            raise ModelError(f"robot {robot.name!r} has no site named 'end_effector'; IK needs one")
+        self.robot = robot
+        self.fixed = self._checked_fixed(DEFAULT_FIXED.get(robot.name, {}) if fixed is None else fixed)
+        held = {robot.joint_index(n) for n in self.fixed}
+        self.free = np.array([j for j in range(robot.n_joints) if j not in held], dtype=int)
+        if self.free.size == 0:
+            raise SpecError("every joint is fixed: nothing left for IK to move")
+        self.lower, self.upper = self._box()
+        joint_ids = robot.joint_ids
+        fixed_ids = {int(joint_ids[robot.joint_index(n)]): v for n, v in self.fixed.items()}
+        self.kinematics: Kinematics = kinematics_for(robot.model, robot.ee_site, joint_ids[self.free], fixed=fixed_ids)
+        self.centre, self.reach = reach_sphere(robot.model, robot.ee_site, fixed=fixed_ids)
+        self.dls = DampedLeastSquares(robot, self.free, self.lower, self.upper, self.fixed)
+
+    def _checked_fixed(self, fixed: Mapping[str, float]) -> dict[str, float]:
+        """The held joints, each a controlled joint within its limits, as floats."""
+        lim = self.robot.joint_limits
+        for name, value in fixed.items():
+            j = self.robot.joint_index(name)  # UnknownNameError lists the joints
+            if not lim[j, 0] - 1e-12 <= value <= lim[j, 1] + 1e-12:
+                raise SpecError(f"fixed joint {name} = {value:g} is outside its limits [{lim[j, 0]:g}, {lim[j, 1]:g}]")
+        return {name: float(v) for name, v in fixed.items()}
+
+    def _box(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of the free joints: their limits, [-pi, pi] for an unlimited hinge."""
+        robot = self.robot
+        lim = robot.joint_limits
+        lower, upper = lim[self.free, 0].copy(), lim[self.free, 1].copy()
+        for k, j in enumerate(self.free):
+            if not (np.isfinite(lower[k]) and np.isfinite(upper[k])):
+                if robot.model.jnt_type[robot.joint_ids[j]] != mujoco.mjtJoint.mjJNT_HINGE:
+                    raise ModelError(f"joint {robot.joint_names[j]} is an unlimited slide: IK needs a bounded box")
+                lower[k], upper[k] = max(lower[k], -math.pi), min(upper[k], math.pi)
+        return lower, upper
+
+    # ---- helpers ----------------------------------------------------------------------------
+
+    @property
+    def n_free(self) -> int:
+        """Number of IK variables."""
+        return int(self.free.size)
+
+    @property
+    def fk_calls(self) -> int:
+        """Forward-kinematics evaluations of the damped least-squares engine so far."""
+        return self.dls.fk_calls
+
+    def full(self, q_free: np.ndarray) -> np.ndarray:
+        """Every controlled joint, (n,): the free ones from ``q_free``, the fixed ones held."""
+        q = np.zeros(self.robot.n_joints)
+        for n, v in self.fixed.items():
+            q[self.robot.joint_index(n)] = v
+        q[self.free] = q_free
+        return q
+
+    def position(self, q_free: np.ndarray) -> np.ndarray:
+        """End-effector position (m, world) of free-joint vector(s), (m,) -> (3,) or (B, m) -> (B, 3)."""
+        return self.kinematics.position(q_free)
+
+    def refine(self, q_free: np.ndarray, target: np.ndarray, *, steps: int = REFINE_STEPS) -> tuple[np.ndarray, float]:
+        """A few damped least-squares steps from ``q_free``, down to rounding or until they stall."""
+        return self.dls.refine(q_free, target, steps=steps)
+
+    # ---- solve ------------------------------------------------------------------------------
+
+    def solve(
+        self,
+        target: Sequence[float] | np.ndarray,
+        *,
+        method: str = "gso",
+        seed: int = 0,
+        tol: float = DEFAULT_TOL,
+        refine: bool = False,
+        attempts: int = DEFAULT_ATTEMPTS,
+        options: Mapping[str, Any] | MethodOptions | None = None,
+        diagnose: bool = True,
+    ) -> IkResult:
+        """Joint angles putting the end-effector on ``target`` (m, world); see :mod:`robotctl.ik`.
+
+        ``attempts``: a run that ends above ``tol`` is repeated with a fresh seed (derived from
+        ``seed``) up to this many runs in all; the best is kept, time and nfev count every run.
+        ``options`` override the method's :data:`~robotctl.ik.options.SET3` defaults
+        (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result above
+        ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells the
+        limits from the method (statistics runs).
+        """
+        target, seed, opts = self._checked(
+            target, method=method, seed=seed, tol=tol, attempts=attempts, options=options
+        )
+        distance = float(np.linalg.norm(target - self.centre))
+        base = {
+            "target": target,
+            "joint_names": self.robot.joint_names,
+            "method": method,
+            "refined": refine,
+            "seed": seed,
+            "tol": tol,
+            "distance": distance,
+            "reach": self.reach,
+            "centre": self.centre.copy(),
+            "fixed": dict(self.fixed),
+        }
+        if beyond_reach(self, distance, tol):
+            return unreachable(self, target, base, seed=seed)
+        t0 = time.perf_counter()
+        q, r, nfev, iterations, used = self._attempts(
+            method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts
+        )
+        rescued = False
+        if refine and r > tol and method != "dls":
+            q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol)
+            nfev, iterations = nfev + n_k, iterations + it_k
+        elapsed = time.perf_counter() - t0
+        p = self.position(q)
+        r = float(np.linalg.norm(p - target))  # the same number, from the batched forward kinematics
+        common = {**base, "q": self.full(q), "position": p, "residual": r, "time_s": elapsed, "nfev": nfev}
+        common.update(iterations=iterations, attempts=used, rescued=rescued)
+        label = f"{method}{' + refine' if refine else ''}"
+        return judge(self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label)
+
+    def _checked(
+        self,
+        target: Sequence[float] | np.ndarray,
+        *,
+        method: str,
+        seed: int,
+        tol: float,
+        attempts: int,
+        options: Mapping[str, Any] | MethodOptions | None,
+    ) -> tuple[np.ndarray, int, MethodOptions]:
+        """The checked request of :meth:`solve`: (target (3,), seed, the method's options)."""
+        check_method(method)
+        target = np.asarray(target, dtype=float).reshape(-1)
+        if target.shape != (3,) or not np.isfinite(target).all():
+            raise SpecError(f"IK target: expected three finite numbers (x, y, z in m), got {target.tolist()}")
+        if not (tol >= 0 and math.isfinite(tol)):
+            raise SpecError(f"IK tol: expected a finite number >= 0, got {tol!r}")
+        if isinstance(attempts, bool) or not isinstance(attempts, int | np.integer) or attempts < 1:
+            raise SpecError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
+        return target, int(seed), resolve_options(method, options)
+
+    def _attempts(
+        self,
+        method: str,
+        target: np.ndarray,
+        *,
+        seed: int,
+        tol: float,
+        refine: bool,
+        opts: MethodOptions,
+        attempts: int,
+    ) -> tuple[np.ndarray, float, int, int, int]:
+        """Up to ``attempts`` runs, until one ends within ``tol``: (best q, its residual, nfev, iterations, runs)."""
+        best: tuple[np.ndarray, float] | None = None
+        nfev = iterations = used = 0
+        for k in range(attempts):
+            attempt_seed = seed if k == 0 else derived_seeds(seed, k + 1)[k]
+            q, r, n_k, it_k = self._attempt(method, target, seed=attempt_seed, tol=tol, refine=refine, opts=opts)
+            nfev, iterations, used = nfev + n_k, iterations + it_k, k + 1
+            if best is None or r < best[1]:
+                best = (q, r)
+            if best[1] <= tol:
+                break
+        if best is None:  # attempts >= 1 is checked before
+            raise RobotctlError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
+        return best[0], best[1], nfev, iterations, used
+
+    def _attempt(
+        self, method: str, target: np.ndarray, *, seed: int, tol: float, refine: bool, opts: MethodOptions
+    ) -> tuple[np.ndarray, float, int, int]:
+        """One run of ``method`` (then refinement): (q_free, residual, nfev, iterations)."""
+        calls0 = self.fk_calls
+        if isinstance(opts, DlsOptions):
+            q, r, iterations = self.dls.solve(target, rng=np.random.default_rng(seed), tol=tol, options=opts)
+            nfev = 0
+        else:
+            # with refinement the optimiser only has to land in the target's basin: it hands over
+            # at REFINE_HANDOVER and the damped least-squares steps finish to rounding
+            stop = max(tol, REFINE_HANDOVER) if refine else tol
+            result = OPTIMIZERS.get(method).run(
+                self.kinematics.distance_function(target), self.lower, self.upper, opts, seed=seed, tol=stop
+            )
+            q, r, nfev, iterations = np.array(result.x), float(result.fun), int(result.nfev), int(result.iterations)
+        if refine:
+            q2, r2 = self.refine(q, target)
+            if r2 < r:
+                q, r = q2, r2
+        return q, r, nfev + self.fk_calls - calls0, iterations
+
+    def _rescue(
+        self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float
+    ) -> tuple[np.ndarray, float, bool, int, int]:
+        """After every run ended above ``tol``: the dls method (set 3) from ``q`` and seeded random starts.
+
+        Returns (q, r, rescued, nfev, iterations): the dls answer if it is closer (rescued True),
+        else ``q``, ``r`` unchanged; nfev and iterations are the rescue's.
+        """
+        calls0 = self.fk_calls
+        q2, r2, iterations = self.dls.solve(
+            target, rng=np.random.default_rng(seed), tol=tol, options=SET3["dls"], start=q
+        )
+        nfev = self.fk_calls - calls0
+        if r2 < r:
+            return q2, r2, True, nfev, iterations
+        return q, r, False, nfev, iterations
+
+
+def solve_ik(
+    robot: Robot | str,
+    target: Sequence[float] | np.ndarray,
+    *,
+    method: str = "gso",
+    seed: int = 0,
+    tol: float = DEFAULT_TOL,
+    refine: bool = False,
+    fixed: Mapping[str, float] | None = None,
+    options: Mapping[str, Any] | None = None,
+) -> IkResult:
+    """One IK solve (builds an :class:`IkSolver`; keep one yourself to solve many targets)."""
+    if isinstance(robot, str):
+        robot = Robot.load(robot)
+    return IkSolver(robot, fixed=fixed).solve(target, method=method, seed=seed, tol=tol, refine=refine, options=options)
