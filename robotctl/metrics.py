@@ -27,12 +27,13 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from robotctl.tasks import Schedule, Segment
 from robotctl.trajectory import Trajectory
 
 if TYPE_CHECKING:
+    import pandas as pd
+
     from robotctl.control import Controller
 
 
@@ -144,6 +145,8 @@ def run_metrics(
     ee_position: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> pd.DataFrame:
     """One row per segment (column ``segment``: "0", "1", ...), plus a ``mean`` row when there are several."""
+    import pandas as pd  # the tables' library, loaded when a table is made (tuning needs none)
+
     rows = []
     for i, seg in enumerate(schedule.segments):
         m = segment_metrics(
@@ -164,6 +167,8 @@ def run_metrics(
 
 
 def _mean_row(frame: pd.DataFrame, label: str, status: str) -> pd.DataFrame:
+    import pandas as pd
+
     numeric = frame.select_dtypes("number")
     mean = numeric.mean()
     for col in ("saturated_ticks", "atanh_clipped_ticks"):

@@ -273,6 +273,33 @@ def l2_figure(metrics: pd.DataFrame, *, reference: dict[str, float] | None = Non
     return fig
 
 
+def convergence_figure(history: pd.DataFrame, *, objective: str, title: str) -> Figure:
+    """Best, mean and worst fitness per iteration of a tuning run (``history.csv``), log scale when positive."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.0), dpi=120, layout="tight")
+    ax = fig.subplots()
+    for col, style in (("best", "-o"), ("mean", "--"), ("worst", ":")):
+        y = history[col].to_numpy(dtype=float)
+        ax.plot(history["iteration"], np.where(np.isfinite(y), y, np.nan), style, label=col, markersize=3)
+    finite = history[["best", "mean", "worst"]].to_numpy(dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size and finite.min() > 0:
+        ax.set_yscale("log")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel(f"fitness ({objective})")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def save_png(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as a PNG at its own resolution (fast zlib level, see :data:`PNG_COMPRESSION`)."""
+    fig.savefig(path, format="png", pil_kwargs={"compress_level": PNG_COMPRESSION})
+    return path
+
+
 def write_figures(
     run_dir: str | Path,
     *,
@@ -289,9 +316,7 @@ def write_figures(
     canvas = JointFigure(joint_names)
 
     def save(fig: Figure, name: str) -> None:
-        path = run_dir / name
-        fig.savefig(path, dpi=DPI, format="png", pil_kwargs={"compress_level": PNG_COMPRESSION})
-        written.append(path)
+        written.append(save_png(fig, run_dir / name))
 
     if len(labels) > 1:
         save(

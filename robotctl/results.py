@@ -10,16 +10,17 @@ import json
 import platform
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
-import pandas as pd
 
-import robotctl
 from robotctl.spec import Spec
 from robotctl.tasks import Schedule
 from robotctl.trajectory import Trajectory
+from robotctl.version import __version__
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 EXPERIMENTS_DIR = Path("experiments")
 """Default parent of run folders, relative to the working directory."""
@@ -59,6 +60,8 @@ def new_run_dir(spec: Spec, out: str | Path | None = None) -> Path:
 
 def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[str, ...], label: str) -> pd.DataFrame:
     """A trajectory as a wide table: ``time``, ``controller``, ``segment`` and ``<quantity>.<joint>``."""
+    import pandas as pd
+
     columns: dict[str, Any] = {
         "time": traj.time,
         "controller": pd.Categorical([label] * len(traj.time)),
@@ -81,8 +84,10 @@ def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[st
 
 def versions() -> dict[str, str]:
     """Versions of what produced the numbers."""
+    import mujoco
+
     return {
-        "robotctl": robotctl.__version__,
+        "robotctl": __version__,
         "mujoco": mujoco.__version__,
         "numpy": np.__version__,
         "python": platform.python_version(),

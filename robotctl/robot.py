@@ -23,9 +23,8 @@ import mujoco
 import numpy as np
 
 from robotctl.errors import ModelError, UnknownNameError, first_line
+from robotctl.resources import MJCF_DIR
 
-MJCF_DIR = Path(__file__).resolve().parent.parent / "mjcf"
-"""Folder of the built-in models, one Menagerie-style folder each."""
 
 BUILTIN_ROBOTS = ("reyes_3dof", "amiri_5dof")
 """Built-in robot names: ``mjcf/<name>/scene.xml``."""

@@ -7,8 +7,6 @@ the current tick; what was finished is still written and the result says it was 
 
 from __future__ import annotations
 
-import signal
-import threading
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from robotctl.build import Experiment, build
+from robotctl.interrupts import SigintGuard
 from robotctl.metrics import run_metrics
 from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
 from robotctl.spec import Spec, load_spec
@@ -85,7 +84,7 @@ def run(
     started = _time.perf_counter()
     trajectories: dict[str, Trajectory] = {}
     walls: dict[str, float] = {}
-    held = _HeldInterrupt()
+    held = SigintGuard()
     engine = exp.engine()
     for label, controller in exp.controllers.items():
         t0 = _time.perf_counter()
@@ -157,30 +156,6 @@ def _finish(
         )
         _write_figures_and_report(run_dir, exp, metrics=metrics, timeseries=timeseries, summary=summary)
     return RunResult(spec, exp, metrics, timeseries, trajectories, summary, run_dir, statuses)
-
-
-class _HeldInterrupt:
-    """``with held:`` holds Ctrl-C until the block is done; ``held.caught`` says one came.
-
-    Only in the main thread (where Python delivers SIGINT); elsewhere the block runs as it is.
-    """
-
-    def __init__(self) -> None:
-        self.caught = False
-        self._previous: Any = None
-
-    def __enter__(self) -> _HeldInterrupt:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._note)
-        return self
-
-    def _note(self, signum: int, frame: Any) -> None:
-        self.caught = True
-
-    def __exit__(self, *exc: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
 
 
 def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any) -> pd.DataFrame:

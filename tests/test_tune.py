@@ -13,6 +13,7 @@ import yaml
 from typer.testing import CliRunner
 
 import robotctl.tune as tune_module
+import robotctl.tune.output as tune_output
 from robotctl.build import build
 from robotctl.cli import app
 from robotctl.errors import SpecError, UnknownNameError
@@ -20,7 +21,9 @@ from robotctl.metrics import l2_index
 from robotctl.robot import MJCF_DIR
 from robotctl.sim import simulate
 from robotctl.spec import load_spec, spec_from_dict
-from robotctl.tune import CONFIGS_DIR, DEFAULT_SPEC, PAPER_BOX, make_problem, tune
+from robotctl.resources import CONFIGS_DIR
+from robotctl.spec import TuneSpec
+from robotctl.tune import DEFAULT_SPEC, PAPER_BOX, make_problem, tune
 
 SMALL = {"population": 6, "iterations": 3, "seed": 7}
 
@@ -58,7 +61,7 @@ def test_tuning_never_worse_than_start_and_respects_torque_limits(tmp_path):
     assert np.all(np.diff(best_per_iteration) <= 0)
     # Table 2's gains saturate the 4 Nm elbow on this model: penalised, and the tuned gains do not
     assert result.start["saturated_fraction"] > 0
-    assert result.start["fitness"] > tune_module.TuneSpec().penalty
+    assert result.start["fitness"] > TuneSpec().penalty
     assert result.best["saturated_fraction"] == 0 and result.best["fitness"] < 1e6
     # the tuned gains, re-run through the single-run loop: no clipped tick, same fitness
     exp, traj = rerun(spec, "asinh", result.tuned_gains)
@@ -112,29 +115,29 @@ def test_search_space_rules():
     # reyes_3dof with kp/kv: the paper's box, kp_1..kp_3, kv_1..kv_3
     spec = short_spec()
     exp = build(spec)
-    p = make_problem(spec, exp, "asinh", tune_module.TuneSpec())
+    p = make_problem(spec, exp, "asinh", TuneSpec())
     assert p.free == [("kp", 0), ("kp", 1), ("kp", 2), ("kv", 0), ("kv", 1), ("kv", 2)]
     assert p.lower.tolist() == PAPER_BOX["kp"][0] + PAPER_BOX["kv"][0]
     # other robots: [0.1 x, 10 x] the starting gains
     spec5 = short_spec("pid_arm5.yaml")
     exp5 = build(spec5)
-    p5 = make_problem(spec5, exp5, "pid", tune_module.TuneSpec())
+    p5 = make_problem(spec5, exp5, "pid", TuneSpec())
     assert p5.dim == 15 and np.allclose(p5.upper / p5.lower, 100.0)
     # explicit bounds: lower == upper fixes a joint, a gain left out keeps its start value
-    settings = tune_module.TuneSpec(bounds={"kp": ([1.0, 2.0, 3.0], [10.0, 2.0, 4.0])})
+    settings = TuneSpec(bounds={"kp": ([1.0, 2.0, 3.0], [10.0, 2.0, 4.0])})
     p = make_problem(spec, exp, "asinh", settings)
     assert p.free == [("kp", 0), ("kp", 2)]
     gains = p.gains(np.array([[5.0, 3.5]]))
     assert gains["kp"].tolist() == [[5.0, 2.0, 3.5]] and gains["kv"].tolist() == [[13.2, 11.5, 2.64]]
     with pytest.raises(SpecError, match="no gain 'kd'"):
-        make_problem(spec, exp, "asinh", tune_module.TuneSpec(bounds={"kd": (1.0, 2.0)}))
+        make_problem(spec, exp, "asinh", TuneSpec(bounds={"kd": (1.0, 2.0)}))
     with pytest.raises(SpecError, match=r"expected 3 values"):
-        make_problem(spec, exp, "asinh", tune_module.TuneSpec(bounds={"kp": ([1.0, 2.0], [3.0, 4.0])}))
+        make_problem(spec, exp, "asinh", TuneSpec(bounds={"kp": ([1.0, 2.0], [3.0, 4.0])}))
     data = short_spec_data("pid_arm5.yaml")
     data["controllers"][0]["gains"]["ki"] = 0
     zero = spec_from_dict(data)
     with pytest.raises(SpecError, match="give tune.bounds.ki"):
-        make_problem(zero, build(zero), "pid", tune_module.TuneSpec())
+        make_problem(zero, build(zero), "pid", TuneSpec())
     with pytest.raises(UnknownNameError, match="known: asinh"):
         tune(spec, controller="nope", write=False)
 
@@ -229,13 +232,13 @@ def test_cli_budget_below_the_minimum_exits_2(tmp_path, monkeypatch, args, optio
 
 
 def test_tune_dir_stamps_a_new_folder_each_time(tmp_path, monkeypatch):
-    monkeypatch.setattr(tune_module, "EXPERIMENTS_DIR", tmp_path)
+    monkeypatch.setattr(tune_output, "EXPERIMENTS_DIR", tmp_path)
     spec = load_spec(DEFAULT_SPEC)
-    first = tune_module.tune_dir(spec, "pso")
-    second = tune_module.tune_dir(spec, "pso")
+    first = tune_output.tune_dir(spec, "pso")
+    second = tune_output.tune_dir(spec, "pso")
     assert first.parent == second.parent == tmp_path / f"{spec.name}-tune-pso"
     assert first != second and first.is_dir() and second.is_dir()
-    assert tune_module.tune_dir(spec, "pso", tmp_path / "given") == tmp_path / "given"
+    assert tune_output.tune_dir(spec, "pso", tmp_path / "given") == tmp_path / "given"
     assert (tmp_path / "given").is_dir()
 
 

@@ -22,7 +22,6 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
@@ -32,6 +31,7 @@ from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_options
 from robotctl.errors import RobotctlError, SpecError
 
 if TYPE_CHECKING:
+    import numpy as np
     import pandas as pd
 
     from robotctl.ik import IkResult, IkSolver, IkStatistics, IkStatisticsResult
@@ -202,7 +202,7 @@ def _print_result(result: IkResult, robot_name: str) -> None:
     table.add_column("angle (deg)", justify="right")
     table.add_column("")
     for name, value in zip(result.joint_names, result.q, strict=True):
-        table.add_row(name, f"{value:.9f}", f"{np.degrees(value):.6f}", "fixed" if name in result.fixed else "")
+        table.add_row(name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else "")
     console.print(table)
     p = result.position
     console.print(

@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from robotctl.errors import SpecError
-from robotctl.spec import parse_number
+from robotctl.numbers import parse_number
 
 
 def parse_methods(text: str) -> list[str]:

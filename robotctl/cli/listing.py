@@ -5,14 +5,16 @@ from __future__ import annotations
 from rich.table import Table
 
 from robotctl.cli import app, console
-from robotctl.control import CONTROLLERS
-from robotctl.optim import OPTIMIZERS
-from robotctl.robot import BUILTIN_ROBOTS, MJCF_DIR
 
 
 @app.command("list")
 def list_names() -> None:
     """List the built-in robots, controllers and task kinds."""
+    from robotctl.control import CONTROLLERS
+    from robotctl.optim import OPTIMIZERS
+    from robotctl.resources import MJCF_DIR
+    from robotctl.robot import BUILTIN_ROBOTS
+
     table = Table(title="robotctl registry")
     table.add_column("kind")
     table.add_column("name")

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import pandas as pd
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail
 from robotctl.errors import RobotctlError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 HEADLINE = {
     "controller": "controller",

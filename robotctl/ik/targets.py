@@ -17,14 +17,16 @@ import numpy as np
 
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.ik.result import LIMITS, NOT_CONVERGED, UNREACHABLE, format_point
-from robotctl.spec import parse_number, read_yaml
+from robotctl.resources import CONFIGS_DIR
+from robotctl.numbers import parse_number
+from robotctl.spec import read_yaml
 
 if TYPE_CHECKING:
     from robotctl.ik.solver import IkSolver
     from robotctl.robot import Robot
     from robotctl.tasks import Schedule
 
-TABLE5_TARGETS = Path(__file__).resolve().parents[2] / "configs" / "table5_targets.yaml"
+TABLE5_TARGETS = CONFIGS_DIR / "table5_targets.yaml"
 """The nine targets of the second paper's Table 5 (world frame, m)."""
 
 _FILE_KEYS = {"targets", "description", "frame", "units", "robot", "source"}

@@ -1,0 +1,47 @@
+"""Gains by PSO / GA / GSO under torque limits: batched rollouts -> fitness -> a tuned spec.
+
+``tune(spec, method="pso")`` tunes one controller of a spec (its first, or ``controller=LABEL``)
+on the spec's own robot, task, timing and sensors, and writes a run folder. Modules:
+
+- :mod:`~robotctl.tune.problem`: the search space and box, rollouts -> penalised fitness;
+- :mod:`~robotctl.tune.objectives`: what is minimised (``l2``, ``paper``, ``abs_error``), by name;
+- :mod:`~robotctl.tune.backends`: where rollouts run (``local`` processes, ``ray``), by name;
+- :mod:`~robotctl.tune.driver`: the checks, the optimiser run, Ctrl-C, the result;
+- :mod:`~robotctl.tune.output`: the tuned spec and the run folder.
+
+Every rollout is bit-identical to ``robotctl run`` of the same gains; the same seed gives the same
+result on either backend and any number of workers.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
+_EXPORTS = {
+    "BACKENDS": "backends",
+    "DEFAULT_ITERATIONS": "driver",
+    "DEFAULT_POPULATION": "driver",
+    "DEFAULT_SPEC": "driver",
+    "OBJECTIVES": "objectives",
+    "PAPER_BOX": "problem",
+    "Scores": "problem",
+    "TunePlan": "driver",
+    "TuneProblem": "problem",
+    "TuneResult": "driver",
+    "make_problem": "problem",
+    "plan": "driver",
+    "tune": "driver",
+    "tune_dir": "output",
+    "tuned_spec_of": "output",
+    "write_tune_dir": "output",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    """Names resolve on first use, so ``import robotctl.tune`` costs nothing until one is needed."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'robotctl.tune' has no attribute {name!r}")
+    return getattr(import_module(f"robotctl.tune.{_EXPORTS[name]}"), name)

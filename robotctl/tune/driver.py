@@ -1,0 +1,300 @@
+"""``tune(spec, method=...)``: one controller's gains by an optimiser of :mod:`robotctl.optim`.
+
+The driver checks everything before the first rollout (:func:`plan`), hands the optimiser a
+batched fitness (:class:`Search`: every iteration's candidates are one call to the backend), keeps
+the best candidate and the history, and writes the run folder (:mod:`robotctl.tune.output`).
+
+The starting gains are injected into the initial population, so the best fitness never ends worse
+than theirs (unless they lie outside the box and were clipped: the summary says so, and they are
+then evaluated once more as given). A rollout counts once per candidate evaluated (PSO 25 x 15:
+25 for the initial swarm + 15 x 25 = 400). Ctrl-C (or ``stop()``) ends the run after the current
+iteration, a second Ctrl-C at once; what was found is still written.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from robotctl.build import Experiment, build
+from robotctl.errors import RobotctlError, UnknownNameError
+from robotctl.interrupts import SigintGuard
+from robotctl.optim import IterationRecord, OptimOptions, OptimResult, UnknownOptionError, optimiser_options, run_optimiser
+from robotctl.resources import CONFIGS_DIR
+from robotctl.results import versions
+from robotctl.spec import Spec, TuneSpec, load_spec
+from robotctl.trajectory import Status
+from robotctl.tune.backends import BACKENDS, Backend
+from robotctl.tune.output import tuned_spec_of, write_tune_dir
+from robotctl.tune.problem import SCORE_FIELDS, Scores, TuneProblem, make_problem
+from robotctl.workers import check_workers
+
+DEFAULT_SPEC = CONFIGS_DIR / "asinh.yaml"
+"""What ``robotctl tune`` tunes when no spec is given: the first paper's asinh experiment."""
+
+DEFAULT_POPULATION = 25
+DEFAULT_ITERATIONS = 15
+"""The first paper's PSO budget (25 particles, 15 iterations), the default for every method."""
+
+Progress = Callable[[IterationRecord, int, int], None]
+"""``progress(record, done_iterations, total_iterations)`` after every iteration (0 included)."""
+
+
+@dataclass(frozen=True)
+class TunePlan:
+    """A tuning, checked and ready: nothing has been rolled out yet."""
+
+    spec: Spec
+    experiment: Experiment
+    label: str
+    problem: TuneProblem
+    method: str
+    options: OptimOptions
+    seed: int
+    backend: str
+
+    @property
+    def outside(self) -> bool:
+        """Whether the starting gains lie outside the search box (they are clipped when injected)."""
+        x0 = self.problem.x_start()
+        return bool(np.any(x0 < self.problem.lower) | np.any(x0 > self.problem.upper))
+
+
+def plan(
+    spec: Spec | str | Path | None = None,
+    *,
+    method: str | None = None,
+    iterations: int | None = None,
+    population: int | None = None,
+    seed: int | None = None,
+    backend: str = "local",
+    controller: str | None = None,
+) -> TunePlan:
+    """Resolve and check a tuning: arguments left None come from the spec's ``tune:`` section, then the defaults."""
+    spec = spec if isinstance(spec, Spec) else load_spec(DEFAULT_SPEC if spec is None else spec)
+    settings = spec.tune or TuneSpec()
+    method = method or settings.method
+    BACKENDS.get(backend)  # UnknownNameError lists the backends
+    exp = build(spec)
+    label = controller or settings.controller or spec.controllers[0].name
+    if label not in exp.controllers:
+        raise UnknownNameError("controller", label, list(exp.controllers))
+    problem = make_problem(spec, exp, label, settings)
+    try:
+        options = optimiser_options(
+            method,
+            settings.options,
+            population=population if population is not None else (settings.population or DEFAULT_POPULATION),
+            iterations=iterations if iterations is not None else (settings.iterations or DEFAULT_ITERATIONS),
+        )
+    except UnknownOptionError as exc:
+        raise exc.within(f"{spec.where}: tune.options: option") from None
+    seed = seed if seed is not None else spec.seed_of(settings.seed)
+    return TunePlan(spec, exp, label, problem, method, options, seed, backend)
+
+
+class _Stop(Exception):
+    """Raised inside the fitness when a rollout was interrupted (a second Ctrl-C)."""
+
+
+class Search:
+    """The optimiser's fitness and callback: rolls out, keeps the best, the start and the history."""
+
+    def __init__(self, tp: TunePlan, backend: Backend, guard: SigintGuard, *, progress: Progress | None, stop: Callable[[], bool] | None) -> None:
+        self.tp, self.backend, self.guard, self.progress, self.stop = tp, backend, guard, progress, stop
+        self.records: list[IterationRecord] = []
+        self.rows: list[dict[str, Any]] = []
+        self.rollouts, self.rollout_s = 0, 0.0
+        self.best: dict[str, Any] | None = None
+        self.best_x: np.ndarray | None = None
+        self.start: dict[str, Any] | None = None
+        self.started = _time.perf_counter()
+
+    def evaluate(self, X: np.ndarray) -> Scores:
+        """Scores of the candidates ``X`` (B, dim) from the backend, timed."""
+        t0 = _time.perf_counter()
+        try:
+            scores = self.backend(np.asarray(X, dtype=float))
+        except RobotctlError:
+            if self.guard.caught:  # Ctrl-C reached the Ray workers too: stop, keep what was finished
+                raise _Stop from None
+            raise
+        self.rollout_s += _time.perf_counter() - t0
+        if np.any(scores.status == Status.INTERRUPTED):
+            raise _Stop
+        return scores
+
+    def fitness(self, X: np.ndarray) -> np.ndarray:
+        """The batched objective handed to the optimiser: (B, dim) -> (B,)."""
+        scores = self.evaluate(X)
+        self.rollouts += X.shape[0]
+        if self.start is None and not self.tp.outside:
+            self.start = scores.row(0)  # the injected starting gains are row 0 of iteration 0
+        i = int(np.argmin(scores.fitness))
+        if self.best is None or scores.fitness[i] < self.best["fitness"]:
+            self.best, self.best_x = scores.row(i), np.array(X[i], dtype=float)
+        return scores.fitness
+
+    def callback(self, rec: IterationRecord) -> bool:
+        """One history row per iteration; True (stop) after a Ctrl-C or when ``stop()`` says so."""
+        self.records.append(rec)
+        row = {k: v for k, v in rec.as_dict().items() if not k.startswith("x")}
+        row["rollouts"] = self.rollouts
+        row["elapsed_s"] = _time.perf_counter() - self.started
+        for g, values in self.tp.problem.gain_lists(rec.best_x).items():
+            for name, v in zip(self.tp.experiment.robot.joint_names, values, strict=True):
+                row[f"{g}.{name}"] = v
+        self.rows.append(row)
+        if self.progress is not None:
+            self.progress(rec, len(self.records), self.tp.options.total_iterations + 1)
+        return self.guard.caught or bool(self.stop and self.stop())
+
+
+@dataclass
+class TuneResult:
+    """What one tuning produced; ``history`` and ``summary`` are what was written to ``run_dir``."""
+
+    spec: Spec
+    tuned_spec: Spec
+    controller: str
+    method: str
+    joint_names: tuple[str, ...]
+    start: dict[str, Any]  # gains, fitness, objective, l2_deg, saturated_fraction, status
+    best: dict[str, Any]
+    history: pd.DataFrame
+    records: list[IterationRecord]
+    summary: dict[str, Any]
+    optim: OptimResult | None = None
+    run_dir: Path | None = None
+    interrupted: bool = False
+
+    @property
+    def tuned_gains(self) -> dict[str, list[float]]:
+        """The best gains, per gain a list over the joints."""
+        return self.best["gains"]
+
+    def comparison(self) -> pd.DataFrame:
+        """Starting vs tuned gains under the same objective: one row each."""
+        rows = []
+        for name, c in (("start", self.start), ("tuned", self.best)):
+            row = {"gains": name, **{k: c[k] for k in SCORE_FIELDS}}
+            for g, values in c["gains"].items():
+                row.update({f"{g}.{j}": v for j, v in zip(self.joint_names, values, strict=True)})
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+
+def tune(
+    spec: Spec | str | Path | None = None,
+    *,
+    method: str | None = None,
+    iterations: int | None = None,
+    population: int | None = None,
+    seed: int | None = None,
+    workers: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    controller: str | None = None,
+    out: str | Path | None = None,
+    write: bool = True,
+    progress: Progress | None = None,
+    stop: Callable[[], bool] | None = None,
+    handle_sigint: bool = True,
+    on_interrupt: Callable[[], None] | None = None,
+) -> TuneResult:
+    """Tune one controller of ``spec`` (a Spec, a YAML path, or None for :data:`DEFAULT_SPEC`).
+
+    Arguments left ``None`` come from the spec's ``tune:`` section, then the defaults (method pso,
+    25 candidates, 15 iterations, the spec's seed). ``stop()`` returning True, or Ctrl-C (with
+    ``handle_sigint``; ``on_interrupt()`` is told), ends the run after the current iteration; the
+    result is then marked ``interrupted`` and still written (``write``; to ``out`` if given).
+    """
+    workers_n = None if workers is None else check_workers(workers)
+    tp = plan(spec, method=method, iterations=iterations, population=population, seed=seed, backend=backend, controller=controller)
+    guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
+    pool = BACKENDS.get(tp.backend)(tp.problem, workers=workers_n, address=address)
+    search = Search(tp, pool, guard, progress=progress, stop=stop)
+    optim: OptimResult | None = None
+    interrupted = False
+    try:
+        with guard:
+            if tp.outside:  # clipped when injected: evaluate the starting gains as given, once more
+                search.start = search.evaluate(tp.problem.x_start()[None]).row(0)
+            try:
+                optim = run_optimiser(
+                    tp.method, search.fitness, tp.problem.lower, tp.problem.upper, tp.options,
+                    seed=tp.seed, initial=tp.problem.x_start()[None], callback=search.callback,
+                )  # fmt: skip
+            except (_Stop, KeyboardInterrupt):
+                interrupted = True
+    finally:
+        pool.close()
+    if search.best is None or search.start is None:
+        raise RobotctlError("tune: interrupted before the first iteration finished; nothing to write")
+    interrupted = interrupted or guard.caught or bool(optim is not None and optim.stopped_early)
+    result = _result(tp, search, pool, optim, interrupted)
+    if write:
+        result.run_dir = write_tune_dir(result, out)
+    return result
+
+
+def _result(tp: TunePlan, search: Search, pool: Backend, optim: OptimResult | None, interrupted: bool) -> TuneResult:
+    problem, joint_names = tp.problem, tp.experiment.robot.joint_names
+    assert search.best is not None and search.start is not None and search.best_x is not None
+    best_gains = problem.gain_lists(search.best_x)
+    start = {**search.start, "gains": {g: v.tolist() for g, v in problem.start.items()}}
+    best = {**search.best, "gains": best_gains}
+    summary = {
+        "name": tp.spec.name,
+        "versions": versions(),
+        "spec_file": str(tp.spec.source) if tp.spec.source else None,
+        "spec_sha256": tp.spec.digest(),
+        "robot": tp.experiment.robot.name,
+        "controller": tp.label,
+        "kind": problem.kind,
+        "method": tp.method,
+        "seed": tp.seed,
+        "method_options": tp.options.as_dict(),
+        "objective": problem.objective,
+        "penalty": problem.penalty,
+        "penalty_rule": "saturating rollout: J + penalty * (1 + saturated fraction); diverged: inf",
+        "search_space": [
+            {"gain": g, "joint": joint_names[j], "lower": float(lo), "upper": float(hi)}
+            for (g, j), lo, hi in zip(problem.free, problem.lower, problem.upper, strict=True)
+        ],
+        "fixed_gains": {g: v.tolist() for g, v in problem.fixed.items()},
+        "start_outside_box": tp.outside,
+        "backend": tp.backend,
+        "workers": pool.workers,
+        "iterations_run": len(search.records) - 1,
+        "rollouts": search.rollouts,
+        "simulated_time_per_rollout_s": tp.experiment.schedule.duration,
+        "wall_time_s": _time.perf_counter() - search.started,
+        "rollout_wall_time_s": search.rollout_s,
+        "rollouts_per_s": search.rollouts / search.rollout_s if search.rollout_s > 0 else None,
+        "interrupted": interrupted,
+        "start": start,
+        "best": best,
+        "improved": bool(best["fitness"] < start["fitness"]),
+    }
+    tuned = tuned_spec_of(tp.spec, tp.label, best_gains, method=tp.method, objective=problem.objective)
+    return TuneResult(
+        spec=tp.spec,
+        tuned_spec=tuned,
+        controller=tp.label,
+        method=tp.method,
+        joint_names=joint_names,
+        start=start,
+        best=best,
+        history=pd.DataFrame(search.rows),
+        records=search.records,
+        summary=summary,
+        optim=optim,
+        interrupted=interrupted,
+    )

@@ -1,0 +1,68 @@
+"""What a tuning leaves on disk: the tuned spec, the history, the convergence plot and the summary.
+
+The run folder (``experiments/<name>-tune-<method>/<stamp>/`` or ``--out``) holds ``tuned.yaml``
+(the input spec with the best gains, named ``<name>-tuned``, its file paths made absolute so that
+it runs from anywhere), ``history.csv`` (per iteration: best, mean and worst fitness, the best
+gains), ``convergence.png`` and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import yaml
+
+from robotctl.results import EXPERIMENTS_DIR, new_folder, write_json
+from robotctl.robot import BUILTIN_ROBOTS
+from robotctl.spec import Spec, spec_from_dict
+
+if TYPE_CHECKING:
+    from robotctl.tune.driver import TuneResult
+
+FILES = ("tuned.yaml", "history.csv", "convergence.png", "summary.json")
+
+
+def tuned_spec_of(spec: Spec, label: str, gains: dict[str, list[float]], *, method: str, objective: str) -> Spec:
+    """``spec`` with controller ``label``'s gains replaced, named ``<name>-tuned``, paths absolute."""
+    data = spec.model_dump(mode="json")
+    data["name"] = f"{spec.name}-tuned"
+    note = f"gains of {label} tuned by {method} (objective {objective})"
+    data["description"] = f"{spec.description}; {note}" if spec.description else note
+    index = [c.name for c in spec.controllers].index(label)
+    data["controllers"][index]["gains"] = {g: list(v) for g, v in gains.items()}
+    if spec.robot.model not in BUILTIN_ROBOTS:
+        data["robot"]["model"] = str(spec.resolve_path(spec.robot.model).resolve())
+    if spec.outputs.dir is not None:
+        data["outputs"]["dir"] = str(spec.resolve_path(spec.outputs.dir).resolve())
+    targets = getattr(spec.task, "targets", None)  # ik_waypoints: a targets file relative to the spec
+    if isinstance(targets, str):
+        data["task"]["targets"] = str(spec.resolve_path(targets).resolve())
+    return spec_from_dict(data)
+
+
+def tune_dir(spec: Spec, method: str, out: str | Path | None = None) -> Path:
+    """``out``, or ``experiments/<name>-tune-<method>/<stamp>/`` (a new folder)."""
+    return new_folder(EXPERIMENTS_DIR / f"{spec.name}-tune-{method}", out)
+
+
+def write_tune_dir(result: TuneResult, out: str | Path | None = None) -> Path:
+    """Write tuned.yaml, history.csv, convergence.png and summary.json; returns the folder."""
+    from robotctl.plots import convergence_figure, save_png
+
+    run_dir = tune_dir(result.spec, result.method, out)
+    s = result.summary
+    header = (
+        f"# Tuned by robotctl tune --method {result.method} (objective {s['objective']}, seed "
+        f"{s['seed']}) from {s['spec_file'] or '<spec>'}\n"
+        f"# controller {result.controller}: fitness {result.start['fitness']:.6g} -> {result.best['fitness']:.6g}, "
+        f"L2 {result.start['l2_deg']:.4g} -> {result.best['l2_deg']:.4g} deg\n"
+    )
+    body = yaml.safe_dump(result.tuned_spec.model_dump(mode="json"), sort_keys=False)
+    (run_dir / "tuned.yaml").write_text(header + body)
+    result.history.to_csv(run_dir / "history.csv", index=False)
+    title = f"{result.spec.name}: {result.method} on {result.controller}"
+    save_png(convergence_figure(result.history, objective=s["objective"], title=title), run_dir / "convergence.png")
+    result.summary = {**s, "run_dir": str(run_dir), "files": list(FILES)}
+    write_json(run_dir / "summary.json", result.summary)
+    return run_dir

@@ -1,0 +1,214 @@
+"""The tuning problem: gains <-> search vectors, the search box, and rollouts -> penalised fitness.
+
+**Search space.** One dimension per (gain, joint), in the controller's gain order and joint order
+(for kp/kv: ``kp_1 .. kp_n, kv_1 .. kv_n``, the first paper's particle layout). The box comes from
+the spec's ``tune.bounds`` (``{gain: [[lower per joint], [upper per joint]]}``); a joint whose lower
+equals its upper, and a gain left out of ``bounds``, stay fixed (at that value, resp. the starting
+gain). Without ``bounds``: for ``reyes_3dof`` with a kp/kv controller, the first paper's box
+(section 6.1, :data:`PAPER_BOX`); otherwise ``[0.1 x, 10 x]`` the starting gains
+(:data:`DEFAULT_RULE`; a zero starting gain then needs explicit bounds).
+
+**Torque limits** (the first paper tunes "without saturating the servomotors"): a rollout in which
+some commanded torque exceeded its actuator limit at some applied tick is infeasible. Its fitness
+is ``J + penalty * (1 + s)``, J its objective, s the fraction of (tick, joint) samples that were
+clipped, penalty = ``tune.penalty`` (default 1e6). Any feasible rollout (J < penalty) thus beats any
+saturating one, and among saturating ones less saturation wins. A diverged rollout has fitness inf.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from robotctl.build import Experiment, per_joint
+from robotctl.control import CONTROLLERS, Controller, build_controller
+from robotctl.errors import SpecError
+from robotctl.robot import Robot
+from robotctl.sensors import Encoders
+from robotctl.sim import Engine, Rollouts
+from robotctl.spec import Spec, TuneSpec
+from robotctl.tasks import Schedule
+from robotctl.tune.objectives import OBJECTIVES, Evaluated, ObjectiveSettings
+
+PAPER_BOX = {
+    "kp": ([0.5823, 1.7, 0.97], [83.19, 138.65, 5.54]),
+    "kv": ([2.4, 3.1, 1.55], [28.4, 32.3, 3.1]),
+}
+"""The first paper's PSO search box (section 6.1), per joint base, shoulder, elbow: the default for
+reyes_3dof with a kp/kv controller (pd, atanh, asinh)."""
+
+PAPER_BOX_ROBOT = "reyes_3dof"
+
+DEFAULT_RULE = (0.1, 10.0)
+"""Default box elsewhere: [0.1 x, 10 x] the starting gain, per gain and joint."""
+
+SCORE_FIELDS = ("fitness", "objective", "l2_deg", "saturated_fraction", "status")
+
+
+@dataclass
+class Scores:
+    """Per-candidate figures of one batch, each ``(B,)``; ``status`` holds ok/diverged/interrupted."""
+
+    fitness: np.ndarray
+    objective: np.ndarray
+    l2_deg: np.ndarray
+    saturated_fraction: np.ndarray
+    status: np.ndarray
+
+    @classmethod
+    def concat(cls, parts: list[Scores]) -> Scores:
+        """The scores of consecutive sub-batches as one."""
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in SCORE_FIELDS))
+
+    def row(self, i: int) -> dict[str, Any]:
+        """Candidate ``i`` as plain floats and a status string."""
+        return {f: (str(v) if f == "status" else float(v)) for f in SCORE_FIELDS for v in [getattr(self, f)[i]]}
+
+
+@dataclass
+class TuneProblem:
+    """Everything a rollout needs, picklable (it is shipped once to each worker).
+
+    ``free`` lists the search dimensions as (gain, joint index); ``start`` holds every gain's
+    starting (n,) vector; ``fixed`` the values of the dimensions not searched.
+    """
+
+    robot: Robot
+    schedule: Schedule
+    encoders: Encoders
+    control_dt: float
+    kind: str
+    gravity_compensation: bool | None
+    start: dict[str, np.ndarray]
+    free: list[tuple[str, int]]
+    lower: np.ndarray
+    upper: np.ndarray
+    fixed: dict[str, np.ndarray]
+    objective: str = "l2"
+    settings: ObjectiveSettings = field(default_factory=ObjectiveSettings)
+    penalty: float = 1e6
+    key: str = field(default_factory=lambda: uuid.uuid4().hex)
+
+    @property
+    def dim(self) -> int:
+        """Number of search dimensions."""
+        return len(self.free)
+
+    def x_start(self) -> np.ndarray:
+        """The starting gains as a search vector, (dim,)."""
+        return np.array([self.start[g][j] for g, j in self.free], dtype=float)
+
+    def gains(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Search vectors (B, dim) -> per gain (B, n) arrays."""
+        X = np.asarray(X, dtype=float)
+        out = {g: np.repeat(v[None, :], X.shape[0], axis=0) for g, v in self.fixed.items()}
+        for col, (g, j) in enumerate(self.free):
+            out[g][:, j] = X[:, col]
+        return out
+
+    def gain_lists(self, x: np.ndarray) -> dict[str, list[float]]:
+        """One search vector (dim,) as per-gain lists of floats (for specs and summaries)."""
+        return {g: [float(v) for v in values[0]] for g, values in self.gains(np.asarray(x)[None]).items()}
+
+    def controller(self, X: np.ndarray) -> Controller:
+        """The controller with one candidate's gains per rollout, (B, dim) -> gains (B, n)."""
+        return build_controller(self.kind, self.gains(X), gravity_compensation=self.gravity_compensation)
+
+    def engine(self, size: int) -> Engine:
+        """A one-thread engine for ``size`` rollouts of this problem's robot, timing and sensors."""
+        return Engine(self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders)
+
+    def evaluate(self, X: np.ndarray, engine: Engine) -> Scores:
+        """Roll out the candidates X (B, dim) on ``engine`` (size B) and score them."""
+        return self.score(engine.run(self.controller(X), self.schedule))
+
+    def score(self, res: Rollouts) -> Scores:
+        """Objective, L2 index, saturated fraction and penalised fitness of every rollout."""
+        ok, K = res.ok, len(res.time) - 1
+        evaluated = Evaluated(res, self.schedule)
+        with np.errstate(all="ignore"):
+            l2_deg = np.sqrt(np.square(evaluated.l2_segments)).mean(axis=0)
+            J = OBJECTIVES.get(self.objective)(evaluated, self.settings)
+            saturated = np.abs(res.tau_cmd[:K]) > res.torque_limits  # applied ticks only
+            frac = saturated.mean(axis=(0, 2))
+            fitness = np.where(frac > 0, J + self.penalty * (1.0 + frac), J)
+        fitness = np.where(ok & np.isfinite(fitness), fitness, np.inf)
+        nan = np.full(ok.shape, np.nan)
+        return Scores(
+            fitness=fitness,
+            objective=np.where(ok, J, nan),
+            l2_deg=np.where(ok, l2_deg, nan),
+            saturated_fraction=np.where(ok, frac, nan),
+            status=res.status.astype(str),
+        )
+
+
+def search_box(
+    spec: Spec, robot: Robot, index: int, settings: TuneSpec, start: dict[str, np.ndarray]
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per gain, (lower, upper) ``(n,)`` bounds for controller ``index`` of ``spec`` starting at ``start``.
+
+    The rules are in the module docstring.
+    """
+    cspec = spec.controllers[index]
+    gain_names = CONTROLLERS.get(cspec.kind).gain_names
+    where = f"{spec.where}: tune.bounds"
+    if settings.bounds is not None:
+        unknown = sorted(set(settings.bounds) - set(gain_names))
+        if unknown:
+            raise SpecError(f"{where}: {cspec.kind} has no gain {unknown[0]!r}; its gains: {', '.join(gain_names)}")
+        return {
+            g: (per_joint(lo, f"tune.bounds.{g}[0]", robot, spec), per_joint(hi, f"tune.bounds.{g}[1]", robot, spec))
+            for g, (lo, hi) in settings.bounds.items()
+        }
+    if spec.robot.model == PAPER_BOX_ROBOT and set(gain_names) == set(PAPER_BOX):
+        return {g: (np.array(lo), np.array(hi)) for g, (lo, hi) in PAPER_BOX.items()}
+    lo_f, hi_f = DEFAULT_RULE
+    zero = [g for g in gain_names if np.any(start[g] == 0)]
+    if zero:
+        raise SpecError(
+            f"{where}: required: gain {zero[0]} starts at 0, so the default box "
+            f"[{lo_f:g} x, {hi_f:g} x] the starting gains is empty; give tune.bounds.{zero[0]}"
+        )
+    return {g: (lo_f * start[g], hi_f * start[g]) for g in gain_names}
+
+
+def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) -> TuneProblem:
+    """The search box and objective for controller ``label`` of ``spec`` (SpecError if unusable)."""
+    index = [c.name for c in spec.controllers].index(label)
+    cspec, robot = spec.controllers[index], exp.robot
+    gain_names = CONTROLLERS.get(cspec.kind).gain_names
+    start = {g: per_joint(cspec.gains[g], f"controllers[{index}].gains.{g}", robot, spec) for g in gain_names}
+    box = search_box(spec, robot, index, settings, start)
+    free, lower, upper = [], [], []
+    fixed = {g: start[g].copy() for g in gain_names}
+    for g in gain_names:
+        for j in range(robot.n_joints) if g in box else ():
+            lo, hi = box[g][0][j], box[g][1][j]
+            if hi > lo:
+                free.append((g, j))
+                lower.append(lo)
+                upper.append(hi)
+            else:
+                fixed[g][j] = lo
+    if not free:
+        raise SpecError(f"{spec.where}: tune.bounds: nothing to tune: every gain is fixed (lower == upper or not in bounds)")
+    return TuneProblem(
+        robot=robot,
+        schedule=exp.schedule,
+        encoders=exp.encoders,
+        control_dt=exp.control_dt,
+        kind=cspec.kind,
+        gravity_compensation=cspec.gravity_compensation,
+        start=start,
+        free=free,
+        lower=np.array(lower),
+        upper=np.array(upper),
+        fixed=fixed,
+        objective=settings.objective,
+        settings=ObjectiveSettings(float(settings.sigma_kp), float(settings.sigma_kv), float(settings.steady_window)),
+        penalty=float(settings.penalty),
+    )
