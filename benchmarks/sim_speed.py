@@ -114,7 +114,9 @@ def main() -> None:
     long_torques = whole.trajectories[label].tau_applied[:-1]
     replay, replay_n = replays(robot.model, exp.schedule.q0, robot.qpos_index, long_torques, substeps)
     repeats = max(5, args.repeats // 4)
-    best, med = timed({"run": lambda: robotctl.run(long_spec, write=False), "replay": replay, "replay_n": replay_n}, repeats)
+    best, med = timed(
+        {"run": lambda: robotctl.run(long_spec, write=False), "replay": replay, "replay_n": replay_n}, repeats
+    )
     print(f"2. robotctl.run, {args.long:g} s set-point, outputs off: {len(long_torques)} ticks, {repeats} runs")
     report(best, med, "run", 1.3)
 

@@ -77,7 +77,9 @@ def applied_torques(spec: str, method: str, batches: list[np.ndarray]) -> list[n
     tp = plan(spec, method=method)
     engine = tp.experiment.engine(batches[0].shape[0])
     return [
-        np.ascontiguousarray(engine.run(tp.problem.controller(X), tp.experiment.schedule).tau_applied[:-1].transpose(1, 0, 2))
+        np.ascontiguousarray(
+            engine.run(tp.problem.controller(X), tp.experiment.schedule).tau_applied[:-1].transpose(1, 0, 2)
+        )
         for X in batches
     ]
 
@@ -148,13 +150,20 @@ def main() -> None:
         ("cli2", "tune whole CLI, 2 workers"),
     ):
         print(line(label, t[k]))
-    print(f"1. rollout phase / bare   = {med['roll2'] / med['bare2']:.3f} median, {fast['roll2'] / fast['bare2']:.3f} fastest (target <= 1.2)")
-    print(f"   rollout phase / replay = {med['roll2'] / med['replay2']:.3f} median, {fast['roll2'] / fast['replay2']:.3f} fastest")
-    eff = med["roll1"] / (2 * med["roll2"])
-    print(f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} % (target >= 90 %); bare batch {100 * med['bare1'] / (2 * med['bare2']):.1f} %")
+    ratio, fastest = med["roll2"] / med["bare2"], fast["roll2"] / fast["bare2"]
+    print(f"1. rollout phase / bare   = {ratio:.3f} median, {fastest:.3f} fastest (target <= 1.2)")
+    ratio, fastest = med["roll2"] / med["replay2"], fast["roll2"] / fast["replay2"]
+    print(f"   rollout phase / replay = {ratio:.3f} median, {fastest:.3f} fastest")
+    eff, bare_eff = med["roll1"] / (2 * med["roll2"]), med["bare1"] / (2 * med["bare2"])
+    print(
+        f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} % (target >= 90 %); bare batch {100 * bare_eff:.1f} %"
+    )
     fixed = [c - r for c, r in zip(t["cli2"], t["roll2"], strict=True)]
-    print(f"3. fixed cost (whole CLI - rollout phase) = {statistics.median(fixed):.2f} s median, {min(fixed):.2f} s fastest")
-    print(f"   rollouts per second: {rollouts / med['cli2']:.1f} (whole CLI), {rollouts / med['roll2']:.1f} (rollout phase)")
+    print(
+        f"3. fixed cost (whole CLI - rollout phase) = {statistics.median(fixed):.2f} s median, {min(fixed):.2f} s fastest"
+    )
+    per_cli, per_roll = rollouts / med["cli2"], rollouts / med["roll2"]
+    print(f"   rollouts per second: {per_cli:.1f} (whole CLI), {per_roll:.1f} (rollout phase)")
 
 
 if __name__ == "__main__":

@@ -276,8 +276,10 @@ def l2_figure(metrics: pd.DataFrame, *, reference: dict[str, float] | None = Non
 def convergence_figure(history: pd.DataFrame, *, objective: str, title: str) -> Figure:
     """Best, mean and worst fitness per iteration of a tuning run (``history.csv``), log scale when positive."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
-    fig = Figure(figsize=(6.4, 4.0), dpi=120, layout="tight")
+    fig = Figure(figsize=(6.4, 4.0), dpi=120)  # fixed margins: one draw (a layout engine draws twice)
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.12, top=0.92)
     ax = fig.subplots()
     for col, style in (("best", "-o"), ("mean", "--"), ("worst", ":")):
         y = history[col].to_numpy(dtype=float)
@@ -286,6 +288,7 @@ def convergence_figure(history: pd.DataFrame, *, objective: str, title: str) -> 
     finite = finite[np.isfinite(finite)]
     if finite.size and finite.min() > 0:
         ax.set_yscale("log")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("iteration")
     ax.set_ylabel(f"fitness ({objective})")
     ax.set_title(title)

@@ -105,17 +105,14 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-NO_DISPLAY = "no display (neither DISPLAY nor WAYLAND_DISPLAY is set): use --web to serve the web viewer instead"
-NO_DISPLAY_SPAWN = (
-    "no display (neither DISPLAY nor WAYLAND_DISPLAY is set) for --spawn: run without it and replay the run "
-    "folder with `robotctl view --web RUN_FOLDER`"
-)
+class NoDisplayError(ViewerError):
+    """No native viewer window can open here (the command line adds what to do instead)."""
 
 
-def require_display(message: str = NO_DISPLAY) -> None:
-    """Raise :class:`ViewerError` with ``message`` (one line) when no native window can open."""
+def require_display() -> None:
+    """Raise :class:`NoDisplayError` when no native viewer window can open."""
     if not has_display():
-        raise ViewerError(message)
+        raise NoDisplayError("no display for a viewer window (neither DISPLAY nor WAYLAND_DISPLAY is set)")
 
 
 # --- the arm ---------------------------------------------------------------------------------
@@ -496,7 +493,7 @@ def resolve_recording(path: str | Path) -> Path:
     if p.is_dir():
         p = p / RECORDING_FILE
         if not p.is_file():
-            raise ViewerError(f"{path}: no {RECORDING_FILE} in this folder (was the run made with --no-rerun?)")
+            raise ViewerError(f"{path}: no {RECORDING_FILE} in this folder (was the run's recording turned off?)")
         return p
     if not p.is_file():
         raise ViewerError(f"{path}: no such recording")

@@ -25,7 +25,6 @@ import numpy as np
 from robotctl.errors import ModelError, UnknownNameError, first_line
 from robotctl.resources import MJCF_DIR
 
-
 BUILTIN_ROBOTS = ("reyes_3dof", "amiri_5dof")
 """Built-in robot names: ``mjcf/<name>/scene.xml``."""
 

@@ -70,9 +70,9 @@ def run(
         spec = load_spec(spec)
     exp = build(spec)  # every check happens here, before anything runs
     if spawn:
-        from robotctl.recording import NO_DISPLAY_SPAWN, require_display
+        from robotctl.recording import require_display
 
-        require_display(NO_DISPLAY_SPAWN)
+        require_display()
     run_dir = new_run_dir(spec, out) if write else None
     recorder = _recorder(spec, exp, run_dir, spawn=spawn)
     targets = [(seg.info.get("target", str(i)), seg.target) for i, seg in enumerate(exp.schedule.segments)]

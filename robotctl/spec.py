@@ -35,6 +35,7 @@ from pydantic import (
 from robotctl.errors import SpecError
 from robotctl.numbers import parse_number
 
+
 def _number(value: Any) -> Any:
     if isinstance(value, str):
         return parse_number(value)

@@ -186,12 +186,14 @@ def test_unstable_physics_is_a_mujoco_warning_located_at_its_tick(tmp_path: Path
     m = robot.model
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
+    warned = None
     for k, tau in enumerate(traj.tau_applied):
         d.ctrl[:] = tau
         mujoco.mj_step(m, d)
         if d.warning.number.any():
+            warned = k
             break
-    assert k == len(traj.time) - 1
+    assert warned == len(traj.time) - 1
     assert f"diverged at t = {traj.time[-1]:.4f} s" in traj.message
 
 

@@ -13,7 +13,6 @@ import yaml
 from rerun.chunk import RrdReader
 
 from robotctl import recording
-from robotctl.errors import RobotctlError
 from robotctl.runner import run
 from robotctl.spec import spec_from_dict
 
@@ -208,7 +207,7 @@ def test_spawn_without_display_fails_before_anything(monkeypatch, result):
         raise AssertionError("a viewer was spawned")
 
     monkeypatch.setattr(recording.rr, "spawn", no_viewer)
-    with pytest.raises(RobotctlError, match="--web"):
+    with pytest.raises(recording.NoDisplayError, match="no display"):
         recording.Recorder(result.experiment.robot, ["pd"], duration=1.0, spawn=True)
-    with pytest.raises(RobotctlError, match="--web"):
+    with pytest.raises(recording.NoDisplayError, match="no display"):
         run(short_spec(0.05), write=False, spawn=True)

@@ -18,11 +18,10 @@ from robotctl.build import build
 from robotctl.cli import app
 from robotctl.errors import SpecError, UnknownNameError
 from robotctl.metrics import l2_index
+from robotctl.resources import CONFIGS_DIR
 from robotctl.robot import MJCF_DIR
 from robotctl.sim import simulate
-from robotctl.spec import load_spec, spec_from_dict
-from robotctl.resources import CONFIGS_DIR
-from robotctl.spec import TuneSpec
+from robotctl.spec import TuneSpec, load_spec, spec_from_dict
 from robotctl.tune import DEFAULT_SPEC, PAPER_BOX, make_problem, tune
 
 SMALL = {"population": 6, "iterations": 3, "seed": 7}

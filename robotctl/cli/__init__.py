@@ -11,6 +11,7 @@ import sys
 import typer
 from rich.console import Console
 from rich.markup import escape
+from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
 
 app = typer.Typer(
     name="robotctl",
@@ -34,6 +35,22 @@ def fail(message: str, code: int = EXIT_ERROR) -> None:
     """
     err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
+
+
+def progress_bar(*columns: ProgressColumn, quiet: bool) -> Progress:
+    """A transient progress bar on stderr: the task's description, a bar, ``columns``, the time remaining.
+
+    ``quiet`` hides it. Use as ``with progress_bar(...) as bar:``.
+    """
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        *columns,
+        TimeRemainingColumn(),
+        console=err_console,
+        disable=quiet,
+        transient=True,
+    )
 
 
 def cell(value: object, digits: int = 4) -> str:

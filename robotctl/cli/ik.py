@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail
+from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail, progress_bar
 from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_options
 from robotctl.errors import RobotctlError, SpecError
 
@@ -217,15 +217,7 @@ def _print_result(result: IkResult, robot_name: str) -> None:
 
 def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool) -> IkStatisticsResult:
     """Run ``study`` under a progress bar on stderr (none with ``quiet``)."""
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=err_console,
-        disable=quiet,
-        transient=True,
-    ) as bar:
+    with progress_bar(MofNCompleteColumn(), quiet=quiet) as bar:
         task = bar.add_task("IK solves", total=study.total)
         return study.run(solver, progress=lambda what, done: bar.update(task, description=what, completed=done))
 

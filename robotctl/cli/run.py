@@ -6,10 +6,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.progress import TextColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail
+from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail, progress_bar
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -59,21 +59,16 @@ def run(
 
     try:
         if spawn:
-            from robotctl.recording import NO_DISPLAY_SPAWN, require_display
+            from robotctl.recording import NoDisplayError, require_display
 
-            require_display(NO_DISPLAY_SPAWN)  # fail before anything runs
+            try:
+                require_display()  # fail before anything runs
+            except NoDisplayError as exc:
+                fail(f"--spawn: {exc}: run without it and replay the run folder with `robotctl view --web RUN_FOLDER`")
         loaded = load_spec(spec)
         if no_rerun:
             loaded.outputs.rerun = False
-        with Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.percentage:>3.0f}%"),
-            TimeRemainingColumn(),
-            console=err_console,
-            disable=quiet,
-            transient=True,
-        ) as bar:
+        with progress_bar(TextColumn("{task.percentage:>3.0f}%"), quiet=quiet) as bar:
             tasks: dict[str, int] = {}
 
             def progress(label: str, done: int, total: int) -> None:

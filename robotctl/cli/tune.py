@@ -6,10 +6,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail
+from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail, progress_bar
 from robotctl.errors import RobotctlError
 
 
@@ -63,17 +63,8 @@ def tune(
 
     try:
         loaded = load_spec(spec if spec is not None else DEFAULT_SPEC)
-        with Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("best {task.fields[best]}"),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=err_console,
-            disable=quiet,
-            transient=True,
-        ) as bar:
+        columns = (MofNCompleteColumn(), TextColumn("best {task.fields[best]}"), TimeElapsedColumn())
+        with progress_bar(*columns, quiet=quiet) as bar:
             task: list[int] = []
 
             def progress(rec, done: int, total: int) -> None:  # noqa: ANN001 - an IterationRecord

@@ -28,6 +28,9 @@ def view(
         rrd = recording.resolve_recording(path)
         if not web:
             recording.require_display()
+    except recording.NoDisplayError as exc:
+        fail(f"{exc}: use --web to serve the web viewer instead")
+        return
     except RobotctlError as exc:
         fail(str(exc))
         return

@@ -17,8 +17,8 @@ import numpy as np
 
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.ik.result import LIMITS, NOT_CONVERGED, UNREACHABLE, format_point
-from robotctl.resources import CONFIGS_DIR
 from robotctl.numbers import parse_number
+from robotctl.resources import CONFIGS_DIR
 from robotctl.spec import read_yaml
 
 if TYPE_CHECKING:

@@ -129,7 +129,9 @@ def _references(schedule: Schedule | Sequence[Schedule], dt: float, size: int) -
         raise RobotctlError(f"schedules: expected one, or one per rollout ({size}), found {len(schedules)}")
     ticks = {s.n_ticks(dt) for s in schedules}
     if len(ticks) != 1:
-        raise RobotctlError(f"schedules: every rollout's schedule must have the same length; found {sorted(ticks)} ticks")
+        raise RobotctlError(
+            f"schedules: every rollout's schedule must have the same length; found {sorted(ticks)} ticks"
+        )
     q0 = np.stack([s.q0 for s in schedules])
     ref = np.stack([s.reference(dt) for s in schedules], axis=1)
     shape = (ref.shape[0], size, ref.shape[2])

@@ -116,7 +116,9 @@ class RayBackend:
         try:
             import ray
         except ImportError:
-            raise RobotctlError('backend ray: ray is not installed; install the extra: pip install -e ".[ray]"') from None
+            raise RobotctlError(
+                'backend ray: ray is not installed; install the extra: pip install -e ".[ray]"'
+            ) from None
         self._ray = ray
         self._owns = not ray.is_initialized()
         if self._owns:
@@ -126,7 +128,9 @@ class RayBackend:
             try:
                 ray.init(address=address, **kwargs)
             except Exception as exc:  # ConnectionError, ValueError, RuntimeError from ray.init
-                raise RobotctlError(f"backend ray: cannot start or reach Ray at {address or 'local'}: {first_line(exc)}") from None
+                raise RobotctlError(
+                    f"backend ray: cannot start or reach Ray at {address or 'local'}: {first_line(exc)}"
+                ) from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = check_workers(workers) if workers is not None else max(1, cpus)
         self._problem = ray.put(problem)

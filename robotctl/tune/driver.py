@@ -17,15 +17,22 @@ import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from robotctl.build import Experiment, build
 from robotctl.errors import RobotctlError, UnknownNameError
 from robotctl.interrupts import SigintGuard
-from robotctl.optim import IterationRecord, OptimOptions, OptimResult, UnknownOptionError, optimiser_options, run_optimiser
+from robotctl.optim import (
+    IterationRecord,
+    OptimOptions,
+    OptimResult,
+    UnknownOptionError,
+    optimiser_options,
+    run_optimiser,
+)
+from robotctl.prefetch import prefetch
 from robotctl.resources import CONFIGS_DIR
 from robotctl.results import versions
 from robotctl.spec import Spec, TuneSpec, load_spec
@@ -34,6 +41,9 @@ from robotctl.tune.backends import BACKENDS, Backend
 from robotctl.tune.output import tuned_spec_of, write_tune_dir
 from robotctl.tune.problem import SCORE_FIELDS, Scores, TuneProblem, make_problem
 from robotctl.workers import check_workers
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 DEFAULT_SPEC = CONFIGS_DIR / "asinh.yaml"
 """What ``robotctl tune`` tunes when no spec is given: the first paper's asinh experiment."""
@@ -106,7 +116,15 @@ class _Stop(Exception):
 class Search:
     """The optimiser's fitness and callback: rolls out, keeps the best, the start and the history."""
 
-    def __init__(self, tp: TunePlan, backend: Backend, guard: SigintGuard, *, progress: Progress | None, stop: Callable[[], bool] | None) -> None:
+    def __init__(
+        self,
+        tp: TunePlan,
+        backend: Backend,
+        guard: SigintGuard,
+        *,
+        progress: Progress | None,
+        stop: Callable[[], bool] | None,
+    ) -> None:
         self.tp, self.backend, self.guard, self.progress, self.stop = tp, backend, guard, progress, stop
         self.records: list[IterationRecord] = []
         self.rows: list[dict[str, Any]] = []
@@ -216,9 +234,18 @@ def tune(
     result is then marked ``interrupted`` and still written (``write``; to ``out`` if given).
     """
     workers_n = None if workers is None else check_workers(workers)
-    tp = plan(spec, method=method, iterations=iterations, population=population, seed=seed, backend=backend, controller=controller)
+    tp = plan(
+        spec,
+        method=method,
+        iterations=iterations,
+        population=population,
+        seed=seed,
+        backend=backend,
+        controller=controller,
+    )
     guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
     pool = BACKENDS.get(tp.backend)(tp.problem, workers=workers_n, address=address)
+    prefetch("pandas", *(("matplotlib.figure", "matplotlib.backends.backend_agg") if write else ()))
     search = Search(tp, pool, guard, progress=progress, stop=stop)
     optim: OptimResult | None = None
     interrupted = False
@@ -245,6 +272,8 @@ def tune(
 
 
 def _result(tp: TunePlan, search: Search, pool: Backend, optim: OptimResult | None, interrupted: bool) -> TuneResult:
+    import pandas as pd
+
     problem, joint_names = tp.problem, tp.experiment.robot.joint_names
     assert search.best is not None and search.start is not None and search.best_x is not None
     best_gains = problem.gain_lists(search.best_x)

@@ -195,7 +195,9 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
             else:
                 fixed[g][j] = lo
     if not free:
-        raise SpecError(f"{spec.where}: tune.bounds: nothing to tune: every gain is fixed (lower == upper or not in bounds)")
+        raise SpecError(
+            f"{spec.where}: tune.bounds: nothing to tune: every gain is fixed (lower == upper or not in bounds)"
+        )
     return TuneProblem(
         robot=robot,
         schedule=exp.schedule,
