@@ -159,9 +159,8 @@ def main() -> None:
         f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} % (target >= 90 %); bare batch {100 * bare_eff:.1f} %"
     )
     fixed = [c - r for c, r in zip(t["cli2"], t["roll2"], strict=True)]
-    print(
-        f"3. fixed cost (whole CLI - rollout phase) = {statistics.median(fixed):.2f} s median, {min(fixed):.2f} s fastest"
-    )
+    fixed_med, fixed_min = statistics.median(fixed), min(fixed)
+    print(f"3. fixed cost (whole CLI - rollout phase) = {fixed_med:.2f} s median, {fixed_min:.2f} s fastest")
     per_cli, per_roll = rollouts / med["cli2"], rollouts / med["roll2"]
     print(f"   rollouts per second: {per_cli:.1f} (whole CLI), {per_roll:.1f} (rollout phase)")
 
