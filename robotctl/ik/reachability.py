@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -25,8 +25,21 @@ from robotctl.errors import RobotctlError
 from robotctl.ik.dls import DampedLeastSquares
 from robotctl.ik.result import LIMITS, NOT_CONVERGED, REACHED, UNREACHABLE, IkResult, format_point
 
-if TYPE_CHECKING:
-    from robotctl.ik.solver import IkSolver
+
+class Reach(Protocol):
+    """What the verdicts need of a solver (:class:`robotctl.ik.solver.IkSolver` is one)."""
+
+    reach: float  # m, radius of the reach sphere
+    centre: np.ndarray  # (3,) m, world frame
+    fixed: dict[str, float]  # held joints, rad
+    dls: DampedLeastSquares
+
+    def position(self, q_free: np.ndarray) -> np.ndarray:
+        """End-effector position (m) of free-joint vector(s)."""
+
+    def full(self, q_free: np.ndarray) -> np.ndarray:
+        """Every controlled joint, the held ones included."""
+
 
 UNREACHABLE_RESTARTS = 4
 """Random starts of the closest-point search for a target beyond the reach."""
@@ -65,16 +78,16 @@ def closest_point(
     return best_q, best_r
 
 
-def beyond_reach(solver: IkSolver, distance: float, tol: float) -> bool:
+def beyond_reach(solver: Reach, distance: float, tol: float) -> bool:
     """True when a target ``distance`` m from the reach centre lies beyond the reach by more than ``tol`` m."""
     return distance - solver.reach > tol
 
 
-def _location(solver: IkSolver, target: np.ndarray, distance: float) -> str:
+def _location(solver: Reach, target: np.ndarray, distance: float) -> str:
     return f"{format_point(target)} is {distance:.6g} m from the reach centre {format_point(solver.centre)}"
 
 
-def unreachable(solver: IkSolver, target: np.ndarray, base: dict[str, Any], *, seed: int) -> IkResult:
+def unreachable(solver: Reach, target: np.ndarray, base: dict[str, Any], *, seed: int) -> IkResult:
     """The result for a target beyond the reach: the closest point found, no run of the method.
 
     ``base`` holds the fields every result of this solve shares (target, method, seed, tol,
@@ -105,7 +118,7 @@ def unreachable(solver: IkSolver, target: np.ndarray, base: dict[str, Any], *, s
 
 
 def judge(
-    solver: IkSolver,
+    solver: Reach,
     target: np.ndarray,
     q_free: np.ndarray,
     common: dict[str, Any],

@@ -33,11 +33,9 @@ from robotctl.optim.base import (
     Optimizer,
     OptimResult,
     Phase,
-    check_float,
-    check_int,
-    check_pair,
     register_optimizer,
 )
+from robotctl.optim.checks import check_float, check_int, check_pair
 from robotctl.optim.options import OptimOptions
 
 

@@ -46,11 +46,9 @@ from robotctl.optim.base import (
     Optimizer,
     OptimResult,
     Phase,
-    check_float,
-    check_int,
-    check_pair,
     register_optimizer,
 )
+from robotctl.optim.checks import check_float, check_int, check_pair
 from robotctl.optim.ga import GeneticOptions, genetic_phase
 from robotctl.optim.pso import SwarmPhase
 

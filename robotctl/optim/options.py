@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar, Self
 
 from robotctl.errors import RobotctlError, SpecError
-from robotctl.optim.base import check_int
+from robotctl.optim.checks import check_int
 
 BUDGET = "iterations"
 """The option name every method takes: its whole iteration budget (see :meth:`MethodOptions.split_budget`)."""

@@ -40,10 +40,9 @@ from robotctl.optim.base import (
     Optimizer,
     OptimResult,
     Phase,
-    check_float,
-    check_int,
     register_optimizer,
 )
+from robotctl.optim.checks import check_float, check_int
 from robotctl.optim.options import OptimOptions
 
 

@@ -28,7 +28,7 @@ _EXPORTS = {
     "Scores": "problem",
     "TunePlan": "driver",
     "TuneProblem": "problem",
-    "TuneResult": "driver",
+    "TuneResult": "result",
     "make_problem": "problem",
     "plan": "driver",
     "tune": "driver",

@@ -39,11 +39,12 @@ from robotctl.spec import Spec, TuneSpec, load_spec
 from robotctl.trajectory import Status
 from robotctl.tune.backends import BACKENDS, Backend
 from robotctl.tune.output import tuned_spec_of, write_tune_dir
-from robotctl.tune.problem import SCORE_FIELDS, Scores, TuneProblem, make_problem
+from robotctl.tune.problem import Scores, TuneProblem, make_problem
+from robotctl.tune.result import TuneResult
 from robotctl.workers import check_workers
 
 if TYPE_CHECKING:
-    import pandas as pd
+    pass
 
 DEFAULT_SPEC = CONFIGS_DIR / "asinh.yaml"
 """What ``robotctl tune`` tunes when no spec is given: the first paper's asinh experiment."""
@@ -172,40 +173,6 @@ class Search:
         if self.progress is not None:
             self.progress(rec, len(self.records), self.tp.options.total_iterations + 1)
         return self.guard.caught or bool(self.stop and self.stop())
-
-
-@dataclass
-class TuneResult:
-    """What one tuning produced; ``history`` and ``summary`` are what was written to ``run_dir``."""
-
-    spec: Spec
-    tuned_spec: Spec
-    controller: str
-    method: str
-    joint_names: tuple[str, ...]
-    start: dict[str, Any]  # gains, fitness, objective, l2_deg, saturated_fraction, status
-    best: dict[str, Any]
-    history: pd.DataFrame
-    records: list[IterationRecord]
-    summary: dict[str, Any]
-    optim: OptimResult | None = None
-    run_dir: Path | None = None
-    interrupted: bool = False
-
-    @property
-    def tuned_gains(self) -> dict[str, list[float]]:
-        """The best gains, per gain a list over the joints."""
-        return self.best["gains"]
-
-    def comparison(self) -> pd.DataFrame:
-        """Starting vs tuned gains under the same objective: one row each."""
-        rows = []
-        for name, c in (("start", self.start), ("tuned", self.best)):
-            row = {"gains": name, **{k: c[k] for k in SCORE_FIELDS}}
-            for g, values in c["gains"].items():
-                row.update({f"{g}.{j}": v for j, v in zip(self.joint_names, values, strict=True)})
-            rows.append(row)
-        return pd.DataFrame(rows)
 
 
 def tune(

@@ -9,16 +9,13 @@ gains), ``convergence.png`` and ``summary.json``.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import yaml
 
 from robotctl.results import EXPERIMENTS_DIR, new_folder, write_json
 from robotctl.robot import BUILTIN_ROBOTS
 from robotctl.spec import Spec, spec_from_dict
-
-if TYPE_CHECKING:
-    from robotctl.tune.driver import TuneResult
+from robotctl.tune.result import TuneResult
 
 FILES = ("tuned.yaml", "history.csv", "convergence.png", "summary.json")
 

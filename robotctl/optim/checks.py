@@ -1,0 +1,37 @@
+"""Checks of optimiser option values: one-line RobotctlErrors naming the option."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from robotctl.errors import RobotctlError
+
+
+def check_int(name: str, value: object, minimum: int) -> int:
+    """``value`` as an int >= minimum, else RobotctlError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise RobotctlError(f"optimiser option {name}: expected an integer >= {minimum}, found {value!r}")
+    return int(value)
+
+
+def check_float(name: str, value: object, low: float, high: float = math.inf, *, open_low: bool = False) -> float:
+    """``value`` as a float in [low, high] ((low, high] with ``open_low``), else RobotctlError."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (low < v <= high if open_low else low <= v <= high):
+        interval = f"({low}, {high}]" if open_low else f"[{low}, {high}]"
+        raise RobotctlError(f"optimiser option {name}: expected a number in {interval}, found {value!r}")
+    return v
+
+
+def check_pair(name: str, value: object, low: float, high: float = math.inf) -> tuple[float, float]:
+    """``value`` as a (start, end) pair of floats in [low, high], else RobotctlError."""
+    try:
+        a, b = value  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise RobotctlError(f"optimiser option {name}: expected a (start, end) pair, found {value!r}") from None
+    return check_float(name, a, low, high), check_float(name, b, low, high)
