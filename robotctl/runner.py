@@ -10,6 +10,7 @@ from __future__ import annotations
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,6 @@ class RunResult:
     spec: Spec
     experiment: Experiment
     metrics: pd.DataFrame
-    timeseries: pd.DataFrame
     trajectories: dict[str, Trajectory]
     summary: dict[str, Any]
     run_dir: Path | None = None
@@ -46,6 +46,13 @@ class RunResult:
         return all(s == Status.OK for s in self.statuses.values())
 
     interrupted_by_user: bool = False
+
+    @cached_property
+    def timeseries(self) -> pd.DataFrame:
+        """Every logged sample as one wide table (``timeseries.parquet``), made on first use."""
+        exp = self.experiment
+        frames = [timeseries_frame(t, exp.schedule, exp.robot.joint_names, k) for k, t in self.trajectories.items()]
+        return pd.concat(frames, ignore_index=True)
 
     @property
     def interrupted(self) -> bool:
@@ -120,10 +127,6 @@ def _finish(
     metrics = pd.concat(
         [_metrics(exp, label, traj, ee_position) for label, traj in trajectories.items()], ignore_index=True
     )
-    timeseries = pd.concat(
-        [timeseries_frame(traj, exp.schedule, exp.robot.joint_names, label) for label, traj in trajectories.items()],
-        ignore_index=True,
-    )
     statuses = {label: traj.status for label, traj in trajectories.items()}
     for label in exp.controllers:
         statuses.setdefault(label, Status.NOT_RUN)
@@ -145,17 +148,18 @@ def _finish(
     if exp.schedule.warnings:  # e.g. ik_waypoints targets that were skipped as unreachable
         summary["warnings"] = list(exp.schedule.warnings)
         summary["messages"]["task"] = "; ".join(exp.schedule.warnings)
+    result = RunResult(spec, exp, metrics, trajectories, summary, run_dir, statuses)
     if run_dir is not None:
         summary["run_dir"] = str(run_dir)
         write_tables(
             run_dir,
             spec=spec,
             metrics=metrics,
-            timeseries=timeseries if spec.outputs.timeseries else None,
+            timeseries=result.timeseries if spec.outputs.timeseries else None,
             summary=summary,
         )
-        _write_figures_and_report(run_dir, exp, metrics=metrics, timeseries=timeseries, summary=summary)
-    return RunResult(spec, exp, metrics, timeseries, trajectories, summary, run_dir, statuses)
+        _write_figures_and_report(run_dir, result)
+    return result
 
 
 def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any) -> pd.DataFrame:
@@ -203,11 +207,9 @@ def _recorder(spec: Spec, exp: Experiment, run_dir: Path | None, *, spawn: bool)
     )
 
 
-def _write_figures_and_report(
-    run_dir: Path, exp: Experiment, *, metrics: pd.DataFrame, timeseries: pd.DataFrame, summary: dict[str, Any]
-) -> None:
+def _write_figures_and_report(run_dir: Path, result: RunResult) -> None:
     """The PNG figures and ``report.md``, when the spec's outputs ask for them."""
-    spec, robot = exp.spec, exp.robot
+    spec, robot, metrics, summary = result.spec, result.experiment.robot, result.metrics, result.summary
     figures: list[Path] = []
     if spec.outputs.figures:
         from robotctl.paper import reference_l2
@@ -215,7 +217,7 @@ def _write_figures_and_report(
 
         figures = write_figures(
             run_dir,
-            timeseries=timeseries,
+            timeseries=result.timeseries,
             metrics=metrics,
             joint_names=robot.joint_names,
             torque_limits=robot.torque_limits,
@@ -230,7 +232,7 @@ def _write_figures_and_report(
             metrics=metrics,
             summary=summary,
             figures=figures,
-            timeseries=timeseries,
+            timeseries=result.timeseries,
             joint_names=robot.joint_names,
             torque_limits=robot.torque_limits,
         )
