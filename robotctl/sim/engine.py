@@ -207,14 +207,17 @@ class _Run:
         slot, slot_prev = slots[start % 2], slots[1 - start % 2]
         compute, compute_prev = (slot.compute, slot_prev.compute) if slot is not None else (None, None)
         g, g_prev = (slot.g, slot_prev.g) if slot is not None else (ctx.gravity, ctx.gravity)
-        exact, scatter = self.quantum is None, physics.ctrl is None
+        exact, gather, scatter = self.quantum is None, q_view is None, physics.ctrl is None
+        after = closing or scatter  # anything to do between the torque and the physics step
         counts_per_rad, rad_per_count = self.quantum or (None, None)
         step, (s0, s1, s2) = physics.step, physics.step_args(ids, self.engine.substeps)
         subtract, multiply, rint = np.subtract, np.multiply, np.rint
+        qt = q_view
         k = start
         try:
-            for k in range(start, stop):  # noqa: B020 - the loop variable is the tick counter
-                qt = q_view if q_view is not None else physics.positions()
+            for k, rk, t in zip(range(start, stop), ref[start:stop], time[start:stop], strict=True):  # noqa: B020
+                if gather:
+                    qt = physics.positions()
                 q_true[k] = qt
                 if exact:
                     np.copyto(qm, qt)
@@ -223,19 +226,18 @@ class _Run:
                     rint(qm, qm)
                     multiply(qm, rad_per_count, qm)
                 subtract(qm, prev, qdot)
-                qdot *= inv_dt
-                rk = ref[k]
+                multiply(qdot, inv_dt, qdot)
                 subtract(rk, qm, error)
                 if compute is not None:
                     compute(ids)
-                ctx.t, ctx.q_ref, ctx.q_meas, ctx.gravity = time[k], rk, qm, g
+                ctx.t, ctx.q_ref, ctx.q_meas, ctx.gravity = t, rk, qm, g
                 tau = torque(ctx)
                 if tau is not ctrl:
                     ctrl[...] = tau
                 tau_cmd[k] = ctrl
-                if closing:
-                    break
-                if scatter:
+                if after:
+                    if closing:
+                        break
                     physics.actuate(ctrl)
                 step(s0, s1, s2)
                 qm, prev, compute, compute_prev, g, g_prev = prev, qm, compute_prev, compute, g_prev, g
