@@ -122,6 +122,10 @@ def simulate(
     return engine.run(controller, schedule, progress=progress).trajectory(0)
 
 
+def _contiguous(a: np.ndarray) -> bool:
+    return bool(a.flags.c_contiguous)
+
+
 def _references(schedule: Schedule | Sequence[Schedule], dt: float, size: int) -> tuple[np.ndarray, np.ndarray]:
     """(q0 ``(B, n)``, reference ``(K + 1, B, n)``) of one schedule for all rollouts, or one each."""
     schedules = [schedule] if isinstance(schedule, Schedule) else list(schedule)
@@ -141,10 +145,14 @@ def _references(schedule: Schedule | Sequence[Schedule], dt: float, size: int) -
 class _Run:
     """One run of an engine: the logs, the context, the tick loop and the bookkeeping of statuses.
 
-    Measured positions live in two alternating ``(B, n)`` buffers (this tick's and the previous
-    one's, for the backward difference); when the controller uses gravity compensation they are
-    the input arrays of two :class:`Gravity` evaluators, so measuring is writing g's input. The
-    torque is written straight into the actuators' controls, which MuJoCo clamps to the limits.
+    Every tick's arithmetic runs on contiguous ``(B, n)`` buffers (numpy's cost on a strided view of
+    MuJoCo's state rows is about three times that on a contiguous array); MuJoCo's memory is only
+    copied into and out of. The true positions are copied into their log row and read from there;
+    measured positions live in two alternating buffers (this tick's and the previous one's, for
+    the backward difference), which for a single rollout are the position inputs of two
+    :class:`Gravity` evaluators themselves, so measuring is writing g's input; the torque is
+    written straight into the actuators' controls when those are contiguous (a single rollout),
+    and MuJoCo clamps it to the limits.
     """
 
     def __init__(self, engine: Engine, controller: Controller, schedule: Schedule | Sequence[Schedule]) -> None:
@@ -161,12 +169,15 @@ class _Run:
         self.active = np.ones(B, dtype=bool)
         self.ids: np.ndarray | None = None  # None: every rollout steps
         self.slots = engine.gravity_slots() if controller.uses_gravity else None
-        self.measured = [s.q for s in self.slots] if self.slots else [np.zeros(self.shape), np.zeros(self.shape)]
+        direct = self.slots is not None and all(_contiguous(s.q) and _contiguous(s.g) for s in self.slots)
+        self.measured = [s.q for s in self.slots] if direct else [np.zeros(self.shape), np.zeros(self.shape)]
+        self.copy_gravity = self.slots is not None and not direct  # measurements to g's inputs, g back
         self.quantum = engine.sensors.quantum(self.shape)
         self.inv_dt = np.full(self.shape, 1.0 / dt)
         self.ctx = ControlContext(self.shape, dt=dt)
         ctrl = self.physics.ctrl
-        self.ctx.tau = ctrl if ctrl is not None else np.zeros(self.shape)
+        self.direct_ctrl = ctrl is not None and _contiguous(ctrl)
+        self.ctx.tau = ctrl if self.direct_ctrl else np.zeros(self.shape)
         self.physics.start(q0)
         self.check = DivergenceCheck(self.physics, time=self.time, substeps=engine.substeps)
         controller.reset(self.ctx)
@@ -199,48 +210,55 @@ class _Run:
 
         ``closing``: the sample at t = T, measured and computed but never applied.
         """
-        q_true, tau_cmd, ref, time, ids = self.q_true, self.tau_cmd, self.ref, self.times, self.ids
-        ctx, torque, inv_dt, physics = self.ctx, self.controller.torque, self.inv_dt, self.physics
-        error, qdot, ctrl, q_view = ctx.error, ctx.qdot_est, ctx.tau, physics.q
+        ctx, torque, inv_dt, physics, ids = self.ctx, self.controller.torque, self.inv_dt, self.physics, self.ids
+        error, qdot, tau_buffer = ctx.error, ctx.qdot_est, ctx.tau
         qm, prev = self.measured[start % 2], self.measured[1 - start % 2]
-        slots = self.slots or (None, None)
-        slot, slot_prev = slots[start % 2], slots[1 - start % 2]
-        compute, compute_prev = (slot.compute, slot_prev.compute) if slot is not None else (None, None)
-        g, g_prev = (slot.g, slot_prev.g) if slot is not None else (ctx.gravity, ctx.gravity)
-        exact, gather, scatter = self.quantum is None, q_view is None, physics.ctrl is None
-        after = closing or scatter  # anything to do between the torque and the physics step
+        slot, slot_prev = (self.slots[start % 2], self.slots[1 - start % 2]) if self.slots else (None, None)
+        copy_gravity, g_buffer = self.copy_gravity, ctx.gravity
+        exact, gather, actuate = self.quantum is None, physics.q is None, not self.direct_ctrl
+        after = closing or actuate  # anything to do between the torque and the physics step
         counts_per_rad, rad_per_count = self.quantum or (None, None)
         step, (s0, s1, s2) = physics.step, physics.step_args(ids, self.engine.substeps)
         subtract, multiply, rint = np.subtract, np.multiply, np.rint
-        qt = q_view
+        qt = physics.q
+        rows = zip(
+            range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
+            self.tau_cmd[start:stop], strict=True,
+        )  # fmt: skip
         k = start
         try:
-            for k, rk, t in zip(range(start, stop), ref[start:stop], time[start:stop], strict=True):  # noqa: B020
+            for k, rk, t, q_row, tau_row in rows:  # noqa: B007 - k is read after the loop
                 if gather:
                     qt = physics.positions()
-                q_true[k] = qt
+                q_row[...] = qt  # the true positions: logged, and read from the log (contiguous)
                 if exact:
-                    np.copyto(qm, qt)
+                    np.copyto(qm, q_row)
                 else:  # Encoders.measure, inlined: whole counts
-                    multiply(qt, counts_per_rad, qm)
+                    multiply(q_row, counts_per_rad, qm)
                     rint(qm, qm)
                     multiply(qm, rad_per_count, qm)
                 subtract(qm, prev, qdot)
                 multiply(qdot, inv_dt, qdot)
                 subtract(rk, qm, error)
-                if compute is not None:
-                    compute(ids)
-                ctx.t, ctx.q_ref, ctx.q_meas, ctx.gravity = t, rk, qm, g
+                if slot is not None:
+                    if copy_gravity:
+                        slot.q[...] = qm
+                        slot.compute(ids)
+                        g_buffer[...] = slot.g
+                    else:
+                        slot.compute(ids)
+                        ctx.gravity = slot.g
+                ctx.t, ctx.q_ref, ctx.q_meas = t, rk, qm
                 tau = torque(ctx)
-                if tau is not ctrl:
-                    ctrl[...] = tau
-                tau_cmd[k] = ctrl
+                if tau is not tau_buffer:
+                    tau_buffer[...] = tau
+                tau_row[...] = tau_buffer
                 if after:
                     if closing:
                         break
-                    physics.actuate(ctrl)
+                    physics.actuate(tau_buffer)
                 step(s0, s1, s2)
-                qm, prev, compute, compute_prev, g, g_prev = prev, qm, compute_prev, compute, g_prev, g
+                qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
         except KeyboardInterrupt:
             return k
         return stop
