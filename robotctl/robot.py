@@ -15,6 +15,8 @@ The file on disk is never edited.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -149,6 +151,10 @@ class Robot:
             encoder_counts=_encoder_counts(m, len(joints)),
             ee_site=site if site >= 0 else None,
         )
+
+    def copy(self) -> Robot:
+        """The same arm on a copy of its model: later edits of either are not seen by the other."""
+        return dataclasses.replace(self, model=copy.copy(self.model))
 
     @property
     def n_joints(self) -> int:

@@ -307,3 +307,16 @@ def test_each_rollout_may_run_on_its_own_model_with_the_nominal_gravity(tmp_path
 def test_batch_size_is_checked(atanh_exp) -> None:
     with pytest.raises(RobotctlError, match="batch size"):
         Engine(atanh_exp.robot, control_dt=atanh_exp.control_dt, size=0)
+
+
+@pytest.mark.parametrize("size", [1, 3])
+def test_an_engine_keeps_the_model_it_was_made_with(tmp_path: Path, size: int) -> None:
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    c = exp.controllers["asinh"]
+    engine = exp.engine(size)
+    before = engine.run(c, exp.schedule)
+    exp.robot.model.dof_damping[:] *= 10.0  # an edit after the engine was made
+    exp.robot.torque_limits = exp.robot.torque_limits / 2
+    after = engine.run(c, exp.schedule)
+    assert np.array_equal(before.q_true, after.q_true) and np.array_equal(before.tau_cmd, after.tau_cmd)
+    assert not np.array_equal(exp.engine(size).run(c, exp.schedule).q_true, before.q_true)  # a new one sees it

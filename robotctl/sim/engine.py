@@ -68,7 +68,8 @@ class Engine:
 
     ``sensors`` defaults to the robot's encoders. ``threads`` step the physics (results do not
     depend on it). ``models`` gives each rollout a model of its own (same layout as the robot's,
-    same time step). The robot's model is copied when the engine is made: later edits are not seen.
+    same time step; used as given, so do not edit them during a run). The robot's model is copied
+    when the engine is made: later edits of it are not seen.
     """
 
     def __init__(
@@ -85,6 +86,7 @@ class Engine:
             raise RobotctlError(f"batch size: expected a whole number >= 1, found {size!r}")
         if models is not None and len(models) != size:
             raise RobotctlError(f"models: expected one per rollout ({size}), found {len(models)}")
+        robot = robot.copy()
         self.robot, self.size, self.control_dt = robot, int(size), float(control_dt)
         self.substeps = substeps_of(self.control_dt, robot.model.opt.timestep)
         for m in models or ():
