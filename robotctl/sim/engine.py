@@ -23,9 +23,12 @@ interrupted. Nothing in the tick loop allocates: every array is a preallocated b
 shape ``(B, n)``, so each numpy call costs its minimum (about 0.2 us).
 
 Seams for what varies between rollouts: ``models`` (one compiled model per rollout, e.g. from
-``mujoco.MjSpec`` edits; the controller's g(q) stays the nominal model's), the sensor model
-(``sensors``: encoders today), per-rollout references (a list of schedules), per-rollout gains
-(``(B, n)`` controller gains). The actuation step (clip, hold) is where a delay line goes.
+``mujoco.MjSpec`` edits; the controller's g(q) stays the nominal model's), per-rollout references
+(a list of schedules), per-rollout gains (``(B, n)`` controller gains), the sensor model
+(``sensors``: its quantisation constants, :meth:`~robotctl.sensors.Encoders.quantum`, one row per
+rollout if they differ; additive measurement noise would be a pre-drawn, seeded ``(K + 1, B, n)``
+array added to the measurement in the tick), and the actuation step between the torque and the
+physics step (``after`` in the tick: where a delay line would hold torques back by whole ticks).
 """
 
 from __future__ import annotations
