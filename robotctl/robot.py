@@ -59,17 +59,21 @@ def _is_motor(m: mujoco.MjModel, a: int) -> bool:
 
 
 def _torque_limit(m: mujoco.MjModel, a: int, name: str) -> float:
-    gain = float(m.actuator_gainprm[a, 0] * m.actuator_gear[a, 0])
-    limit = np.inf
+    """The joint torque (Nm) actuator ``a`` can apply either way: the tightest of its control range
+    (times gain and gear), its force range (times gear) and its joint's ``actuatorfrcrange``."""
+    gear = float(m.actuator_gear[a, 0])
+    limits = [np.inf]
     if m.actuator_ctrllimited[a]:
-        lo, hi = m.actuator_ctrlrange[a]
-        limit = min(abs(lo * gain), abs(hi * gain))
+        limits += list(np.abs(m.actuator_ctrlrange[a] * m.actuator_gainprm[a, 0] * gear))
     if m.actuator_forcelimited[a]:
-        lo, hi = m.actuator_forcerange[a]
-        limit = min(limit, abs(lo), abs(hi))
+        limits += list(np.abs(m.actuator_forcerange[a] * gear))
+    j = m.actuator_trnid[a, 0]
+    if m.jnt_actfrclimited[j]:
+        limits += list(np.abs(m.jnt_actfrcrange[j]))
+    limit = float(min(limits))
     if not np.isfinite(limit) or limit <= 0:
         raise ModelError(f"actuator {name!r} has no torque limit: set ctrlrange or forcerange in the MJCF")
-    return float(limit)
+    return limit
 
 
 @dataclass(eq=False)
@@ -152,6 +156,25 @@ class Robot:
             ee_site=site if site >= 0 else None,
         )
 
+    def adopt(self, model: mujoco.MjModel, *, where: str = "model") -> tuple[mujoco.MjModel, np.ndarray]:
+        """A copy of ``model`` (a variant of this arm: other masses, friction, payload) driven as this one is.
+
+        Checks that it has this arm's layout (sizes, the controlled actuators on the same joints),
+        normalises its controlled actuators like :meth:`load` does, and returns it with its torque
+        limits ``(n,)`` Nm. :class:`ModelError` (naming ``where``) when the layouts differ.
+        """
+        m, own = copy.copy(model), self.model
+        sizes = ("nq", "nv", "nu", "njnt", "nbody")
+        different = [k for k in sizes if getattr(m, k) != getattr(own, k)]
+        if different or not np.array_equal(m.actuator_trnid[self.actuator_ids, 0], self.joint_ids):
+            what = ", ".join(f"{k} {getattr(m, k)} (the robot's {getattr(own, k)})" for k in different)
+            why = what or "its actuators drive other joints"
+            raise ModelError(f"{where}: not a variant of robot {self.name!r}: {why}")
+        names = [f"actuator{a}" for a in self.actuator_ids]
+        limits = np.array([_torque_limit(m, a, n) for a, n in zip(self.actuator_ids, names, strict=True)])
+        _drive_by_torque(m, self.actuator_ids, limits)
+        return m, limits
+
     def copy(self) -> Robot:
         """The same arm on a copy of its model: later edits of either are not seen by the other."""
         return dataclasses.replace(self, model=copy.copy(self.model))
@@ -226,12 +249,18 @@ class Robot:
             raise UnknownNameError("joint", name, list(self.joint_names)) from None
 
 
-def _drive_by_torque(m: mujoco.MjModel, actuators: list[int], limits: np.ndarray) -> None:
-    """Controls of ``actuators`` become joint torques (Nm) clamped by MuJoCo to +-``limits``."""
+def _drive_by_torque(m: mujoco.MjModel, actuators: list[int] | np.ndarray, limits: np.ndarray) -> None:
+    """Controls of ``actuators`` become joint torques (Nm) clamped by MuJoCo to +-``limits``.
+
+    Unit gain and gear, ``ctrlrange = +-limit`` with the clamp on; the force ranges folded into
+    ``limits`` (:func:`_torque_limit`) are switched off, so the control range is the one limit.
+    """
     m.actuator_gainprm[actuators, 0] = 1.0
     m.actuator_gear[actuators, 0] = 1.0
     m.actuator_ctrllimited[actuators] = 1
     m.actuator_ctrlrange[actuators] = np.stack([-limits, limits], axis=1)
+    m.actuator_forcelimited[actuators] = 0
+    m.jnt_actfrclimited[m.actuator_trnid[actuators, 0]] = 0
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
 
 

@@ -29,6 +29,12 @@ class Encoders:
             self.resolution = 2.0 * np.pi / self.counts
             self._per_rad = self.counts / (2.0 * np.pi)
 
+    def rollout(self, i: int) -> Encoders:
+        """The encoders of rollout ``i`` (themselves, unless the counts have a row per rollout)."""
+        if self.counts is None or self.counts.ndim == 1:
+            return self
+        return Encoders(self.counts[i])
+
     def measure(self, q: np.ndarray) -> np.ndarray:
         """Measured position (rad) for true position ``q`` (rad), any shape ending in ``n``; a new array.
 

@@ -21,7 +21,8 @@ class Status(StrEnum):
 class Trajectory:
     """Logged samples of one run; every array has ``len(time)`` rows, per-joint arrays ``(K + 1, n)``.
 
-    Units: s, rad, rad/s, Nm. ``q_meas`` is what the sensors reported, ``qdot_est`` the controller's
+    Units: s, rad, rad/s, Nm. ``q_true`` and ``qdot_true`` are MuJoCo's joint positions and
+    velocities at each tick, ``q_meas`` what the sensors reported, ``qdot_est`` the controller's
     velocity estimate from it, ``tau_cmd`` what the controller asked for, ``tau_applied`` what the
     actuators received after clipping, held until the next sample (the closing sample's torque is
     computed but never applied).
@@ -31,11 +32,13 @@ class Trajectory:
     q_ref: np.ndarray
     q_meas: np.ndarray
     q_true: np.ndarray
+    qdot_true: np.ndarray
     qdot_est: np.ndarray
     tau_cmd: np.ndarray
     tau_applied: np.ndarray
     status: Status = Status.OK
     message: str = ""
+    lyapunov: np.ndarray | None = None  # (K + 1,) J, V of the run (robotctl.analysis.lyapunov), None if unknown
 
     @property
     def error(self) -> np.ndarray:
@@ -50,10 +53,11 @@ class Trajectory:
     def truncated(self, rows: int, status: Status, message: str) -> Trajectory:
         """The first ``rows`` samples, marked with ``status``."""
         arrays = {name: getattr(self, name)[:rows] for name in _ARRAYS}
-        return Trajectory(**arrays, status=status, message=message)
+        lyapunov = None if self.lyapunov is None else self.lyapunov[:rows]
+        return Trajectory(**arrays, status=status, message=message, lyapunov=lyapunov)
 
 
-_ARRAYS = ("time", "q_ref", "q_meas", "q_true", "qdot_est", "tau_cmd", "tau_applied")
+_ARRAYS = ("time", "q_ref", "q_meas", "q_true", "qdot_true", "qdot_est", "tau_cmd", "tau_applied")
 
 
 def backward_difference(q_meas: np.ndarray, control_dt: float) -> np.ndarray:

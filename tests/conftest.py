@@ -42,3 +42,51 @@ def short_spec_file(tmp_path: Path, config: str, *, duration: float = 0.5, **cha
 def short_compare(tmp_path: Path) -> Path:
     """configs/compare_setpoint.yaml shortened to 0.5 s."""
     return short_spec_file(tmp_path, "compare_setpoint.yaml")
+
+
+ARM_XML = """
+<mujoco model="{name}">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.0005"/>
+  <worldbody>
+    <body name="l1" pos="0 0 1">
+      <joint name="j1" axis="0 0 1" damping="0.5" armature="0.01"/>
+      <inertial pos="0 0 0" mass="3" diaginertia="0.05 0.05 0.03"/>
+      <body name="l2">
+        <joint name="j2" axis="0 1 0" damping="0.5" armature="0.01"/>
+        <inertial pos="0.01 0 -0.2" mass="1.5" diaginertia="0.02 0.02 0.002"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.02" contype="0" conaffinity="0"/>
+        <body name="l3" pos="0 0 -0.4">
+          {passive}
+          <joint name="j3" axis="0 1 0" damping="0.1" armature="0.005"/>
+          <inertial pos="0 0 -0.15" mass="0.5" diaginertia="0.005 0.005 0.0005"/>
+          <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.015" contype="0" conaffinity="0"/>
+          <site name="end_effector" pos="0 0 -0.3"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    {actuators}
+  </actuator>
+</mujoco>
+"""
+
+MOTORS = {
+    "j1": '<motor name="m1" joint="j1" ctrlrange="-30 30"/>',
+    "j2": '<motor name="m2" joint="j2" ctrlrange="-40 40"/>',
+    "j3": '<motor name="m3" joint="j3" ctrlrange="-8 8"/>',
+}
+
+
+def write_arm(tmp_path: Path, *, name: str = "arm3", order=("j1", "j2", "j3"), passive: bool = False) -> Path:
+    """A 3-joint test arm written for the tests; ``order`` lists the motors. ``passive`` puts a hinge
+    before j3 that no motor drives (the controlled joints are then not contiguous in qpos), held by a
+    position servo listed between the motors (so the motors are not contiguous either)."""
+    motors = [MOTORS[j] for j in order]
+    if passive:
+        motors.insert(2, '<position name="hold" joint="slack" kp="20" ctrlrange="-1 1"/>')
+    hinge = '<joint name="slack" axis="1 0 0" damping="2"/>' if passive else ""
+    path = tmp_path / f"{name}.xml"
+    path.write_text(ARM_XML.format(name=name, passive=hinge, actuators="\n    ".join(motors)))
+    return path

@@ -24,9 +24,9 @@ from robotctl.spec import load_spec
 from robotctl.tasks import setpoint
 from robotctl.trajectory import Status
 
-from .conftest import short_spec_file
+from .conftest import short_spec_file, write_arm
 
-FIELDS = ("time", "q_ref", "q_meas", "q_true", "qdot_est", "tau_cmd", "tau_applied")
+FIELDS = ("time", "q_ref", "q_meas", "q_true", "qdot_true", "qdot_est", "tau_cmd", "tau_applied")
 PAPER_BOX = (np.array([0.58, 1.7, 0.97, 2.4, 3.1, 1.55]), np.array([83.2, 138.6, 5.5, 28.4, 32.3, 3.1]))
 
 
@@ -320,3 +320,113 @@ def test_an_engine_keeps_the_model_it_was_made_with(tmp_path: Path, size: int) -
     after = engine.run(c, exp.schedule)
     assert np.array_equal(before.q_true, after.q_true) and np.array_equal(before.tau_cmd, after.tau_cmd)
     assert not np.array_equal(exp.engine(size).run(c, exp.schedule).q_true, before.q_true)  # a new one sees it
+
+
+def test_every_rollout_of_a_long_batch_of_25_is_bit_identical_alone(tmp_path: Path) -> None:
+    """Beyond one chunk (an odd K of 523 ticks): the parity of the measurement buffers, the state saved
+    at each chunk's start and the closing sample after a chunk, for every one of the 25."""
+    exp = experiment(tmp_path, "asinh.yaml", duration=1.3075)
+    rng = np.random.default_rng(11)
+    X = PAPER_BOX[0] + (PAPER_BOX[1] - PAPER_BOX[0]) * rng.random((25, 6))
+    batch = exp.engine(25).run(build_controller("asinh", kp_kv(X)), exp.schedule)
+    assert batch.q_true.shape[0] == 524
+    for i in range(25):
+        single = exp.engine().run(build_controller("asinh", kp_kv(X[i])), exp.schedule)
+        assert_bit_identical(single.trajectory(0), batch.trajectory(i))
+
+
+def arm_experiment(tmp_path: Path, path: Path, *, kind: str = "asinh", duration: float = 0.6):
+    from robotctl.spec import spec_from_dict
+
+    data = {
+        "name": "arm",
+        "robot": {"model": str(path)},
+        "sensors": {"encoder_counts": [1_000_000, 800_000, 2_000_000]},
+        "task": {"kind": "setpoint", "q0": 0.1, "q_d": [0.5, 0.4, -0.3], "duration": duration},
+        "controllers": [{"kind": kind, "gains": {"kp": [20.0, 30.0, 4.0], "kv": [3.0, 4.0, 0.5]}}],
+    }
+    return build(spec_from_dict(data))
+
+
+def test_a_scattered_arm_runs_like_the_same_arm_in_order(tmp_path: Path) -> None:
+    """Actuators listed out of joint order and a passive hinge in the middle of qpos: the gather, scatter
+    and copied-gravity paths, alone and in a batch, give the numbers of the arm written in order."""
+    plain = arm_experiment(tmp_path, write_arm(tmp_path, name="plain"))
+    scattered = arm_experiment(tmp_path, write_arm(tmp_path, name="scattered", order=("j3", "j1", "j2")))
+    assert scattered.robot.joint_names == ("j3", "j1", "j2")
+    order = [plain.robot.joint_names.index(j) for j in scattered.robot.joint_names]
+    mine = plain.controllers["asinh"]
+    theirs = build_controller("asinh", {k: v[order] for k, v in mine.gains.items()})
+    scattered.schedule = setpoint(plain.schedule.q0[order], plain.schedule.segments[0].q_d[order], 0.6)
+    scattered.encoders = Encoders(plain.encoders.counts[order])
+    a = plain.engine().run(mine, plain.schedule).trajectory(0)
+    b = scattered.engine().run(theirs, scattered.schedule).trajectory(0)
+    np.testing.assert_array_equal(a.q_true[:, order], b.q_true)
+    np.testing.assert_array_equal(a.tau_cmd[:, order], b.tau_cmd)
+    batch = scattered.engine(3).run(
+        build_controller("asinh", {k: np.tile(v, (3, 1)) for k, v in theirs.gains.items()}), scattered.schedule
+    )
+    assert_bit_identical(b, batch.trajectory(2))
+
+
+def test_a_passive_joint_between_the_controlled_ones(tmp_path: Path) -> None:
+    exp = arm_experiment(tmp_path, write_arm(tmp_path, passive=True))
+    assert not isinstance(exp.robot.qpos_index, slice)  # j1 j2 [slack] j3
+    assert not isinstance(exp.robot.actuator_index, slice)  # m1 m2 [hold] m3
+    c = exp.controllers["asinh"]
+    single = exp.engine().run(c, exp.schedule).trajectory(0)
+    batch = exp.engine(2).run(
+        build_controller("asinh", {k: np.tile(v, (2, 1)) for k, v in c.gains.items()}), exp.schedule
+    )
+    assert_bit_identical(single, batch.trajectory(1))
+    assert single.status == Status.OK and np.abs(single.q_true[-1] - exp.schedule.segments[0].q_d).max() < 0.2
+
+
+def test_encoders_of_their_own_per_rollout(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    counts = np.array([[1e6, 1e6, 1e6], [2e3, 2e3, 2e3], [5e5, 3e5, 7e5]])
+    c = exp.controllers["asinh"]
+    res = Engine(exp.robot, control_dt=exp.control_dt, size=3, sensors=Encoders(counts)).run(c, exp.schedule)
+    for i in range(3):
+        alone = Engine(exp.robot, control_dt=exp.control_dt, sensors=Encoders(counts[i])).run(c, exp.schedule)
+        assert_bit_identical(alone.trajectory(0), res.trajectory(i))
+    np.testing.assert_array_equal(res.q_meas[:, 1], res.trajectory(1).q_meas)
+
+
+def test_ctrl_c_at_the_closing_sample_marks_the_run_interrupted(atanh_exp) -> None:
+    class _InterruptLast(_Spy):
+        def torque(self, ctx):
+            if np.isclose(ctx.t, atanh_exp.schedule.duration):
+                raise KeyboardInterrupt
+            return super().torque(ctx)
+
+    traj = atanh_exp.engine().run(_InterruptLast({}), atanh_exp.schedule).trajectory(0)
+    assert traj.status == Status.INTERRUPTED and len(traj.time) == 120
+    assert np.isfinite(traj.tau_cmd).all()
+
+
+def test_ctrl_c_during_the_divergence_check_keeps_the_checked_ticks(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    robot = unstable_robot()
+    c = build_controller("pd", {"kp": np.full(3, 1e12), "kv": np.full(3, 1e12)})
+    engine = Engine(robot, control_dt=0.0025, sensors=Encoders(None))
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(engine.physics, "replay", interrupt)
+    traj = engine.run(c, setpoint(np.zeros(3), np.ones(3), 2.0)).trajectory(0)
+    assert traj.status == Status.INTERRUPTED and len(traj.time) == 0  # the first chunk was not checked yet
+
+
+def test_a_model_of_another_arm_is_refused_and_variants_are_driven_by_torque(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    with pytest.raises(RobotctlError, match=r"models\[0\]: not a variant of robot 'reyes_3dof'"):
+        Engine(exp.robot, control_dt=exp.control_dt, models=[Robot.load("amiri_5dof").model])
+    geared = Robot.load("reyes_3dof").model
+    geared.actuator_gear[:, 0] = 2.0  # the same torque limits, reached at half the control
+    geared.actuator_ctrlrange[:] /= 2.0
+    c = exp.controllers["asinh"]
+    nominal = Engine(exp.robot, control_dt=exp.control_dt, sensors=exp.encoders).run(c, exp.schedule)
+    variant = Engine(exp.robot, control_dt=exp.control_dt, sensors=exp.encoders, models=[geared]).run(c, exp.schedule)
+    assert_bit_identical(nominal.trajectory(0), variant.trajectory(0))

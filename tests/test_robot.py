@@ -64,3 +64,41 @@ def test_batched_gravity_equals_one_at_a_time() -> None:
     batched = robot.gravity_torque(q)
     for row, g in zip(q, batched, strict=True):
         np.testing.assert_array_equal(robot.gravity_torque(row), g)
+
+
+def _one_joint(tmp_path, actuator: str, joint_extra: str = "") -> "Robot":
+    xml = f"""<mujoco><option gravity="0 0 0"/><worldbody><body><joint name="j" axis="0 0 1" {joint_extra}/>
+      <inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.01 0.01"/></body></worldbody>
+      <actuator>{actuator}</actuator></mujoco>"""
+    path = tmp_path / "one.xml"
+    path.write_text(xml)
+    return Robot.load(str(path))
+
+
+def _applied(robot, command: float) -> float:
+    """The joint torque MuJoCo applies for a commanded torque (Nm)."""
+    import mujoco
+
+    d = mujoco.MjData(robot.model)
+    d.ctrl[robot.actuator_ids] = command
+    mujoco.mj_forward(robot.model, d)
+    return float(d.qfrc_actuator[robot.dof_adr[0]])
+
+
+@pytest.mark.parametrize(
+    ("actuator", "joint_extra", "limit"),
+    [
+        ('<motor joint="j" ctrlrange="-30 30"/>', "", 30.0),
+        ('<motor joint="j" ctrlrange="-30 30" forcerange="-20 25"/>', "", 20.0),  # the tighter range wins
+        ('<motor joint="j" ctrlrange="-10 10" gear="3"/>', "", 30.0),  # joint torque = gear x control
+        ('<motor joint="j" forcerange="-5 5" gear="2"/>', "", 10.0),
+        ('<motor joint="j" ctrlrange="-30 30"/>', 'actuatorfrcrange="-12 12"', 12.0),
+    ],
+)
+def test_the_torque_limit_is_what_reaches_the_joint_and_mujoco_clamps_to_it(tmp_path, actuator, joint_extra, limit):
+    robot = _one_joint(tmp_path, actuator, joint_extra)
+    assert robot.torque_limits[0] == pytest.approx(limit)
+    for command in (0.3 * limit, limit, 2.5 * limit, -4.0 * limit):
+        assert _applied(robot, command) == min(max(command, -limit), limit)  # bit for bit
+    robot.torque_limits = np.array([2.0 * limit])  # a new limit is the only one left
+    assert _applied(robot, 3.0 * limit) == 2.0 * limit

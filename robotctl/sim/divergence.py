@@ -21,10 +21,9 @@ from robotctl.sim.physics import Physics, warning_names
 
 @dataclass(frozen=True)
 class Divergence:
-    """Rollout ``member`` diverged at tick ``tick``; ``rows`` of its log are valid."""
+    """Rollout ``member`` diverged; ``rows`` of its log are valid; ``message`` says when and why."""
 
     member: int
-    tick: int
     rows: int
     message: str
 
@@ -36,24 +35,42 @@ class DivergenceCheck:
         self.physics, self.time, self.substeps = physics, time, substeps
         self.baseline = physics.warnings()  # after the initial forward
         self._counts = self.baseline.sum(axis=1)
-        self._state = physics.state()
+        self._state: np.ndarray | None = None  # saved by chunk_starts
 
     def chunk_starts(self) -> None:
         """Save the integration states a replay of the coming chunk starts from."""
         self._state = self.physics.state()
 
-    def check(self, start: int, stop: int, tau_cmd: np.ndarray, active: np.ndarray) -> list[Divergence]:
-        """The active rollouts that diverged in ticks ``[start, stop)``; ``tau_cmd`` is ``(K + 1, B, n)``."""
+    def check(
+        self, start: int, stop: int, tau_cmd: np.ndarray, active: np.ndarray, *, interrupted: bool = False
+    ) -> list[Divergence]:
+        """The active rollouts that diverged in ticks ``[start, stop)``; ``tau_cmd`` is ``(K + 1, B, n)``.
+
+        ``interrupted``: Ctrl-C stopped the chunk at ``stop``, perhaps after the physics of tick
+        ``stop`` had run: a warning the replay of ``[start, stop)`` does not meet came in that
+        unkept tick, and is no divergence of the kept ones.
+        """
         if stop <= start:
             return []
         finite = np.isfinite(tau_cmd[start:stop]).all(axis=2)  # (ticks, B)
         warnings = self.physics.warnings()
         suspect = active & ((warnings.sum(axis=1) != self._counts) | ~finite.all(axis=0))
-        return [self._locate(int(i), start, stop, finite[:, i], tau_cmd, warnings[i]) for i in np.flatnonzero(suspect)]
+        found = [
+            self._locate(int(i), start, stop, finite[:, i], tau_cmd, warnings[i], interrupted)
+            for i in np.flatnonzero(suspect)
+        ]
+        return [d for d in found if d is not None]
 
     def _locate(
-        self, i: int, start: int, stop: int, finite: np.ndarray, tau_cmd: np.ndarray, warnings: np.ndarray
-    ) -> Divergence:
+        self,
+        i: int,
+        start: int,
+        stop: int,
+        finite: np.ndarray,
+        tau_cmd: np.ndarray,
+        warnings: np.ndarray,
+        interrupted: bool,
+    ) -> Divergence | None:
         not_finite = np.flatnonzero(~finite)
         end = start + int(not_finite[0]) if not_finite.size else stop  # ticks before the first NaN torque
         raised = warnings - self.baseline[i]
@@ -62,8 +79,10 @@ class DivergenceCheck:
             hit = self.physics.replay(i, self._state[i], tau_cmd[start:end, i], self.substeps)
             if hit is not None:
                 bad = start + hit
-        if bad >= stop:  # counters rose, yet the replay saw nothing: the chunk's last tick
+        if bad >= stop:  # counters rose, yet the replay saw nothing in the kept ticks
+            if interrupted:
+                return None
             bad = stop - 1
         rows = bad + int(np.isfinite(tau_cmd[bad, i]).all())  # a tick with a NaN torque is not kept
         names = ", ".join(warning_names(raised)) or "NaN torque"
-        return Divergence(i, bad, rows, f"diverged at t = {self.time[bad]:.4f} s ({names})")
+        return Divergence(i, rows, f"diverged at t = {self.time[bad]:.4f} s ({names})")

@@ -70,9 +70,9 @@ class Engine:
     """Reusable: B rollouts of ``robot`` at control period ``control_dt`` (s); create once, run many.
 
     ``sensors`` defaults to the robot's encoders. ``threads`` step the physics (results do not
-    depend on it). ``models`` gives each rollout a model of its own (same layout as the robot's,
-    same time step; used as given, so do not edit them during a run). The robot's model is copied
-    when the engine is made: later edits of it are not seen.
+    depend on it). ``models`` gives each rollout a model of its own, a variant of the robot's (same
+    layout and time step; :meth:`Robot.adopt` checks it and normalises a copy). The models are
+    copied when the engine is made: later edits are not seen.
     """
 
     def __init__(
@@ -92,12 +92,16 @@ class Engine:
         robot = robot.copy()
         self.robot, self.size, self.control_dt = robot, int(size), float(control_dt)
         self.substeps = substeps_of(self.control_dt, robot.model.opt.timestep)
-        for m in models or ():
-            substeps_of(self.control_dt, m.opt.timestep)
-            if m.opt.timestep != robot.model.opt.timestep:
-                raise RobotctlError("models: every rollout's model must have the robot's physics step")
+        step = robot.model.opt.timestep
+        for i, m in enumerate(models or ()):
+            if m.opt.timestep != step:
+                raise RobotctlError(f"models[{i}]: physics step {m.opt.timestep:g} s, expected the robot's {step:g} s")
         self.sensors = sensors if sensors is not None else Encoders(robot.encoder_counts)
-        self.physics = make_physics(robot, self.size, threads=threads, models=models)
+        adopted = [robot.adopt(m, where=f"models[{i}]") for i, m in enumerate(models or ())]
+        self.torque_limits = np.stack([lim for _, lim in adopted]) if adopted else robot.torque_limits
+        """``(n,)`` Nm, or ``(B, n)`` with per-rollout models."""
+        physics_models = [m for m, _ in adopted] if adopted else None
+        self.physics = make_physics(robot, self.size, threads=threads, models=physics_models)
         self._gravity: tuple[Gravity, Gravity] | None = None
 
     def gravity_slots(self) -> tuple[Gravity, Gravity]:
@@ -167,7 +171,7 @@ class _Run:
         self.K = self.ref.shape[0] - 1
         self.time = np.arange(self.K + 1) * dt
         self.times = self.time.tolist()
-        self.q_true, self.tau_cmd = np.full((self.K + 1, B, n), np.nan), np.full((self.K + 1, B, n), np.nan)
+        self.q_true, self.qdot_true, self.tau_cmd = (np.full((self.K + 1, B, n), np.nan) for _ in range(3))
         self.status = np.full(B, Status.OK, dtype=object)
         self.rows = np.full(B, self.K + 1)
         self.messages = [""] * B
@@ -175,6 +179,8 @@ class _Run:
         self.ids: np.ndarray | None = None  # None: every rollout steps
         self.slots = engine.gravity_slots() if controller.uses_gravity else None
         direct = self.slots is not None and all(_contiguous(s.q) and _contiguous(s.g) for s in self.slots)
+        if self.slots is not None and not direct:  # measurements are copied in: one evaluator serves
+            self.slots = (self.slots[0], self.slots[0])
         self.measured = [s.q for s in self.slots] if direct else [np.zeros(self.shape), np.zeros(self.shape)]
         self.copy_gravity = self.slots is not None and not direct  # measurements to g's inputs, g back
         self.quantum = engine.sensors.quantum(self.shape)
@@ -188,26 +194,30 @@ class _Run:
         controller.reset(self.ctx)
 
     def execute(self, progress: Progress | None) -> Rollouts:
-        """Every chunk of ticks, then the closing sample; Ctrl-C and divergence end rollouts early."""
-        K, k = self.K, 0
+        """Every chunk of ticks, then the closing sample; Ctrl-C and divergence end rollouts early.
+
+        Ctrl-C inside a chunk keeps every tick before it; anywhere else (between chunks, during the
+        divergence check, during the closing sample) it keeps the ticks already checked.
+        """
+        K, k = self.K, 0  # k: ticks run and checked
         with np.errstate(all="ignore"):  # a diverging rollout may overflow; its rows are dropped
-            # the "previous" measurement of tick 0 is its own, so its velocity estimate is 0
-            np.copyto(self.measured[1], self.engine.sensors.measure(self.physics.positions()))
-            while k < K and self.active.any():
-                stop = min(k + CHUNK_TICKS, K)
-                self.check.chunk_starts()
-                done = self._ticks(k, stop)
-                self._diverged(self.check.check(k, done, self.tau_cmd, self.active))
-                if done < stop:
-                    return self._interrupted(done)
-                k = stop
-                try:
+            try:
+                # the "previous" measurement of tick 0 is its own, so its velocity estimate is 0
+                np.copyto(self.measured[1], self.engine.sensors.measure(self.physics.positions()))
+                while k < K and self.active.any():
+                    stop = min(k + CHUNK_TICKS, K)
+                    self.check.chunk_starts()
+                    done = self._ticks(k, stop)
+                    self._diverged(self.check.check(k, done, self.tau_cmd, self.active, interrupted=done < stop))
+                    if done < stop:
+                        return self._interrupted(done)
+                    k = stop
                     if progress is not None:
                         progress(k, K)
-                except KeyboardInterrupt:
-                    return self._interrupted(k)
-            if self.active.any():
-                self._ticks(K, K + 1, closing=True)
+                if self.active.any() and self._ticks(K, K + 1, closing=True) == K:
+                    return self._interrupted(K)
+            except KeyboardInterrupt:
+                return self._interrupted(k)
         return self._rollouts()
 
     def _ticks(self, start: int, stop: int, *, closing: bool = False) -> int:
@@ -220,22 +230,23 @@ class _Run:
         qm, prev = self.measured[start % 2], self.measured[1 - start % 2]
         slot, slot_prev = (self.slots[start % 2], self.slots[1 - start % 2]) if self.slots else (None, None)
         copy_gravity, g_buffer = self.copy_gravity, ctx.gravity
-        exact, gather, actuate = self.quantum is None, physics.q is None, not self.direct_ctrl
+        exact, gather, actuate = self.quantum is None, physics.q is None or physics.v is None, not self.direct_ctrl
         after = closing or actuate  # anything to do between the torque and the physics step
         counts_per_rad, rad_per_count = self.quantum or (None, None)
         step, (s0, s1, s2) = physics.step, physics.step_args(ids, self.engine.substeps)
         subtract, multiply, rint = np.subtract, np.multiply, np.rint
-        qt = physics.q
+        qt, vt = physics.q, physics.v
         rows = zip(
             range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
-            self.tau_cmd[start:stop], strict=True,
+            self.qdot_true[start:stop], self.tau_cmd[start:stop], strict=True,
         )  # fmt: skip
         k = start
         try:
-            for k, rk, t, q_row, tau_row in rows:  # noqa: B007 - k is read after the loop
+            for k, rk, t, q_row, v_row, tau_row in rows:  # noqa: B007 - k is read after the loop
                 if gather:
-                    qt = physics.positions()
+                    qt, vt = physics.positions(), physics.velocities()
                 q_row[...] = qt  # the true positions: logged, and read from the log (contiguous)
+                v_row[...] = vt
                 if exact:
                     np.copyto(qm, q_row)
                 else:  # Encoders.measure, inlined: whole counts
@@ -286,11 +297,12 @@ class _Run:
             time=self.time,
             q_ref=self.ref,
             q_true=self.q_true,
+            qdot_true=self.qdot_true,
             tau_cmd=self.tau_cmd,
             status=self.status,
             rows=self.rows,
             messages=self.messages,
-            torque_limits=self.engine.robot.torque_limits,
+            torque_limits=self.engine.torque_limits,
             control_dt=self.engine.control_dt,
             sensors=self.engine.sensors,
         )

@@ -49,20 +49,22 @@ def warning_names(raised: np.ndarray) -> list[str]:
 class Physics:
     """B simulations of the robot, seen through live ``(B, n)`` arrays of its joints and actuators.
 
-    ``q`` and ``ctrl`` are live views of the controlled joints' positions and the actuators'
-    controls when the joints (actuators) are contiguous in ``qpos`` (``ctrl``), as in every model
-    robotctl ships; otherwise they are None, :meth:`positions` gathers and :meth:`actuate` scatters.
+    ``q``, ``v`` and ``ctrl`` are live views of the controlled joints' positions and velocities and
+    the actuators' controls when the joints (actuators) are contiguous in ``qpos`` and ``qvel``
+    (``ctrl``), as in every model robotctl ships; otherwise they are None, :meth:`positions` and
+    :meth:`velocities` gather and :meth:`actuate` scatters.
     ``step(*step_args(ids, substeps))`` advances the rollouts ``ids`` (None: all) by ``substeps``
     physics steps: one call with no Python in between, whichever backend.
     """
 
     step: Callable[..., object]
 
-    def __init__(self, robot: Robot, size: int, qpos: np.ndarray, ctrl: np.ndarray) -> None:
+    def __init__(self, robot: Robot, size: int, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray) -> None:
         self.robot, self.size = robot, size
-        qi, ai = robot.qpos_index, robot.actuator_index
-        self._qpos, self._ctrl_all = qpos, ctrl
+        qi, di, ai = robot.qpos_index, robot.dof_index, robot.actuator_index
+        self._qpos, self._qvel, self._ctrl_all = qpos, qvel, ctrl
         self.q = qpos[:, qi] if isinstance(qi, slice) else None
+        self.v = qvel[:, di] if isinstance(di, slice) else None
         self.ctrl = ctrl[:, ai] if isinstance(ai, slice) else None
 
     def model(self, i: int) -> mujoco.MjModel:
@@ -93,6 +95,10 @@ class Physics:
         """Controlled joints' positions, ``(B, n)`` rad: the live view, or a gathered copy."""
         return self.q if self.q is not None else self._qpos[:, self.robot.qpos_index]
 
+    def velocities(self) -> np.ndarray:
+        """Controlled joints' velocities, ``(B, n)`` rad/s: the live view, or a gathered copy."""
+        return self.v if self.v is not None else self._qvel[:, self.robot.dof_index]
+
     def actuate(self, tau: np.ndarray) -> None:
         """Write ``tau`` (``(B, n)``) to the controls of the robot's actuators."""
         self._ctrl_all[:, self.robot.actuator_index] = tau
@@ -122,7 +128,7 @@ class DataPhysics(Physics):
     def __init__(self, robot: Robot, model: mujoco.MjModel | None = None) -> None:
         self._m = robot.model if model is None else model
         self._d = mujoco.MjData(self._m)
-        super().__init__(robot, 1, self._d.qpos[None, :], self._d.ctrl[None, :])
+        super().__init__(robot, 1, self._d.qpos[None, :], self._d.qvel[None, :], self._d.ctrl[None, :])
         self.step = mujoco.mj_step
         self._state = np.empty((1, mujoco.mj_stateSize(self._m, _INTEGRATION)))
 
@@ -155,7 +161,7 @@ class BatchPhysics(Physics):
         self._models = list(models) if models is not None else None
         if self._models is not None:
             self.batch.set_models(self._models)
-        super().__init__(robot, size, self.batch.bind("qpos"), self.batch.bind("ctrl"))
+        super().__init__(robot, size, self.batch.bind("qpos"), self.batch.bind("qvel"), self.batch.bind("ctrl"))
         self.step = self.batch.step
         self._warning = self.batch.warning  # (B, NWARN, 2): lastinfo, number
 

@@ -29,11 +29,12 @@ class Rollouts:
     time: np.ndarray  # (K + 1,) s
     q_ref: np.ndarray  # (K + 1, B, n) rad
     q_true: np.ndarray  # (K + 1, B, n) rad
+    qdot_true: np.ndarray  # (K + 1, B, n) rad/s, MuJoCo's joint velocity at each tick
     tau_cmd: np.ndarray  # (K + 1, B, n) Nm, what the controller asked for
     status: np.ndarray  # (B,) Status
     rows: np.ndarray  # (B,) int, valid rows per rollout
     messages: list[str]
-    torque_limits: np.ndarray  # (n,) Nm
+    torque_limits: np.ndarray  # (n,) Nm, or (B, n) when each rollout has a model of its own
     control_dt: float  # s
     sensors: Encoders  # what measured q_true
 
@@ -64,15 +65,17 @@ class Rollouts:
 
     def trajectory(self, i: int) -> Trajectory:
         """Rollout ``i`` as a :class:`Trajectory`, truncated to its valid rows."""
-        q_meas, tau_cmd = self.sensors.measure(self.q_true[:, i]), self.tau_cmd[:, i]
+        q_meas, tau_cmd = self.sensors.rollout(i).measure(self.q_true[:, i]), self.tau_cmd[:, i]
+        limits = self.torque_limits if self.torque_limits.ndim == 1 else self.torque_limits[i]
         traj = Trajectory(
             time=self.time,
             q_ref=self.q_ref[:, i],
             q_meas=q_meas,
             q_true=self.q_true[:, i],
+            qdot_true=self.qdot_true[:, i],
             qdot_est=backward_difference(q_meas, self.control_dt),
             tau_cmd=tau_cmd,
-            tau_applied=applied_torque(tau_cmd, self.torque_limits),
+            tau_applied=applied_torque(tau_cmd, limits),
         )
         if self.status[i] == Status.OK:
             return traj
