@@ -24,10 +24,13 @@ second paper's Table 7 measure). The ``mean`` row adds ``max_cartesian_error_m``
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from robotctl.analysis.lyapunov import increases
+from robotctl.analysis.verdicts import segment_verdict, sign_changes, worst
 from robotctl.tasks import Schedule, Segment
 from robotctl.trajectory import Trajectory
 
@@ -35,6 +38,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from robotctl.control import Controller
+    from robotctl.spec import MetricsSpec
 
 
 def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float | np.ndarray:
@@ -62,10 +66,11 @@ def step_response(t: np.ndarray, q: np.ndarray, q_d: float, band: float) -> dict
 
     ``t`` is time since the step (s), ``q`` the joint position (rad), ``band`` the settling band (rad).
     Settling time is the first time after which the error stays within the band (nan if it never does).
+    A step no larger than the band has no meaningful overshoot or rise: all three are nan.
     """
     step = q_d - q[0]
-    if abs(step) < 1e-12:
-        return {"overshoot_pct": 0.0, "rise_time_s": 0.0, "settling_time_s": 0.0}
+    if abs(step) <= band:
+        return {"overshoot_pct": float("nan"), "rise_time_s": float("nan"), "settling_time_s": float("nan")}
     progress = (q - q[0]) / step
     overshoot = max(0.0, float(progress.max()) - 1.0) * 100.0
     rise = _first_time(t, progress >= 0.9) - _first_time(t, progress >= 0.1)
@@ -79,27 +84,31 @@ def step_response(t: np.ndarray, q: np.ndarray, q_d: float, band: float) -> dict
     return {"overshoot_pct": overshoot, "rise_time_s": rise, "settling_time_s": settle}
 
 
-def segment_metrics(
-    traj: Trajectory,
-    segment: Segment,
-    *,
-    controller: Controller,
-    torque_limits: np.ndarray,
-    joint_names: tuple[str, ...],
-    error_times: list[float],
-    settling_band_deg: float,
-    ee_position: Callable[[np.ndarray], np.ndarray] | None = None,
-) -> dict[str, float | int | str]:
-    """Figures of one segment of a trajectory (samples with start <= t <= end, error to its q_d).
+@dataclass(frozen=True)
+class MetricsSettings:
+    """What every segment's figures need beside the trajectory: the controller, the arm, the spec's ``metrics:``.
 
-    ``ee_position(q) -> (3,)`` (m, world) gives the Cartesian error of a segment with a target.
+    ``settings`` is the spec's :class:`~robotctl.spec.MetricsSpec` (error times, settling band,
+    verdict thresholds, extra readings); ``ee_position(q) -> (3,)`` (m, world) gives the Cartesian
+    error of a segment with a target.
     """
+
+    controller: Controller
+    torque_limits: np.ndarray
+    joint_names: tuple[str, ...]
+    settings: MetricsSpec
+    ee_position: Callable[[np.ndarray], np.ndarray] | None = None
+
+
+def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> dict[str, float | int | str]:
+    """Figures of one segment of a trajectory (samples with start <= t <= end, error to its q_d)."""
     rows = segment.sample_rows(traj.time)
     complete = rows.size > 0 and traj.time[rows[-1]] >= segment.end - 1e-9
     out: dict[str, float | int | str] = {"t_start": segment.start, "t_end": segment.end}
+    status = traj.status if not complete or segment.end >= traj.time[-1] - 1e-9 else "ok"
     if rows.size < 2:
         out.update(l2_deg=float("nan"), final_error_deg=float("nan"), saturated_ticks=0, atanh_clipped_ticks=0)
-        out["status"] = traj.status
+        out.update(status=traj.status, verdict=segment_verdict_of(traj.status, None, 0.0, None, ms))
         return out
     t = traj.time[rows] - segment.start
     q = traj.q_true[rows]
@@ -107,59 +116,110 @@ def segment_metrics(
     norm = np.linalg.norm(err_deg, axis=1)
     out["l2_deg"] = l2_index(t, err_deg)
     out["final_error_deg"] = float(norm[-1]) if complete else float("nan")
-    for at in error_times:
+    for at in ms.settings.error_times:
         k = int(round(at / (traj.time[1] - traj.time[0])))
         out[f"error_at_{at:g}s_deg"] = float(norm[k]) if k < len(norm) else float("nan")
     applied = rows[:-1] if complete else rows  # the closing sample's torque was never applied
-    saturated = np.abs(traj.tau_cmd[applied]) > torque_limits
+    saturated = np.abs(traj.tau_cmd[applied]) > ms.torque_limits
     out["saturated_ticks"] = int(saturated.sum())
-    out["atanh_clipped_ticks"] = int(controller.clipped_ticks(traj.error_meas[applied], traj.qdot_est[applied]).sum())
-    out["status"] = traj.status if not complete or segment.end >= traj.time[-1] - 1e-9 else "ok"
-    band = np.radians(settling_band_deg)
-    for j, name in enumerate(joint_names):
-        for key, value in step_response(t, q[:, j], segment.q_d[j], band).items():
-            out[f"{key}.{name}"] = value
-        out[f"peak_torque_nm.{name}"] = float(np.abs(traj.tau_applied[applied, j]).max())
-        out[f"final_error_deg.{name}"] = float(abs(err_deg[-1, j]))
-        out[f"saturated_fraction.{name}"] = float(saturated[:, j].mean())
+    clipped = ms.controller.clipped_ticks(traj.error_meas[applied], traj.qdot_est[applied])
+    out["atanh_clipped_ticks"] = int(clipped.sum())
+    out["status"] = status
+    out["verdict"] = segment_verdict_of(status, segment.q_d - q, float(saturated.mean()), t, ms)
+    out.update(_joint_figures(traj, segment, t, applied, saturated, ms))
+    out.update(_lyapunov_figures(traj, rows, ms))
+    out.update(_readings(t, err_deg, ms))
     if segment.target is not None:
-        out.update(segment.info)
-        at_end = ee_position(q[-1]) if ee_position is not None and complete else None
-        out["cartesian_error_m"] = float(np.linalg.norm(at_end - segment.target)) if at_end is not None else np.nan
-        abs_err = np.abs(traj.q_ref[rows] - q).mean(axis=0)
-        for j, name in enumerate(joint_names):
-            out[f"mean_abs_error_rad.{name}"] = float(abs_err[j])
+        out.update(_target_figures(traj, segment, rows, complete, ms))
     return out
 
 
-def run_metrics(
-    traj: Trajectory,
-    schedule: Schedule,
-    *,
-    label: str,
-    controller: Controller,
-    torque_limits: np.ndarray,
-    joint_names: tuple[str, ...],
-    error_times: list[float],
-    settling_band_deg: float,
-    ee_position: Callable[[np.ndarray], np.ndarray] | None = None,
-) -> pd.DataFrame:
+def segment_verdict_of(
+    status: str, error: np.ndarray | None, saturated_fraction: float, t: np.ndarray | None, ms: MetricsSettings
+) -> str:
+    """The verdict of a segment (:mod:`robotctl.analysis.verdicts`) from its error ``(K, n)`` rad and times ``(K,)``."""
+    s = ms.settings
+    band = np.radians(s.settling_band_deg)
+    if error is None or t is None:
+        return segment_verdict(status=status, final_error=np.zeros(0), band=band, saturated_fraction=0.0,
+                               saturation_limit=1.0, changes=np.zeros(0), max_changes=0)  # fmt: skip
+    window = t >= t[-1] * (1.0 - s.oscillation_window) - 1e-12
+    return segment_verdict(
+        status=status,
+        final_error=error[-1],
+        band=band,
+        saturated_fraction=saturated_fraction,
+        saturation_limit=s.saturated_fraction,
+        changes=sign_changes(error[window], band),
+        max_changes=s.oscillation_sign_changes,
+    )
+
+
+def _joint_figures(
+    traj: Trajectory, segment: Segment, t: np.ndarray, applied: np.ndarray, saturated: np.ndarray, ms: MetricsSettings
+) -> dict[str, float]:
+    """Per joint: step response, peak applied torque, final error, saturated fraction."""
+    rows = segment.sample_rows(traj.time)
+    q = traj.q_true[rows]
+    band = np.radians(ms.settings.settling_band_deg)
+    out: dict[str, float] = {}
+    for j, name in enumerate(ms.joint_names):
+        for key, value in step_response(t, q[:, j], segment.q_d[j], band).items():
+            out[f"{key}.{name}"] = value
+        out[f"peak_torque_nm.{name}"] = float(np.abs(traj.tau_applied[applied, j]).max())
+        out[f"final_error_deg.{name}"] = float(abs(np.degrees(segment.q_d[j] - q[-1, j])))
+        out[f"saturated_fraction.{name}"] = float(saturated[:, j].mean())
+    return out
+
+
+def _lyapunov_figures(traj: Trajectory, rows: np.ndarray, ms: MetricsSettings) -> dict[str, float]:
+    """V at the segment's start and end (J), the fraction of ticks it rose, its largest rise (J)."""
+    if traj.lyapunov is None:
+        return {}
+    values = traj.lyapunov[rows]
+    fraction, largest = increases(values, tolerance=ms.settings.lyapunov_tolerance)
+    return {
+        "lyapunov_start_j": float(values[0]),
+        "lyapunov_end_j": float(values[-1]),
+        "lyapunov_increase_fraction": fraction,
+        "lyapunov_max_increase_j": largest,
+    }
+
+
+def _readings(t: np.ndarray, err_deg: np.ndarray, ms: MetricsSettings) -> dict[str, float]:
+    """The spec's ``metrics.extra`` diagnostic readings (not eq. 19): time means over the segment, deg."""
+    out: dict[str, float] = {}
+    span = t[-1] - t[0]
+    if "mean_error_norm" in ms.settings.extra:
+        out["reading_mean_error_norm_deg"] = float(np.trapezoid(np.linalg.norm(err_deg, axis=1), t) / span)
+    if "joint_rms" in ms.settings.extra:
+        for j, name in enumerate(ms.joint_names):
+            out[f"reading_rms_deg.{name}"] = float(np.sqrt(np.trapezoid(np.square(err_deg[:, j]), t) / span))
+    return out
+
+
+def _target_figures(
+    traj: Trajectory, segment: Segment, rows: np.ndarray, complete: bool, ms: MetricsSettings
+) -> dict[str, float | int | str]:
+    """A segment solved from a Cartesian target: its info, the Cartesian error at its end, Table 7's measure."""
+    q = traj.q_true[rows]
+    out: dict[str, float | int | str] = dict(segment.info)
+    at_end = ms.ee_position(q[-1]) if ms.ee_position is not None and complete else None
+    out["cartesian_error_m"] = float(np.linalg.norm(at_end - segment.target)) if at_end is not None else np.nan
+    abs_err = np.abs(traj.q_ref[rows] - q).mean(axis=0)
+    for j, name in enumerate(ms.joint_names):
+        out[f"mean_abs_error_rad.{name}"] = float(abs_err[j])
+    return out
+
+
+def run_metrics(traj: Trajectory, schedule: Schedule, *, label: str, ms: MetricsSettings) -> pd.DataFrame:
     """One row per segment (column ``segment``: "0", "1", ...), plus a ``mean`` row when there are several."""
     import pandas as pd  # the tables' library, loaded when a table is made (tuning needs none)
 
-    rows = []
-    for i, seg in enumerate(schedule.segments):
-        m = segment_metrics(
-            traj,
-            seg,
-            controller=controller,
-            torque_limits=torque_limits,
-            joint_names=joint_names,
-            error_times=error_times,
-            settling_band_deg=settling_band_deg,
-            ee_position=ee_position,
-        )
-        rows.append({"controller": label, "segment": str(i), **m})
+    rows = [
+        {"controller": label, "segment": str(i), **segment_metrics(traj, seg, ms)}
+        for i, seg in enumerate(schedule.segments)
+    ]
     frame = pd.DataFrame(rows)
     if len(rows) > 1:
         frame = pd.concat([frame, _mean_row(frame, label, traj.status)], ignore_index=True)
@@ -176,5 +236,11 @@ def _mean_row(frame: pd.DataFrame, label: str, status: str) -> pd.DataFrame:
     mean["t_start"], mean["t_end"] = frame["t_start"].min(), frame["t_end"].max()
     if "cartesian_error_m" in numeric:
         mean["max_cartesian_error_m"] = numeric["cartesian_error_m"].max()
-    row = {"controller": label, "segment": "mean", **mean.to_dict(), "status": status}
+    row = {
+        "controller": label,
+        "segment": "mean",
+        **mean.to_dict(),
+        "status": status,
+        "verdict": worst(list(frame["verdict"])),
+    }
     return pd.DataFrame([row])

@@ -273,6 +273,31 @@ def l2_figure(metrics: pd.DataFrame, *, reference: dict[str, float] | None = Non
     return fig
 
 
+def lyapunov_figure(timeseries: pd.DataFrame, *, labels: Sequence[str]) -> Figure | None:
+    """The Lyapunov function V (J, log scale) of every controller that has one, over time; None if none has."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=BAR_SIZE_IN, dpi=DPI, layout="constrained")
+    ax = fig.subplots()
+    drawn = 0
+    for i, label in enumerate(labels):
+        frame = timeseries[timeseries["controller"] == label]
+        v = frame["lyapunov"].to_numpy(dtype=float)
+        if not np.isfinite(v).any():
+            continue
+        ax.plot(frame["time"].to_numpy(), np.where(v > 0, v, np.nan), color=controller_color(i), label=label, lw=1.2)
+        drawn += 1
+    if not drawn:
+        return None
+    ax.set_yscale("log")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("V (J)")
+    ax.set_title("Lyapunov function V = 1/2 qdot' M(q) qdot + sum Kp F(q~)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    return fig
+
+
 def convergence_figure(history: pd.DataFrame, *, objective: str, title: str) -> Figure:
     """Best, mean and worst fitness per iteration of a tuning run (``history.csv``), log scale when positive."""
     from matplotlib.figure import Figure
@@ -360,4 +385,7 @@ def write_figures(
             f"torques_{name}.png",
         )
     save(l2_figure(metrics, reference=reference_l2), "l2_index.png")
+    lyapunov = lyapunov_figure(timeseries, labels=labels) if "lyapunov" in timeseries else None
+    if lyapunov is not None:
+        save(lyapunov, "lyapunov.png")
     return written

@@ -13,6 +13,8 @@ Entity paths (``<c>`` = controller label, ``<j>`` = joint name, ``<b>`` = body, 
 - ``/<c>/joint/<j>/tau_cmd``: commanded torque, Nm, drawn as points and logged only at the ticks where
   it was clipped; at every other tick it equals ``tau_applied`` (so nothing is lost);
 - ``/robot/joint/<j>/tau_limit``: the actuator limit, +limit and -limit, at the first and last time;
+- ``/<c>/lyapunov``: the run's Lyapunov function V (J, :mod:`robotctl.analysis.lyapunov`), every
+  control tick, for the laws that have one;
 - ``/<c>/arm/<b>``: world pose of each body (static for bodies welded to the world), from
   ``mujoco.mj_kinematics`` at q_true, at most :data:`POSE_RATE_HZ` (always the last sample too);
 - ``/<c>/arm/<b>/<g>``: each visible MJCF geom (box, capsule, cylinder, sphere, ellipsoid, mesh) as
@@ -299,6 +301,11 @@ def blueprint(
         ],
         name="positions",
     )
+    lyapunov = rrb.TimeSeriesView(
+        name="Lyapunov function V (J)",
+        contents=[_path(label, "lyapunov") for label in labels],
+        plot_legend=rrb.PlotLegend(corner="RightTop"),
+    )
     torque_views = []
     for k, j in enumerate(joint_names):
         limit = float(torque_limits[k]) if torque_limits is not None else None
@@ -313,7 +320,7 @@ def blueprint(
         )
     torques = rrb.Vertical(*torque_views, name="torques")
     return rrb.Blueprint(
-        rrb.Horizontal(arm, rrb.Tabs(errors, positions), torques, column_shares=[2, 1.4, 1.4]),
+        rrb.Horizontal(arm, rrb.Tabs(errors, positions, lyapunov), torques, column_shares=[2, 1.4, 1.4]),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="collapsed", timeline=TIMELINE),
@@ -431,6 +438,9 @@ class Recorder:
                     indexes=[_times(t[clipped])],
                     columns=rr.Scalars.columns(scalars=traj.tau_cmd[clipped, j]),
                 )
+        if traj.lyapunov is not None:
+            rec.log(_path(label, "lyapunov"), rr.SeriesLines(colors=[rgb], names=[label]), static=True)
+            rec.send_columns(_path(label, "lyapunov"), indexes=every, columns=rr.Scalars.columns(scalars=traj.lyapunov))
         self._poses(label, traj, rgb)
 
     def _poses(self, label: str, traj: Trajectory, rgb: tuple[int, int, int]) -> None:

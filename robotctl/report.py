@@ -11,13 +11,16 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
 from robotctl import paper
 from robotctl.spec import RandomSetpointsTask, SetpointTask, Spec
+
+if TYPE_CHECKING:
+    from robotctl.analysis.check import CheckReport
 
 REPORT_FILE = "report.md"
 
@@ -27,7 +30,9 @@ HEADLINE = {
     "final_error_deg": "final ||q~|| (deg)",
     "saturated_ticks": "saturated ticks",
     "atanh_clipped_ticks": "atanh clipped ticks",
+    "lyapunov_increase_fraction": "V rose (% ticks)",
     "status": "status",
+    "verdict": "verdict",
 }
 PER_JOINT = {
     "overshoot_pct": "overshoot (%)",
@@ -133,7 +138,7 @@ def spec_table(
 def _headline_columns(frame: pd.DataFrame) -> list[str]:
     cols = ["controller", "l2_deg", "final_error_deg"]
     cols += [c for c in frame.columns if c.startswith("error_at_")]
-    cols += ["saturated_ticks", "atanh_clipped_ticks", "status"]
+    cols += ["saturated_ticks", "atanh_clipped_ticks", "lyapunov_increase_fraction", "status", "verdict"]
     return [c for c in cols if c in frame.columns]
 
 
@@ -153,9 +158,15 @@ def metrics_tables(metrics: pd.DataFrame, joint_names: Sequence[str]) -> str:
     if multi:
         first = metrics[(metrics["segment"] != "mean") & (metrics["controller"] == head["controller"].iloc[0])]
         out.append(f"Means over the {len(first)} set-points (tick counts summed):\n")
+    table = head[cols].copy()
+    if "lyapunov_increase_fraction" in table:
+        table["lyapunov_increase_fraction"] *= 100.0
+    texts = sum(c in ("status", "verdict") for c in cols)
     out.append(
         markdown_table(
-            head[cols].itertuples(index=False), [_header(c) for c in cols], align="l" + "r" * (len(cols) - 2) + "l"
+            table.itertuples(index=False),
+            [_header(c) for c in cols],
+            align="l" + "r" * (len(cols) - 1 - texts) + "l" * texts,
         )
     )
     rows = []
@@ -168,6 +179,11 @@ def metrics_tables(metrics: pd.DataFrame, joint_names: Sequence[str]) -> str:
             rows.append(cells)
     out.append("\nPer joint" + (" (means over set-points)" if multi else "") + ":\n")
     out.append(markdown_table(rows, ["controller", "joint", *PER_JOINT.values()], align="ll" + "r" * len(PER_JOINT)))
+    if any(r[2] != r[2] for r in rows):  # a NaN overshoot
+        out.append(
+            "\nA dash in overshoot, rise and settling: the joint's step is no larger than the settling band "
+            "(a joint that stays where it is has no step response)."
+        )
     if multi:
         seg = metrics[metrics["segment"] != "mean"]
         seg_cols = ["controller", "segment", "t_start", "l2_deg", "final_error_deg", "saturated_ticks", "status"]
@@ -218,6 +234,21 @@ def paper_section(
     return "\n".join(lines)
 
 
+def check_section(report: CheckReport) -> str:
+    """What ``robotctl check`` says of the spec: the conditions that fail, and the L2 lower bounds."""
+    lines = ["## Before running: `robotctl check`", ""]
+    failed = report.failed
+    lines.append(f"{len(failed)} of {len(report.conditions)} conditions fail" + (":" if failed else "."))
+    if failed:
+        lines.append("")
+        lines += [f"- {c.text}" for c in failed]
+    if report.bounds:
+        rows = [(b.controller, b.l2_deg, "" if b.paper_l2_deg is None else b.paper_l2_deg) for b in report.bounds]
+        lines += ["", "L2 index no arm can beat with these gains (the massless, frictionless limit):", ""]
+        lines.append(markdown_table(rows, ["controller", "lower bound (deg)", "paper (deg)"], align="lrr"))
+    return "\n".join(lines)
+
+
 def render_report(
     *,
     spec: Spec,
@@ -228,6 +259,7 @@ def render_report(
     joint_names: Sequence[str] | None = None,
     torque_limits: Sequence[float] | None = None,
     files: Sequence[str] = (),
+    check: CheckReport | None = None,
 ) -> str:
     """The report as Markdown text (figure and file paths are written relative to the run folder)."""
     if joint_names is None:
@@ -250,6 +282,8 @@ def render_report(
     if summary.get("messages"):
         parts.append("")
     parts += [metrics_tables(metrics, joint_names), ""]
+    if check is not None:
+        parts += [check_section(check), ""]
     section = paper_section(spec, metrics, timeseries=timeseries, joint_names=joint_names)
     if section is not None:
         parts += [section, ""]
@@ -276,6 +310,7 @@ def write_report(
     timeseries: pd.DataFrame | None = None,
     joint_names: Sequence[str] | None = None,
     torque_limits: Sequence[float] | None = None,
+    check: CheckReport | None = None,
 ) -> Path:
     """Write ``report.md`` into ``run_dir`` (listing the files already there); returns its path."""
     run_dir = Path(run_dir)
@@ -290,6 +325,7 @@ def write_report(
         joint_names=joint_names,
         torque_limits=torque_limits,
         files=files,
+        check=check,
     )
     path = run_dir / REPORT_FILE
     path.write_text(text)

@@ -29,6 +29,7 @@ TIMESERIES_QUANTITIES = {
     "q_ref": "reference position, rad",
     "q_meas": "measured (encoder) position, rad",
     "q_true": "true position, rad",
+    "qdot_true": "true velocity, rad/s",
     "error_deg": "position error q_ref - q_true, deg",
     "qdot_est": "estimated velocity (backward difference), rad/s",
     "tau_cmd": "commanded torque, Nm",
@@ -59,18 +60,21 @@ def new_run_dir(spec: Spec, out: str | Path | None = None) -> Path:
 
 
 def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[str, ...], label: str) -> pd.DataFrame:
-    """A trajectory as a wide table: ``time``, ``controller``, ``segment`` and ``<quantity>.<joint>``."""
+    """A trajectory as a wide table: ``time``, ``controller``, ``segment``, ``lyapunov`` (J, nan when the law
+    has none) and ``<quantity>.<joint>``."""
     import pandas as pd
 
     columns: dict[str, Any] = {
         "time": traj.time,
         "controller": pd.Categorical([label] * len(traj.time)),
         "segment": schedule.segment_index(traj.time).astype(np.int32),
+        "lyapunov": traj.lyapunov if traj.lyapunov is not None else np.full(len(traj.time), np.nan),
     }
     arrays = {
         "q_ref": traj.q_ref,
         "q_meas": traj.q_meas,
         "q_true": traj.q_true,
+        "qdot_true": traj.qdot_true,
         "error_deg": np.degrees(traj.error),
         "qdot_est": traj.qdot_est,
         "tau_cmd": traj.tau_cmd,

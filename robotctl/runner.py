@@ -17,9 +17,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from robotctl.analysis.lyapunov import lyapunov
 from robotctl.build import Experiment, build
 from robotctl.interrupts import SigintGuard
-from robotctl.metrics import run_metrics
+from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
 from robotctl.spec import Spec, load_spec
 from robotctl.trajectory import Status, Trajectory
@@ -61,21 +62,23 @@ class RunResult:
 
 
 def run(
-    spec: Spec | str | Path,
+    spec: Spec | Experiment | str | Path,
     *,
     out: str | Path | None = None,
     write: bool = True,
     progress: Progress | None = None,
     spawn: bool = False,
 ) -> RunResult:
-    """Run every controller of ``spec`` (a :class:`Spec` or a YAML path) and write the run folder.
+    """Run every controller of ``spec`` (a :class:`Spec`, a YAML path, or a built experiment) and write the run folder.
 
     ``out`` overrides the run folder; ``write=False`` keeps everything in memory. ``spawn`` opens a
     rerun viewer and streams each controller to it as soon as it has run (needs a display).
     """
-    if not isinstance(spec, Spec):
-        spec = load_spec(spec)
-    exp = build(spec)  # every check happens here, before anything runs
+    if isinstance(spec, Experiment):
+        exp, spec = spec, spec.spec
+    else:
+        spec = spec if isinstance(spec, Spec) else load_spec(spec)
+        exp = build(spec)  # every check happens here, before anything runs
     if spawn:
         from robotctl.recording import require_display
 
@@ -97,6 +100,7 @@ def run(
         t0 = _time.perf_counter()
         report = (lambda done, total, _label=label: progress(_label, done, total)) if progress else None
         traj = engine.run(controller, exp.schedule, progress=report).trajectory(0)
+        traj.lyapunov = lyapunov(traj, controller, exp.robot)
         walls[label] = _time.perf_counter() - t0
         trajectories[label] = traj
         with held:
@@ -143,6 +147,7 @@ def _finish(
         "wall_time_s": wall,
         "real_time_factor": {k: exp.schedule.duration / v for k, v in walls.items() if v > 0},
         "status": statuses,
+        "verdict": _verdicts(metrics),
         "messages": {k: t.message for k, t in trajectories.items() if t.message},
     }
     if exp.schedule.warnings:  # e.g. ik_waypoints targets that were skipped as unreachable
@@ -162,18 +167,21 @@ def _finish(
     return result
 
 
+def _verdicts(metrics: pd.DataFrame) -> dict[str, str]:
+    """Each controller's verdict: its ``mean`` row's, or its only row's."""
+    rows = metrics[metrics["segment"] == "mean"] if (metrics["segment"] == "mean").any() else metrics
+    return dict(zip(rows["controller"], rows["verdict"], strict=True))
+
+
 def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any) -> pd.DataFrame:
-    frame = run_metrics(
-        traj,
-        exp.schedule,
-        label=label,
+    ms = MetricsSettings(
         controller=exp.controllers[label],
         torque_limits=exp.robot.torque_limits,
         joint_names=exp.robot.joint_names,
-        error_times=exp.spec.metrics.error_times,
-        settling_band_deg=exp.spec.metrics.settling_band_deg,
+        settings=exp.spec.metrics,
         ee_position=ee_position,
     )
+    frame = run_metrics(traj, exp.schedule, label=label, ms=ms)
     if exp.schedule.skipped:
         frame["skipped_targets"] = ", ".join(exp.schedule.skipped)
     return frame
@@ -224,6 +232,7 @@ def _write_figures_and_report(run_dir: Path, result: RunResult) -> None:
             reference_l2=reference_l2(spec),
         )
     if spec.outputs.report:
+        from robotctl.analysis.check import check_experiment
         from robotctl.report import write_report
 
         write_report(
@@ -235,4 +244,5 @@ def _write_figures_and_report(run_dir: Path, result: RunResult) -> None:
             timeseries=result.timeseries,
             joint_names=robot.joint_names,
             torque_limits=robot.torque_limits,
+            check=check_experiment(result.experiment),
         )

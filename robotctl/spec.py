@@ -196,12 +196,28 @@ class ControllerSpec(StrictModel):
 
 
 class MetricsSpec(StrictModel):
-    """Extra figures computed from each trajectory."""
+    """Extra figures computed from each trajectory, and the thresholds of the verdicts."""
 
     error_times: list[Annotated[Number, Field(ge=0)]] = Field(
         default_factory=list, description="times (s from segment start) at which ||q~|| is reported"
     )
     settling_band_deg: Number = Field(0.5, gt=0, description="settling band around the set-point, deg")
+    saturated_fraction: Number = Field(
+        0.1, ge=0, le=1, description="verdict saturated: more than this fraction of a segment's joint-ticks clipped"
+    )
+    oscillation_window: Number = Field(
+        0.2, gt=0, le=1, description="verdict oscillating: the final fraction of each segment examined"
+    )
+    oscillation_sign_changes: int = Field(
+        4, ge=0, description="verdict oscillating: more sign changes of a joint's error (outside the band) than this"
+    )
+    lyapunov_tolerance: Number = Field(
+        1e-6, ge=0, description="a tick's rise of V counts when above this fraction of V at the segment's start"
+    )
+    extra: list[Literal["mean_error_norm", "joint_rms"]] = Field(
+        default_factory=list,
+        description="diagnostic readings, not eq. 19: mean_error_norm (time mean of ||q~||, deg), joint_rms (deg)",
+    )
 
 
 class OutputSpec(StrictModel):

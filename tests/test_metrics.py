@@ -37,3 +37,11 @@ def test_overshoot_and_never_settling() -> None:
     r = step_response(t, np.where(t < 0.05, 0.0, q), 1.0, band=0.01)
     assert r["overshoot_pct"] == pytest.approx(30.0, abs=0.1)
     assert np.isnan(r["settling_time_s"])
+
+
+def test_a_step_no_larger_than_the_band_has_no_step_figures() -> None:
+    """A joint that stays put (configs/ik_targets.yaml's wrist) gets nan, not 0 % or a 107 % overshoot."""
+    t = np.linspace(0.0, 1.0, 101)
+    for q_d in (0.0, 0.004):  # no step, and a step inside a 0.005 rad band
+        r = step_response(t, 0.001 * np.sin(30 * t), q_d, band=0.005)
+        assert all(np.isnan(v) for v in r.values())

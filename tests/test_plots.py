@@ -38,11 +38,12 @@ def test_every_figure_is_a_png_of_the_expected_size(result):
     run_dir = result.run_dir
     expected = ["compare_errors.png", "compare_torques.png", "l2_index.png"]
     expected += [f"{kind}_{label}.png" for label in ("pd", "asinh", "atanh") for kind in ("errors", "torques")]
+    expected += ["lyapunov.png"]
     for name in expected:
         path = run_dir / name
         assert path.is_file(), name
         assert path.stat().st_size > 10_000, f"{name} looks empty"
-        size = plots.BAR_SIZE_IN if name == "l2_index.png" else None
+        size = plots.BAR_SIZE_IN if name in ("l2_index.png", "lyapunov.png") else None
         want = (round(size[0] * plots.DPI), round(size[1] * plots.DPI)) if size else plots.figure_size_px(3)
         assert png_size(path) == want, name
 
@@ -53,7 +54,16 @@ def test_single_controller_has_no_comparison(result, tmp_path):
     written = plots.write_figures(
         tmp_path, timeseries=frame, metrics=one, joint_names=JOINTS, torque_limits=(60, 100, 4)
     )
-    assert [p.name for p in written] == ["errors_asinh.png", "torques_asinh.png", "l2_index.png"]
+    assert [p.name for p in written] == ["errors_asinh.png", "torques_asinh.png", "l2_index.png", "lyapunov.png"]
+
+
+def test_no_lyapunov_figure_for_a_law_without_one(result, tmp_path):
+    one = result.metrics[result.metrics["controller"] == "asinh"]
+    frame = result.timeseries[result.timeseries["controller"] == "asinh"].assign(lyapunov=float("nan"))
+    written = plots.write_figures(
+        tmp_path, timeseries=frame, metrics=one, joint_names=JOINTS, torque_limits=(60, 100, 4)
+    )
+    assert "lyapunov.png" not in [p.name for p in written]
 
 
 def test_zoom_is_exact_and_full_view_is_an_envelope(result):

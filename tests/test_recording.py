@@ -84,6 +84,15 @@ def test_every_tick_equals_the_timeseries(store, parquet, label):
 
 
 @pytest.mark.parametrize("label", LABELS)
+def test_the_lyapunov_function_is_recorded_at_every_tick(store, parquet, label):
+    frame = parquet[parquet["controller"] == label]
+    t, values = series(store, f"/{label}/lyapunov")
+    np.testing.assert_array_equal(t, ns(frame["time"].to_numpy()))
+    np.testing.assert_array_equal(values[:, 0], frame["lyapunov"].to_numpy())
+    assert np.isfinite(values).all() and values[-1, 0] < values[0, 0]
+
+
+@pytest.mark.parametrize("label", LABELS)
 def test_reference_and_commanded_torque_are_lossless(store, parquet, label):
     """q_ref is logged where it changes and tau_cmd where it was clipped: latest-at / fill gives every tick."""
     frame = parquet[parquet["controller"] == label]

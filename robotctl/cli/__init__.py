@@ -63,4 +63,4 @@ def cell(value: object, digits: int = 4) -> str:
 
 
 # Each command module registers itself on `app` when imported.
-from robotctl.cli import ik, listing, run, tune, view  # noqa: E402, F401
+from robotctl.cli import check, ik, listing, run, tune, view  # noqa: E402, F401

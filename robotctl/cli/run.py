@@ -22,6 +22,16 @@ HEADLINE = {
     "saturated_ticks": "saturated",
     "atanh_clipped_ticks": "atanh clip",
     "status": "status",
+    "verdict": "verdict",
+}
+
+VERDICT_STYLE = {
+    "settled": "green",
+    "not_settled": "yellow",
+    "oscillating": "yellow",
+    "saturated": "red",
+    "interrupted": "yellow",
+    "diverged": "bold red",
 }
 
 
@@ -31,13 +41,18 @@ def metrics_table(frame: pd.DataFrame, *, title: str) -> Table:
         frame = frame[frame["segment"] == "mean"]
     cols = ["controller", "l2_deg", "final_error_deg"]
     cols += [c for c in frame.columns if c.startswith("error_at_")]
-    cols += ["saturated_ticks", "atanh_clipped_ticks", "status"]
+    cols += ["saturated_ticks", "atanh_clipped_ticks", "status", "verdict"]
+    cols = [c for c in cols if c in frame.columns]
     table = Table(title=title)
     for c in cols:
         header = HEADLINE.get(c) or c.removeprefix("error_at_").removesuffix("_deg") + " (deg)"
-        table.add_column(header, justify="left" if c in ("controller", "status") else "right")
+        table.add_column(header, justify="left" if c in ("controller", "status", "verdict") else "right")
     for _, row in frame.iterrows():
-        table.add_row(*[cell(row[c]) for c in cols])
+        cells = [cell(row[c]) for c in cols]
+        if "verdict" in cols:
+            v = str(row["verdict"])
+            cells[cols.index("verdict")] = f"[{VERDICT_STYLE.get(v, 'white')}]{v}[/]"
+        table.add_row(*cells)
     return table
 
 
@@ -53,7 +68,11 @@ def run(
         bool, typer.Option("--spawn", help="open the rerun viewer and stream the run to it as it goes")
     ] = False,
 ) -> None:
-    """Run an experiment spec: every controller on the same task; write metrics and time series."""
+    """Run an experiment spec: every controller on the same task; write metrics and time series.
+
+    Before running, prints one line with the conditions of `robotctl check` that fail (not with --quiet).
+    """
+    from robotctl.build import build
     from robotctl.runner import run as run_spec
     from robotctl.spec import load_spec
 
@@ -68,6 +87,13 @@ def run(
         loaded = load_spec(spec)
         if no_rerun:
             loaded.outputs.rerun = False
+        experiment = build(loaded)
+        if not quiet:
+            from robotctl.analysis.check import check_experiment
+
+            err_console.print(
+                check_experiment(experiment).summary_line(), highlight=False, markup=False, soft_wrap=True
+            )
         with progress_bar(TextColumn("{task.percentage:>3.0f}%"), quiet=quiet) as bar:
             tasks: dict[str, int] = {}
 
@@ -76,7 +102,7 @@ def run(
                     tasks[label] = bar.add_task(label, total=total)
                 bar.update(tasks[label], completed=done)
 
-            result = run_spec(loaded, out=out, progress=progress, spawn=spawn)
+            result = run_spec(experiment, out=out, progress=progress, spawn=spawn)
     except RobotctlError as exc:
         fail(str(exc))
         return

@@ -10,6 +10,17 @@ or ``(B, n)``.
 from robotctl.control.base import CONTROLLERS, Controller, build_controller
 from robotctl.control.context import ControlContext
 from robotctl.control.pid import PID
-from robotctl.control.regulators import PD, Asinh, Atanh
+from robotctl.control.regulators import PD, Asinh, Atanh, ShapedPD, Shaping
 
-__all__ = ["CONTROLLERS", "ControlContext", "Controller", "build_controller", "PD", "Atanh", "Asinh", "PID"]
+__all__ = [
+    "CONTROLLERS",
+    "PD",
+    "PID",
+    "Asinh",
+    "Atanh",
+    "ControlContext",
+    "Controller",
+    "ShapedPD",
+    "Shaping",
+    "build_controller",
+]

@@ -16,6 +16,7 @@ preallocated buffers.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -30,17 +31,66 @@ Shape = Callable[[np.ndarray, np.ndarray], object]
 """``shape(x, out)``: an odd elementwise function of ``x`` written into ``out``."""
 
 
-class _ShapedPD(Controller):
-    """tau = Kp f(q~) - Kv f(qdot) + g, for an odd shaping function f (None: the identity)."""
+@dataclass(frozen=True)
+class Shaping:
+    """The odd function f of a shaped regulator, and what the analysis needs of it.
+
+    ``f(x)`` (a new array), ``into(x, out)`` the same into a buffer for the engine's tick (None:
+    the identity, which costs no call), ``inverse(y)`` with f(inverse(y)) = y on f's range, and
+    ``potential(e)`` = F(e), the integral of f from 0 to e: the spring energy Kp F(q~) of the
+    Lyapunov function (the first paper's eq. 8 for asinh). Elementwise over any shape.
+    """
+
+    name: str
+    f: Callable[[np.ndarray], np.ndarray]
+    into: Shape | None
+    inverse: Callable[[np.ndarray], np.ndarray]
+    potential: Callable[[np.ndarray], np.ndarray]
+
+
+def clipped_atanh(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """atanh of ``x`` clipped to +-ATANH_LIMIT (never NaN), into ``out`` if given."""
+    out = np.empty(np.shape(x)) if out is None else out
+    np.maximum(x, -ATANH_LIMIT, out=out)
+    np.minimum(out, ATANH_LIMIT, out=out)
+    return np.arctanh(out, out=out)
+
+
+def _atanh_potential(e: np.ndarray) -> np.ndarray:
+    """Integral of the clipped atanh: e atanh(e) + ln(1 - e^2) / 2 inside +-ATANH_LIMIT, linear beyond."""
+    a = np.minimum(np.abs(np.asarray(e, dtype=float)), ATANH_LIMIT)
+    inside = a * np.arctanh(a) + 0.5 * np.log1p(-a * a)
+    return inside + np.arctanh(ATANH_LIMIT) * (np.abs(e) - a)
+
+
+IDENTITY = Shaping(
+    "identity",
+    lambda x: np.array(x, dtype=float),
+    None,
+    lambda y: np.array(y, dtype=float),
+    lambda e: 0.5 * np.square(e),
+)
+ASINH = Shaping(
+    "asinh", np.arcsinh, np.arcsinh, np.sinh, lambda e: e * np.arcsinh(e) - np.sqrt(1.0 + np.square(e)) + 1.0
+)
+ATANH = Shaping("atanh", clipped_atanh, clipped_atanh, np.tanh, _atanh_potential)
+
+
+class ShapedPD(Controller):
+    """tau = Kp f(q~) - Kv f(qdot) + g, for an odd shaping function f (:class:`Shaping`).
+
+    A law of this form (subclass it and set :attr:`shaping`) gets the analysis of
+    :mod:`robotctl.analysis`: its L2 lower bound, its Lyapunov function along every run.
+    """
 
     gain_names = ("kp", "kv")
-    shape: ClassVar[Shape | None] = None
+    shaping: ClassVar[Shaping] = IDENTITY
 
     def reset(self, ctx: ControlContext) -> None:
         rows = self.gain_rows(ctx.shape)
         gains = np.stack([rows["kp"], -rows["kv"]])  # (2, B, n)
         shaped = np.empty((2, *ctx.shape))
-        self._tick = (ctx.error_and_qdot, gains, shaped, shaped[0], shaped[1], ctx.tau, self.shape)
+        self._tick = (ctx.error_and_qdot, gains, shaped, shaped[0], shaped[1], ctx.tau, self.shaping.into)
 
     def torque(self, ctx: ControlContext) -> np.ndarray:
         pair, gains, shaped, p, d, tau, shape = self._tick  # the run's buffers, bound once in reset
@@ -56,25 +106,18 @@ class _ShapedPD(Controller):
 
 
 @CONTROLLERS.register("pd")
-class PD(_ShapedPD):
+class PD(ShapedPD):
     """Linear PD with gravity compensation (eq. 16a)."""
 
     description = "tau = Kp q~ - Kv qdot + g(q)   (eq. 16a)"
 
 
-def clipped_atanh(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """atanh of ``x`` clipped to +-ATANH_LIMIT (never NaN), into ``out`` if given."""
-    out = np.maximum(x, -ATANH_LIMIT, out=out)
-    np.minimum(out, ATANH_LIMIT, out=out)
-    return np.arctanh(out, out=out)
-
-
 @CONTROLLERS.register("atanh")
-class Atanh(_ShapedPD):
+class Atanh(ShapedPD):
     """atanh regulator (eq. 16b); arguments outside (-1, 1) are clipped, so never NaN."""
 
     description = "tau = Kp atanh(q~) - Kv atanh(qdot) + g(q)   (eq. 16b; args clipped to (-1, 1))"
-    shape = staticmethod(clipped_atanh)
+    shaping = ATANH
 
     def clipped_ticks(self, error: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Ticks where q~ or qdot of a joint lay outside +-ATANH_LIMIT, per joint."""
@@ -83,8 +126,8 @@ class Atanh(_ShapedPD):
 
 
 @CONTROLLERS.register("asinh")
-class Asinh(_ShapedPD):
+class Asinh(ShapedPD):
     """The paper's asinh regulator (eq. 16c)."""
 
     description = "tau = Kp asinh(q~) - Kv asinh(qdot) + g(q)   (eq. 16c)"
-    shape = staticmethod(np.arcsinh)
+    shaping = ASINH

@@ -1,0 +1,77 @@
+"""``robotctl check SPEC``: stability conditions, saturation and L2 bounds before anything runs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+from rich.table import Table
+
+from robotctl.cli import app, cell, console, fail
+from robotctl.errors import RobotctlError
+
+if TYPE_CHECKING:
+    from robotctl.analysis.check import CheckReport
+
+EXIT_FAILED = 1
+
+
+def conditions_table(report: CheckReport) -> Table:
+    """Every condition: both sides with their numbers, and whether it holds."""
+    table = Table(title=f"{report.spec.name}: conditions on {report.spec.robot.model} (nothing simulated)")
+    for header in ("controller", "condition", "joint", "value", "", "bound", "result", "note"):
+        table.add_column(header, justify="right" if header in ("value", "bound") else "left")
+    for c in report.conditions:
+        result = "[green]holds[/]" if c.holds else "[bold red]fails[/]"
+        table.add_row(
+            c.controller, c.name, c.joint or "all", f"{c.quantity} = {cell(c.lhs)}", c.relation,
+            f"{c.bound} = {cell(c.rhs)}", result, c.note,
+        )  # fmt: skip
+    return table
+
+
+def bounds_table(report: CheckReport) -> Table:
+    """The L2 index no arm can beat with each controller's gains, beside the paper's figure."""
+    table = Table(title="L2 lower bound (eq. 19, the massless, frictionless limit)")
+    for header in ("controller", "bound (deg)", "paper (deg)", ""):
+        table.add_column(header, justify="left" if header in ("controller", "") else "right")
+    for b in report.bounds:
+        remark = "[yellow]the paper reports less than any arm allows[/]" if b.paper_below else ""
+        table.add_row(b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark)
+    return table
+
+
+@app.command()
+def check(
+    spec: Annotated[Path, typer.Argument(help="YAML experiment spec", dir_okay=False)],
+    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output (the same numbers)")] = False,
+    strict: Annotated[bool, typer.Option("--strict", help="exit 1 when a condition fails")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="only the summary line")] = False,
+) -> None:
+    """Check a spec's gains against its arm before running: stability conditions, saturation, sampling, L2 bounds.
+
+    Computed from the loaded MuJoCo model (mass matrix over the poses the task visits, friction,
+    armature, torque limits, gravity over the joint ranges). Exit 0 with the failed conditions
+    shown, 1 with --strict when one fails, 2 when the spec is bad.
+    """
+    from robotctl.analysis.check import check as check_spec
+
+    try:
+        report = check_spec(spec)
+    except RobotctlError as exc:
+        fail(str(exc))
+        return
+    if as_json:
+        print(json.dumps(report.as_dict(), indent=2))
+    elif not quiet:
+        console.print(conditions_table(report))
+        if report.bounds:
+            console.print(bounds_table(report))
+        if report.unchecked:
+            console.print(f"no known conditions for the structure of: {', '.join(report.unchecked)}")
+    if not as_json:
+        console.print(report.summary_line(), highlight=False, markup=False, soft_wrap=True)
+    if strict and report.failed:
+        raise typer.Exit(EXIT_FAILED)
