@@ -60,3 +60,26 @@ def test_a_multi_segment_run_takes_its_worst_segment(tmp_path: Path) -> None:
         rows = r.metrics[r.metrics["controller"] == label]
         segments = list(rows.loc[rows["segment"] != "mean", "verdict"])
         assert rows.loc[rows["segment"] == "mean", "verdict"].item() == worst(segments)
+
+
+def test_extra_readings_are_labelled_and_right(tmp_path: Path) -> None:
+    import yaml
+
+    path = short_spec_file(tmp_path, "asinh.yaml", duration=0.5)
+    data = yaml.safe_load(path.read_text())
+    data["metrics"] = {"extra": ["mean_error_norm", "joint_rms"]}
+    path.write_text(yaml.safe_dump(data))
+    r = robotctl.run(path, write=False)
+    row, traj = r.metrics.iloc[0], r.trajectories["asinh"]
+    err = np.degrees(traj.q_ref - traj.q_true)
+    span = traj.time[-1]
+    assert row["reading_mean_error_norm_deg"] == np.trapezoid(np.linalg.norm(err, axis=1), traj.time) / span
+    rms = np.sqrt(np.trapezoid(err[:, 2] ** 2, traj.time) / span)
+    assert row["reading_rms_deg.elbow"] == rms
+    assert row["reading_mean_error_norm_deg"] < row["l2_deg"]  # a reading, not eq. 19 (which squares first)
+
+
+def test_ik_targets_wrist_has_no_step_figures(tmp_path: Path) -> None:
+    r = robotctl.run(CONFIGS / "ik_targets.yaml", write=False)
+    wrist = r.metrics[r.metrics["segment"] != "mean"]["overshoot_pct.joint5"]
+    assert wrist.isna().all()

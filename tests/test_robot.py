@@ -66,7 +66,7 @@ def test_batched_gravity_equals_one_at_a_time() -> None:
         np.testing.assert_array_equal(robot.gravity_torque(row), g)
 
 
-def _one_joint(tmp_path, actuator: str, joint_extra: str = "") -> "Robot":
+def _one_joint(tmp_path, actuator: str, joint_extra: str = "") -> Robot:
     xml = f"""<mujoco><option gravity="0 0 0"/><worldbody><body><joint name="j" axis="0 0 1" {joint_extra}/>
       <inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.01 0.01"/></body></worldbody>
       <actuator>{actuator}</actuator></mujoco>"""
