@@ -60,15 +60,21 @@ def new_run_dir(spec: Spec, out: str | Path | None = None) -> Path:
 
 
 def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[str, ...], label: str) -> pd.DataFrame:
-    """A trajectory as a wide table: ``time``, ``controller``, ``segment``, ``lyapunov`` (J, nan when the law
-    has none) and ``<quantity>.<joint>``."""
+    """A trajectory as a wide table: ``time``, ``controller``, ``segment``, ``lyapunov`` (V, J, nan when the law
+    has none), ``lyapunov_rate`` (dV/dt by backward difference, J/s) and ``<quantity>.<joint>``."""
     import pandas as pd
+
+    lyapunov = traj.lyapunov if traj.lyapunov is not None else np.full(len(traj.time), np.nan)
+    rate = np.zeros_like(lyapunov)
+    if len(traj.time) > 1:
+        rate[1:] = np.diff(lyapunov) / np.diff(traj.time)
 
     columns: dict[str, Any] = {
         "time": traj.time,
         "controller": pd.Categorical([label] * len(traj.time)),
         "segment": schedule.segment_index(traj.time).astype(np.int32),
-        "lyapunov": traj.lyapunov if traj.lyapunov is not None else np.full(len(traj.time), np.nan),
+        "lyapunov": lyapunov,
+        "lyapunov_rate": rate if traj.lyapunov is not None else lyapunov,
     }
     arrays = {
         "q_ref": traj.q_ref,
