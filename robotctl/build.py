@@ -15,7 +15,7 @@ from robotctl.control import Controller, build_controller
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
-from robotctl.spec import ControllerSpec, IkWaypointsTask, RandomSetpointsTask, SetpointTask, Spec
+from robotctl.spec import ControllerSpec, IkWaypointsTask, RandomSetpointsTask, SetpointTask, Spec, spec_from_dict
 from robotctl.tasks import Schedule, random_setpoints, setpoint
 
 if TYPE_CHECKING:
@@ -36,6 +36,23 @@ class Experiment:
     def control_dt(self) -> float:
         """Control period, s."""
         return self.spec.sim.control_dt
+
+    def resolved_spec(self) -> Spec:
+        """The spec as it runs: every default written out, so that its YAML says all that the run used.
+
+        Controller labels and gravity compensation, the joints' damping and dry friction (the MJCF's
+        unless overridden), the encoder counts, and file paths made absolute (:meth:`Spec.portable`).
+        Running the resolved spec gives the same numbers as running this one.
+        """
+        data = self.spec.portable()
+        for entry, (label, controller) in zip(data["controllers"], self.controllers.items(), strict=True):
+            entry["label"] = label
+            entry["gravity_compensation"] = controller.gravity_compensation
+        data["robot"]["damping"] = self.robot.damping.tolist()
+        data["robot"]["frictionloss"] = self.robot.frictionloss.tolist()
+        counts = self.encoders.counts
+        data["sensors"]["encoder_counts"] = "exact" if counts is None else counts.tolist()
+        return spec_from_dict(data, source=self.spec.source)
 
     def engine(self, size: int = 1, *, threads: int = 1) -> Engine:
         """The sampled-data engine for ``size`` rollouts of this experiment's robot, timing and sensors."""

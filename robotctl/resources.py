@@ -1,12 +1,43 @@
-"""Where the built-in robots and experiments live: ``mjcf/`` and ``configs/`` beside the package."""
+"""Where the built-in robots and experiments live, and built-in experiments by name.
+
+In a source checkout (an editable install) they are the repository's top-level ``mjcf/`` and
+``configs/``; a wheel carries copies as package data in ``robotctl/data/`` (``setup.py``'s build
+step), found through ``importlib.resources``.
+"""
 
 from __future__ import annotations
 
+from importlib.resources import files
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-MJCF_DIR = ROOT / "mjcf"
+from robotctl.errors import SpecError
+
+
+def _built_in(name: str) -> Path:
+    packaged = files("robotctl") / "data" / name
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parent.parent / name  # a source checkout
+
+
+MJCF_DIR = _built_in("mjcf")
 """Folder of the built-in models, one Menagerie-style folder each."""
 
-CONFIGS_DIR = ROOT / "configs"
+CONFIGS_DIR = _built_in("configs")
 """The built-in experiment specs and target files."""
+
+
+def built_in_experiments() -> dict[str, Path]:
+    """The built-in experiments by name: every spec in :data:`CONFIGS_DIR` (a YAML file with controllers)."""
+    return {p.stem: p for p in sorted(CONFIGS_DIR.glob("*.yaml")) if "\ncontrollers:" in p.read_text(encoding="utf-8")}
+
+
+def spec_path(spec: str | Path) -> Path:
+    """``spec`` as a file: an existing path, or the name of a built-in experiment (``compare_setpoint``)."""
+    path = Path(spec)
+    if path.is_file() or path.suffix.lower() in (".yaml", ".yml") or path.parent != Path("."):
+        return path  # a path (a missing file is reported when it is read)
+    known = built_in_experiments()
+    if str(spec) in known:
+        return known[str(spec)]
+    raise SpecError(f"{spec}: no such spec file, nor a built-in experiment; built-in: {', '.join(known)}")

@@ -7,13 +7,18 @@ A run folder holds ``spec.yaml`` (the resolved spec), ``metrics.csv``, ``timeser
 from __future__ import annotations
 
 import json
+import math
+import os
 import platform
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robotctl.errors import RobotctlError
 from robotctl.spec import Spec
 from robotctl.tasks import Schedule
 from robotctl.trajectory import Trajectory
@@ -38,25 +43,118 @@ TIMESERIES_QUANTITIES = {
 """Per-joint columns of ``timeseries.parquet``: ``<quantity>.<joint>``, with their units."""
 
 
-def new_folder(base: Path, out: str | Path | None = None) -> Path:
-    """Create and return ``out``, or else ``base/<YYYYmmdd-HHMMSS>/`` (``-2``, ``-3``... if taken)."""
-    if out is None:
-        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        path, i = base / stamp, 1
-        while path.exists():
-            i += 1
-            path = base / f"{stamp}-{i}"
-    else:
-        path = Path(out)
-    path.mkdir(parents=True, exist_ok=True)
+class OutputError(RobotctlError):
+    """A run folder or output file that cannot be written: ``path``, and why (``reason``).
+
+    ``occupied``: the folder exists and already holds files (writing into it needs ``force``).
+    """
+
+    def __init__(self, path: Path, reason: str, *, occupied: bool = False) -> None:
+        self.path, self.reason, self.occupied = path, reason, occupied
+        super().__init__(f"{path}: {reason}")
+
+
+def prepare_folder(path: str | Path, *, force: bool = False) -> Path:
+    """``path`` ready to hold a run's files: created if missing, and written to once to be sure.
+
+    :class:`OutputError` when a file is in the way, when the folder already holds files (unless
+    ``force``), or when it cannot be created or written (no permission, a read-only or virtual
+    file system such as ``/proc``).
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputError(p, "a file is in the way (expected a folder)")
+    if p.is_dir() and not force and any(p.iterdir()):
+        raise OutputError(p, "the folder already holds files", occupied=True)
+    probe = p / ".robotctl-write-check"
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(p, f"cannot create or write the folder ({exc.strerror or exc})") from None
+    return p
+
+
+@contextmanager
+def reserved_folder(path: str | Path, *, force: bool = False) -> Iterator[Path]:
+    """:func:`prepare_folder` for the work of the ``with`` block; undone if the block fails early.
+
+    When the block raises, the folders that :func:`prepare_folder` created are removed again if they
+    are still empty (a spec error found after the check leaves no empty run folder behind); a
+    folder that holds anything is kept.
+    """
+    p = Path(path)
+    missing = []  # innermost first
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    folder = prepare_folder(path, force=force)
+    try:
+        yield folder
+    except BaseException:
+        for level in missing:
+            try:
+                level.rmdir()  # only an empty folder goes
+            except OSError:
+                break
+        raise
+
+
+def prepare_file(path: str | Path, *, force: bool = False) -> Path:
+    """``path`` ready to be written as a file (its folder created); :class:`OutputError` as :func:`prepare_folder`,
+    and when the file exists (unless ``force``) or is a folder."""
+    p = Path(path)
+    if p.is_dir():
+        raise OutputError(p, "a folder is in the way (expected a file)")
+    if p.exists() and not force:
+        raise OutputError(p, "the file exists", occupied=True)
+    try:
+        prepare_folder(p.parent, force=True)
+    except OutputError as exc:
+        raise OutputError(p, f"its folder: {exc.reason}") from None
+    return p
+
+
+def write_atomic(path: Path, write: Callable[[Path], object]) -> Path:
+    """Write ``path`` by ``write(temporary)`` on a hidden sibling, then rename it into place.
+
+    A failure half-way leaves no half-written file (and no temporary one); the old file, if any,
+    stays until the new one is complete.
+    """
+    tmp = path.with_name(f".{path.name}.partial")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise OutputError(path, f"cannot write it ({exc.strerror or exc})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
 
 
-def new_run_dir(spec: Spec, out: str | Path | None = None) -> Path:
-    """Create the run folder: ``out``, the spec's ``outputs.dir``, or ``experiments/<name>/<stamp>/``."""
+def new_folder(base: Path, out: str | Path | None = None, *, force: bool = False) -> Path:
+    """Create and return ``out`` (:func:`prepare_folder`), or else ``base/<YYYYmmdd-HHMMSS>/`` (``-2`` ... if taken)."""
+    if out is not None:
+        return prepare_folder(out, force=force)
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    path, i = base / stamp, 1
+    while path.exists():
+        i += 1
+        path = base / f"{stamp}-{i}"
+    return prepare_folder(path)
+
+
+def run_dir_of(spec: Spec, out: str | Path | None = None) -> Path | None:
+    """Where a run of ``spec`` goes when told: ``out``, else the spec's ``outputs.dir``; None for a stamped folder."""
     if out is None and spec.outputs.dir is not None:
-        out = spec.resolve_path(spec.outputs.dir)
-    return new_folder(EXPERIMENTS_DIR / spec.name, out)
+        return spec.resolve_path(spec.outputs.dir)
+    return None if out is None else Path(out)
+
+
+def new_run_dir(spec: Spec, out: str | Path | None = None, *, force: bool = False) -> Path:
+    """Create the run folder: ``out``, the spec's ``outputs.dir``, or ``experiments/<name>/<stamp>/``."""
+    return new_folder(EXPERIMENTS_DIR / spec.name, run_dir_of(spec, out), force=force)
 
 
 def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[str, ...], label: str) -> pd.DataFrame:
@@ -112,24 +210,32 @@ def write_tables(
     timeseries: pd.DataFrame | None,
     summary: dict[str, Any],
 ) -> None:
-    """Write ``spec.yaml``, ``metrics.csv``, ``timeseries.parquet`` (if given) and ``summary.json``."""
-    (run_dir / "spec.yaml").write_text(spec.to_yaml())
-    metrics.to_csv(run_dir / "metrics.csv", index=False)
+    """Write ``spec.yaml``, ``metrics.csv``, ``timeseries.parquet`` (if given) and ``summary.json``, each atomically."""
+    write_atomic(run_dir / "spec.yaml", lambda p: p.write_text(spec.to_yaml()))
+    write_atomic(run_dir / "metrics.csv", lambda p: metrics.to_csv(p, index=False))
     if timeseries is not None:
-        timeseries.to_parquet(run_dir / "timeseries.parquet", index=False)
+        write_atomic(run_dir / "timeseries.parquet", lambda p: timeseries.to_parquet(p, index=False))
     write_json(run_dir / "summary.json", summary)
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as indented JSON; numpy scalars and arrays and paths are converted."""
-    path.write_text(json.dumps(data, indent=2, default=_jsonable) + "\n")
+    """Write ``data`` as indented JSON (:func:`jsonable`), atomically."""
+    text = json.dumps(jsonable(data), indent=2) + "\n"
+    write_atomic(path, lambda p: p.write_text(text))
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays as Python values, paths as strings, NaN and infinities as None."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     if isinstance(value, Path):
         return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    return value

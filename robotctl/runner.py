@@ -68,11 +68,13 @@ def run(
     write: bool = True,
     progress: Progress | None = None,
     spawn: bool = False,
+    force: bool = False,
 ) -> RunResult:
     """Run every controller of ``spec`` (a :class:`Spec`, a YAML path, or a built experiment) and write the run folder.
 
-    ``out`` overrides the run folder; ``write=False`` keeps everything in memory. ``spawn`` opens a
-    rerun viewer and streams each controller to it as soon as it has run (needs a display).
+    ``out`` overrides the run folder (a folder that already holds files is refused unless ``force``);
+    ``write=False`` keeps everything in memory. ``spawn`` opens a rerun viewer and streams each
+    controller to it as soon as it has run (needs a display).
     """
     if isinstance(spec, Experiment):
         exp, spec = spec, spec.spec
@@ -83,8 +85,9 @@ def run(
         from robotctl.recording import require_display
 
         require_display()
-    run_dir = new_run_dir(spec, out) if write else None
-    recorder = _recorder(spec, exp, run_dir, spawn=spawn)
+    run_dir = new_run_dir(spec, out, force=force) if write else None
+    resolved = exp.resolved_spec()  # what spec.yaml, the recording and the digest say
+    recorder = _recorder(resolved, exp, run_dir, spawn=spawn)
     targets = [(seg.info.get("target", str(i)), seg.target) for i, seg in enumerate(exp.schedule.segments)]
     if recorder is not None and any(t is not None for _, t in targets):
         from robotctl.recording import log_targets
@@ -109,7 +112,7 @@ def run(
         if traj.status == Status.INTERRUPTED or held.caught:
             break
     with held:  # from here on Ctrl-C waits until the run folder is complete
-        result = _finish(spec, exp, trajectories, walls, _time.perf_counter() - started, run_dir, recorder)
+        result = _finish(resolved, exp, trajectories, walls, _time.perf_counter() - started, run_dir, recorder)
     result.interrupted_by_user = held.caught
     return result
 

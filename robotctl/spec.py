@@ -172,6 +172,13 @@ class IkWaypointsTask(StrictModel):
 
 TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask, Field(discriminator="kind")]
 
+TASK_KINDS: dict[str, type[StrictModel]] = {
+    "setpoint": SetpointTask,
+    "random_setpoints": RandomSetpointsTask,
+    "ik_waypoints": IkWaypointsTask,
+}
+"""The task sections by their ``kind``."""
+
 
 class ControllerSpec(StrictModel):
     """One controller: its registered kind, a label for tables, and its per-joint gains."""
@@ -293,6 +300,12 @@ class Spec(StrictModel):
 
     source: Path | None = Field(None, exclude=True, description="the YAML file this spec came from")
 
+    @field_validator("robot", mode="before")
+    @classmethod
+    def _bare_model_name(cls, robot: Any) -> Any:
+        """``robot: reyes_3dof`` is short for ``robot: {model: reyes_3dof}``."""
+        return {"model": robot} if isinstance(robot, str) else robot
+
     @field_validator("name")
     @classmethod
     def _no_parent_dir(cls, name: str) -> str:
@@ -324,8 +337,25 @@ class Spec(StrictModel):
             return p
         return self.source.parent / p
 
+    def portable(self) -> dict[str, Any]:
+        """The spec as a mapping, defaults filled in, with the files it names made absolute.
+
+        Such a mapping validates back into a spec that runs from any folder: the robot's MJCF file
+        (a built-in name stays a name), the outputs folder and an ``ik_waypoints`` targets file.
+        """
+        data = self.model_dump(mode="json")
+        model_file = self.resolve_path(self.robot.model)
+        if model_file.is_file():
+            data["robot"]["model"] = str(model_file.resolve())
+        if self.outputs.dir is not None:
+            data["outputs"]["dir"] = str(self.resolve_path(self.outputs.dir).resolve())
+        targets = getattr(self.task, "targets", None)
+        if isinstance(targets, str):
+            data["task"]["targets"] = str(self.resolve_path(targets).resolve())
+        return data
+
     def to_yaml(self) -> str:
-        """The resolved spec (defaults filled in) as YAML."""
+        """The spec (defaults filled in) as YAML."""
         return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
 
     def digest(self) -> str:
@@ -338,31 +368,119 @@ def _format_loc(loc: tuple[Any, ...]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("setpoint", "random_setpoints", "ik_waypoints", "function-after", "function-before"):
+        elif part in TASK_KINDS or part in ("function-after", "function-before"):
             continue  # pydantic's union tags and validator names are not fields the user wrote
         else:
             out += f".{part}" if out else str(part)
     return out or "(top level)"
 
 
+MAX_LISTED_PROBLEMS = 10
+"""A spec with more problems than this lists the first ones and says how many more."""
+
+MAPPING_EXAMPLES = {"robot": "{model: reyes_3dof}", "task": "{kind: setpoint, q0: ..., q_d: ..., duration: ...}"}
+"""How a few sections look, for the message when one is not a mapping."""
+
+
 def spec_error_from_validation(exc: ValidationError, where: str) -> SpecError:
-    """One-line :class:`SpecError` for the first problem pydantic found (and how many more)."""
-    errors = exc.errors(include_url=False)
-    first = errors[0]
-    loc = _format_loc(first["loc"])
-    msg = first["msg"]
-    if first["type"] == "union_tag_invalid":  # e.g. task.kind
-        ctx = first.get("ctx", {})
+    """A :class:`SpecError` naming every problem pydantic found, one per line, in the spec's words.
+
+    One problem: ``<file>: <field>: <what is wrong>``. Several: ``<file>: N problems`` and then one
+    indented ``<field>: <what is wrong>`` line each (at most :data:`MAX_LISTED_PROBLEMS`, then ``and N more``).
+    """
+    problems = [_problem(e) for e in exc.errors(include_url=False)]
+    problems = list(dict.fromkeys(problems))  # a union reports the same problem once per member
+    if len(problems) == 1:
+        return SpecError(f"{where}: {problems[0]}")
+    lines = [f"{where}: {len(problems)} problems"] + [f"  {p}" for p in problems[:MAX_LISTED_PROBLEMS]]
+    if len(problems) > MAX_LISTED_PROBLEMS:
+        lines.append(f"  and {len(problems) - MAX_LISTED_PROBLEMS} more")
+    return SpecError("\n".join(lines))
+
+
+def _problem(error: Any) -> str:
+    """``<field>: <what is wrong>`` for one pydantic error, worded for someone editing YAML."""
+    loc, kind, ctx = _format_loc(error["loc"]), error["type"], error.get("ctx") or {}
+    got = _shown(error.get("input"))
+    bounds = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
+    if kind == "union_tag_invalid":  # e.g. task.kind
         known = sorted(t.strip(" '") for t in str(ctx.get("expected_tags", "")).split(","))
-        loc = f"{loc}.{str(ctx.get('discriminator', 'kind')).strip(chr(39))}"
-        msg = f"unknown kind {ctx.get('tag')!r}; known: {', '.join(known)}"
-    elif first["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif first["type"] == "missing":
-        msg = "required key is missing"
-    msg = msg.removeprefix("Value error, ")
-    more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
-    return SpecError(f"{where}: {loc}: {msg}{more}")
+        tag = str(ctx.get("discriminator", "kind")).strip("'")
+        return f"{loc}.{tag}: unknown kind {ctx.get('tag')!r}; known: {', '.join(known)}"
+    if kind == "union_tag_not_found":
+        return f"{loc}.{str(ctx.get('discriminator', 'kind')).strip(chr(39))}: required key is missing"
+    if kind == "extra_forbidden":
+        known = _known_keys(error["loc"][:-1])
+        return f"{loc}: unknown key" + (f"; known: {', '.join(known)}" if known else "")
+    if kind == "missing":
+        last = error["loc"][-1] if error["loc"] else None
+        return f"{loc}: missing" if isinstance(last, int) else f"{loc}: required key is missing"
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        example = MAPPING_EXAMPLES.get(loc)
+        return f"{loc}: expected a mapping{f' such as {example}' if example else ' (key: value lines)'}, got {got}"
+    if kind in bounds:
+        limit = next(iter(ctx.values()), "?")
+        limit = f"{limit:g}" if isinstance(limit, float) else limit
+        return f"{loc}: expected a number {bounds[kind]} {limit}, got {got}"
+    if kind in ("int_parsing", "int_type", "int_from_float"):
+        return f"{loc}: expected a whole number, got {got}"
+    if kind in ("float_parsing", "float_type"):
+        return f"{loc}: expected a number, got {got}"
+    if kind == "finite_number":
+        return f"{loc}: expected a finite number, got {got}"
+    if kind in ("bool_parsing", "bool_type"):
+        return f"{loc}: expected true or false, got {got}"
+    if kind == "string_type":
+        return f"{loc}: expected text, got {got}"
+    if kind in ("list_type", "tuple_type"):
+        return f"{loc}: expected a list, got {got}"
+    if kind == "literal_error":
+        return f"{loc}: expected {ctx.get('expected', '?')}, got {got}"
+    if kind in ("too_short", "too_long"):
+        word = "at least" if kind == "too_short" else "at most"
+        size = ctx.get("min_length" if kind == "too_short" else "max_length", "?")
+        return f"{loc}: expected {word} {size} item{'s' if size != 1 else ''}, got {ctx.get('actual_length', '?')}"
+    if kind == "string_pattern_mismatch":
+        return f"{loc}: expected letters, digits and _ . + - (not first: . + -), got {got}"
+    return f"{loc}: {str(error['msg']).removeprefix('Value error, ')}"
+
+
+def _shown(value: Any) -> str:
+    """A value as the user wrote it, for a message: YAML-ish words for mappings and lists, else repr."""
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _known_keys(loc: tuple[Any, ...]) -> list[str]:
+    """The keys the spec section at ``loc`` (pydantic's location of its parent) accepts."""
+    model: Any = Spec
+    for part in loc:
+        if isinstance(part, int) or model is None:
+            continue  # an item of a list of sections: the same model
+        if part in TASK_KINDS:
+            model = TASK_KINDS[part]
+            continue
+        field = getattr(model, "model_fields", {}).get(part)
+        model = _section_model(field.annotation) if field is not None else None
+    fields = getattr(model, "model_fields", None)
+    return [] if fields is None else [k for k, f in fields.items() if not f.exclude]
+
+
+def _section_model(annotation: Any) -> Any:
+    """The spec section model inside a field's type (``X``, ``X | None``, ``list[X]``), or None."""
+    from typing import get_args
+
+    if isinstance(annotation, type) and issubclass(annotation, StrictModel):
+        return annotation
+    for arg in get_args(annotation):
+        found = _section_model(arg)
+        if found is not None:
+            return found
+    return None
 
 
 def spec_from_dict(data: Any, *, source: Path | None = None) -> Spec:
@@ -394,5 +512,8 @@ def read_yaml(path: str | Path, *, what: str = "spec") -> Any:
 
 
 def load_spec(path: str | Path) -> Spec:
-    """Read and validate a YAML spec file (stage 1: without the robot)."""
-    return spec_from_dict(read_yaml(path), source=Path(path))
+    """Read and validate a YAML spec file, or a built-in experiment by name (stage 1: without the robot)."""
+    from robotctl.resources import spec_path
+
+    path = spec_path(path)
+    return spec_from_dict(read_yaml(path), source=path)

@@ -59,9 +59,8 @@ def test_ctrl_c_on_a_real_run_writes_the_finished_part_and_exits_130(tmp_path: P
     # A process started in the background inherits SIGINT as ignored; give the child the default.
     restore_sigint = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=restore_sigint)
-    deadline = time.monotonic() + 60
-    while proc.poll() is None and not out.exists() and time.monotonic() < deadline:
-        time.sleep(0.02)  # the run folder is made once the spec is checked, just before the first controller
+    assert proc.stderr is not None
+    assert proc.stderr.readline().startswith("check:")  # printed once the spec is built, just before the run
     time.sleep(1.0)  # well inside the first controller's 100 s of simulated time (about 1.2 s of wall time)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)

@@ -113,3 +113,23 @@ def test_unknown_controller_lists_the_known() -> None:
 def test_missing_gain_is_named() -> None:
     with pytest.raises(SpecError, match="missing kv"):
         build_controller("pd", {"kp": np.ones(3)})
+
+
+def test_atanh_clip_is_one_minus_1e9_and_gives_this_torque() -> None:
+    assert ATANH_LIMIT == 1.0 - 1e-9
+    kp, kv = np.array([40.0262, 67.5914, 3.7289]), np.array([13.2, 11.5, 2.64])  # Table 2's atanh gains
+    c = build_controller("atanh", {"kp": kp, "kv": kv}, gravity_compensation=False)
+    tau = ticks(c, context([1.5, 0.0, 0.0], [0.0, 0.0, 0.0], np.zeros(3)), 1)[0][0]
+    # atanh(1 - 1e-9) = 10.708206522644144, written out: a looser clip (1 - 1e-3: 3.80) moves this
+    assert tau[0] == pytest.approx(40.0262 * 10.708206522644144, rel=1e-12)
+    assert tau[0] == pytest.approx(428.60881591665907, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", CONTROLLERS.names())
+def test_every_law_damps_motion(kind: str) -> None:
+    """At zero error the torque opposes the measured velocity of every joint (the -Kv / -Kd term's sign)."""
+    c = make(kind, gravity_compensation=False)
+    zero = np.zeros(3)
+    forward = ticks(c, context(zero, [0.3, 0.5, 0.7], zero), 1)[0][0]
+    backward = ticks(c, context(zero, [-0.3, -0.5, -0.7], zero), 1)[0][0]
+    assert (forward < 0).all() and (backward > 0).all()

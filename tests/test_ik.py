@@ -91,6 +91,14 @@ def test_same_seed_gives_identical_angles(solver: IkSolver, method: str) -> None
         assert not np.array_equal(a.q, c.q)
 
 
+@pytest.mark.parametrize(("target", "unreachable"), [((0.6, 0.0, 0.3), True), ((0.5, 0.0, 0.3), False)])
+def test_the_reach_bound_is_the_arms_own(solver: IkSolver, target: tuple, unreachable: bool) -> None:
+    """Just beyond the 0.52 m reach: unreachable with no evaluation; just inside: the optimiser runs."""
+    r = solver.solve(target, method="gso", seed=0, options={"iterations": 4, "population": 6})
+    assert (r.verdict == "unreachable") == unreachable
+    assert (r.nfev == 0) == unreachable
+
+
 def test_a_target_beyond_reach_is_reported_at_once(solver: IkSolver) -> None:
     r = solver.solve((2.0, 0.0, 0.3), method="gso")
     assert r.verdict == "unreachable" and not r.reached

@@ -27,7 +27,7 @@ def check(path: Path) -> None:
 
 
 BAD = {
-    "unknown key": (lambda d: d["sim"].update(dt=0.001), "sim.dt: unknown key"),
+    "unknown key": (lambda d: d["sim"].update(dt=0.001), "sim.dt: unknown key; known: physics_dt, control_dt"),
     "unknown top-level key": (lambda d: d.update(gains=1), "gains: unknown key"),
     "wrong type": (lambda d: d["sim"].update(control_dt="fast"), "sim.control_dt"),
     "non-integer ratio": (lambda d: d["sim"].update(control_dt=0.0012), "integer multiple of physics_dt"),
@@ -48,9 +48,9 @@ BAD = {
         "task.duration: 0.0113 s is not a whole",
     ),
     "negative error time": (lambda d: d["metrics"].update(error_times=[-0.5]), "metrics.error_times[0]"),
-    "negative seed": (lambda d: d.update(seed=-1), "seed: Input should be greater than or equal to 0"),
-    "infinite duration": (lambda d: d["task"].update(duration=float("inf")), "task.duration: Input should be a finite"),
-    "name with a path": (lambda d: d.update(name="../escape"), "name: String should match pattern"),
+    "negative seed": (lambda d: d.update(seed=-1), "seed: expected a number >= 0, got -1"),
+    "infinite duration": (lambda d: d["task"].update(duration=float("inf")), "task.duration: expected a finite number"),
+    "name with a path": (lambda d: d.update(name="../escape"), "name: expected letters, digits and _ . + -"),
     "missing key": (lambda d: d.pop("robot"), "robot: required key is missing"),
     "duplicate labels": (lambda d: d["controllers"][1].update(kind="pd"), "labels must be unique"),
     "bad pi expression": (lambda d: d["task"].update(q_d="pi/0"), "task.q_d"),
@@ -121,3 +121,44 @@ def test_every_shipped_experiment_spec_is_valid(config: str) -> None:
     if not (isinstance(data, dict) and "task" in data):
         pytest.skip("not an experiment spec (a data file such as a target list)")
     build(load_spec(CONFIGS / config))
+
+
+def test_every_problem_is_listed_one_per_line(tmp_path: Path) -> None:
+    def edit(d: dict) -> None:
+        d["seed"] = -1
+        d["sim"]["physics_dt"] = "fast"
+        d["controllers"][0]["colour"] = "red"
+        d["outputs"] = {"rerun": "maybe"}
+
+    path = write_variant(tmp_path, edit)
+    with pytest.raises(SpecError) as info:
+        load_spec(path)
+    lines = str(info.value).splitlines()
+    assert lines[0] == f"{path}: 4 problems"
+    assert lines[1:] == [
+        "  seed: expected a number >= 0, got -1",
+        "  sim.physics_dt: 'fast' is not a number (allowed: numbers, pi, + - * / and parentheses)",
+        "  controllers[0].colour: unknown key; known: kind, label, gains, gravity_compensation",
+        "  outputs.rerun: expected true or false, got 'maybe'",
+    ]
+
+
+def test_more_than_ten_problems_are_counted_not_listed(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, lambda d: d.update({f"extra{i}": i for i in range(13)}))
+    with pytest.raises(SpecError) as info:
+        load_spec(path)
+    lines = str(info.value).splitlines()
+    assert lines[0] == f"{path}: 13 problems"
+    assert len(lines) == 1 + 10 + 1
+    assert lines[-1] == "  and 3 more"
+
+
+def test_a_bare_robot_name_is_short_for_its_model(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, lambda d: d.update(robot="reyes_3dof"))
+    assert load_spec(path).robot.model == "reyes_3dof"
+
+
+def test_a_robot_that_is_neither_name_nor_mapping_says_what_is_expected(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, lambda d: d.update(robot=["reyes_3dof"]))
+    with pytest.raises(SpecError, match=r"robot: expected a mapping such as \{model: reyes_3dof\}, got a list of 1$"):
+        load_spec(path)

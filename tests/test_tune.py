@@ -200,15 +200,38 @@ def test_cli_writes_a_tuned_spec_that_run_accepts(tmp_path, monkeypatch):
     assert metrics["l2_deg"].iloc[0] == pytest.approx(summary["best"]["l2_deg"], rel=1e-12)
 
 
+def _words(output: str) -> str:
+    """Output with rich's box drawing and line wrapping taken out."""
+    return " ".join(output.replace("│", " ").split())
+
+
 def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--method", "nelder-mead"])
+    assert res.exit_code == 2  # the parser's own check: the choices are listed
+    assert "'nelder-mead' is not one of 'pso', 'ga', 'gso'" in _words(res.output)
+    res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--backend", "slurm"])
+    assert res.exit_code == 2 and "'slurm' is not one of 'local', 'ray'" in _words(res.output)
+    res = runner.invoke(app, ["tune", str(tmp_path / "missing.yaml")])
+    assert res.exit_code == 2 and "no such spec file" in res.output
+    spec = yaml.safe_load(DEFAULT_SPEC.read_text())
+    spec["tune"] = {"method": "nelder-mead"}
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(spec))
+    res = runner.invoke(app, ["tune", str(tmp_path / "bad.yaml")])
     assert res.exit_code == 2
     assert "unknown optimiser 'nelder-mead'; known: ga, gso, pso" in res.output
     assert len(res.output.strip().splitlines()) == 1
-    res = runner.invoke(app, ["tune", str(tmp_path / "missing.yaml")])
-    assert res.exit_code == 2 and "no such spec file" in res.output
-    res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--backend", "slurm"])
-    assert res.exit_code == 2 and "unknown backend 'slurm'" in res.output
+
+
+def test_cli_choices_are_the_registries():
+    from robotctl.cli.tune import Backend, Method
+    from robotctl.optim import OPTIMIZERS
+    from robotctl.tune import BACKENDS
+
+    assert sorted(Method) == sorted(OPTIMIZERS.names())
+    assert sorted(Backend) == sorted(BACKENDS.names())
+    help_text = runner.invoke(app, ["tune", "--help"]).output
+    assert "[pso|ga|gso]" in help_text.replace("<", "[").replace(">", "]")
+    assert "[local|ray]" in help_text.replace("<", "[").replace(">", "]")
 
 
 @pytest.mark.parametrize(

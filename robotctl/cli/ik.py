@@ -26,7 +26,7 @@ import typer
 from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, app, console, err_console, fail, progress_bar
+from robotctl.cli import EXIT_INTERRUPTED, FORCE, QUIET, app, console, err_console, fail, prepare_out, progress_bar
 from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_options
 from robotctl.errors import RobotctlError, SpecError
 
@@ -98,10 +98,24 @@ def ik(
             ),
         ),
     ] = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv)")] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv); statistics mode only"),
+    ] = None,
+    force: Annotated[bool, FORCE] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output on stdout")] = False,
+    quiet: Annotated[bool, QUIET] = False,
 ) -> None:
-    """Inverse kinematics: joint angles that put the end-effector on a target (eq. 17 minimised)."""
+    """Inverse kinematics: joint angles that put the end-effector on a target (eq. 17 minimised).
+
+    One target (--target X Y Z, one method) prints the angles, the end-effector position, the
+    residual and the time; the exit code is 0 if the residual is below --tol, else 1. With
+    --targets FILE, several methods or --runs, every method solves every target --runs times
+    (seeds derived from --seed) and the statistics per target and method are printed, with the
+    Kruskal-Wallis H and p across methods; --out (checked before anything is solved) writes them
+    as CSV. With -q a single solve prints only its angles (rad, one line), and statistics only the
+    files written.
+    """
     from robotctl.ik import DEFAULT_ATTEMPTS
 
     n_runs = DEFAULT_RUNS if runs is None else runs
@@ -113,8 +127,14 @@ def ik(
         methods = parse_methods(method)
         options = parse_options(option or [])
         points, robot_name = _targets(target, targets, robot)
+        single = targets is None and runs is None and len(methods) == 1
+        if out is not None:
+            if single:
+                raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
+            prepare_out(out, force=force, file=True)
+            prepare_out(runs_file(out), force=force, file=True)
         solver = _solver(robot_name, fix or [])
-        if targets is None and runs is None and len(methods) == 1:
+        if single:
             result = solver.solve(
                 points["target"],
                 method=methods[0],
@@ -134,10 +154,17 @@ def ik(
         fail(str(exc))
         return
     if study is None:
-        _report_one(result, solver.robot.name, as_json=as_json)
+        _report_one(result, solver.robot.name, as_json=as_json, quiet=quiet)
         return
-    stats = _run_statistics(study, solver, quiet=as_json)
-    _report_statistics(stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json)
+    stats = _run_statistics(study, solver, quiet=as_json or quiet)
+    _report_statistics(
+        stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json, quiet=quiet
+    )
+
+
+def runs_file(out: Path) -> Path:
+    """Where the per-run table goes beside the statistics CSV ``out``: ``<stem>.runs.csv``."""
+    return out.with_name(out.stem + ".runs.csv")
 
 
 def _targets(
@@ -178,10 +205,12 @@ def _message(result: IkResult) -> str:
     return result.message + (NOT_CONVERGED_ADVICE if result.verdict == NOT_CONVERGED else "")
 
 
-def _report_one(result: IkResult, robot_name: str, *, as_json: bool) -> None:
-    """Print one solve (JSON or a table); exit 1 when the target was not reached."""
+def _report_one(result: IkResult, robot_name: str, *, as_json: bool, quiet: bool) -> None:
+    """Print one solve (JSON, the angles alone with ``quiet``, or a table); exit 1 when the target was not reached."""
     if as_json:
         print(json.dumps({"robot": robot_name, **result.as_dict(), "message": _message(result)}))
+    elif quiet:
+        print(" ".join(repr(float(v)) for v in result.q))
     else:
         _print_result(result, robot_name)
     if not result.reached:
@@ -223,19 +252,25 @@ def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool) -> Ik
 
 
 def _report_statistics(
-    stats: IkStatisticsResult, *, robot_name: str, seed: int, tol: float, refine: bool, out: Path | None, as_json: bool
+    stats: IkStatisticsResult,
+    *,
+    robot_name: str,
+    seed: int,
+    tol: float,
+    refine: bool,
+    out: Path | None,
+    as_json: bool,
+    quiet: bool,
 ) -> None:
-    """Write (``--out``) and print the statistics; exit 130 if Ctrl-C cut them short."""
+    """Print and write (``--out``, each file atomically) the statistics; exit 130 if Ctrl-C cut them short."""
+    from robotctl.results import write_atomic
+
     table, raw = stats.table, stats.runs
     if table is not None and raw is not None:
-        if out is not None:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            table.to_csv(out, index=False)
-            raw.to_csv(out.with_name(out.stem + ".runs.csv"), index=False)
         if as_json:
             records = table.astype(object).where(table.notna(), None).to_dict(orient="records")
             print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
-        else:
+        elif not quiet:
             how = (
                 f"interrupted after {stats.done} of {stats.total} solves"
                 if stats.interrupted
@@ -243,8 +278,14 @@ def _report_statistics(
             )
             title = f"IK on {robot_name}: {how}, seed {seed}, tol {tol:g} m{', refined' if refine else ''}"
             console.print(_stats_table(table, title=title))
-            if out is not None:
-                console.print(f"statistics: {out}  runs: {out.with_name(out.stem + '.runs.csv')}")
+        if out is not None:  # after printing: a late write failure loses nothing that was shown
+            try:
+                write_atomic(out, lambda p: table.to_csv(p, index=False))
+                write_atomic(runs_file(out), lambda p: raw.to_csv(p, index=False))
+            except RobotctlError as exc:
+                fail(f"--out: {exc}")
+            if not as_json:
+                console.print(f"statistics: {out}  runs: {runs_file(out)}", highlight=False)
     if stats.interrupted:
         err_console.print(f"[yellow]interrupted after {stats.done} of {stats.total} solves[/]", highlight=False)
         raise typer.Exit(EXIT_INTERRUPTED)

@@ -1,33 +1,71 @@
-"""``robotctl list``: the built-in robots, controllers and task kinds."""
+"""``robotctl list``: what is built in, as a table, names (``-q``) or JSON (``--json``)."""
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from rich.table import Table
 
-from robotctl.cli import app, console
+from robotctl.cli import JSON, QUIET, app, console, print_json
+
+TASKS = {
+    "setpoint": "q0 -> q_d, held for duration s",
+    "random_setpoints": "count set-points drawn in [low, high], each held hold s",
+    "ik_waypoints": "Cartesian targets solved by IK, each reached and held hold s",
+}
+"""The task kinds of a spec's ``task.kind``, in brief."""
+
+
+def registry_rows() -> list[dict[str, str]]:
+    """Every built-in thing as ``{kind, name, details}``: robots, experiments, controllers, tasks, optimisers."""
+    import yaml
+
+    from robotctl.control import CONTROLLERS
+    from robotctl.optim import OPTIMIZERS
+    from robotctl.resources import built_in_experiments
+    from robotctl.robot import BUILTIN_ROBOTS
+
+    rows = [{"kind": "robot", "name": n, "details": f"mjcf/{n}/scene.xml"} for n in BUILTIN_ROBOTS]
+    for name, path in built_in_experiments().items():
+        description = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("description", "")
+        rows.append({"kind": "experiment", "name": name, "details": f"configs/{path.name}: {description}"})
+    for name in CONTROLLERS.names():
+        cls = CONTROLLERS.get(name)
+        rows.append(
+            {"kind": "controller", "name": name, "details": f"gains {', '.join(cls.gain_names)}: {cls.description}"}
+        )
+    rows += [{"kind": "task", "name": name, "details": details} for name, details in TASKS.items()]
+    for name in OPTIMIZERS.names():
+        rows.append({"kind": "optimiser", "name": name, "details": "robotctl tune --method / robotctl ik --method"})
+    rows.append(
+        {"kind": "ik method", "name": "dls", "details": "damped least squares on MuJoCo's site Jacobian (robotctl ik)"}
+    )
+    return rows
 
 
 @app.command("list")
-def list_names() -> None:
-    """List the built-in robots, controllers and task kinds."""
-    from robotctl.control import CONTROLLERS
-    from robotctl.optim import OPTIMIZERS
-    from robotctl.resources import MJCF_DIR
-    from robotctl.robot import BUILTIN_ROBOTS
+def list_names(
+    as_json: Annotated[bool, JSON] = False,
+    quiet: Annotated[bool, QUIET] = False,
+) -> None:
+    """List what is built in: robots, experiments, controllers, task kinds, optimisers and IK methods.
 
-    table = Table(title="robotctl registry")
-    table.add_column("kind")
-    table.add_column("name")
-    table.add_column("details")
-    for name in BUILTIN_ROBOTS:
-        table.add_row("robot", name, str((MJCF_DIR / name / "scene.xml").relative_to(MJCF_DIR.parent)))
-    for name in CONTROLLERS.names():
-        cls = CONTROLLERS.get(name)
-        table.add_row("controller", name, f"gains {', '.join(cls.gain_names)}: {cls.description}")
-    table.add_row("task", "setpoint", "q0 -> q_d, held for duration s")
-    table.add_row("task", "random_setpoints", r"count set-points in \[low, high], each held hold s")
-    table.add_row("task", "ik_waypoints", "Cartesian targets solved by IK, each reached and held hold s")
-    for name in OPTIMIZERS.names():
-        table.add_row("optimiser", name, "robotctl tune --method / robotctl ik --method")
-    table.add_row("ik method", "dls", "damped least squares on MuJoCo's site Jacobian (robotctl ik only)")
-    console.print(table)
+    One row each, with its kind, its name and details: a robot's MJCF file; an experiment's spec
+    file and description (run it by name: `robotctl run compare_setpoint`); a controller's gain
+    names and law; what a task kind does; which commands take an optimiser. -q prints `kind name`
+    lines; --json a list of {kind, name, details}.
+    """
+    rows = registry_rows()
+    if as_json:
+        print_json(rows)
+        return
+    if quiet:
+        for row in rows:
+            print(f"{row['kind']}\t{row['name']}")
+        return
+    table = Table(title="robotctl: built in")
+    for column in ("kind", "name", "details"):
+        table.add_column(column)
+    for row in rows:
+        table.add_row(row["kind"], row["name"], row["details"], end_section=False)
+    console.print(table, highlight=False, markup=False)

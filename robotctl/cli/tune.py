@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -9,8 +10,36 @@ import typer
 from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, app, cell, console, err_console, fail, progress_bar
+from robotctl.cli import (
+    EXIT_INTERRUPTED,
+    FORCE,
+    JSON,
+    QUIET,
+    app,
+    cell,
+    console,
+    err_console,
+    fail,
+    prepare_out,
+    print_json,
+    progress_bar,
+)
 from robotctl.errors import RobotctlError
+
+
+class Method(StrEnum):
+    """The optimisers ``--method`` offers: :data:`robotctl.optim.OPTIMIZERS` by name (a test keeps them equal)."""
+
+    PSO = "pso"
+    GA = "ga"
+    GSO = "gso"
+
+
+class Backend(StrEnum):
+    """Where rollouts run: :data:`robotctl.tune.BACKENDS` by name (a test keeps them equal)."""
+
+    LOCAL = "local"
+    RAY = "ray"
 
 
 def comparison_table(result, *, title: str) -> Table:  # noqa: ANN001 - a robotctl.tune.TuneResult
@@ -38,7 +67,9 @@ def tune(
         Path | None,
         typer.Argument(help="YAML experiment spec (default: configs/asinh.yaml, the first paper's asinh run)"),
     ] = None,
-    method: Annotated[str | None, typer.Option("--method", "-m", help="optimiser: pso, ga or gso")] = None,
+    method: Annotated[
+        Method | None, typer.Option("--method", "-m", help="optimiser (default: the spec's tune.method, else pso)")
+    ] = None,
     iterations: Annotated[
         int | None,
         typer.Option(help="iterations after the initial population (default 15; gso: half GA, half PSO)", min=1),
@@ -46,7 +77,9 @@ def tune(
     population: Annotated[int | None, typer.Option(help="candidates per iteration (default 25)", min=2)] = None,
     seed: Annotated[int | None, typer.Option(help="optimiser seed (default: the spec's)")] = None,
     workers: Annotated[int | None, typer.Option(help="parallel workers (default: every core)")] = None,
-    backend: Annotated[str, typer.Option(help="where rollouts run: local or ray")] = "local",
+    backend: Annotated[
+        Backend, typer.Option(help="where rollouts run: this machine's cores, or a Ray cluster")
+    ] = Backend.LOCAL,
     address: Annotated[str | None, typer.Option(help="Ray cluster address (backend ray; default: a local Ray)")] = None,
     controller: Annotated[
         str | None, typer.Option("--controller", "-c", help="label of the controller to tune (default: the first)")
@@ -54,15 +87,25 @@ def tune(
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="run folder (default experiments/<name>-tune-<method>/<stamp>/)")
     ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar, no table")] = False,
+    force: Annotated[bool, FORCE] = False,
+    as_json: Annotated[bool, JSON] = False,
+    quiet: Annotated[bool, QUIET] = False,
 ) -> None:
-    """Tune one controller's gains by PSO / GA / GSO without saturating the actuators; write tuned.yaml."""
+    """Tune one controller's gains by PSO / GA / GSO without saturating the actuators; write tuned.yaml.
+
+    The run folder is checked before the first rollout: one that already holds files is refused
+    unless --force. --json prints the starting and tuned candidates (gains, fitness, objective,
+    L2, saturated fraction, status), the summary and the files as JSON on stdout.
+    """
     from robotctl.spec import load_spec
     from robotctl.tune import DEFAULT_SPEC
     from robotctl.tune import tune as tune_spec
 
+    quiet = quiet or as_json
     try:
         loaded = load_spec(spec if spec is not None else DEFAULT_SPEC)
+        if out is not None:
+            prepare_out(out, force=force)
         columns = (MofNCompleteColumn(), TextColumn("best {task.fields[best]}"), TimeElapsedColumn())
         with progress_bar(*columns, quiet=quiet) as bar:
             task: list[int] = []
@@ -82,15 +125,16 @@ def tune(
 
             result = tune_spec(
                 loaded,
-                method=method,
+                method=None if method is None else method.value,
                 iterations=iterations,
                 population=population,
                 seed=seed,
                 workers=workers,
-                backend=backend,
+                backend=backend.value,
                 address=address,
                 controller=controller,
                 out=out,
+                force=force,
                 progress=progress,
                 on_interrupt=on_interrupt,
             )
@@ -98,6 +142,20 @@ def tune(
         fail(str(exc))
         return
     s = result.summary
+    if as_json:
+        print_json(
+            {
+                "start": result.start,
+                "tuned": result.best,
+                "summary": s,
+                "tuned_spec": result.run_dir / "tuned.yaml",
+                "run_dir": result.run_dir,
+                "interrupted": result.interrupted,
+            }
+        )
+        if result.interrupted:
+            raise typer.Exit(EXIT_INTERRUPTED)
+        return
     if not quiet:
         title = f"{loaded.name}: {result.method} on {result.controller}, objective {s['objective']}"
         console.print(comparison_table(result, title=title))

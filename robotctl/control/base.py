@@ -26,6 +26,8 @@ class Controller:
 
     gain_names: ClassVar[tuple[str, ...]] = ()
     gravity_compensation_default: ClassVar[bool] = True
+    clips: ClassVar[bool] = False
+    """Whether the law clips its arguments to a domain (then :meth:`clipped_ticks` counts the ticks)."""
     description: ClassVar[str] = ""
 
     def __init__(self, gains: Mapping[str, np.ndarray], *, gravity_compensation: bool | None = None) -> None:

@@ -118,6 +118,7 @@ class Atanh(ShapedPD):
 
     description = "tau = Kp atanh(q~) - Kv atanh(qdot) + g(q)   (eq. 16b; args clipped to (-1, 1))"
     shaping = ATANH
+    clips = True
 
     def clipped_ticks(self, error: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Ticks where q~ or qdot of a joint lay outside +-ATANH_LIMIT, per joint."""

@@ -34,7 +34,7 @@ from robotctl.optim import (
 )
 from robotctl.prefetch import prefetch
 from robotctl.resources import CONFIGS_DIR
-from robotctl.results import versions
+from robotctl.results import prepare_folder, versions
 from robotctl.spec import Spec, TuneSpec, load_spec
 from robotctl.trajectory import Status
 from robotctl.tune.backends import BACKENDS, Backend
@@ -187,6 +187,7 @@ def tune(
     address: str | None = None,
     controller: str | None = None,
     out: str | Path | None = None,
+    force: bool = False,
     write: bool = True,
     progress: Progress | None = None,
     stop: Callable[[], bool] | None = None,
@@ -198,7 +199,8 @@ def tune(
     Arguments left ``None`` come from the spec's ``tune:`` section, then the defaults (method pso,
     25 candidates, 15 iterations, the spec's seed). ``stop()`` returning True, or Ctrl-C (with
     ``handle_sigint``; ``on_interrupt()`` is told), ends the run after the current iteration; the
-    result is then marked ``interrupted`` and still written (``write``; to ``out`` if given).
+    result is then marked ``interrupted`` and still written (``write``; to ``out`` if given, which
+    is checked before the first rollout: a folder that already holds files is refused unless ``force``).
     """
     workers_n = None if workers is None else check_workers(workers)
     tp = plan(
@@ -210,6 +212,8 @@ def tune(
         backend=backend,
         controller=controller,
     )
+    if write and out is not None:
+        prepare_folder(out, force=force)
     guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
     pool = BACKENDS.get(tp.backend)(tp.problem, workers=workers_n, address=address)
     prefetch("pandas", *(("matplotlib.figure", "matplotlib.backends.backend_agg") if write else ()))
@@ -234,7 +238,7 @@ def tune(
     interrupted = interrupted or guard.caught or bool(optim is not None and optim.stopped_early)
     result = _result(tp, search, pool, optim, interrupted)
     if write:
-        result.run_dir = write_tune_dir(result, out)
+        result.run_dir = write_tune_dir(result, out, force=force)
     return result
 
 

@@ -38,16 +38,16 @@ def tuned_spec_of(spec: Spec, label: str, gains: dict[str, list[float]], *, meth
     return spec_from_dict(data)
 
 
-def tune_dir(spec: Spec, method: str, out: str | Path | None = None) -> Path:
-    """``out``, or ``experiments/<name>-tune-<method>/<stamp>/`` (a new folder)."""
-    return new_folder(EXPERIMENTS_DIR / f"{spec.name}-tune-{method}", out)
+def tune_dir(spec: Spec, method: str, out: str | Path | None = None, *, force: bool = False) -> Path:
+    """``out`` (refused if it holds files, unless ``force``), or ``experiments/<name>-tune-<method>/<stamp>/``."""
+    return new_folder(EXPERIMENTS_DIR / f"{spec.name}-tune-{method}", out, force=force)
 
 
-def write_tune_dir(result: TuneResult, out: str | Path | None = None) -> Path:
+def write_tune_dir(result: TuneResult, out: str | Path | None = None, *, force: bool = False) -> Path:
     """Write tuned.yaml, history.csv, convergence.png and summary.json; returns the folder."""
     from robotctl.plots import convergence_figure, save_png
 
-    run_dir = tune_dir(result.spec, result.method, out)
+    run_dir = tune_dir(result.spec, result.method, out, force=force)
     s = result.summary
     header = (
         f"# Tuned by robotctl tune --method {result.method} (objective {s['objective']}, seed "
