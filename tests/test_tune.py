@@ -141,6 +141,26 @@ def test_search_space_rules():
         tune(spec, controller="nope", write=False)
 
 
+def test_only_asinh_gets_the_papers_box_on_reyes():
+    """pd and atanh on reyes_3dof search [0.1 x, 10 x] their own starting gains, unless tune.bounds says otherwise."""
+    spec = short_spec("compare_setpoint.yaml")
+    exp = build(spec)
+    asinh = make_problem(spec, exp, "asinh", TuneSpec())
+    assert asinh.lower.tolist() == PAPER_BOX["kp"][0] + PAPER_BOX["kv"][0]
+    assert asinh.upper.tolist() == PAPER_BOX["kp"][1] + PAPER_BOX["kv"][1]
+    for label in ("pd", "atanh"):
+        p = make_problem(spec, exp, label, TuneSpec())
+        start = p.x_start()
+        np.testing.assert_allclose(p.lower, 0.1 * start, rtol=1e-15)
+        np.testing.assert_allclose(p.upper, 10.0 * start, rtol=1e-15)
+    # Table 2's atanh elbow Kv = 3.62 lies outside the paper's box (kv_3 <= 3.1): no longer clipped into it
+    assert tune_module.plan(spec, controller="atanh").outside is False
+    atanh_start = make_problem(spec, exp, "atanh", TuneSpec()).start["kv"]
+    assert atanh_start[2] == 3.62 > PAPER_BOX["kv"][1][2]
+    given = make_problem(spec, exp, "atanh", TuneSpec(bounds={"kv": ([1.0, 2.0, 3.0], [10.0, 20.0, 30.0])}))
+    assert given.free == [("kv", 0), ("kv", 1), ("kv", 2)] and given.upper.tolist() == [10.0, 20.0, 30.0]
+
+
 def test_stop_after_current_iteration_still_writes(tmp_path):
     spec = short_spec(duration=0.25)
 

@@ -4,9 +4,19 @@
 (for kp/kv: ``kp_1 .. kp_n, kv_1 .. kv_n``, the first paper's particle layout). The box comes from
 the spec's ``tune.bounds`` (``{gain: [[lower per joint], [upper per joint]]}``); a joint whose lower
 equals its upper, and a gain left out of ``bounds``, stay fixed (at that value, resp. the starting
-gain). Without ``bounds``: for ``reyes_3dof`` with a kp/kv controller, the first paper's box
-(section 6.1, :data:`PAPER_BOX`); otherwise ``[0.1 x, 10 x]`` the starting gains
-(:data:`DEFAULT_RULE`; a zero starting gain then needs explicit bounds).
+gain). Without ``bounds``: for ``reyes_3dof`` with the asinh controller, the first paper's box
+(section 6.1, :data:`PAPER_BOX`); for every other robot and controller kind (pd and atanh on
+reyes_3dof included) ``[0.1 x, 10 x]`` the starting gains (:data:`DEFAULT_RULE`; a zero starting
+gain then needs explicit bounds).
+
+Why the paper's box is asinh's only: section 6.1 gives one x_min / x_max for "the proportional
+and derivative particles" without naming a controller, then says Table 2's gains of all three
+laws were selected by PSO. The box cannot be the one atanh's gains came from: Table 2's atanh
+elbow Kv = 3.62 lies above its kv_3 upper bound 3.1 (tuned inside it, atanh starts outside and
+is clipped). PD's Table 2 gains lie inside it, but nothing says PD was searched there, and the
+units differ (Table 2 gives PD's Kp in Nm/rad, asinh's in Nm: the laws scale q~ differently). The
+paper is about the asinh law, so the box is read as the one of its asinh tuning; the other laws
+get the rule that follows their own starting gains.
 
 **Torque limits** (the first paper tunes "without saturating the servomotors"): a rollout in which
 some commanded torque exceeded its actuator limit at some applied tick is infeasible. Its fitness
@@ -37,10 +47,11 @@ PAPER_BOX = {
     "kp": ([0.5823, 1.7, 0.97], [83.19, 138.65, 5.54]),
     "kv": ([2.4, 3.1, 1.55], [28.4, 32.3, 3.1]),
 }
-"""The first paper's PSO search box (section 6.1), per joint base, shoulder, elbow: the default for
-reyes_3dof with a kp/kv controller (pd, atanh, asinh)."""
+"""The first paper's PSO search box (section 6.1), per joint base, shoulder, elbow, Nm: the default
+for :data:`PAPER_BOX_KIND` on :data:`PAPER_BOX_ROBOT` (why that kind only: the module docstring)."""
 
 PAPER_BOX_ROBOT = "reyes_3dof"
+PAPER_BOX_KIND = "asinh"
 
 DEFAULT_RULE = (0.1, 10.0)
 """Default box elsewhere: [0.1 x, 10 x] the starting gain, per gain and joint."""
@@ -164,7 +175,7 @@ def search_box(
             g: (per_joint(lo, f"tune.bounds.{g}[0]", robot, spec), per_joint(hi, f"tune.bounds.{g}[1]", robot, spec))
             for g, (lo, hi) in settings.bounds.items()
         }
-    if spec.robot.model == PAPER_BOX_ROBOT and set(gain_names) == set(PAPER_BOX):
+    if spec.robot.model == PAPER_BOX_ROBOT and cspec.kind == PAPER_BOX_KIND:
         return {g: (np.array(lo), np.array(hi)) for g, (lo, hi) in PAPER_BOX.items()}
     lo_f, hi_f = DEFAULT_RULE
     zero = [g for g in gain_names if np.any(start[g] == 0)]
