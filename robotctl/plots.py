@@ -15,7 +15,8 @@ The full-length panels are decimated to a min/max envelope of :data:`ENVELOPE_BU
 line (every peak kept, so the picture is the same as with every sample); zoom panels draw every
 sample. Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas, never pyplot, so
 no global state and no GUI backend is involved. Every figure is :data:`WIDTH_IN` x ``height`` inches
-at :data:`DPI` (see :func:`figure_size_px`).
+at :data:`DPI` (see :func:`figure_size_px`). ``convergence.png`` of a tuning run is
+:func:`convergence_figure`.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ import pandas as pd
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+    from robotctl.tune.objectives import Reading
 
 PALETTE = (
     "#1f77b4",
@@ -56,6 +59,7 @@ WIDTH_IN = 12.0
 ROW_IN = 2.2
 HEADER_IN = 0.8
 BAR_SIZE_IN = (7.0, 4.5)
+CONVERGENCE_SIZE_IN = (6.4, 5.0)
 PNG_COMPRESSION = 3  # zlib level: 3 writes about twice as fast as the default 6, files ~10 % larger
 
 
@@ -298,27 +302,41 @@ def lyapunov_figure(timeseries: pd.DataFrame, *, labels: Sequence[str]) -> Figur
     return fig
 
 
-def convergence_figure(history: pd.DataFrame, *, objective: str, title: str) -> Figure:
-    """Best, mean and worst fitness per iteration of a tuning run (``history.csv``), log scale when positive."""
+def convergence_figure(history: pd.DataFrame, *, reading: Reading, title: str) -> Figure:
+    """A tuning run's ``history.csv`` per iteration: the best so far in the objective's units, feasible share.
+
+    Top: ``reading`` of the best candidate's objective (``best_objective``; for ``l2`` the L2 index
+    in deg), not its penalised fitness; hollow markers while that best still saturates (no feasible
+    candidate yet). Log scale when it spans more than a decade. Bottom: the percentage of the
+    iteration's candidates that are feasible (``feasible_fraction``: not saturating, not diverged).
+    """
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
-    fig = Figure(figsize=(6.4, 4.0), dpi=120)  # fixed margins: one draw (a layout engine draws twice)
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.12, top=0.92)
-    ax = fig.subplots()
-    for col, style in (("best", "-o"), ("mean", "--"), ("worst", ":")):
-        y = history[col].to_numpy(dtype=float)
-        ax.plot(history["iteration"], np.where(np.isfinite(y), y, np.nan), style, label=col, markersize=3)
-    finite = history[["best", "mean", "worst"]].to_numpy(dtype=float)
-    finite = finite[np.isfinite(finite)]
-    if finite.size and finite.min() > 0:
-        ax.set_yscale("log")
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel("iteration")
-    ax.set_ylabel(f"fitness ({objective})")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend()
+    fig = Figure(figsize=CONVERGENCE_SIZE_IN, dpi=120)  # fixed margins: one draw (a layout engine draws twice)
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.93, hspace=0.12)
+    best_ax, share_ax = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+    it = history["iteration"].to_numpy()
+    best = reading.of(history["best_objective"].to_numpy(dtype=float))
+    ok = history["best_feasible"].to_numpy(dtype=bool)
+    color = controller_color(0)
+    best_ax.plot(it, best, "-", color=color, lw=1.2)
+    best_ax.plot(it[ok], best[ok], "o", color=color, ms=4, label="best, feasible")
+    if not ok.all():
+        best_ax.plot(it[~ok], best[~ok], "o", mfc="none", mec=color, ms=4, label="best, saturating (penalised)")
+    finite = best[np.isfinite(best)]
+    if finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
+        best_ax.set_yscale("log")
+    best_ax.set_ylabel(f"best {reading.name} ({reading.unit})")
+    best_ax.set_title(title)
+    best_ax.legend(fontsize="small")
+    share_ax.bar(it, 100 * history["feasible_fraction"].to_numpy(dtype=float), width=0.7, color="0.55")
+    share_ax.set_ylim(0, 100)
+    share_ax.set_ylabel("feasible (%)")
+    share_ax.set_xlabel("iteration (feasible: no clipped torque, not diverged)")
+    share_ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    for ax in (best_ax, share_ax):
+        ax.grid(True, alpha=0.3)
     return fig
 
 

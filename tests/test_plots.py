@@ -81,6 +81,37 @@ def test_zoom_is_exact_and_full_view_is_an_envelope(result):
         assert zoom.get_xlim() == (0.0, plots.ZOOM_S)
 
 
+def test_convergence_figure_reads_the_objective_and_the_feasible_share():
+    from robotctl.tune.objectives import READINGS
+
+    history = pd.DataFrame(
+        {
+            "iteration": [0, 1, 2, 3],
+            "best": [1.0e6 + 400.0, 1.0e6 + 300.0, 144.0, 121.0],
+            "mean": [9e5, 8e5, 7e5, 6e5],
+            "worst": [2e6, 2e6, 2e6, 2e6],
+            "best_objective": [400.0, 300.0, 144.0, 121.0],
+            "best_feasible": [False, False, True, True],
+            "feasible_fraction": [0.0, 0.0, 0.25, 0.5],
+        }
+    )
+    fig = plots.convergence_figure(history, reading=READINGS["l2"], title="t")
+    best_ax, share_ax = fig.axes
+    assert best_ax.get_ylabel() == "best L2 index (deg)"
+    curve = best_ax.lines[0]
+    np.testing.assert_array_equal(curve.get_ydata(), [20.0, np.sqrt(300.0), 12.0, 11.0])  # sqrt of deg^2
+    marks = {line.get_label(): line for line in best_ax.lines[1:]}
+    np.testing.assert_array_equal(marks["best, feasible"].get_xdata(), [2, 3])
+    np.testing.assert_array_equal(marks["best, saturating (penalised)"].get_xdata(), [0, 1])
+    assert marks["best, saturating (penalised)"].get_markerfacecolor() == "none"
+    assert max(max(line.get_ydata()) for line in best_ax.lines) < 1e3  # no penalty, no mean
+    assert [p.get_height() for p in share_ax.patches] == [0.0, 0.0, 25.0, 50.0]
+    assert share_ax.get_ylim() == (0.0, 100.0) and "feasible" in share_ax.get_ylabel()
+    abs_fig = plots.convergence_figure(history, reading=READINGS["abs_error"], title="t")
+    np.testing.assert_array_equal(abs_fig.axes[0].lines[0].get_ydata(), history["best_objective"])
+    assert abs_fig.axes[0].get_ylabel().endswith("(deg)")
+
+
 def test_envelope_keeps_every_extreme_and_both_ends():
     rng = np.random.default_rng(1)
     t = np.arange(40_001) * 0.0025

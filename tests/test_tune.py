@@ -22,7 +22,7 @@ from robotctl.resources import CONFIGS_DIR
 from robotctl.robot import MJCF_DIR
 from robotctl.sim import simulate
 from robotctl.spec import TuneSpec, load_spec, spec_from_dict
-from robotctl.tune import DEFAULT_SPEC, PAPER_BOX, make_problem, tune
+from robotctl.tune import DEFAULT_SPEC, PAPER_BOX, Scores, make_problem, tune
 
 SMALL = {"population": 6, "iterations": 3, "seed": 7}
 
@@ -72,6 +72,15 @@ def test_tuning_never_worse_than_start_and_respects_torque_limits(tmp_path):
         assert np.all(np.array(result.tuned_gains[gain]) >= lo) and np.all(np.array(result.tuned_gains[gain]) <= hi)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["rollouts"] == 6 * (3 + 1) and summary["iterations_run"] == 3
+    # history.csv: the best in the objective's units beside the penalised fitness, the feasible share
+    history = pd.read_csv(tmp_path / "history.csv")
+    feasible = history["best_feasible"].to_numpy(dtype=bool)
+    assert feasible[-1]
+    np.testing.assert_array_equal(history["best"][feasible], history["best_objective"][feasible])
+    np.testing.assert_allclose(history["best_l2_deg"] ** 2, history["best_objective"], rtol=1e-12)
+    assert history["best_l2_deg"].iloc[-1] == pytest.approx(result.best["l2_deg"], rel=1e-12)
+    fractions = history["feasible_fraction"].to_numpy()
+    assert np.all((fractions >= 0) & (fractions <= 1)) and np.all(fractions * 6 == np.round(fractions * 6))
     for name in ("tuned.yaml", "history.csv", "convergence.png", "summary.json"):
         assert (tmp_path / name).stat().st_size > 0
 
@@ -161,6 +170,58 @@ def test_only_asinh_gets_the_papers_box_on_reyes():
     assert given.free == [("kv", 0), ("kv", 1), ("kv", 2)] and given.upper.tolist() == [10.0, 20.0, 30.0]
 
 
+class FakeBackend:
+    """Hands out the given Scores, one per call (as a backend does per iteration)."""
+
+    workers = 1
+
+    def __init__(self, batches):
+        self.batches = list(batches)
+
+    def __call__(self, X):
+        return self.batches.pop(0)
+
+    def close(self):
+        pass
+
+
+def scores(fitness, saturated, status):
+    fitness = np.array(fitness, dtype=float)
+    return Scores(fitness, fitness.copy(), np.sqrt(fitness), np.array(saturated, float), np.array(status))
+
+
+def test_history_counts_feasible_candidates_and_keeps_the_best_objective():
+    from robotctl.interrupts import SigintGuard
+    from robotctl.optim import IterationRecord
+    from robotctl.tune.driver import Search
+
+    tp = tune_module.plan(short_spec(duration=0.25))
+    batches = [  # iteration 0: everything saturates or diverges; iteration 1: two of four feasible
+        scores(
+            [1e6 + 400.0, 1e6 + 900.0, np.inf, 1e6 + 100.0], [0.1, 0.2, np.nan, 0.01], ["ok", "ok", "diverged", "ok"]
+        ),
+        scores([1e6 + 50.0, 144.0, 169.0, np.inf], [0.001, 0.0, 0.0, np.nan], ["ok", "ok", "ok", "diverged"]),
+    ]
+    search = Search(tp, FakeBackend(batches), SigintGuard(enabled=False), progress=None, stop=None)
+    x = tp.problem.x_start()
+    for i in range(2):
+        search.fitness(np.repeat(x[None], 4, axis=0))
+        search.callback(IterationRecord(i, search.best["fitness"], 0.0, 0.0, x, "pso"))
+    history = pd.DataFrame(search.rows)
+    assert history["feasible_fraction"].tolist() == [0.0, 0.5]
+    assert history["best_feasible"].tolist() == [False, True]
+    assert history["best_objective"].tolist() == [1e6 + 100.0, 144.0]  # Scores.objective of the best
+    assert history["best_l2_deg"].tolist() == [np.sqrt(1e6 + 100.0), 12.0]
+    assert list(history.columns[:7]) == ["iteration", "phase", "best", "mean", "worst", "rollouts", "elapsed_s"]
+
+
+def test_readings_cover_every_objective():
+    from robotctl.tune.objectives import OBJECTIVES, READINGS
+
+    assert set(READINGS) == set(OBJECTIVES.names())
+    assert READINGS["l2"].of(np.array([144.0])).tolist() == [12.0] and READINGS["l2"].unit == "deg"
+
+
 def test_stop_after_current_iteration_still_writes(tmp_path):
     spec = short_spec(duration=0.25)
 
@@ -218,6 +279,23 @@ def test_cli_writes_a_tuned_spec_that_run_accepts(tmp_path, monkeypatch):
     metrics = pd.read_csv(tmp_path / "run" / "metrics.csv")
     summary = json.loads((out / "summary.json").read_text())
     assert metrics["l2_deg"].iloc[0] == pytest.approx(summary["best"]["l2_deg"], rel=1e-12)
+
+
+def test_tuned_yaml_keeps_the_tune_section(tmp_path):
+    tune_section = {
+        "method": "ga",
+        "population": 4,
+        "iterations": 1,
+        "objective": "abs_error",
+        "steady_window": 0.4,
+        "bounds": {"kp": [[1.0, 2.0, 3.0], [80.0, 120.0, 5.0]]},
+    }
+    spec = short_spec(duration=0.25, **tune_section)
+    result = tune(spec, out=tmp_path)
+    loaded = load_spec(tmp_path / "tuned.yaml")
+    assert loaded.tune == spec.tune and loaded.tune.method == "ga" and loaded.tune.steady_window == 0.4
+    assert yaml.safe_load((tmp_path / "tuned.yaml").read_text())["tune"]["bounds"] == tune_section["bounds"]
+    assert loaded.controllers[0].gains == {g: list(v) for g, v in result.tuned_gains.items()}
 
 
 def test_cli_bad_input_exits_2_with_one_line(tmp_path):

@@ -17,7 +17,7 @@ import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -42,9 +42,6 @@ from robotctl.tune.output import tuned_spec_of, write_tune_dir
 from robotctl.tune.problem import Scores, TuneProblem, make_problem
 from robotctl.tune.result import TuneResult
 from robotctl.workers import check_workers
-
-if TYPE_CHECKING:
-    pass
 
 DEFAULT_SPEC = CONFIGS_DIR / "asinh.yaml"
 """What ``robotctl tune`` tunes when no spec is given: the first paper's asinh experiment."""
@@ -132,6 +129,8 @@ class Search:
         self.rollouts, self.rollout_s = 0, 0.0
         self.best: dict[str, Any] | None = None
         self.best_x: np.ndarray | None = None
+        self.best_feasible = False
+        self.batch: Scores | None = None  # the candidates of the iteration in progress
         self.start: dict[str, Any] | None = None
         self.started = _time.perf_counter()
 
@@ -151,17 +150,19 @@ class Search:
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
         """The batched objective handed to the optimiser: (B, dim) -> (B,)."""
-        scores = self.evaluate(X)
+        scores = self.batch = self.evaluate(X)
         self.rollouts += X.shape[0]
         if self.start is None and not self.tp.outside:
             self.start = scores.row(0)  # the injected starting gains are row 0 of iteration 0
         i = int(np.argmin(scores.fitness))
         if self.best is None or scores.fitness[i] < self.best["fitness"]:
             self.best, self.best_x = scores.row(i), np.array(X[i], dtype=float)
+            self.best_feasible = bool(scores.feasible[i])
         return scores.fitness
 
     def callback(self, rec: IterationRecord) -> bool:
-        """One history row per iteration; True (stop) after a Ctrl-C or when ``stop()`` says so."""
+        """One history row per iteration (columns: :mod:`robotctl.tune.output`); True: stop (Ctrl-C, ``stop()``)."""
+        assert self.batch is not None and self.best is not None  # the optimiser evaluates before it records
         self.records.append(rec)
         row = {k: v for k, v in rec.as_dict().items() if not k.startswith("x")}
         row["rollouts"] = self.rollouts
@@ -169,6 +170,10 @@ class Search:
         for g, values in self.tp.problem.gain_lists(rec.best_x).items():
             for name, v in zip(self.tp.experiment.robot.joint_names, values, strict=True):
                 row[f"{g}.{name}"] = v
+        row["best_objective"] = self.best["objective"]
+        row["best_l2_deg"] = self.best["l2_deg"]
+        row["best_feasible"] = self.best_feasible
+        row["feasible_fraction"] = float(self.batch.feasible.mean())
         self.rows.append(row)
         if self.progress is not None:
             self.progress(rec, len(self.records), self.tp.options.total_iterations + 1)

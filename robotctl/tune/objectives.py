@@ -13,6 +13,11 @@ them. Registered in :data:`OBJECTIVES` (``tune.objective`` in a spec names one):
   rad/s; sigma_kp = sigma_kv = 1 unless set (the paper does not give them);
 - ``abs_error``: second paper eq. 42, the steady-state absolute error: the mean over the last
   ``steady_window`` (default 20 %) of each segment of sum_i |q~_i|, averaged over segments.
+
+:data:`READINGS` says how each objective's value is read by a person (the convergence plot): ``l2``
+as its square root, the L2 index in deg (over several set-points: the root mean square of their
+L2 indices); ``paper`` as it is, deg^2 from eq. 18a (times sigma_kp) plus the dimensionless eq. 18b
+(times sigma_kv); ``abs_error`` as it is, deg.
 """
 
 from __future__ import annotations
@@ -54,6 +59,27 @@ class Evaluated:
             out.append(l2_index(time[rows], np.degrees(seg.q_d - q[rows])))  # (B,)
         return np.array(out)
 
+
+@dataclass(frozen=True)
+class Reading:
+    """How a person reads an objective's value J: as ``name`` in ``unit``, after a square root if ``root``."""
+
+    name: str
+    unit: str
+    root: bool = False
+
+    def of(self, values: np.ndarray) -> np.ndarray:
+        """Values J of the objective as this reading (same shape)."""
+        values = np.asarray(values, dtype=float)
+        return np.sqrt(values) if self.root else values
+
+
+READINGS = {
+    "l2": Reading("L2 index", "deg", root=True),
+    "paper": Reading("eq. 18a + 18b", "deg^2 + dimensionless"),
+    "abs_error": Reading("steady-state sum |q~_i|", "deg"),
+}
+"""Per objective name, how its value is read (see the module docstring); one entry per objective."""
 
 Objective = Callable[[Evaluated, ObjectiveSettings], np.ndarray]
 """``objective(evaluated, settings) -> (B,)``, lower is better."""

@@ -1,9 +1,18 @@
 """What a tuning leaves on disk: the tuned spec, the history, the convergence plot and the summary.
 
-The run folder (``experiments/<name>-tune-<method>/<stamp>/`` or ``--out``) holds ``tuned.yaml``
-(the input spec with the best gains, named ``<name>-tuned``, its file paths made absolute so that
-it runs from anywhere), ``history.csv`` (per iteration: best, mean and worst fitness, the best
-gains), ``convergence.png`` and ``summary.json``.
+The run folder (``experiments/<name>-tune-<method>/<stamp>/`` or ``--out``) holds:
+
+- ``tuned.yaml``: the input spec with the best gains, named ``<name>-tuned``, its file paths made
+  absolute so that it runs from anywhere; everything else is kept as given, the ``tune:`` section
+  included (so tuning it again searches the same way);
+- ``history.csv``, one row per iteration (0 = the initial population): ``iteration``, ``phase``;
+  ``best`` (penalised fitness of the best candidate so far), ``mean`` and ``worst`` (of the
+  iteration's population, finite values only); ``rollouts`` (so far), ``elapsed_s`` (wall time, s);
+  the best gains ``<gain>.<joint>``; ``best_objective`` (the best candidate's objective, unpenalised,
+  in the objective's units: deg^2 for ``l2``), ``best_l2_deg`` (its L2 index, deg),
+  ``best_feasible`` (it clips no torque and did not diverge), ``feasible_fraction`` (the share of the
+  iteration's candidates that are feasible, 0-1);
+- ``convergence.png`` (:func:`robotctl.plots.convergence_figure`) and ``summary.json``.
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ import yaml
 from robotctl.results import EXPERIMENTS_DIR, new_folder, write_json
 from robotctl.robot import BUILTIN_ROBOTS
 from robotctl.spec import Spec, spec_from_dict
+from robotctl.tune.objectives import READINGS
 from robotctl.tune.result import TuneResult
 
 FILES = ("tuned.yaml", "history.csv", "convergence.png", "summary.json")
@@ -58,8 +68,9 @@ def write_tune_dir(result: TuneResult, out: str | Path | None = None) -> Path:
     body = yaml.safe_dump(result.tuned_spec.model_dump(mode="json"), sort_keys=False)
     (run_dir / "tuned.yaml").write_text(header + body)
     result.history.to_csv(run_dir / "history.csv", index=False)
-    title = f"{result.spec.name}: {result.method} on {result.controller}"
-    save_png(convergence_figure(result.history, objective=s["objective"], title=title), run_dir / "convergence.png")
+    title = f"{result.spec.name}: {result.method} on {result.controller}, objective {s['objective']}"
+    figure = convergence_figure(result.history, reading=READINGS[s["objective"]], title=title)
+    save_png(figure, run_dir / "convergence.png")
     result.summary = {**s, "run_dir": str(run_dir), "files": list(FILES)}
     write_json(run_dir / "summary.json", result.summary)
     return run_dir

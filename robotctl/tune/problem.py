@@ -41,6 +41,7 @@ from robotctl.sensors import Encoders
 from robotctl.sim import Engine, Rollouts
 from robotctl.spec import Spec, TuneSpec
 from robotctl.tasks import Schedule
+from robotctl.trajectory import Status
 from robotctl.tune.objectives import OBJECTIVES, Evaluated, ObjectiveSettings
 
 PAPER_BOX = {
@@ -73,6 +74,11 @@ class Scores:
     def concat(cls, parts: list[Scores]) -> Scores:
         """The scores of consecutive sub-batches as one."""
         return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in SCORE_FIELDS))
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """``(B,)`` bool: the rollout ran to the end (not diverged) and clipped no torque."""
+        return (self.status == Status.OK.value) & (self.saturated_fraction == 0)
 
     def row(self, i: int) -> dict[str, Any]:
         """Candidate ``i`` as plain floats and a status string."""
