@@ -3,13 +3,28 @@
 Per controller ``<label>``:
 
 - ``errors_<label>.png``: position error q~ = q_ref - q_true (deg) of every joint, one row per joint;
-  the left column is the whole run, the right column zooms on the first :data:`ZOOM_S` seconds;
+  the left column is the whole run, the middle one zooms on the first :data:`ZOOM_S` seconds, the
+  right one on the first :data:`TRANSIENT_S` seconds (the first 20 ticks, one by one);
 - ``torques_<label>.png``: applied torque (Nm) of every joint, same layout, with the actuator limits;
+  the zooms draw it as steps, since each value is held until the next tick (zero-order hold);
 
 for a comparison (more than one controller) ``compare_errors.png`` and ``compare_torques.png`` overlay
 all controllers, and ``l2_index.png`` is a bar chart of the L2 index (eq. 19) per controller (mean
 over set-points, with one dot per set-point, for multi-segment tasks; the paper's value as a
 diamond when the run reproduces one of its experiments).
+
+**Nothing hidden in an overlay.** Traces share axes (one panel per controller would repeat the
+per-controller figures and make comparing a matter of reading tick labels), and two rules keep
+every one of them visible. (1) Draw order by :func:`ink`: the trace that covers most of a panel
+goes to the bottom, so a chattering one (atanh's base torque swings between +37 and -60 Nm every
+tick for the first 0.33 s of ``configs/compare_setpoint.yaml``, a solid band at full length) cannot
+cover the smooth ones, which are drawn over it. (2) Nested widths (:func:`line_style`): each trace
+is :data:`NEST_LW` points wider than the one above it, so traces that coincide (every law ends at
+the same gravity torque) show as stripes of every colour instead of the last one drawn. Alpha is
+not used: mixed colours would no longer say which controller is which. The torque limits are
+dashed lines under every trace (:data:`LIMIT_ZORDER`), so a trace held at its limit is drawn on
+top of the line; they are in the legend, with each joint's value on its axis label. The legend
+sits in the header, where it covers no data.
 
 The full-length panels are decimated to a min/max envelope of :data:`ENVELOPE_BUCKETS` buckets per
 line (every peak kept, so the picture is the same as with every sample); zoom panels draw every
@@ -50,6 +65,27 @@ PALETTE = (
 
 ZOOM_S = 1.5
 """Length of the zoomed (exact) view at the start of the run, s."""
+
+TRANSIENT_S = 0.05
+"""Length of the second zoom, on the first ticks (20 at 2.5 ms), s."""
+
+WINDOWS_S = (None, ZOOM_S, TRANSIENT_S)
+"""The columns of a per-joint figure: the whole run (None), then the exact windows from t = 0, s."""
+
+WIDTH_RATIOS = (2.0, 1.0, 0.75)
+"""Relative widths of the columns of :data:`WINDOWS_S`."""
+
+BASE_LW = (0.8, 1.0, 1.0)
+"""Width of the top line in each column of :data:`WINDOWS_S`, points."""
+
+NEST_LW = 1.2
+"""Extra width of each line below the top one, points (see :func:`line_style`)."""
+
+LIMIT_ZORDER = 1.5
+"""Z-order of the torque-limit lines: under every trace (z-order >= 2), above the grid."""
+
+LIMIT_STYLE = {"color": "0.35", "lw": 0.8, "ls": (0, (4, 3)), "zorder": LIMIT_ZORDER}
+"""How the +-limit lines are drawn."""
 
 ENVELOPE_BUCKETS = 1500
 """Buckets of the min/max envelope of a full-length line (two points each)."""
@@ -111,8 +147,49 @@ Series = tuple[np.ndarray, np.ndarray, str, str | None]
 """One line set of a per-joint figure: time ``(K,)``, values ``(K, n)``, colour, legend label."""
 
 
+def ink(values: Sequence[np.ndarray]) -> np.ndarray:
+    """How much of a panel each line set covers, ``(len(values),)``, dimensionless.
+
+    Per line set ``(K, n)``: its total variation on each joint divided by that joint's span over all
+    line sets, summed over the joints. A trace that crosses the panel at every tick (atanh's
+    chattering) scores one per crossing (tens to hundreds), a monotone decay one. NaNs are ignored.
+    """
+    finite = [np.where(np.isfinite(y), y, np.nan) for y in values]
+    tv = np.array([np.nansum(np.abs(np.diff(y, axis=0)), axis=0) for y in finite])  # (S, n)
+    hi = np.fmax.reduce([np.fmax.reduce(y, axis=0) for y in finite])
+    lo = np.fmin.reduce([np.fmin.reduce(y, axis=0) for y in finite])
+    span = hi - lo
+    return (tv / np.where(span > 0, span, 1.0)).sum(axis=1)
+
+
+def layers(values: Sequence[np.ndarray]) -> list[int]:
+    """Each line set's layer, 0 at the bottom: the most :func:`ink` lowest, ties in the given order."""
+    score = ink(values)
+    order = sorted(range(len(values)), key=lambda i: -score[i])
+    return [order.index(i) for i in range(len(values))]
+
+
+def line_style(layer: int, count: int, column: int) -> dict[str, float]:
+    """Width (points) and z-order of the line in ``layer`` of ``count`` in ``column`` (0 = whole run).
+
+    The top layer has the column's base width (:data:`BASE_LW`); each layer below it is
+    :data:`NEST_LW` wider, so coincident traces show as nested stripes. Z-orders lie in [2, 3):
+    above the limit lines (:data:`LIMIT_ZORDER`), below the legend.
+    """
+    return {"lw": BASE_LW[column] + NEST_LW * (count - 1 - layer), "zorder": 2.0 + layer / count}
+
+
+def _span(lo: float, hi: float, *, zero: bool) -> tuple[float, float]:
+    """Y limits for data in [lo, hi] (inf if none), 6 % margins; zero included if ``zero``."""
+    a, b = (lo, hi) if np.isfinite(lo) else (-1.0, 1.0)
+    if zero:
+        a, b = min(a, 0.0), max(b, 0.0)
+    pad = 0.06 * (b - a) or 1.0
+    return a - pad, b + pad
+
+
 class JointFigure:
-    """A figure with one row per joint and two columns, the whole run and the first :data:`ZOOM_S` s.
+    """A figure with one row per joint and one column per window of :data:`WINDOWS_S`.
 
     Building axes and their ticks is most of matplotlib's cost, so :func:`write_figures` builds one
     and redraws it for every figure of the run (:meth:`draw` replaces the lines, limits and titles).
@@ -131,16 +208,16 @@ class JointFigure:
             right=1 - 0.2 / WIDTH_IN,
             bottom=0.55 / height,
             top=1 - 0.45 / height,
-            wspace=0.12,
+            wspace=0.16,
             hspace=0.56 / ROW_IN,
         )
-        self.axes = self.fig.subplots(n, 2, squeeze=False, sharex="col", width_ratios=[2.2, 1])
-        self.title = self.fig.suptitle("", y=1 - 0.12 / height, va="top")
+        self.axes = self.fig.subplots(n, len(WINDOWS_S), squeeze=False, sharex="col", width_ratios=WIDTH_RATIOS)
+        self.title = self.fig.text(0.9 / WIDTH_IN, 1 - 0.12 / height, "", va="top", fontsize="large")
         for ax in self.axes.flat:
             ax.grid(True, alpha=0.3)
-            ax.axhline(0.0, color="0.4", lw=0.6)
-        self.axes[-1, 0].set_xlabel("time (s)")
-        self.axes[-1, 1].set_xlabel(f"time (s), first {ZOOM_S:g} s")
+            ax.axhline(0.0, color="0.4", lw=0.6, zorder=1.4)
+        for ax, window in zip(self.axes[-1], WINDOWS_S, strict=True):
+            ax.set_xlabel("time (s)" if window is None else f"time (s), first {_duration(window)}")
         self._artists: list = []
 
     def draw(
@@ -150,49 +227,67 @@ class JointFigure:
         title: str,
         unit: str,
         torque_limits: Sequence[float] | None = None,
+        held: bool = False,
     ) -> Figure:
-        """Draw ``series`` (whole run decimated by :func:`envelope`, zoom exact) and return the figure."""
+        """Draw ``series`` (whole run decimated by :func:`envelope`, windows exact) and return the figure.
+
+        ``held``: the values are held until the next sample (applied torques), drawn as steps in the
+        exact windows. ``torque_limits`` (Nm, per joint) draws +-limit lines under the traces.
+        """
         for artist in self._artists:
             artist.remove()
         self._artists = []
         self.title.set_text(title)
-        t_end = max((float(t[-1]) for t, *_ in series if len(t)), default=1.0) or 1.0
-        lo = np.full((len(self.joint_names), 2), np.inf)
-        hi = np.full((len(self.joint_names), 2), -np.inf)
-        for t, y, color, label in series:
-            if not len(t):
-                continue
-            k = int(np.searchsorted(t, ZOOM_S, side="right"))
+        series = [s for s in series if len(s[0])]
+        t_end = max((float(t[-1]) for t, *_ in series), default=1.0) or 1.0
+        lo = np.full(self.axes.shape, np.inf)
+        hi = np.full(self.axes.shape, -np.inf)
+        for (t, y, color, label), layer in zip(series, layers([s[1] for s in series]), strict=True):
+            ends = [len(t) if w is None else int(np.searchsorted(t, w, side="right")) for w in WINDOWS_S]
             for j in range(len(self.joint_names)):
-                full, zoom = self.axes[j]
-                te, ye = envelope(t, y[:, j])
-                self._artists += full.plot(te, ye, lw=0.8, color=color, label=label if j == 0 else None)
-                self._artists += zoom.plot(t[:k], y[:k, j], lw=1.0, color=color)
-                for c, values in enumerate((y[:, j], y[:k, j])):
-                    finite = values[np.isfinite(values)]
+                for c, (ax, k) in enumerate(zip(self.axes[j], ends, strict=True)):
+                    te, ye = envelope(t, y[:, j]) if c == 0 else (t[:k], y[:k, j])
+                    style = line_style(layer, len(series), c)
+                    step = "steps-post" if held and c > 0 else "default"
+                    self._artists += ax.plot(te, ye, color=color, drawstyle=step, label=label, **style)
+                    finite = ye[np.isfinite(ye)]
                     if finite.size:
-                        lo[j, c] = min(lo[j, c], finite.min())
-                        hi[j, c] = max(hi[j, c], finite.max())
+                        lo[j, c], hi[j, c] = min(lo[j, c], finite.min()), max(hi[j, c], finite.max())
         for j, name in enumerate(self.joint_names):
-            full, zoom = self.axes[j]
-            full.set_ylabel(f"{name}\n{unit}")
-            if torque_limits is not None:
-                limit = float(torque_limits[j])
-                for ax in (full, zoom):
-                    for sign in (1, -1):
-                        self._artists.append(ax.axhline(sign * limit, color="0.35", lw=0.9, ls="--"))
-                lo[j] = np.minimum(lo[j], -limit)
-                hi[j] = np.maximum(hi[j], limit)
-            for c, ax in enumerate((full, zoom)):
-                a, b = (lo[j, c], hi[j, c]) if np.isfinite(lo[j, c]) else (-1.0, 1.0)
-                a, b = min(a, 0.0), max(b, 0.0)
-                pad = 0.06 * (b - a) or 1.0
-                ax.set_ylim(a - pad, b + pad)
-        self.axes[0, 0].set_xlim(0, t_end)
-        self.axes[0, 1].set_xlim(0, min(ZOOM_S, t_end))
-        if sum(label is not None for *_, label in series) > 1:
-            self._artists.append(self.axes[0, 0].legend(loc="upper right", fontsize="small"))
+            limit = None if torque_limits is None else float(torque_limits[j])
+            self.axes[j, 0].set_ylabel(f"{name}\n{unit}" + ("" if limit is None else f", limit ±{limit:g}"))
+            if limit is not None:
+                self._draw_limit(j, limit)
+                lo[j], hi[j] = np.minimum(lo[j], -limit), np.maximum(hi[j], limit)
+            for c, ax in enumerate(self.axes[j]):
+                ax.set_ylim(*_span(lo[j, c], hi[j, c], zero=WINDOWS_S[c] != TRANSIENT_S))
+        for ax, window in zip(self.axes[0], WINDOWS_S, strict=True):
+            ax.set_xlim(0, t_end if window is None else min(window, t_end))
+        self._legend()
         return self.fig
+
+    def _draw_limit(self, j: int, limit: float) -> None:
+        """The +-``limit`` lines of joint ``j`` in every column, under the traces; the first one labelled."""
+        for c, ax in enumerate(self.axes[j]):
+            for sign in (1, -1):
+                label = "torque limit" if (j, c, sign) == (0, 0, 1) else None
+                self._artists.append(ax.axhline(sign * limit, label=label, **LIMIT_STYLE))
+
+    def _legend(self) -> None:
+        """One legend in the header, right-aligned (it never covers data): the labelled lines of row 0."""
+        handles, labels = self.axes[0, 0].get_legend_handles_labels()
+        if len(handles) > 1:
+            top = 1 - 0.08 / self.fig.get_figheight()
+            legend = self.fig.legend(
+                handles, labels, loc="upper right", bbox_to_anchor=(1 - 0.2 / WIDTH_IN, top),
+                ncols=len(handles), fontsize="small", frameon=False,
+            )  # fmt: skip
+            self._artists.append(legend)
+
+
+def _duration(seconds: float) -> str:
+    """``0.05`` -> ``"50 ms"``, ``1.5`` -> ``"1.5 s"``."""
+    return f"{seconds * 1000:g} ms" if seconds < 0.1 else f"{seconds:g} s"
 
 
 def _columns(frame: pd.DataFrame, quantity: str, joint_names: Sequence[str]) -> np.ndarray:
@@ -200,6 +295,7 @@ def _columns(frame: pd.DataFrame, quantity: str, joint_names: Sequence[str]) -> 
 
 
 _WHAT = {"error_deg": ("position errors q~(t)", "deg"), "tau_applied": ("applied torques", "Nm")}
+_HELD = {"tau_applied"}  # held by the zero-order hold until the next sample
 
 
 def controller_figure(
@@ -215,8 +311,8 @@ def controller_figure(
     """One controller's ``error_deg`` or ``tau_applied`` per joint: whole run and the zoom."""
     what, unit = _WHAT[quantity]
     canvas = canvas or JointFigure(joint_names)
-    series = [(frame["time"].to_numpy(), _columns(frame, quantity, joint_names), color, None)]
-    return canvas.draw(series, title=f"{label}: {what}", unit=unit, torque_limits=torque_limits)
+    series = [(frame["time"].to_numpy(), _columns(frame, quantity, joint_names), color, label)]
+    return canvas.draw(series, title=f"{label}: {what}", unit=unit, torque_limits=torque_limits, held=quantity in _HELD)
 
 
 def overlay_figure(
@@ -235,7 +331,8 @@ def overlay_figure(
     for i, label in enumerate(labels):
         frame = timeseries[timeseries["controller"] == label]
         series.append((frame["time"].to_numpy(), _columns(frame, quantity, joint_names), controller_color(i), label))
-    return canvas.draw(series, title=f"{' vs '.join(labels)}: {what}", unit=unit, torque_limits=torque_limits)
+    title = f"{' vs '.join(labels)}: {what}"
+    return canvas.draw(series, title=title, unit=unit, torque_limits=torque_limits, held=quantity in _HELD)
 
 
 def l2_figure(metrics: pd.DataFrame, *, reference: dict[str, float] | None = None) -> Figure:

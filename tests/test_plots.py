@@ -66,19 +66,119 @@ def test_no_lyapunov_figure_for_a_law_without_one(result, tmp_path):
     assert "lyapunov.png" not in [p.name for p in written]
 
 
-def test_zoom_is_exact_and_full_view_is_an_envelope(result):
+def test_zooms_are_exact_and_full_view_is_an_envelope(result):
     frame = result.timeseries[result.timeseries["controller"] == "pd"]
     fig = plots.controller_figure(frame, "error_deg", label="pd", joint_names=JOINTS)
     t = frame["time"].to_numpy()
+    columns = len(plots.WINDOWS_S)
+    assert plots.WINDOWS_S == (None, 1.5, 0.05)
     for j, joint in enumerate(JOINTS):
-        full, zoom = fig.axes[2 * j], fig.axes[2 * j + 1]
-        zt, zy = zoom.lines[-1].get_data()
-        k = np.searchsorted(t, plots.ZOOM_S, side="right")
-        np.testing.assert_array_equal(zt, t[:k])
-        np.testing.assert_array_equal(zy, frame[f"error_deg.{joint}"].to_numpy()[:k])
+        full, *zooms = fig.axes[columns * j : columns * (j + 1)]
+        for zoom, window in zip(zooms, plots.WINDOWS_S[1:], strict=True):
+            zt, zy = zoom.lines[-1].get_data()
+            k = np.searchsorted(t, window, side="right")
+            np.testing.assert_array_equal(zt, t[:k])
+            np.testing.assert_array_equal(zy, frame[f"error_deg.{joint}"].to_numpy()[:k])
+            assert zoom.get_xlim() == (0.0, window)
         ft, fy = full.lines[-1].get_data()
         assert ft[-1] == t[-1]
-        assert zoom.get_xlim() == (0.0, plots.ZOOM_S)
+
+
+def traces(ax) -> dict[str, object]:
+    """The controller lines of an axes by label (limit and zero lines excluded)."""
+    return {
+        line.get_label(): line
+        for line in ax.lines
+        if not line.get_label().startswith("_") and "limit" not in line.get_label()
+    }
+
+
+def limit_lines(ax) -> list:
+    return [
+        line
+        for line in ax.lines
+        if line.get_linestyle() != "-" and len(set(line.get_ydata())) == 1 and line.get_ydata()[0] != 0
+    ]
+
+
+def synthetic(t: np.ndarray, ys: dict[str, np.ndarray]) -> pd.DataFrame:
+    """A timeseries frame with ``tau_applied`` and ``error_deg`` = ``ys[label]`` on every joint."""
+    frames = []
+    for label, y in ys.items():
+        cols = {"time": t, "controller": label}
+        for j in JOINTS:
+            cols[f"tau_applied.{j}"] = cols[f"error_deg.{j}"] = y
+        frames.append(pd.DataFrame(cols))
+    return pd.concat(frames, ignore_index=True)
+
+
+def test_no_trace_hides_another():
+    """A chattering trace goes under the smooth ones; coincident traces nest, lower ones wider."""
+    t = np.arange(801) * 0.0025
+    smooth = 50.0 * np.exp(-t)
+    chatter = np.where(np.arange(t.size) % 3 == 2, -60.0, 37.0) * (t < 0.33)
+    labels = ["smooth", "chatter", "copy"]  # copy lies exactly on smooth
+    frame = synthetic(t, {"smooth": smooth, "chatter": chatter, "copy": smooth.copy()})
+    for quantity in ("tau_applied", "error_deg"):
+        fig = plots.overlay_figure(frame, quantity, labels=labels, joint_names=JOINTS, torque_limits=(60, 100, 4))
+        for ax in fig.axes:
+            lines = traces(ax)
+            z = {k: line.get_zorder() for k, line in lines.items()}
+            w = {k: line.get_linewidth() for k, line in lines.items()}
+            assert z["chatter"] < z["smooth"] < z["copy"], z
+            # drawn later means narrower: each lower trace shows as an edge around the ones above it
+            assert w["chatter"] > w["smooth"] > w["copy"], w
+            assert w["smooth"] - w["copy"] >= 1.0  # points: a visible edge of at least half a point each side
+    assert plots.layers([smooth[:, None], chatter[:, None], smooth[:, None]]) == [1, 0, 2]
+    assert plots.ink([chatter[:, None]])[0] > 50 and plots.ink([smooth[:, None]])[0] == pytest.approx(1.0)
+
+
+def test_saturated_trace_drawn_over_its_limit_and_limits_in_the_legend(result):
+    """compare_setpoint: asinh holds the elbow at its 4 Nm limit at the start; the trace is above the line."""
+    fig = plots.overlay_figure(
+        result.timeseries,
+        "tau_applied",
+        labels=["pd", "asinh", "atanh"],
+        joint_names=JOINTS,
+        torque_limits=(60, 100, 4),
+    )
+    columns = len(plots.WINDOWS_S)
+    for j, limit in enumerate((60, 100, 4)):
+        for ax in fig.axes[columns * j : columns * (j + 1)]:
+            limits = limit_lines(ax)
+            assert sorted(line.get_ydata()[0] for line in limits) == [-limit, limit]
+            lowest_trace = min(line.get_zorder() for line in traces(ax).values())
+            assert max(line.get_zorder() for line in limits) < lowest_trace
+            low, high = ax.get_ylim()
+            assert low < -limit and high > limit  # the limit lines are inside the axes, not on its edge
+    elbow_zoom = traces(fig.axes[columns * 2 + 1])["asinh"]
+    assert np.sum(elbow_zoom.get_ydata() == 4.0) >= 10  # it does lie on the limit line
+    legend = fig.legends[-1]
+    assert [text.get_text() for text in legend.get_texts()] == ["pd", "asinh", "atanh", "torque limit"]
+    assert fig.axes[0].get_ylabel().endswith("limit ±60")
+
+
+def test_transient_zoom_shows_atanh_base_chatter(result):
+    """The first 50 ms of compare_setpoint: atanh's base torque jumps between about +37 and -60 Nm every tick."""
+    fig = plots.overlay_figure(
+        result.timeseries,
+        "tau_applied",
+        labels=["pd", "asinh", "atanh"],
+        joint_names=JOINTS,
+        torque_limits=(60, 100, 4),
+    )
+    transient = fig.axes[len(plots.WINDOWS_S) - 1]  # base row, last column
+    assert transient.get_xlim() == (0.0, 0.05)
+    line = traces(transient)["atanh"]
+    t, y = line.get_data()
+    assert len(t) == 21 and t[-1] == pytest.approx(0.05)  # every tick at 2.5 ms, nothing averaged
+    assert y.min() == -60.0 and y.max() > 35.0
+    assert np.sum(np.abs(np.diff(y)) > 50.0) >= 10  # tick-to-tick jumps, not a smooth line
+    assert line.get_drawstyle() == "steps-post"  # held by the zero-order hold
+    low, high = transient.get_ylim()
+    assert low < -60.0 and high > y.max()
+    errors = plots.overlay_figure(result.timeseries, "error_deg", labels=["pd", "asinh", "atanh"], joint_names=JOINTS)
+    assert traces(errors.axes[len(plots.WINDOWS_S) - 1])["atanh"].get_drawstyle() == "default"
 
 
 def test_convergence_figure_reads_the_objective_and_the_feasible_share():
