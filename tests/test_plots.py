@@ -34,6 +34,15 @@ def result(tmp_path_factory):
     return run(spec, out=tmp_path_factory.mktemp("run"))
 
 
+@pytest.fixture(scope="module")
+def compare_torques(result):
+    """compare_torques.png's figure of the shortened compare_setpoint run."""
+    labels = ["pd", "asinh", "atanh"]
+    return plots.overlay_figure(
+        result.timeseries, "tau_applied", labels=labels, joint_names=JOINTS, torque_limits=(60, 100, 4)
+    )
+
+
 def test_every_figure_is_a_png_of_the_expected_size(result):
     run_dir = result.run_dir
     expected = ["compare_errors.png", "compare_torques.png", "l2_index.png"]
@@ -133,15 +142,9 @@ def test_no_trace_hides_another():
     assert plots.ink([chatter[:, None]])[0] > 50 and plots.ink([smooth[:, None]])[0] == pytest.approx(1.0)
 
 
-def test_saturated_trace_drawn_over_its_limit_and_limits_in_the_legend(result):
+def test_saturated_trace_drawn_over_its_limit_and_limits_in_the_legend(compare_torques):
     """compare_setpoint: asinh holds the elbow at its 4 Nm limit at the start; the trace is above the line."""
-    fig = plots.overlay_figure(
-        result.timeseries,
-        "tau_applied",
-        labels=["pd", "asinh", "atanh"],
-        joint_names=JOINTS,
-        torque_limits=(60, 100, 4),
-    )
+    fig = compare_torques
     columns = len(plots.WINDOWS_S)
     for j, limit in enumerate((60, 100, 4)):
         for ax in fig.axes[columns * j : columns * (j + 1)]:
@@ -158,15 +161,9 @@ def test_saturated_trace_drawn_over_its_limit_and_limits_in_the_legend(result):
     assert fig.axes[0].get_ylabel().endswith("limit ±60")
 
 
-def test_transient_zoom_shows_atanh_base_chatter(result):
+def test_transient_zoom_shows_atanh_base_chatter(result, compare_torques):
     """The first 50 ms of compare_setpoint: atanh's base torque jumps between about +37 and -60 Nm every tick."""
-    fig = plots.overlay_figure(
-        result.timeseries,
-        "tau_applied",
-        labels=["pd", "asinh", "atanh"],
-        joint_names=JOINTS,
-        torque_limits=(60, 100, 4),
-    )
+    fig = compare_torques
     transient = fig.axes[len(plots.WINDOWS_S) - 1]  # base row, last column
     assert transient.get_xlim() == (0.0, 0.05)
     line = traces(transient)["atanh"]
