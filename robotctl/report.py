@@ -327,6 +327,6 @@ def write_report(
         files=files,
         check=check,
     )
-    path = run_dir / REPORT_FILE
-    path.write_text(text)
-    return path
+    from robotctl.results import write_atomic
+
+    return write_atomic(run_dir / REPORT_FILE, lambda p: p.write_text(text))

@@ -242,8 +242,8 @@ class TuneSpec(StrictModel):
 
     ``bounds`` maps a gain to ``[lower, upper]``, each a per-joint vector (or one value for every
     joint); a joint whose lower equals its upper is held at that value, and a gain left out of
-    ``bounds`` keeps its starting value. Without ``bounds``: the first paper's box for reyes_3dof
-    with a kp/kv controller, else ``[0.1 x, 10 x]`` the starting gains.
+    ``bounds`` keeps its starting value. Without ``bounds``: the first paper's box for the asinh
+    regulator on reyes_3dof, else ``[0.1 x, 10 x]`` the starting gains.
     """
 
     controller: str | None = Field(None, description="label of the controller to tune; the spec's first if unset")
