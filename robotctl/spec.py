@@ -247,7 +247,7 @@ class TuneSpec(StrictModel):
     """
 
     controller: str | None = Field(None, description="label of the controller to tune; the spec's first if unset")
-    method: str = Field("pso", description="optimiser: pso, ga or gso (`robotctl list`)")
+    method: str = Field("pso", description="optimiser: pso, ga, gso or cmaes (`robotctl list`)")
     population: int | None = Field(None, ge=2, description="candidates per iteration (default 25)")
     iterations: int | None = Field(
         None, ge=1, description="iterations after the initial population (default 15; gso: half GA, half PSO)"

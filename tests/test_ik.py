@@ -77,9 +77,18 @@ def test_every_method_reaches_the_nine_table5_targets(solver: IkSolver, case: st
             np.testing.assert_allclose(np.linalg.norm(solver.position(r.q[:4]) - target), r.residual, atol=1e-15)
 
 
-@pytest.mark.parametrize("method", ["gso", "ga", "pso", "dls"])
+def test_cmaes_reaches_the_nine_table5_targets(solver: IkSolver) -> None:
+    """CMA-ES (not in the paper) through the same registry, pso's 40 x 400 budget; one seed (cma costs ~1.4 ms a
+    generation in Python; seeds 0-2 all reach, 6 s)."""
+    for name, target in TABLE5.items():
+        r = solver.solve(target, method="cmaes", seed=0)
+        assert r.reached and r.residual < 1e-9, f"cmaes target {name}: {r.message}"
+        assert r.method == "cmaes" and r.nfev <= 3 * 40 * 401
+
+
+@pytest.mark.parametrize("method", ["gso", "ga", "pso", "cmaes", "dls"])
 def test_same_seed_gives_identical_angles(solver: IkSolver, method: str) -> None:
-    options = {"iterations": 60} if method in ("ga", "pso") else None
+    options = {"iterations": 60} if method in ("ga", "pso", "cmaes") else None
     if method == "gso":
         options = {"ga_iterations": 60, "pso_iterations": 60}
     a = solver.solve(TABLE5["G"], method=method, seed=11, options=options)
@@ -138,8 +147,9 @@ def test_fixed_joints_are_checked(solver: IkSolver) -> None:
 
 def test_method_names_and_options_are_checked(solver: IkSolver) -> None:
     assert parse_methods("ga,pso, gso") == ["ga", "pso", "gso"]
-    with pytest.raises(UnknownNameError, match="known: dls, ga, gso, pso"):
-        parse_methods("gso,cmaes")
+    assert parse_methods("cmaes,gso") == ["cmaes", "gso"]
+    with pytest.raises(UnknownNameError, match="known: cmaes, dls, ga, gso, pso"):
+        parse_methods("gso,bfgs")
     with pytest.raises(SpecError, match="not an option of gso"):
         solver.solve(TABLE5["A"], options={"restarts": 5})
 
@@ -226,7 +236,10 @@ def test_cli_fix_option() -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--target", "0.1", "0.1", "0.1", "--method", "nope"], "unknown IK method 'nope'; known: dls, ga, gso, pso"),
+        (
+            ["--target", "0.1", "0.1", "0.1", "--method", "nope"],
+            "unknown IK method 'nope'; known: cmaes, dls, ga, gso, pso",
+        ),
         (["--target", "0.1", "0.1", "0.1", "--fix", "joint9=1"], "unknown joint 'joint9'"),
         (["--target", "0.1", "0.1", "0.1", "--fix", "joint5"], "expected joint=value"),
         (["--target", "0.1", "0.1", "0.1", "-O", "bogus=1"], "not an option of gso"),

@@ -12,18 +12,19 @@ import pytest
 import robotctl.ik as ik
 from robotctl.errors import SpecError, UnknownNameError
 from robotctl.ik import METHODS, SET3, DlsOptions, method_options, resolve_options
-from robotctl.optim import GaOptions, GsoOptions, PsoOptions, UnknownOptionError
+from robotctl.optim import CmaesOptions, GaOptions, GsoOptions, PsoOptions, UnknownOptionError
 
 
 def test_set3_holds_the_second_papers_parameters() -> None:
     # Table 3, set 3: population 40; GSO = GA 300 then PSO 300, crossover 0.7, mutation 0.3; GA and PSO 400
-    assert METHODS == ("gso", "ga", "pso", "dls")
-    gso, ga, pso, dls = (SET3[m] for m in METHODS)
+    assert METHODS == ("gso", "ga", "pso", "cmaes", "dls")
+    gso, ga, pso, cmaes, dls = (SET3[m] for m in METHODS)
     assert isinstance(gso, GsoOptions) and (gso.population, gso.ga_iterations, gso.pso_iterations) == (40, 300, 300)
     assert (gso.crossover, gso.mutation, gso.total_iterations) == (0.7, 0.3, 600)
     assert isinstance(ga, GaOptions) and (ga.population, ga.iterations) == (40, 400)
     assert (ga.crossover, ga.mutation) == (0.7, 0.3)
     assert isinstance(pso, PsoOptions) and (pso.population, pso.iterations) == (40, 400)
+    assert isinstance(cmaes, CmaesOptions) and (cmaes.population, cmaes.iterations) == (40, 400)  # not the paper's
     assert dls == DlsOptions(restarts=20, steps=60, damping=1e-4) == DlsOptions()
     assert dls.iterations is None and dls.total_iterations == 21 * 60
     with pytest.raises(TypeError):
@@ -56,8 +57,9 @@ def test_an_unknown_option_names_the_method_and_lists_the_known_ones() -> None:
     assert method_options("dls") == {"restarts", "steps", "damping", "iterations"}
     pso = {"population", "iterations", "phi1", "phi2", "kappa", "w", "c1", "c2", "velocity_clamp"}
     assert method_options("pso") == pso
-    with pytest.raises(UnknownNameError, match="unknown IK method 'cmaes'; known: dls, ga, gso, pso"):
-        method_options("cmaes")
+    assert method_options("cmaes") == {"population", "iterations", "sigma0", "active"}
+    with pytest.raises(UnknownNameError, match="unknown IK method 'bfgs'; known: cmaes, dls, ga, gso, pso"):
+        method_options("bfgs")
 
 
 @pytest.mark.parametrize(

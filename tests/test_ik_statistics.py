@@ -52,8 +52,8 @@ class FakeSolver:
 
 
 def test_the_plan_is_checked_before_any_solve() -> None:
-    with pytest.raises(UnknownNameError, match="unknown IK method 'cmaes'"):
-        IkStatistics(POINTS, ["ga", "cmaes"])
+    with pytest.raises(UnknownNameError, match="unknown IK method 'bfgs'"):
+        IkStatistics(POINTS, ["ga", "bfgs"])
     with pytest.raises(SpecError, match="expected distinct methods"):
         IkStatistics(POINTS, ["ga", "ga"])
     with pytest.raises(SpecError, match="runs: expected an integer >= 1, got 0"):

@@ -21,6 +21,7 @@ SMALL = {
     "pso": dict(population=12, iterations=20),
     "ga": dict(population=12, iterations=20),
     "gso": dict(population=12, ga_iterations=10, pso_iterations=10),
+    "cmaes": dict(population=12, iterations=20),
 }
 
 
@@ -53,6 +54,9 @@ def rastrigin(X: np.ndarray) -> np.ndarray:
 #   (-1, 1, 1, 1, 1, 1) at f = 3.97 (pso: seed 6; ga and gso share their GA stream: seeds 6, 12).
 #   The tolerance 0.2 is far below that basin, so passing means the global valley was found.
 # - Rastrigin 2-D: pso 1e-7, ga 4e-7, gso 0 - all 20 seeds pass.
+# - cmaes: sphere 2e-12, Rosenbrock 4e-10, Rastrigin 0 - all 20 seeds pass. CMA-ES is a local method on
+#   Rastrigin: with population 20 it ends in a neighbouring minimum (f = 0.995) in 11 seeds of 20; population 100
+#   and sigma0 = 0.5 of the box pass all 20.
 class Bench(NamedTuple):
     objective: Callable[[np.ndarray], np.ndarray]
     dim: int
@@ -73,6 +77,7 @@ BENCHMARKS = {
             "pso": dict(population=30, iterations=200),
             "ga": dict(population=40, iterations=300),
             "gso": dict(population=40, ga_iterations=150, pso_iterations=150),
+            "cmaes": dict(population=20, iterations=100),
         },
     ),
     "rosenbrock": Bench(
@@ -85,6 +90,7 @@ BENCHMARKS = {
             "pso": dict(population=60, iterations=1000),
             "ga": dict(population=60, iterations=1500),
             "gso": dict(population=60, ga_iterations=1500, pso_iterations=500),
+            "cmaes": dict(population=20, iterations=200),
         },
     ),
     "rastrigin": Bench(
@@ -97,6 +103,7 @@ BENCHMARKS = {
             "pso": dict(population=30, iterations=100),
             "ga": dict(population=40, iterations=200),
             "gso": dict(population=40, ga_iterations=100, pso_iterations=100),
+            "cmaes": dict(population=100, iterations=50, sigma0=0.5),
         },
     ),
 }
@@ -117,8 +124,8 @@ def in_box(objective, lower, upper, seen: list | None = None):
     return wrapped
 
 
-def test_registry_holds_the_three_methods():
-    assert set(METHODS) == {"pso", "ga", "gso"}
+def test_registry_holds_the_four_methods():
+    assert set(METHODS) == {"pso", "ga", "gso", "cmaes"}
     for name in METHODS:
         record = OPTIMIZERS.get(name)
         assert isinstance(record, Optimizer) and record.name == name
@@ -186,10 +193,11 @@ def test_bounds_are_never_left(method):
     assert rows.shape[0] == res.nfev
     assert np.all(rows >= lower) and np.all(rows <= upper)
     assert np.all(res.x >= lower) and np.all(res.x <= upper)
-    # the walls were reached (clipped rows sit exactly on them) and the best point is near the
-    # corner nearest `centre`
-    assert np.any(rows[:, 0] == upper[0]) and np.any(rows[:, 1] == lower[1])
-    assert np.any(rows[:, 3] == upper[3])
+    # the walls were reached (clipped rows sit exactly on them; cmaes's BoundTransform approaches a wall
+    # smoothly, to within ~1e-12 of the width) and the best point is near the corner nearest `centre`
+    gap = 1e-9 * (upper - lower) if method == "cmaes" else 0.0 * upper
+    assert np.any(rows[:, 0] >= upper[0] - gap[0]) and np.any(rows[:, 1] <= lower[1] + gap[1])
+    assert np.any(rows[:, 3] >= upper[3] - gap[3])
     np.testing.assert_allclose(res.x[[0, 1, 3]], [1.0, 0.5, 2.5], atol=0.05)
 
 
@@ -289,6 +297,10 @@ def test_history_and_counts(method):
         g, p = kw["ga_iterations"], kw["pso_iterations"]
         assert res.nfev == pop * (1 + p) + g * (pop - 2)
         assert [r.phase for r in res.history] == ["ga"] * (g + 1) + ["pso"] * p
+    elif method == "cmaes":
+        assert res.nfev == pop * (kw["iterations"] + 1)
+        assert {r.phase for r in res.history} == {"cmaes"}
+    assert res.nfev == OPTIMIZERS.get(method).options(**kw).evaluations  # the budget the options announce
     row = res.history[-1].as_dict()
     assert list(row) == ["iteration", "phase", "best", "mean", "worst", "x0", "x1", "x2"]
     assert row["x2"] == res.history[-1].best_x[2]
@@ -350,8 +362,43 @@ def test_bad_options_raise(method):
         opt(sphere, *box, tol=float("nan"), **small(method))
     with pytest.raises(RobotctlError, match="objective"):
         opt(lambda X: np.zeros(len(X) + 1), *box, **small(method))
-    if method != "pso":
+    if method in ("ga", "gso"):
         with pytest.raises(RobotctlError, match="crossover"):
             opt(sphere, *box, crossover=1.5, **small(method))
         with pytest.raises(RobotctlError, match="elite"):
             opt(sphere, *box, elite=12, **small(method))
+    if method == "cmaes":
+        for bad in (0.0, 1.5, float("nan")):
+            with pytest.raises(RobotctlError, match="sigma0"):
+                opt(sphere, *box, sigma0=bad, **small(method))
+        with pytest.raises(RobotctlError, match="active"):
+            opt(sphere, *box, active="yes", **small(method))
+
+
+def test_cmaes_draws_only_from_its_seed_and_writes_no_files(tmp_path, monkeypatch):
+    """cma seeds numpy's global generator unless told not to, and logs to outcmaes/ by default: neither here."""
+    monkeypatch.chdir(tmp_path)
+    np.random.seed(123)
+    before = np.random.get_state()[1].copy()
+    a = get_optimizer("cmaes")(rastrigin, -np.ones(3), np.ones(3), seed=4, **small("cmaes"))
+    np.testing.assert_array_equal(np.random.get_state()[1], before)
+    np.random.seed(999)  # another global state: the same run
+    b = get_optimizer("cmaes")(rastrigin, -np.ones(3), np.ones(3), seed=4, **small("cmaes"))
+    assert history_bytes(a) == history_bytes(b)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cmaes_starts_at_the_best_of_the_initial_population():
+    """The strategy's first mean is the best row of iteration 0 (the injected start, when it is the best)."""
+    start = np.array([0.3, -0.2, 0.1])
+    seen: list[np.ndarray] = []
+    kw = {"population": 200, "iterations": 1, "sigma0": 0.01}
+
+    def bowl(X):  # its minimum is the injected start: no random row beats it
+        return sphere(X - start)
+
+    get_optimizer("cmaes")(in_box(bowl, -np.ones(3), np.ones(3), seen), -np.ones(3), np.ones(3), initial=start,
+                           seed=0, **kw)  # fmt: skip
+    first = seen[1]  # the first generation: sigma = 0.01 * width = 0.02 around the start
+    np.testing.assert_allclose(first.mean(axis=0), start, atol=0.01)
+    assert np.all(np.abs(first - start) < 0.02 * 6)

@@ -29,6 +29,7 @@ RUN_ARGUMENTS = {"seed", "initial", "callback", "tol"}
 
 # A valid value other than the default for every option of every method.
 NON_DEFAULT = {
+    "cmaes": dict(population=9, iterations=6, sigma0=0.4, active=False),
     "pso": dict(population=9, iterations=6, phi1=2.2, phi2=2.1, kappa=0.9, w=0.6, c1=1.2, c2=1.7, velocity_clamp=0.3),
     "ga": dict(population=9, iterations=6, crossover=0.5, mutation=0.2, elite=1, mutation_scale=(0.2, 1e-3)),
     "gso": dict(

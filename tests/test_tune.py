@@ -93,10 +93,28 @@ def test_same_seed_same_history_any_workers_and_methods():
     assert a.tuned_gains == b.tuned_gains
     c = tune(spec, method="pso", write=False, **{**SMALL, "seed": 8})
     assert not history_values(a).equals(history_values(c))
-    for method in ("ga", "gso"):
+    for method in ("ga", "gso", "cmaes"):
         r = tune(spec, method=method, write=False, population=4, iterations=2, seed=1)
         assert r.best["fitness"] <= r.start["fitness"]
-        assert len(r.history) == 3 and r.history["phase"].iloc[-1] == ("pso" if method == "gso" else "ga")
+        assert len(r.history) == 3 and r.history["phase"].iloc[-1] == {"gso": "pso"}.get(method, method)
+
+
+def test_cmaes_tunes_inside_the_box_never_worse_and_alike_on_any_workers():
+    spec = short_spec(duration=0.25)
+    a = tune(spec, method="cmaes", workers=1, write=False, **SMALL)
+    b = tune(spec, method="cmaes", workers=2, write=False, **SMALL)
+    pd.testing.assert_frame_equal(history_values(a), history_values(b))
+    assert a.tuned_gains == b.tuned_gains
+    c = tune(spec, method="cmaes", write=False, **{**SMALL, "seed": 8})
+    assert not history_values(a).equals(history_values(c))
+    # the starting gains are candidate 0 of iteration 0: tuning never ends worse; a full budget in rollouts
+    exp, traj = rerun(spec, "asinh", a.start["gains"])
+    start_l2 = l2_index(traj.time, np.degrees(traj.error))
+    assert a.start["l2_deg"] == pytest.approx(start_l2, rel=1e-12)
+    assert a.best["fitness"] <= a.start["fitness"] and a.history["best"].is_monotonic_decreasing
+    assert a.summary["rollouts"] == 6 * (3 + 1) and a.summary["method_options"]["sigma0"] == 0.25
+    for gain, (lo, hi) in PAPER_BOX.items():
+        assert np.all(np.array(a.tuned_gains[gain]) >= lo) and np.all(np.array(a.tuned_gains[gain]) <= hi)
 
 
 @pytest.mark.parametrize("objective", ["paper", "abs_error"])
@@ -243,10 +261,13 @@ def test_ray_backend_gives_the_local_result():
     try:
         remote = tune(spec, backend="ray", write=False, **SMALL)
         remote3 = tune(spec, backend="ray", workers=3, write=False, **SMALL)
+        remote_cmaes = tune(spec, backend="ray", method="cmaes", write=False, **SMALL)
     finally:
         ray.shutdown()
     pd.testing.assert_frame_equal(history_values(local), history_values(remote))
     pd.testing.assert_frame_equal(history_values(local), history_values(remote3))
+    local_cmaes = tune(spec, method="cmaes", write=False, **SMALL)
+    pd.testing.assert_frame_equal(history_values(local_cmaes), history_values(remote_cmaes))
     assert remote.summary["workers"] == 2 and remote.summary["backend"] == "ray"
 
 
@@ -306,7 +327,7 @@ def _words(output: str) -> str:
 def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--method", "nelder-mead"])
     assert res.exit_code == 2  # the parser's own check: the choices are listed
-    assert "'nelder-mead' is not one of 'pso', 'ga', 'gso'" in _words(res.output)
+    assert "'nelder-mead' is not one of 'pso', 'ga', 'gso', 'cmaes'" in _words(res.output)
     res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--backend", "slurm"])
     assert res.exit_code == 2 and "'slurm' is not one of 'local', 'ray'" in _words(res.output)
     res = runner.invoke(app, ["tune", str(tmp_path / "missing.yaml")])
@@ -316,7 +337,7 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     (tmp_path / "bad.yaml").write_text(yaml.safe_dump(spec))
     res = runner.invoke(app, ["tune", str(tmp_path / "bad.yaml")])
     assert res.exit_code == 2
-    assert "unknown optimiser 'nelder-mead'; known: ga, gso, pso" in res.output
+    assert "unknown optimiser 'nelder-mead'; known: cmaes, ga, gso, pso" in res.output
     assert len(res.output.strip().splitlines()) == 1
 
 
@@ -328,7 +349,7 @@ def test_cli_choices_are_the_registries():
     assert sorted(Method) == sorted(OPTIMIZERS.names())
     assert sorted(Backend) == sorted(BACKENDS.names())
     help_text = runner.invoke(app, ["tune", "--help"]).output
-    assert "[pso|ga|gso]" in help_text.replace("<", "[").replace(">", "]")
+    assert "[pso|ga|gso|cmaes]" in help_text.replace("<", "[").replace(">", "]")
     assert "[local|ray]" in help_text.replace("<", "[").replace(">", "]")
 
 

@@ -1,4 +1,4 @@
-"""``robotctl tune [SPEC]``: gains by PSO / GA / GSO under torque limits -> a tuned spec."""
+"""``robotctl tune [SPEC]``: gains by PSO / GA / GSO / CMA-ES under torque limits -> a tuned spec."""
 
 from __future__ import annotations
 
@@ -33,6 +33,7 @@ class Method(StrEnum):
     PSO = "pso"
     GA = "ga"
     GSO = "gso"
+    CMAES = "cmaes"
 
 
 class Backend(StrEnum):
@@ -91,7 +92,7 @@ def tune(
     as_json: Annotated[bool, JSON] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
-    """Tune one controller's gains by PSO / GA / GSO without saturating the actuators; write tuned.yaml.
+    """Tune one controller's gains by PSO / GA / GSO / CMA-ES without saturating the actuators; write tuned.yaml.
 
     The run folder is checked before the first rollout: one that already holds files is refused
     unless --force. --json prints the starting and tuned candidates (gains, fitness, objective,

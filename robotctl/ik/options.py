@@ -1,11 +1,13 @@
 """Typed options of every IK method: the optimisers' own, damped least squares', and IK's defaults (set 3).
 
 The optimisers' options are those of :mod:`robotctl.optim` (:class:`~robotctl.optim.GsoOptions`,
-:class:`~robotctl.optim.GaOptions`, :class:`~robotctl.optim.PsoOptions`); damped least squares
-has :class:`DlsOptions`. Every method starts from :data:`SET3`, the second paper's set 3 (Table
-3), and takes ``iterations`` as its budget: ga generations, pso iterations, gso half GA and half
-PSO (``ga_iterations = iterations // 2``, ``pso_iterations`` the rest; either given too wins),
-dls damped least-squares steps over all its restarts together.
+:class:`~robotctl.optim.GaOptions`, :class:`~robotctl.optim.PsoOptions`,
+:class:`~robotctl.optim.CmaesOptions`); damped least squares has :class:`DlsOptions`. Every method
+starts from :data:`SET3`, the second paper's set 3 (Table 3; cmaes, which the paper does not run,
+gets PSO's population and budget), and takes ``iterations`` as its budget: ga generations, pso
+iterations, cmaes generations, gso half GA and half PSO (``ga_iterations = iterations // 2``,
+``pso_iterations`` the rest; either given too wins), dls damped least-squares steps over all its
+restarts together.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from robotctl.errors import SpecError, UnknownNameError
-from robotctl.optim import GaOptions, GsoOptions, MethodOptions, PsoOptions, UnknownOptionError
+from robotctl.optim import CmaesOptions, GaOptions, GsoOptions, MethodOptions, PsoOptions, UnknownOptionError
 
 IK_OPTION = "IK option"
 """How an IK option error starts ("IK option 'x' is not an option of gso; known: ...")."""
@@ -74,13 +76,14 @@ SET3: Mapping[str, MethodOptions] = MappingProxyType(
         "gso": GsoOptions(population=40, ga_iterations=300, pso_iterations=300, crossover=0.7, mutation=0.3),
         "ga": GaOptions(population=40, iterations=400, crossover=0.7, mutation=0.3),
         "pso": PsoOptions(population=40, iterations=400),
+        "cmaes": CmaesOptions(population=40, iterations=400),  # not in the paper: pso's budget
         "dls": DlsOptions(restarts=20, steps=60, damping=1e-4),
     }
 )
-"""Default options per IK method: the second paper's set 3 (Table 3) for the optimisers, in registry order."""
+"""Default options per IK method: the second paper's set 3 (Table 3) for the optimisers (cmaes: pso's 40 x 400)."""
 
 METHODS = tuple(SET3)
-"""IK methods, registry order: gso, ga, pso, dls."""
+"""IK methods: gso, ga, pso, cmaes, dls."""
 
 
 def check_method(method: str) -> str:

@@ -23,7 +23,7 @@ from robotctl.ik.options import SET3, DlsOptions, check_method, resolve_options
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
-from robotctl.optim import OPTIMIZERS, MethodOptions
+from robotctl.optim import OPTIMIZERS, MethodOptions, derived_seeds
 from robotctl.robot import Robot
 
 DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
@@ -34,11 +34,6 @@ DEFAULT_ATTEMPTS = 3
 
 REFINE_HANDOVER = 1e-6
 """With refinement, the optimisers stop at this residual (m) and damped least squares finishes."""
-
-
-def derived_seeds(seed: int, count: int) -> list[int]:
-    """``count`` independent seeds from one (numpy SeedSequence), for runs or targets."""
-    return [int(s) for s in np.random.SeedSequence(int(seed)).generate_state(count)]
 
 
 class IkSolver:

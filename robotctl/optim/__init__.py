@@ -1,17 +1,18 @@
-"""Box-bounded, batched, seeded minimisers: PSO, GA and GSO (GA then PSO), pure numpy.
+"""Box-bounded, batched, seeded minimisers: PSO, GA, GSO (GA then PSO) in numpy, CMA-ES through ``cma``.
 
 Using an optimiser (tuning, IK, anything else)
 ----------------------------------------------
 
 Each optimiser is registered by name in :data:`OPTIMIZERS` as an :class:`Optimizer` record:
 ``.name``, ``.options`` (its frozen options dataclass: :class:`PsoOptions`, :class:`GaOptions`,
-:class:`GsoOptions`; every field with its default, unit and check), ``.run(objective, lower,
+:class:`GsoOptions`, :class:`CmaesOptions`; every field with its default, unit and check), ``.run(objective, lower,
 upper, options, *, seed, initial=None, callback=None, tol=None) -> OptimResult`` and
 ``.function`` (the keyword form below). Two steps, untyped settings to a result::
 
     options = optimiser_options("gso", {"crossover": 0.8}, population=25, iterations=15)
     # GsoOptions(population=25, ga_iterations=7, pso_iterations=8, crossover=0.8, ...)
     options.total_iterations          # 15: GA + PSO iterations, for a progress bar
+    options.evaluations               # 25 + 7 * 23 + 8 * 25 = 386 candidates (rollouts), iteration 0 included
     result = run_optimiser("gso", objective, lower, upper, options, seed=0, initial=x0[None], callback=cb)
     options.as_dict()                 # the fields, for a summary
 
@@ -19,14 +20,14 @@ upper, options, *, seed, initial=None, callback=None, tol=None) -> OptimResult``
 an unknown name is an :class:`UnknownOptionError` (a :class:`~robotctl.errors.SpecError`)
 naming the option and the method and listing the known names (``exc.within("tune.options:
 option")`` rewords its start for the caller's context); a bad value is a RobotctlError naming the option.
-``iterations`` is the *budget* every method takes: ga generations, pso iterations, and for gso
+``iterations`` is the *budget* every method takes: ga generations, pso iterations, cmaes generations, and for gso
 ``ga_iterations = iterations // 2``, ``pso_iterations = iterations - iterations // 2``; a field
 given explicitly in the mapping (``ga_iterations``, ``population``, ...) wins over the budget and
 the ``population`` argument. Defaults other than the dataclass's: ``defaults=`` of
 ``from_mapping`` (IK starts from the second paper's set 3).
 
 The keyword forms ``pso(objective, lower, upper, *, population=25, iterations=15, seed=0, ...)``,
-``ga(...)``, ``gso(...)`` (and :func:`get_optimizer`, which returns them) build the options from
+``ga(...)``, ``gso(...)``, ``cmaes(...)`` (and :func:`get_optimizer`, which returns them) build the options from
 their keywords and call ``run``: same checks, same numbers.
 
 See :mod:`robotctl.optim.base` for the shared contract (objective shape, iteration numbering,
@@ -38,7 +39,16 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from robotctl.optim.base import OPTIMIZERS, Callback, IterationRecord, Objective, Optimizer, OptimResult
+from robotctl.optim.base import (
+    OPTIMIZERS,
+    Callback,
+    IterationRecord,
+    Objective,
+    Optimizer,
+    OptimResult,
+    derived_seeds,
+)
+from robotctl.optim.cmaes import CmaesOptions, cmaes
 from robotctl.optim.ga import GaOptions, ga
 from robotctl.optim.gso import GsoOptions, gso
 from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError
@@ -46,6 +56,7 @@ from robotctl.optim.pso import PsoOptions, pso
 
 __all__ = [
     "OPTIMIZERS",
+    "CmaesOptions",
     "GaOptions",
     "GsoOptions",
     "IterationRecord",
@@ -55,6 +66,8 @@ __all__ = [
     "Optimizer",
     "PsoOptions",
     "UnknownOptionError",
+    "cmaes",
+    "derived_seeds",
     "ga",
     "get_optimizer",
     "gso",

@@ -184,6 +184,15 @@ def make_rng(seed: object) -> np.random.Generator:
     return np.random.default_rng(check_int("seed", seed, 0))
 
 
+def derived_seeds(seed: int, count: int) -> list[int]:
+    """``count`` independent seeds (ints in [0, 2^32)) from one, by numpy's SeedSequence: for repeated runs.
+
+    ``SeedSequence(seed).generate_state(count)``; the first ``k`` of ``count`` seeds are those of
+    ``derived_seeds(seed, k)``, so adding runs keeps the seeds of the runs before.
+    """
+    return [int(s) for s in np.random.SeedSequence(int(seed)).generate_state(count)]
+
+
 def initial_population(box: Box, rng: np.random.Generator, population: int, initial: object = None) -> np.ndarray:
     """(population, dim) uniform in the box; the first k rows replaced by ``initial`` (k, dim), clipped."""
     X = box.uniform(rng, population)

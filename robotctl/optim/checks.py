@@ -35,3 +35,10 @@ def check_pair(name: str, value: object, low: float, high: float = math.inf) -> 
     except (TypeError, ValueError):
         raise RobotctlError(f"optimiser option {name}: expected a (start, end) pair, found {value!r}") from None
     return check_float(name, a, low, high), check_float(name, b, low, high)
+
+
+def check_bool(name: str, value: object) -> bool:
+    """``value`` as a bool (True or False only, numpy's too), else RobotctlError."""
+    if not isinstance(value, bool | np.bool_):
+        raise RobotctlError(f"optimiser option {name}: expected true or false, found {value!r}")
+    return bool(value)

@@ -197,6 +197,11 @@ class GaOptions(GeneticOptions):
         """Generations: :attr:`iterations`."""
         return self.iterations
 
+    @property
+    def evaluations(self) -> int:
+        """Candidates evaluated by a whole run: population + iterations * (population - elite)."""
+        return self.population + self.iterations * (self.population - self.elite)
+
 
 def ga_phases(box: Box, options: GaOptions) -> list[Phase]:
     """The one genetic phase of :func:`ga`."""

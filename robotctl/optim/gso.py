@@ -126,6 +126,11 @@ class GsoOptions(GeneticOptions):
         """GA generations and PSO iterations together."""
         return self.ga_iterations + self.pso_iterations
 
+    @property
+    def evaluations(self) -> int:
+        """Candidates of a whole run: population * (1 + pso_iterations) + ga_iterations * (population - elite)."""
+        return self.population * (1 + self.pso_iterations) + self.ga_iterations * (self.population - self.elite)
+
 
 def gso_phases(box: Box, options: GsoOptions) -> list[Phase]:
     """GSO's two phases: the GA, then the hand-over swarm with the time-varying coefficients."""

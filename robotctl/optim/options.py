@@ -148,3 +148,11 @@ class OptimOptions(MethodOptions):
 
     def __post_init__(self) -> None:
         self._set(population=check_int("population", self.population, 2))
+
+    @property
+    def evaluations(self) -> int:
+        """Candidates a whole run evaluates (objective rows, rollouts when tuning), iteration 0 included.
+
+        A run stopped early (callback, ``tol``) evaluates fewer; this is the budget it was given.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not say its evaluations")

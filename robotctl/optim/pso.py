@@ -209,6 +209,11 @@ class PsoOptions(OptimOptions):
         """Velocity updates: :attr:`iterations`."""
         return self.iterations
 
+    @property
+    def evaluations(self) -> int:
+        """Candidates evaluated by a whole run: population * (iterations + 1)."""
+        return self.population * (self.iterations + 1)
+
 
 def swarm_phases(box: Box, options: PsoOptions) -> list[Phase]:
     """The one swarm phase of :func:`pso`: constant coefficients, no hand-over."""

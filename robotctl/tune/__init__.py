@@ -1,4 +1,4 @@
-"""Gains by PSO / GA / GSO under torque limits: batched rollouts -> fitness -> a tuned spec.
+"""Gains by PSO / GA / GSO / CMA-ES under torque limits: batched rollouts -> fitness -> a tuned spec.
 
 ``tune(spec, method="pso")`` tunes one controller of a spec (its first, or ``controller=LABEL``)
 on the spec's own robot, task, timing and sensors, and writes a run folder. Modules:
