@@ -4,7 +4,8 @@ Every method solves every target ``runs`` times, with the same seeds for every m
 run seeds are ``SeedSequence(seed).spawn(len(targets))[k].generate_state(runs)``. Per target and
 method (and over all targets, when there are several): mean, max and variance (ddof 1) of the
 residual, mean wall time, reached count, and the Kruskal-Wallis H and p across the methods
-(``scipy.stats.kruskal``; nan with one method, a method without runs, or identical residuals).
+(``scipy.stats.kruskal``, through :mod:`robotctl.stats`; nan with one method, a method without runs,
+or identical residuals).
 Ctrl-C during the solves keeps the finished ones: their statistics are returned, marked
 ``interrupted``.
 
@@ -17,9 +18,7 @@ Usage::
 
 from __future__ import annotations
 
-import contextlib
 import math
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -31,6 +30,7 @@ from robotctl.errors import SpecError
 from robotctl.ik.options import IK_OPTION, check_method, method_options, resolve_options
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.optim import MethodOptions, UnknownOptionError
+from robotctl.stats import describe, kruskal_wallis
 
 if TYPE_CHECKING:
     from robotctl.ik.solver import IkSolver
@@ -183,30 +183,26 @@ def statistics_table(raw: pd.DataFrame, *, methods: Sequence[str]) -> pd.DataFra
     """Per target and method (and over all targets): the columns of :data:`STAT_COLUMNS`.
 
     A method with no runs of a target (statistics cut short by Ctrl-C) gets ``runs`` 0 and nan.
+    The figures are :func:`robotctl.stats.describe` and :func:`robotctl.stats.kruskal_wallis`.
     """
-    from scipy.stats import kruskal
-
     out = []
     groups = [(name, raw[raw["target"] == name]) for name in raw["target"].unique()]
     if len(groups) > 1:
         groups.append(("all", raw))
     for name, frame in groups:
         samples = [frame.loc[frame["method"] == m, "residual_m"].to_numpy() for m in methods]
-        h, p = math.nan, math.nan
-        if len(methods) > 1 and all(len(v) for v in samples):  # a method without runs (Ctrl-C): no test
-            with contextlib.suppress(ValueError), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # every residual identical: H, p are nan
-                h, p = (float(v) for v in kruskal(*samples))
+        h, p = kruskal_wallis(samples) if len(methods) > 1 else (math.nan, math.nan)
         for m, values in zip(methods, samples, strict=True):
             sub = frame[frame["method"] == m]
+            d = describe(values)
             out.append(
                 {
                     "target": name,
                     "method": m,
                     "runs": len(values),
-                    "mean_residual_m": float(values.mean()) if len(values) else math.nan,
-                    "max_residual_m": float(values.max()) if len(values) else math.nan,
-                    "var_residual_m2": float(values.var(ddof=1)) if len(values) > 1 else math.nan,
+                    "mean_residual_m": d["mean"],
+                    "max_residual_m": d["max"],
+                    "var_residual_m2": d["var"],
                     "mean_time_s": float(sub["time_s"].mean()) if len(values) else math.nan,
                     "reached": int(sub["reached"].sum()),
                     "kruskal_h": h,
