@@ -14,8 +14,9 @@ class SigintGuard:
     The first Ctrl-C sets :attr:`caught` and calls ``notify()``; with ``second_interrupts`` a
     further one raises :class:`KeyboardInterrupt` at once (to abort a long iteration), otherwise
     it is noted too. Only in the main thread, where Python delivers SIGINT; elsewhere (and with
-    ``enabled=False``) the block runs as it is. The guard can be entered again and again; what was
-    caught stays caught.
+    ``enabled=False``) the block runs as it is. The guard can be entered again and again, also
+    inside itself (a study's guard around each of its runs' own ``with guard:``): each exit
+    restores the handler its entry replaced. What was caught stays caught.
     """
 
     def __init__(
@@ -23,11 +24,13 @@ class SigintGuard:
     ) -> None:
         self.second_interrupts, self.notify, self.enabled = second_interrupts, notify, enabled
         self.caught = False
-        self._previous: Any = None
+        self._previous: list[Any] = []  # the handlers replaced, innermost entry last (None: nothing replaced)
 
     def __enter__(self) -> SigintGuard:
+        replaced = None
         if self.enabled and threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._note)
+            replaced = signal.signal(signal.SIGINT, self._note)
+        self._previous.append(replaced)
         return self
 
     def _note(self, signum: int, frame: Any) -> None:
@@ -39,6 +42,6 @@ class SigintGuard:
             self.notify()
 
     def __exit__(self, *exc: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        replaced = self._previous.pop() if self._previous else None
+        if replaced is not None:
+            signal.signal(signal.SIGINT, replaced)

@@ -247,7 +247,12 @@ class TuneSpec(StrictModel):
     """
 
     controller: str | None = Field(None, description="label of the controller to tune; the spec's first if unset")
-    method: str = Field("pso", description="optimiser: pso, ga, gso or cmaes (`robotctl list`)")
+    method: str | list[str] = Field(
+        "pso", description="optimiser: pso, ga, gso or cmaes (`robotctl list`); a list of several runs a study"
+    )
+    repeats: int | None = Field(
+        None, ge=1, description="a study: runs per method, seeds derived from tune.seed (several methods: default 10)"
+    )
     population: int | None = Field(None, ge=2, description="candidates per iteration (default 25)")
     iterations: int | None = Field(
         None, ge=1, description="iterations after the initial population (default 15; gso: half GA, half PSO)"
@@ -266,6 +271,23 @@ class TuneSpec(StrictModel):
     steady_window: Number = Field(
         0.2, gt=0, le=1, description="abs_error: final fraction of each segment that counts as steady state"
     )
+
+    @field_validator("method")
+    @classmethod
+    def _distinct(cls, method: str | list[str]) -> Any:
+        if isinstance(method, list) and (not method or len(set(method)) != len(method)):
+            raise ValueError(f"expected one or more distinct optimisers, got {method}")
+        return method
+
+    @property
+    def methods(self) -> list[str]:
+        """The optimisers named by :attr:`method`, as a list (one for a plain tuning)."""
+        return [self.method] if isinstance(self.method, str) else list(self.method)
+
+    @property
+    def is_study(self) -> bool:
+        """Whether the section asks for a study: several methods, or ``repeats``."""
+        return len(self.methods) > 1 or self.repeats is not None
 
     @field_validator("bounds")
     @classmethod

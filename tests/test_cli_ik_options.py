@@ -22,7 +22,7 @@ def test_methods() -> None:
     assert parse_methods(" gso , dls") == ["gso", "dls"]
     with pytest.raises(SpecError, match=r"--method ',': expected one or more of gso, ga, pso, cmaes, dls"):
         parse_methods(",")
-    with pytest.raises(SpecError, match="--method 'ga,ga': a method is named twice"):
+    with pytest.raises(SpecError, match="--method 'ga,ga': 'ga' is named twice"):
         parse_methods("ga,ga")
     with pytest.raises(UnknownNameError, match="unknown IK method 'bfgs'"):
         parse_methods("bfgs")

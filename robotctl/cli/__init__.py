@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Annotated, Any, NoReturn
@@ -136,6 +136,27 @@ def progress_bar(*columns: ProgressColumn, quiet: bool) -> Progress:
         disable=quiet,
         transient=True,
     )
+
+
+def parse_names(text: str, *, option: str, kind: str, known: Sequence[str]) -> list[str]:
+    """A comma list such as ``--method "ga,pso"`` -> ``["ga", "pso"]``, every name one of ``known``.
+
+    Empty -> SpecError "``option`` 'text': expected one or more of ..."; an unknown name ->
+    UnknownNameError ("unknown ``kind`` 'x'; known: ..."); a name given twice -> SpecError.
+    """
+    from robotctl.errors import SpecError, UnknownNameError
+
+    known = [str(k) for k in known]  # a StrEnum's members too
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise SpecError(f"{option} {text!r}: expected one or more of {', '.join(known)}")
+    for name in names:
+        if name not in known:
+            raise UnknownNameError(kind, name, known)
+    twice = [n for i, n in enumerate(names) if n in names[:i]]
+    if twice:
+        raise SpecError(f"{option} {text!r}: {twice[0]!r} is named twice")
+    return names
 
 
 def cell(value: object, digits: int = 4) -> str:

@@ -11,16 +11,10 @@ from robotctl.numbers import parse_number
 
 def parse_methods(text: str) -> list[str]:
     """``--method "ga,pso,gso"`` -> the list; an unknown name is an error that lists the known ones."""
-    from robotctl.ik import METHODS, check_method
+    from robotctl.cli import parse_names
+    from robotctl.ik import METHODS
 
-    names = [t.strip() for t in text.split(",") if t.strip()]
-    if not names:
-        raise SpecError(f"--method {text!r}: expected one or more of {', '.join(METHODS)}")
-    for name in names:
-        check_method(name)
-    if len(set(names)) != len(names):
-        raise SpecError(f"--method {text!r}: a method is named twice")
-    return names
+    return parse_names(text, option="--method", kind="IK method", known=METHODS)
 
 
 def parse_fix(items: Sequence[str]) -> dict[str, float]:

@@ -29,7 +29,8 @@ import pandas as pd
 from robotctl.errors import SpecError
 from robotctl.ik.options import IK_OPTION, check_method, method_options, resolve_options
 from robotctl.ik.result import DEFAULT_TOL, IkResult
-from robotctl.optim import MethodOptions, UnknownOptionError
+from robotctl.optim import MethodOptions
+from robotctl.optim.options import split_options
 from robotctl.stats import describe, kruskal_wallis
 
 if TYPE_CHECKING:
@@ -61,12 +62,8 @@ def options_per_method(options: Mapping[str, Any] | None, methods: Sequence[str]
     ("IK option 'x' is an option of none of ga, pso; known: ..."); bad values fail here, before
     any solve.
     """
-    options = dict(options or {})
-    known = {m: method_options(m) for m in methods}
-    for key in options:
-        if not any(key in known[m] for m in methods):
-            raise UnknownOptionError(key, tuple(methods), set().union(*known.values()), context=IK_OPTION)
-    return {m: resolve_options(m, {k: v for k, v in options.items() if k in known[m]}) for m in methods}
+    parts = split_options(options, {m: method_options(m) for m in methods}, context=IK_OPTION)
+    return {m: resolve_options(m, parts[m]) for m in methods}
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from robotctl.errors import RobotctlError
 from robotctl.optim.base import (
     OPTIMIZERS,
     Callback,
@@ -51,7 +52,7 @@ from robotctl.optim.base import (
 from robotctl.optim.cmaes import CmaesOptions, cmaes
 from robotctl.optim.ga import GaOptions, ga
 from robotctl.optim.gso import GsoOptions, gso
-from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError
+from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError, split_options
 from robotctl.optim.pso import PsoOptions, pso
 
 __all__ = [
@@ -72,8 +73,10 @@ __all__ = [
     "get_optimizer",
     "gso",
     "optimiser_options",
+    "options_within",
     "pso",
     "run_optimiser",
+    "split_options",
 ]
 
 
@@ -94,6 +97,31 @@ def optimiser_options(
     See the module docstring for the budget rule and the errors (``Options.from_mapping``).
     """
     return OPTIMIZERS.get(method).options.from_mapping(mapping, population=population, iterations=iterations)
+
+
+def options_within(
+    method: str, mapping: Mapping[str, Any] | None = None, *, population: int, evaluations: int
+) -> OptimOptions:
+    """``method``'s options at ``population`` with the largest ``iterations`` budget that evaluates <= ``evaluations``.
+
+    How methods get an equal budget of objective evaluations (rollouts): PSO and CMA-ES evaluate
+    the whole population every iteration, GA and GSO's GA phase keep their elites without
+    evaluating them again, so at the same population they fit more iterations into the same
+    evaluations. ``mapping`` is applied as in :func:`optimiser_options` (it must not set the
+    iteration fields itself). RobotctlError when not even iteration 0 (``population``) fits.
+    """
+    n = 0
+    best = optimiser_options(method, mapping, population=population, iterations=0)
+    if best.evaluations > evaluations:
+        raise RobotctlError(
+            f"optimiser budget: {method} evaluates {best.evaluations} candidates before its first iteration, "
+            f"more than the {evaluations} given"
+        )
+    while True:
+        grown = optimiser_options(method, mapping, population=population, iterations=n + 1)
+        if grown.evaluations > evaluations or grown.evaluations == best.evaluations:
+            return best
+        best, n = grown, n + 1
 
 
 def run_optimiser(

@@ -319,12 +319,15 @@ class Optimizer:
         phases: ``phases(box, options)``, the method's phases for one run.
         function: the keyword form, ``function(objective, lower, upper, *, <options>, seed, initial,
             callback, tol)``, e.g. :func:`robotctl.optim.pso.pso`.
+        imports: modules a run imports when it starts (``("cma",)`` for cmaes), so that a caller
+            waiting on something else (the tuning driver, while workers roll out) can load them first.
     """
 
     name: str
     options: type[OptimOptions]
     phases: PhaseBuilder
     function: Callable[..., OptimResult]
+    imports: tuple[str, ...] = ()
 
     def run(
         self,

@@ -195,5 +195,5 @@ def cmaes(
     return CMAES.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
-CMAES = register_optimizer(Optimizer("cmaes", CmaesOptions, cmaes_phases, cmaes))
+CMAES = register_optimizer(Optimizer("cmaes", CmaesOptions, cmaes_phases, cmaes, imports=("cma",)))
 """CMA-ES in the registry."""

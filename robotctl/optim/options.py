@@ -66,6 +66,23 @@ def _unknown_option(
     return UnknownOptionError(option, method, known, context=context)
 
 
+def split_options(
+    options: Mapping[str, Any] | None, known: Mapping[str, Iterable[str]], *, context: str = "optimiser option"
+) -> dict[str, dict[str, Any]]:
+    """One options mapping shared by several methods -> per method, the part with the names it takes.
+
+    ``known`` maps each method to the names it takes (``Options.names()``). A name that none of
+    them takes is an :class:`UnknownOptionError` ("... is an option of none of ga, pso; known:
+    ..."), its message starting with ``context``.
+    """
+    given = dict(options or {})
+    names = {m: set(k) for m, k in known.items()}
+    for key in given:
+        if not any(key in n for n in names.values()):
+            raise UnknownOptionError(key, tuple(names), set().union(*names.values()), context=context)
+    return {m: {k: v for k, v in given.items() if k in n} for m, n in names.items()}
+
+
 @dataclass(frozen=True, kw_only=True)
 class MethodOptions:
     """Base of every method's options; subclasses declare the fields and check them in ``__post_init__``."""

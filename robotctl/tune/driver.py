@@ -14,7 +14,7 @@ iteration, a second Ctrl-C at once; what was found is still written.
 from __future__ import annotations
 
 import time as _time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,9 +22,10 @@ from typing import Any
 import numpy as np
 
 from robotctl.build import Experiment, build
-from robotctl.errors import RobotctlError, UnknownNameError
+from robotctl.errors import RobotctlError, SpecError, UnknownNameError
 from robotctl.interrupts import SigintGuard
 from robotctl.optim import (
+    OPTIMIZERS,
     IterationRecord,
     OptimOptions,
     OptimResult,
@@ -74,6 +75,14 @@ class TunePlan:
         return bool(np.any(x0 < self.problem.lower) | np.any(x0 > self.problem.upper))
 
 
+def budget(settings: TuneSpec, *, population: int | None = None, iterations: int | None = None) -> tuple[int, int]:
+    """(population, iterations budget) of a tuning: the arguments, else the spec's ``tune:`` section, else 25 x 15."""
+    return (
+        population if population is not None else (settings.population or DEFAULT_POPULATION),
+        iterations if iterations is not None else (settings.iterations or DEFAULT_ITERATIONS),
+    )
+
+
 def plan(
     spec: Spec | str | Path | None = None,
     *,
@@ -83,28 +92,41 @@ def plan(
     seed: int | None = None,
     backend: str = "local",
     controller: str | None = None,
+    options: Mapping[str, Any] | None = None,
 ) -> TunePlan:
-    """Resolve and check a tuning: arguments left None come from the spec's ``tune:`` section, then the defaults."""
+    """Resolve and check a tuning: arguments left None come from the spec's ``tune:`` section, then the defaults.
+
+    ``options`` (None: the spec's ``tune.options``) are the method's own options. A spec whose
+    ``tune.method`` names several methods is a study (:mod:`robotctl.tune.study`): here it needs
+    ``method``.
+    """
     spec = spec if isinstance(spec, Spec) else load_spec(DEFAULT_SPEC if spec is None else spec)
     settings = spec.tune or TuneSpec()
-    method = method or settings.method
+    if method is None:
+        if len(settings.methods) > 1:
+            raise SpecError(
+                f"{spec.where}: tune.method: names {len(settings.methods)} methods ({', '.join(settings.methods)}), "
+                "a study; one tuning takes one (method=...)"
+            )
+        method = settings.methods[0]
     BACKENDS.get(backend)  # UnknownNameError lists the backends
     exp = build(spec)
     label = controller or settings.controller or spec.controllers[0].name
     if label not in exp.controllers:
         raise UnknownNameError("controller", label, list(exp.controllers))
     problem = make_problem(spec, exp, label, settings)
+    population, iterations = budget(settings, population=population, iterations=iterations)
     try:
-        options = optimiser_options(
+        checked = optimiser_options(
             method,
-            settings.options,
-            population=population if population is not None else (settings.population or DEFAULT_POPULATION),
-            iterations=iterations if iterations is not None else (settings.iterations or DEFAULT_ITERATIONS),
+            settings.options if options is None else options,
+            population=population,
+            iterations=iterations,
         )
     except UnknownOptionError as exc:
         raise exc.within(f"{spec.where}: tune.options: option") from None
     seed = seed if seed is not None else spec.seed_of(settings.seed)
-    return TunePlan(spec, exp, label, problem, method, options, seed, backend)
+    return TunePlan(spec, exp, label, problem, method, checked, seed, backend)
 
 
 class _Stop(Exception):
@@ -220,15 +242,55 @@ def tune(
     if write and out is not None:
         prepare_folder(out, force=force)
     guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
-    pool = BACKENDS.get(tp.backend)(tp.problem, workers=workers_n, address=address)
-    prefetch("pandas", *(("matplotlib.figure", "matplotlib.backends.backend_agg") if write else ()))
+    pool = open_backend(tp, workers=workers_n, address=address, write=write)
+    try:
+        return run_plan(tp, pool, guard, progress=progress, stop=stop, write=write, out=out, force=force)
+    finally:
+        pool.close()
+
+
+def open_backend(
+    tp: TunePlan, *, workers: int | None, address: str | None, write: bool, methods: Sequence[str] = ()
+) -> Backend:
+    """The backend of ``tp`` with its workers started; then the imports the runs will need, in the background.
+
+    The imports of the optimisers ``tp.method`` and ``methods`` (:attr:`~robotctl.optim.Optimizer.imports`,
+    e.g. ``cma``) and pandas (and with ``write`` matplotlib) load while the first iteration rolls out.
+    """
+    pool = BACKENDS.get(tp.backend)(tp.problem, workers=workers, address=address)
+    imports = [i for m in dict.fromkeys((tp.method, *methods)) for i in OPTIMIZERS.get(m).imports]
+    figures = ("matplotlib.figure", "matplotlib.backends.backend_agg") if write else ()
+    prefetch(*imports, "pandas", *figures)  # after the fork (see robotctl.prefetch)
+    return pool
+
+
+def run_plan(
+    tp: TunePlan,
+    pool: Backend,
+    guard: SigintGuard,
+    *,
+    progress: Progress | None = None,
+    stop: Callable[[], bool] | None = None,
+    write: bool = True,
+    out: str | Path | None = None,
+    force: bool = False,
+) -> TuneResult:
+    """Run the checked tuning ``tp`` on ``pool`` (left open) under ``guard``; see :func:`tune`.
+
+    The rollouts of every iteration go to ``pool`` as one batch; Ctrl-C noted by ``guard`` or
+    ``stop()`` ends the run after the current iteration (``interrupted``); ``write`` writes the run
+    folder (``out``, else a stamped one).
+    """
     search = Search(tp, pool, guard, progress=progress, stop=stop)
     optim: OptimResult | None = None
     interrupted = False
-    try:
-        with guard:
-            if tp.outside:  # clipped when injected: evaluate the starting gains as given, once more
+    with guard:
+        if tp.outside:  # clipped when injected: evaluate the starting gains as given, once more
+            try:
                 search.start = search.evaluate(tp.problem.x_start()[None]).row(0)
+            except (_Stop, KeyboardInterrupt):
+                interrupted = True
+        if not interrupted:
             try:
                 optim = run_optimiser(
                     tp.method, search.fitness, tp.problem.lower, tp.problem.upper, tp.options,
@@ -236,8 +298,6 @@ def tune(
                 )  # fmt: skip
             except (_Stop, KeyboardInterrupt):
                 interrupted = True
-    finally:
-        pool.close()
     if search.best is None or search.start is None:
         raise RobotctlError("tune: interrupted before the first iteration finished; nothing to write")
     interrupted = interrupted or guard.caught or bool(optim is not None and optim.stopped_early)
