@@ -31,7 +31,7 @@ line (every peak kept, so the picture is the same as with every sample); zoom pa
 sample. Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas, never pyplot, so
 no global state and no GUI backend is involved. Every figure is :data:`WIDTH_IN` x ``height`` inches
 at :data:`DPI` (see :func:`figure_size_px`). ``convergence.png`` of a tuning run is
-:func:`convergence_figure`.
+:func:`convergence_figure`, that of an optimiser study :func:`study_convergence_figure`.
 """
 
 from __future__ import annotations
@@ -432,6 +432,48 @@ def convergence_figure(history: pd.DataFrame, *, reading: Reading, title: str) -
     share_ax.set_ylabel("feasible (%)")
     share_ax.set_xlabel("iteration (feasible: no clipped torque, not diverged)")
     share_ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    for ax in (best_ax, share_ax):
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
+def study_convergence_figure(convergence: pd.DataFrame, *, reading: Reading, title: str) -> Figure:
+    """An optimiser study's ``convergence.csv``: per method the median best fitness over its runs, quartile band.
+
+    Top: against the rollouts spent (the budget every method shares), the median (line and
+    markers; nested widths as in the overlays, the first method widest, so coinciding medians stay
+    visible) and the 25-75 % band over the runs of the best fitness so far, read in the
+    objective's units (``reading``: for ``l2`` the L2 index in deg; a best that still saturates
+    reads as its penalised fitness, far above the feasible ones); log scale when it spans more
+    than a decade. Bottom: the percentage of each method's runs whose best is feasible.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=CONVERGENCE_SIZE_IN, dpi=120)  # fixed margins: one draw (a layout engine draws twice)
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.93, hspace=0.12)
+    best_ax, share_ax = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+    values = []
+    groups = list(convergence.groupby("method", sort=False))
+    for i, (method, frame) in enumerate(groups):
+        color = controller_color(i)
+        style = line_style(i, len(groups), 1)  # nested widths: methods that coincide (ga, gso) show as stripes
+        x = frame["rollouts"].to_numpy(dtype=float)
+        lo, mid, hi = (frame[c].to_numpy(dtype=float) for c in ("q25", "median", "q75"))
+        runs = int(frame["runs"].iloc[0])
+        best_ax.fill_between(x, lo, hi, color=color, alpha=0.15, lw=0)
+        best_ax.plot(x, mid, "-o", color=color, ms=3, label=f"{method} (median of {runs}, 25-75 %)", **style)
+        share_ax.plot(x, 100 * frame["feasible_share"].to_numpy(dtype=float), "-", color=color, **style)
+        values.append(np.concatenate([lo, mid, hi]))
+    finite = np.concatenate(values) if values else np.empty(0)
+    finite = finite[np.isfinite(finite)]
+    if finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
+        best_ax.set_yscale("log")
+    best_ax.set_ylabel(f"best {reading.name} ({reading.unit})")
+    best_ax.set_title(title, fontsize="medium")
+    best_ax.legend(fontsize="small")
+    share_ax.set_ylim(-2, 102)
+    share_ax.set_ylabel("best feasible (% of runs)")
+    share_ax.set_xlabel("rollouts (feasible: no clipped torque, not diverged)")
     for ax in (best_ax, share_ax):
         ax.grid(True, alpha=0.3)
     return fig

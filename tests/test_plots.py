@@ -209,6 +209,34 @@ def test_convergence_figure_reads_the_objective_and_the_feasible_share():
     assert abs_fig.axes[0].get_ylabel().endswith("(deg)")
 
 
+def test_study_convergence_figure_draws_each_methods_median_band_and_feasible_share():
+    from robotctl.tune.objectives import READINGS
+
+    conv = pd.DataFrame(
+        {
+            "method": ["pso"] * 3 + ["ga"] * 3,
+            "iteration": [0, 1, 2] * 2,
+            "rollouts": [4, 8, 12, 4, 6, 8],
+            "runs": [5] * 6,
+            "q25": [1000.0, 12.0, 11.0, 1000.0, 1000.0, 13.0],
+            "median": [1000.1, 13.0, 11.5, 1000.1, 1000.1, 14.0],
+            "q75": [1000.2, 14.0, 12.0, 1000.2, 1000.2, 15.0],
+            "feasible_share": [0.0, 0.8, 1.0, 0.0, 0.2, 0.6],
+        }
+    )
+    fig = plots.study_convergence_figure(conv, reading=READINGS["l2"], title="t")
+    best_ax, share_ax = fig.axes
+    assert best_ax.get_ylabel() == "best L2 index (deg)" and best_ax.get_yscale() == "log"  # penalised: ~1000
+    pso, ga = best_ax.lines
+    np.testing.assert_array_equal(pso.get_xdata(), [4, 8, 12])  # against the rollouts spent
+    np.testing.assert_array_equal(ga.get_ydata(), [1000.1, 1000.1, 14.0])
+    assert pso.get_label() == "pso (median of 5, 25-75 %)" and pso.get_linewidth() > ga.get_linewidth()
+    band = best_ax.collections[1].get_paths()[0].vertices  # ga's 25-75 % band
+    assert band[:, 1].min() == 13.0 and band[:, 1].max() == 1000.2
+    np.testing.assert_array_equal(share_ax.lines[1].get_ydata(), [0.0, 20.0, 60.0])
+    assert "rollouts" in share_ax.get_xlabel()
+
+
 def test_envelope_keeps_every_extreme_and_both_ends():
     rng = np.random.default_rng(1)
     t = np.arange(40_001) * 0.0025

@@ -85,28 +85,28 @@ def test_tuning_never_worse_than_start_and_respects_torque_limits(tmp_path):
         assert (tmp_path / name).stat().st_size > 0
 
 
-def test_same_seed_same_history_any_workers_and_methods():
+@pytest.mark.parametrize("method", ["pso", "cmaes"])
+def test_same_seed_same_history_any_workers(method):
     spec = short_spec(duration=0.25)
-    a = tune(spec, method="pso", workers=1, write=False, **SMALL)
-    b = tune(spec, method="pso", workers=2, write=False, **SMALL)
+    a = tune(spec, method=method, workers=1, write=False, **SMALL)
+    b = tune(spec, method=method, workers=2, write=False, **SMALL)
     pd.testing.assert_frame_equal(history_values(a), history_values(b))
     assert a.tuned_gains == b.tuned_gains
-    c = tune(spec, method="pso", write=False, **{**SMALL, "seed": 8})
+    c = tune(spec, method=method, write=False, **{**SMALL, "seed": 8})
     assert not history_values(a).equals(history_values(c))
+
+
+def test_every_method_tunes_never_worse_than_the_start():
+    spec = short_spec(duration=0.25)
     for method in ("ga", "gso", "cmaes"):
         r = tune(spec, method=method, write=False, population=4, iterations=2, seed=1)
         assert r.best["fitness"] <= r.start["fitness"]
         assert len(r.history) == 3 and r.history["phase"].iloc[-1] == {"gso": "pso"}.get(method, method)
 
 
-def test_cmaes_tunes_inside_the_box_never_worse_and_alike_on_any_workers():
+def test_cmaes_tunes_inside_the_box_from_the_start_gains():
     spec = short_spec(duration=0.25)
-    a = tune(spec, method="cmaes", workers=1, write=False, **SMALL)
-    b = tune(spec, method="cmaes", workers=2, write=False, **SMALL)
-    pd.testing.assert_frame_equal(history_values(a), history_values(b))
-    assert a.tuned_gains == b.tuned_gains
-    c = tune(spec, method="cmaes", write=False, **{**SMALL, "seed": 8})
-    assert not history_values(a).equals(history_values(c))
+    a = tune(spec, method="cmaes", write=False, **SMALL)
     # the starting gains are candidate 0 of iteration 0: tuning never ends worse; a full budget in rollouts
     exp, traj = rerun(spec, "asinh", a.start["gains"])
     start_l2 = l2_index(traj.time, np.degrees(traj.error))
@@ -255,6 +255,8 @@ def test_stop_after_current_iteration_still_writes(tmp_path):
 
 def test_ray_backend_gives_the_local_result():
     ray = pytest.importorskip("ray")  # the optional extra: pip install -e ".[ray]"
+    from robotctl.tune.study import plan_study, run_study
+
     spec = short_spec(duration=0.25)
     local = tune(spec, backend="local", write=False, **SMALL)
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING", log_to_driver=False)
@@ -262,8 +264,13 @@ def test_ray_backend_gives_the_local_result():
         remote = tune(spec, backend="ray", write=False, **SMALL)
         remote3 = tune(spec, backend="ray", workers=3, write=False, **SMALL)
         remote_cmaes = tune(spec, backend="ray", method="cmaes", write=False, **SMALL)
+        study = {"methods": ["ga", "cmaes"], "repeats": 2, **SMALL}
+        remote_study = run_study(plan_study(spec, backend="ray", **study), write=False)
     finally:
         ray.shutdown()
+    local_study = run_study(plan_study(spec, **study), write=False)
+    clock = ["wall_time_s", "run_dir"]
+    pd.testing.assert_frame_equal(local_study.runs.drop(columns=clock), remote_study.runs.drop(columns=clock))
     pd.testing.assert_frame_equal(history_values(local), history_values(remote))
     pd.testing.assert_frame_equal(history_values(local), history_values(remote3))
     local_cmaes = tune(spec, method="cmaes", write=False, **SMALL)
@@ -326,8 +333,8 @@ def _words(output: str) -> str:
 
 def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--method", "nelder-mead"])
-    assert res.exit_code == 2  # the parser's own check: the choices are listed
-    assert "'nelder-mead' is not one of 'pso', 'ga', 'gso', 'cmaes'" in _words(res.output)
+    assert res.exit_code == 2  # one line, the optimisers listed (--method takes a comma list, so no parser choice)
+    assert res.output.strip() == "error: unknown optimiser 'nelder-mead'; known: cmaes, ga, gso, pso"
     res = runner.invoke(app, ["tune", str(DEFAULT_SPEC), "--backend", "slurm"])
     assert res.exit_code == 2 and "'slurm' is not one of 'local', 'ray'" in _words(res.output)
     res = runner.invoke(app, ["tune", str(tmp_path / "missing.yaml")])

@@ -51,8 +51,8 @@ from robotctl.optim.base import (
     Phase,
     register_optimizer,
 )
-from robotctl.optim.checks import check_bool, check_float, check_int
-from robotctl.optim.options import OptimOptions
+from robotctl.optim.checks import check_bool, check_float
+from robotctl.optim.options import WholePopulationOptions
 
 
 class EvolutionPhase:
@@ -120,19 +120,16 @@ class EvolutionPhase:
 
 
 @dataclass(frozen=True, kw_only=True)
-class CmaesOptions(OptimOptions):
+class CmaesOptions(WholePopulationOptions):
     """Options of CMA-ES (``cma`` library); defaults: the first paper's tuning budget, 25 x 15.
 
-    The budget ``iterations`` is :attr:`iterations` itself; nfev = population * (iterations + 1)
-    unless the run stops early.
+    ``population`` is lambda, the candidates per generation (cma's own default would be
+    4 + 3 ln dim), ``iterations`` the generations after the initial population, the budget
+    itself; nfev = population * (iterations + 1) unless the run stops early.
     """
 
     method: ClassVar[str] = "cmaes"
 
-    population: int = 25
-    """Candidates per generation (lambda; cma's default would be 4 + 3 ln dim); >= 2."""
-    iterations: int = 15
-    """Generations after the initial population; >= 0."""
     sigma0: float = 0.25
     """Initial step size as a fraction of the box width (upper - lower), in (0, 1]; cma advises 1/4 of the range."""
     active: bool = True
@@ -141,20 +138,9 @@ class CmaesOptions(OptimOptions):
     def __post_init__(self) -> None:
         super().__post_init__()
         self._set(
-            iterations=check_int("iterations", self.iterations, 0),
             sigma0=check_float("sigma0", self.sigma0, 0.0, 1.0, open_low=True),
             active=check_bool("active", self.active),
         )
-
-    @property
-    def total_iterations(self) -> int:
-        """Generations: :attr:`iterations`."""
-        return self.iterations
-
-    @property
-    def evaluations(self) -> int:
-        """Candidates evaluated by a whole run: population * (iterations + 1)."""
-        return self.population * (self.iterations + 1)
 
 
 def cmaes_phases(box: Box, options: CmaesOptions) -> list[Phase]:

@@ -173,3 +173,31 @@ class OptimOptions(MethodOptions):
         A run stopped early (callback, ``tol``) evaluates fewer; this is the budget it was given.
         """
         raise NotImplementedError(f"{type(self).__name__} does not say its evaluations")
+
+
+@dataclass(frozen=True, kw_only=True)
+class WholePopulationOptions(OptimOptions):
+    """Options of a method that evaluates its whole population every iteration (PSO, CMA-ES).
+
+    Its budget ``iterations`` is :attr:`iterations` itself; nfev = population * (iterations + 1)
+    unless the run stops early. The defaults are the first paper's tuning budget, 25 x 15.
+    """
+
+    population: int = 25
+    """Candidates per iteration (particles, samples); >= 2."""
+    iterations: int = 15
+    """Iterations after the initial population; >= 0."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._set(iterations=check_int("iterations", self.iterations, 0))
+
+    @property
+    def total_iterations(self) -> int:
+        """Iterations: :attr:`iterations`."""
+        return self.iterations
+
+    @property
+    def evaluations(self) -> int:
+        """Candidates evaluated by a whole run: population * (iterations + 1)."""
+        return self.population * (self.iterations + 1)

@@ -42,8 +42,8 @@ from robotctl.optim.base import (
     Phase,
     register_optimizer,
 )
-from robotctl.optim.checks import check_float, check_int
-from robotctl.optim.options import OptimOptions
+from robotctl.optim.checks import check_float
+from robotctl.optim.options import WholePopulationOptions
 
 
 def constriction(phi1: float = 2.05, phi2: float = 2.05, kappa: float = 1.0) -> tuple[float, float, float]:
@@ -155,19 +155,16 @@ class SwarmPhase:
 
 
 @dataclass(frozen=True, kw_only=True)
-class PsoOptions(OptimOptions):
+class PsoOptions(WholePopulationOptions):
     """Options of constricted PSO (first paper, section 6.1); defaults: 25 particles, 15 iterations.
 
-    The budget ``iterations`` is :attr:`iterations` itself; nfev = population * (iterations + 1)
+    ``population`` is the particles (first paper: 25), ``iterations`` the velocity updates after the
+    initial swarm (first paper: 15), the budget itself; nfev = population * (iterations + 1)
     unless the run stops early.
     """
 
     method: ClassVar[str] = "pso"
 
-    population: int = 25
-    """Particles (first paper: 25); >= 2."""
-    iterations: int = 15
-    """Velocity updates after the initial swarm (first paper: 15); >= 0."""
     phi1: float = 2.05
     """Cognitive constriction parameter (dimensionless); phi1 + phi2 > 4."""
     phi2: float = 2.05
@@ -185,10 +182,7 @@ class PsoOptions(OptimOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self._set(
-            iterations=check_int("iterations", self.iterations, 0),
-            velocity_clamp=check_float("velocity_clamp", self.velocity_clamp, 0.0, open_low=True),
-        )
+        self._set(velocity_clamp=check_float("velocity_clamp", self.velocity_clamp, 0.0, open_low=True))
         constriction(self.phi1, self.phi2, self.kappa)  # phi1 + phi2 > 4, else RobotctlError
         for name in ("w", "c1", "c2"):
             value = getattr(self, name)
@@ -203,16 +197,6 @@ class PsoOptions(OptimOptions):
             c10 if self.c1 is None else self.c1,
             c20 if self.c2 is None else self.c2,
         )
-
-    @property
-    def total_iterations(self) -> int:
-        """Velocity updates: :attr:`iterations`."""
-        return self.iterations
-
-    @property
-    def evaluations(self) -> int:
-        """Candidates evaluated by a whole run: population * (iterations + 1)."""
-        return self.population * (self.iterations + 1)
 
 
 def swarm_phases(box: Box, options: PsoOptions) -> list[Phase]:

@@ -7,7 +7,9 @@ on the spec's own robot, task, timing and sensors, and writes a run folder. Modu
 - :mod:`~robotctl.tune.objectives`: what is minimised (``l2``, ``paper``, ``abs_error``), by name;
 - :mod:`~robotctl.tune.backends`: where rollouts run (``local`` processes, ``ray``), by name;
 - :mod:`~robotctl.tune.driver`: the checks, the optimiser run, Ctrl-C, the result;
-- :mod:`~robotctl.tune.output`: the tuned spec and the run folder.
+- :mod:`~robotctl.tune.output`: the tuned spec and the run folder;
+- :mod:`~robotctl.tune.study`: optimiser studies, several methods over repeated seeds at an equal
+  rollout budget, and their statistics (``plan_study``, ``run_study``).
 
 Every rollout is bit-identical to ``robotctl run`` of the same gains; the same seed gives the same
 result on either backend and any number of workers.
@@ -26,11 +28,15 @@ _EXPORTS = {
     "OBJECTIVES": "objectives",
     "PAPER_BOX": "problem",
     "Scores": "problem",
+    "StudyPlan": "study",
+    "StudyResult": "study",
     "TunePlan": "driver",
     "TuneProblem": "problem",
     "TuneResult": "result",
     "make_problem": "problem",
     "plan": "driver",
+    "plan_study": "study",
+    "run_study": "study",
     "tune": "driver",
     "tune_dir": "output",
     "tuned_spec_of": "output",
