@@ -450,7 +450,7 @@ def study_convergence_figure(convergence: pd.DataFrame, *, reading: Reading, tit
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=CONVERGENCE_SIZE_IN, dpi=120)  # fixed margins: one draw (a layout engine draws twice)
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.93, hspace=0.12)
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.9, hspace=0.12)  # room for a two-line title
     best_ax, share_ax = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
     values = []
     groups = list(convergence.groupby("method", sort=False))

@@ -578,8 +578,8 @@ def _write_files(result: StudyResult, reading: Any) -> None:
     if len(result.convergence):
         s = result.summary
         title = (
-            f"{s['name']}: {', '.join(s['methods'])} on {s['controller']}, objective {s['objective']}, "
-            f"{result.plan.repeats} seeds, <= {result.plan.rollouts} rollouts each"
+            f"{s['name']}: {', '.join(s['methods'])} on {s['controller']}, objective {s['objective']}\n"
+            f"{result.plan.repeats} seeds each, <= {result.plan.rollouts} rollouts per run"
         )
         save_png(study_convergence_figure(result.convergence, reading=reading, title=title), folder / "convergence.png")
         files.append("convergence.png")
