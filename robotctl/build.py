@@ -58,7 +58,14 @@ class Experiment:
         """The sampled-data engine for ``size`` rollouts of this experiment's robot, timing and sensors."""
         from robotctl.sim import Engine
 
-        return Engine(self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders, threads=threads)
+        return Engine(
+            self.robot,
+            control_dt=self.control_dt,
+            size=size,
+            sensors=self.encoders,
+            threads=threads,
+            delay_ticks=self.spec.sim.delay_ticks,
+        )
 
 
 def per_joint(values: list[float], field: str, robot: Robot, spec: Spec) -> np.ndarray:
@@ -142,13 +149,18 @@ def _check_limits(q: np.ndarray, field: str, robot: Robot, spec: Spec) -> None:
 
 
 def build_encoders(spec: Spec, robot: Robot) -> Encoders:
-    """Encoders from the spec: the robot's counts, exact measurement, or counts given per joint."""
-    counts = spec.sensors.encoder_counts
+    """The sensors of the spec: the robot's encoder counts, exact measurement, or counts given per
+    joint; and the measurement noise, seeded by ``sensors.noise_seed`` (else the spec's seed)."""
+    sensors = spec.sensors
+    counts = sensors.encoder_counts
     if counts == "robot":
-        return Encoders(robot.encoder_counts)
-    if counts == "exact":
-        return Encoders(None)
-    return Encoders(per_joint(counts, "sensors.encoder_counts", robot, spec))
+        per_rev = robot.encoder_counts
+    elif counts == "exact":
+        per_rev = None
+    else:
+        per_rev = per_joint(counts, "sensors.encoder_counts", robot, spec)
+    noise = per_joint(sensors.noise_std, "sensors.noise_std", robot, spec)
+    return Encoders(per_rev, noise_std=noise, noise_seed=spec.seed_of(sensors.noise_seed))
 
 
 def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec) -> Controller:

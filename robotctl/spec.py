@@ -82,6 +82,9 @@ class SimSpec(StrictModel):
 
     physics_dt: Number = Field(0.0005, gt=0, description="physics step, s")
     control_dt: Number = Field(0.0025, gt=0, description="control period (zero-order hold), s")
+    delay_ticks: int = Field(
+        0, ge=0, description="control delay: whole control periods between computing a torque and applying it"
+    )
 
     @model_validator(mode="after")
     def _integer_ratio(self) -> SimSpec:
@@ -106,6 +109,17 @@ class SensorSpec(StrictModel):
         "robot",
         description="counts per revolution per joint; 'robot' = the MJCF's, 'exact' = no quantisation",
     )
+    noise_std: Vector = Field(
+        default_factory=lambda: [0.0], description="Gaussian noise added to each measured position, std per joint, rad"
+    )
+    noise_seed: int | None = Field(None, ge=0, description="seed of the noise; the spec's seed if unset")
+
+    @field_validator("noise_std")
+    @classmethod
+    def _non_negative_std(cls, v: list[float]) -> list[float]:
+        if any(x < 0 for x in v):
+            raise ValueError("a standard deviation must be non-negative")
+        return v
 
     @field_validator("encoder_counts")
     @classmethod

@@ -430,3 +430,51 @@ def test_a_model_of_another_arm_is_refused_and_variants_are_driven_by_torque(tmp
     nominal = Engine(exp.robot, control_dt=exp.control_dt, sensors=exp.encoders).run(c, exp.schedule)
     variant = Engine(exp.robot, control_dt=exp.control_dt, sensors=exp.encoders, models=[geared]).run(c, exp.schedule)
     assert_bit_identical(nominal.trajectory(0), variant.trajectory(0))
+
+
+def test_sensor_noise_is_added_to_the_reading_seeded_per_rollout(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.25)
+    counts, c = exp.robot.encoder_counts, exp.controllers["asinh"]
+    std = np.array([1e-3, 2e-3, 0.0])
+    noisy = Encoders(counts, noise_std=std, noise_seed=7)
+    run = Engine(exp.robot, control_dt=exp.control_dt, sensors=noisy).run(c, exp.schedule).trajectory(0)
+    noise = run.q_meas - Encoders(counts).measure(run.q_true)
+    expected = np.random.default_rng([7, 0x5E45]).standard_normal((len(run.time), 3)) * std
+    np.testing.assert_allclose(noise, expected, atol=1e-15)
+    assert np.std(noise[:, 0]) == pytest.approx(1e-3, rel=0.15) and not noise[:, 2].any()
+    plain = Engine(exp.robot, control_dt=exp.control_dt, sensors=Encoders(counts)).run(c, exp.schedule).trajectory(0)
+    assert not np.array_equal(plain.q_true, run.q_true)  # the controller acted on the noisy readings
+    # a batch: each rollout its own seed, and its numbers those of the same seed alone
+    batch = Encoders(counts, noise_std=std, noise_seed=[7, 8, 7])
+    res = Engine(exp.robot, control_dt=exp.control_dt, size=3, sensors=batch).run(c, exp.schedule)
+    assert_bit_identical(run, res.trajectory(0))
+    assert_bit_identical(run, res.trajectory(2))
+    assert not np.array_equal(res.q_meas[:, 1], res.q_meas[:, 0])
+    np.testing.assert_array_equal(res.q_meas[:, 1], res.trajectory(1).q_meas)
+
+
+def test_a_control_delay_applies_the_torque_of_d_ticks_before(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "atanh.yaml", duration=0.25)  # it saturates: clipping and delay together
+    c = exp.controllers["atanh"]
+
+    def run(delay: int, size: int = 1):
+        engine = Engine(exp.robot, control_dt=exp.control_dt, size=size, sensors=exp.encoders, delay_ticks=delay)
+        return engine.run(c, exp.schedule)
+
+    now, later = run(0).trajectory(0), run(2).trajectory(0)
+    assert np.array_equal(later.tau_applied[:2], np.zeros((2, 3)))  # nothing has arrived yet
+    limits = exp.robot.torque_limits
+    np.testing.assert_array_equal(later.tau_applied[2:], np.clip(later.tau_cmd[:-2], -limits, limits))
+    assert np.array_equal(now.q_true[0], later.q_true[0]) and not np.array_equal(now.q_true[1], later.q_true[1])
+    # the physics saw the delayed torques: replaying them by hand gives the logged positions
+    m = exp.robot.model
+    d = mujoco.MjData(m)
+    d.qpos[:3] = later.q_true[0]
+    mujoco.mj_forward(m, d)
+    for k in range(5):
+        np.testing.assert_array_equal(d.qpos[:3], later.q_true[k])
+        d.ctrl[:3] = later.tau_applied[k]
+        mujoco.mj_step(m, d, 5)
+    assert_bit_identical(later, run(2, size=3).trajectory(1))  # and in a batch
+    with pytest.raises(RobotctlError, match="delay_ticks: expected a whole number >= 0"):
+        run(-1)

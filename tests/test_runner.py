@@ -102,3 +102,23 @@ def test_ctrl_c_while_the_run_folder_is_written_waits_until_it_is_complete(
     assert result.statuses == {"pd": "ok", "asinh": "ok", "atanh": "ok"}
     for name in ("metrics.csv", "timeseries.parquet", "summary.json", "report.md", "run.rrd"):
         assert (tmp_path / "run" / name).stat().st_size > 0
+
+
+def test_noise_and_delay_from_the_spec_and_every_controller_sees_the_same_noise(tmp_path: Path) -> None:
+    spec = short_spec_file(
+        tmp_path,
+        "compare_setpoint.yaml",
+        sim={"delay_ticks": 1},
+        sensors={"encoder_counts": "exact", "noise_std": [1e-4, 1e-4, 2e-4], "noise_seed": 5},
+    )
+    result = robotctl.run(spec, write=False)
+    noise = {label: traj.q_meas - traj.q_true for label, traj in result.trajectories.items()}
+    np.testing.assert_allclose(noise["pd"], noise["asinh"], atol=1e-15)  # common random numbers
+    np.testing.assert_allclose(noise["pd"], noise["atanh"], atol=1e-15)
+    assert np.std(noise["pd"][:, 2]) == pytest.approx(2e-4, rel=0.2)
+    limits = result.experiment.robot.torque_limits
+    for traj in result.trajectories.values():
+        assert not traj.tau_applied[0].any()  # one tick of delay: nothing applied at the first tick
+        np.testing.assert_array_equal(traj.tau_applied[1:], np.clip(traj.tau_cmd[:-1], -limits, limits))
+    quiet = robotctl.run(short_spec_file(tmp_path, "compare_setpoint.yaml"), write=False)
+    assert not np.array_equal(quiet.metrics["l2_deg"], result.metrics["l2_deg"])

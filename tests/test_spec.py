@@ -102,7 +102,7 @@ def test_resolved_spec_has_defaults_filled_in() -> None:
     spec = load_spec(CONFIGS / "asinh.yaml")
     data = yaml.safe_load(spec.to_yaml())
     assert data["sensors"]["encoder_counts"] == "robot"
-    assert data["sim"] == {"physics_dt": 0.0005, "control_dt": 0.0025}
+    assert data["sim"] == {"physics_dt": 0.0005, "control_dt": 0.0025, "delay_ticks": 0}
     assert data["task"]["q_d"] == [0.7853981633974483]
 
 

@@ -6,7 +6,7 @@ resets the state; a full contact or constraint buffer; a bad control). The check
 chunk of ticks, never inside the tick loop: a chunk with no new warning and only finite torques
 is clean (one comparison of counters, one ``isfinite`` over the chunk's torques). When a
 simulation's counters rose, its physics is replayed from the state saved at the chunk's start
-under the torques it was given (bit-identical, so the warning reappears at the same tick) to find
+under the torques it was applied (bit-identical, so the warning reappears at the same tick) to find
 the exact tick.
 """
 
@@ -31,8 +31,10 @@ class Divergence:
 class DivergenceCheck:
     """Finds the rollouts that diverged in a chunk ``[start, stop)`` of ticks (``time``: every tick's, s)."""
 
-    def __init__(self, physics: Physics, *, time: np.ndarray, substeps: int) -> None:
-        self.physics, self.time, self.substeps = physics, time, substeps
+    def __init__(self, physics: Physics, *, time: np.ndarray, substeps: int, applied: np.ndarray) -> None:
+        """``applied``: the torques the physics received, ``(K + 1, B, n)`` Nm (the commands, or with a
+        control delay the commands of ``d`` ticks before), filled as the run goes: what a replay applies."""
+        self.physics, self.time, self.substeps, self.applied = physics, time, substeps, applied
         self.baseline = physics.warnings()  # after the initial forward
         self._counts = self.baseline.sum(axis=1)
         self._state: np.ndarray | None = None  # saved by chunk_starts
@@ -76,7 +78,7 @@ class DivergenceCheck:
         raised = warnings - self.baseline[i]
         bad = end
         if raised.any() and end > start:
-            hit = self.physics.replay(i, self._state[i], tau_cmd[start:end, i], self.substeps)
+            hit = self.physics.replay(i, self._state[i], self.applied[start:end, i], self.substeps)
             if hit is not None:
                 bad = start + hit
         if bad >= stop:  # counters rose, yet the replay saw nothing in the kept ticks

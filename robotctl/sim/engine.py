@@ -4,12 +4,15 @@ One engine serves a single run (B = 1) and a batch (the candidates of a tuning i
 samples of a sweep) with the same code and the same floating-point operations, so a rollout's
 numbers do not depend on the company it runs in. At every control tick ``k`` (``t_k = k dt``):
 
-1. the sensor model reads the true joint positions (encoders: whole counts), ``(B, n)``;
+1. the sensor model reads the true joint positions (encoders: whole counts; plus Gaussian noise
+   drawn in advance from a seed, if asked for), ``(B, n)``;
 2. the velocity estimate is the backward difference of successive measurements (0 at tick 0);
 3. the controller gets one :class:`~robotctl.control.ControlContext`: t, q_ref(t_k), q_meas,
    qdot_est, q~ = q_ref - q_meas and, if it uses it, the nominal model's g(q_meas);
 4. its torque is clipped to the actuator limits and held (zero-order hold) for the
-   ``dt / physics_dt`` physics steps until the next tick.
+   ``dt / physics_dt`` physics steps until the next tick; with a control delay of ``d`` ticks
+   (``delay_ticks``) the torque computed at tick ``k`` is the one applied at tick ``k + d``, and
+   zero torque is applied before the first one arrives.
 
 One more sample is taken at ``t_K = T`` (measured and computed, not applied), so the logs have
 ``K + 1`` rows covering ``[0, T]``. The engine owns ``dt``: it hands it to the controller
@@ -26,9 +29,9 @@ Seams for what varies between rollouts: ``models`` (one compiled model per rollo
 ``mujoco.MjSpec`` edits; the controller's g(q) stays the nominal model's), per-rollout references
 (a list of schedules), per-rollout gains (``(B, n)`` controller gains), the sensor model
 (``sensors``: its quantisation constants, :meth:`~robotctl.sensors.Encoders.quantum`, one row per
-rollout if they differ; additive measurement noise would be a pre-drawn, seeded ``(K + 1, B, n)``
-array added to the measurement in the tick), and the actuation step between the torque and the
-physics step (``after`` in the tick: where a delay line would hold torques back by whole ticks).
+rollout if they differ, and the measurement noise, pre-drawn from a seed per rollout as a
+``(K + 1, B, n)`` array added in the tick), and the actuation step between the torque and the
+physics step (``after`` in the tick: where the control delay applies the torque of ``d`` ticks before).
 """
 
 from __future__ import annotations
@@ -70,7 +73,8 @@ class Engine:
     """Reusable: B rollouts of ``robot`` at control period ``control_dt`` (s); create once, run many.
 
     ``sensors`` defaults to the robot's encoders. ``threads`` step the physics (results do not
-    depend on it). ``models`` gives each rollout a model of its own, a variant of the robot's (same
+    depend on it). ``delay_ticks``: whole control periods between computing a torque and applying
+    it. ``models`` gives each rollout a model of its own, a variant of the robot's (same
     layout and time step; :meth:`Robot.adopt` checks it and normalises a copy). The models are
     copied when the engine is made: later edits are not seen.
     """
@@ -84,9 +88,13 @@ class Engine:
         sensors: Encoders | None = None,
         threads: int = 1,
         models: Sequence[mujoco.MjModel] | None = None,
+        delay_ticks: int = 0,
     ) -> None:
         if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < 1:
             raise RobotctlError(f"batch size: expected a whole number >= 1, found {size!r}")
+        if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, int | np.integer) or delay_ticks < 0:
+            raise RobotctlError(f"delay_ticks: expected a whole number >= 0, found {delay_ticks!r}")
+        self.delay_ticks = int(delay_ticks)
         if models is not None and len(models) != size:
             raise RobotctlError(f"models: expected one per rollout ({size}), found {len(models)}")
         robot = robot.copy()
@@ -124,10 +132,11 @@ def simulate(
     *,
     control_dt: float,
     encoders: Encoders | None = None,
+    delay_ticks: int = 0,
     progress: Progress | None = None,
 ) -> Trajectory:
     """One rollout (B = 1) of ``controller`` on ``robot`` through ``schedule``, as a :class:`Trajectory`."""
-    engine = Engine(robot, control_dt=control_dt, sensors=encoders)
+    engine = Engine(robot, control_dt=control_dt, sensors=encoders, delay_ticks=delay_ticks)
     return engine.run(controller, schedule, progress=progress).trajectory(0)
 
 
@@ -184,13 +193,17 @@ class _Run:
         self.measured = [s.q for s in self.slots] if direct else [np.zeros(self.shape), np.zeros(self.shape)]
         self.copy_gravity = self.slots is not None and not direct  # measurements to g's inputs, g back
         self.quantum = engine.sensors.quantum(self.shape)
+        self.noise = engine.sensors.draw_noise(self.K + 1, B)  # (K + 1, B, n) rad, or None
+        self.delay = engine.delay_ticks
+        # the torques applied, tick by tick: the commanded ones, or with a delay those of d ticks before
+        self.applied = self.tau_cmd if not self.delay else np.zeros_like(self.tau_cmd)
         self.inv_dt = np.full(self.shape, 1.0 / dt)
         self.ctx = ControlContext(self.shape, dt=dt)
         ctrl = self.physics.ctrl
-        self.direct_ctrl = ctrl is not None and _contiguous(ctrl)
+        self.direct_ctrl = ctrl is not None and _contiguous(ctrl) and not self.delay
         self.ctx.tau = ctrl if self.direct_ctrl else np.zeros(self.shape)
         self.physics.start(q0)
-        self.check = DivergenceCheck(self.physics, time=self.time, substeps=engine.substeps)
+        self.check = DivergenceCheck(self.physics, time=self.time, substeps=engine.substeps, applied=self.applied)
         controller.reset(self.ctx)
 
     def execute(self, progress: Progress | None) -> Rollouts:
@@ -203,7 +216,8 @@ class _Run:
         with np.errstate(all="ignore"):  # a diverging rollout may overflow; its rows are dropped
             try:
                 # the "previous" measurement of tick 0 is its own, so its velocity estimate is 0
-                np.copyto(self.measured[1], self.engine.sensors.measure(self.physics.positions()))
+                noise0 = None if self.noise is None else self.noise[0]
+                np.copyto(self.measured[1], self.engine.sensors.measure(self.physics.positions(), noise0))
                 while k < K and self.active.any():
                     stop = min(k + CHUNK_TICKS, K)
                     self.check.chunk_starts()
@@ -236,13 +250,16 @@ class _Run:
         step, (s0, s1, s2) = physics.step, physics.step_args(ids, self.engine.substeps)
         subtract, multiply, rint = np.subtract, np.multiply, np.rint
         qt, vt = physics.q, physics.v
+        noisy, delay, applied = self.noise is not None, self.delay, self.applied
+        noise = self.noise[start:stop] if noisy else self.time[start:stop]  # (a placeholder without noise)
         rows = zip(
             range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
-            self.qdot_true[start:stop], self.tau_cmd[start:stop], strict=True,
+            self.qdot_true[start:stop], self.tau_cmd[start:stop], applied[start:stop], noise, strict=True,
         )  # fmt: skip
+        K = self.K
         k = start
         try:
-            for k, rk, t, q_row, v_row, tau_row in rows:  # noqa: B007 - k is read after the loop
+            for k, rk, t, q_row, v_row, tau_row, applied_row, noise_row in rows:  # noqa: B007 - k is read after
                 if gather:
                     qt, vt = physics.positions(), physics.velocities()
                 q_row[...] = qt  # the true positions: logged, and read from the log (contiguous)
@@ -253,6 +270,8 @@ class _Run:
                     multiply(q_row, counts_per_rad, qm)
                     rint(qm, qm)
                     multiply(qm, rad_per_count, qm)
+                if noisy:
+                    np.add(qm, noise_row, qm)
                 subtract(qm, prev, qdot)
                 multiply(qdot, inv_dt, qdot)
                 subtract(rk, qm, error)
@@ -272,7 +291,12 @@ class _Run:
                 if after:
                     if closing:
                         break
-                    physics.actuate(tau_buffer)
+                    if delay:
+                        if k + delay <= K:
+                            applied[k + delay] = tau_buffer
+                        physics.actuate(applied_row)
+                    else:
+                        physics.actuate(tau_buffer)
                 step(s0, s1, s2)
                 qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
         except KeyboardInterrupt:
@@ -305,4 +329,6 @@ class _Run:
             torque_limits=self.engine.torque_limits,
             control_dt=self.engine.control_dt,
             sensors=self.engine.sensors,
+            noise=self.noise,
+            delay_ticks=self.delay,
         )

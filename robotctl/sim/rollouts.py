@@ -10,12 +10,18 @@ from robotctl.sensors import Encoders
 from robotctl.trajectory import Status, Trajectory, backward_difference
 
 
-def applied_torque(tau_cmd: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """What the actuators receive for commanded torques ``tau_cmd`` (Nm, ``(..., n)``): clipped to +-``limits``.
+def applied_torque(tau_cmd: np.ndarray, limits: np.ndarray, delay_ticks: int = 0) -> np.ndarray:
+    """What the actuators receive for commanded torques ``tau_cmd`` (Nm, ``(K + 1, ...)``): clipped to +-``limits``.
 
     The operations of the engine's tick (maximum, then minimum), so the values are bit-identical.
+    With a control delay of ``d`` ticks, row ``k`` is the command of row ``k - d`` (zero before ``d``).
     """
-    return np.minimum(np.maximum(tau_cmd, -limits), limits)
+    clipped = np.minimum(np.maximum(tau_cmd, -limits), limits)
+    if not delay_ticks:
+        return clipped
+    delayed = np.zeros_like(clipped)
+    delayed[delay_ticks:] = clipped[: clipped.shape[0] - delay_ticks]
+    return delayed
 
 
 @dataclass
@@ -37,11 +43,13 @@ class Rollouts:
     torque_limits: np.ndarray  # (n,) Nm, or (B, n) when each rollout has a model of its own
     control_dt: float  # s
     sensors: Encoders  # what measured q_true
+    noise: np.ndarray | None = None  # (K + 1, B, n) rad, the sensor noise drawn for the run
+    delay_ticks: int = 0  # control periods between computing a torque and applying it
 
     @property
     def q_meas(self) -> np.ndarray:
         """What the sensors reported, ``(K + 1, B, n)`` rad, bit-identical to what the controller saw."""
-        return self.sensors.measure(self.q_true)
+        return self.sensors.measure(self.q_true, self.noise)
 
     @property
     def size(self) -> int:
@@ -60,12 +68,13 @@ class Rollouts:
 
     @property
     def tau_applied(self) -> np.ndarray:
-        """Torque the actuators received, ``(K + 1, B, n)`` Nm: the command clipped to the limits."""
-        return applied_torque(self.tau_cmd, self.torque_limits)
+        """Torque the actuators received, ``(K + 1, B, n)`` Nm: the command clipped to the limits (and delayed)."""
+        return applied_torque(self.tau_cmd, self.torque_limits, self.delay_ticks)
 
     def trajectory(self, i: int) -> Trajectory:
         """Rollout ``i`` as a :class:`Trajectory`, truncated to its valid rows."""
-        q_meas, tau_cmd = self.sensors.rollout(i).measure(self.q_true[:, i]), self.tau_cmd[:, i]
+        noise = None if self.noise is None else self.noise[:, i]
+        q_meas, tau_cmd = self.sensors.rollout(i).measure(self.q_true[:, i], noise), self.tau_cmd[:, i]
         limits = self.torque_limits if self.torque_limits.ndim == 1 else self.torque_limits[i]
         traj = Trajectory(
             time=self.time,
@@ -75,7 +84,7 @@ class Rollouts:
             qdot_true=self.qdot_true[:, i],
             qdot_est=backward_difference(q_meas, self.control_dt),
             tau_cmd=tau_cmd,
-            tau_applied=applied_torque(tau_cmd, limits),
+            tau_applied=applied_torque(tau_cmd, limits, self.delay_ticks),
         )
         if self.status[i] == Status.OK:
             return traj

@@ -97,6 +97,7 @@ class TuneProblem:
     schedule: Schedule
     encoders: Encoders
     control_dt: float
+    delay_ticks: int
     kind: str
     gravity_compensation: bool | None
     start: dict[str, np.ndarray]
@@ -136,7 +137,9 @@ class TuneProblem:
 
     def engine(self, size: int) -> Engine:
         """A one-thread engine for ``size`` rollouts of this problem's robot, timing and sensors."""
-        return Engine(self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders)
+        return Engine(
+            self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders, delay_ticks=self.delay_ticks
+        )
 
     def evaluate(self, X: np.ndarray, engine: Engine) -> Scores:
         """Roll out the candidates X (B, dim) on ``engine`` (size B) and score them."""
@@ -220,6 +223,7 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
         schedule=exp.schedule,
         encoders=exp.encoders,
         control_dt=exp.control_dt,
+        delay_ticks=exp.spec.sim.delay_ticks,
         kind=cspec.kind,
         gravity_compensation=cspec.gravity_compensation,
         start=start,
