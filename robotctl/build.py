@@ -6,17 +6,28 @@ runs; a vector of one value is broadcast to every joint.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
 from robotctl.control import Controller, build_controller
 from robotctl.errors import ModelError, SpecError, UnknownNameError
-from robotctl.robot import Robot
+from robotctl.robot import END_EFFECTOR_SITE, Robot
 from robotctl.sensors import Encoders
-from robotctl.spec import ControllerSpec, IkWaypointsTask, RandomSetpointsTask, SetpointTask, Spec, spec_from_dict
+from robotctl.spec import (
+    ControllerSpec,
+    IkWaypointsTask,
+    RandomSetpointsTask,
+    ScaleSpec,
+    SetpointTask,
+    Spec,
+    spec_from_dict,
+)
 from robotctl.tasks import Schedule, random_setpoints, setpoint
+from robotctl.variants import ModelEdits, ModelVariants
 
 if TYPE_CHECKING:
     from robotctl.sim import Engine
@@ -24,13 +35,23 @@ if TYPE_CHECKING:
 
 @dataclass
 class Experiment:
-    """A spec made concrete: the robot, the reference schedule, the sensors and the controllers."""
+    """A spec made concrete: the robot, the reference schedule, the sensors and the controllers.
+
+    ``robot`` is the arm as the controller knows it (its g(q)); ``plant_model`` the simulated arm
+    when it differs (a payload, scaled masses or friction: :mod:`robotctl.variants`), else None.
+    """
 
     spec: Spec
     robot: Robot
     schedule: Schedule
     encoders: Encoders
     controllers: dict[str, Controller]  # label -> controller, in spec order
+    plant_model: mujoco.MjModel | None = None
+
+    @property
+    def plant(self) -> Robot:
+        """The simulated arm: the robot on the plant model (the robot itself when there is none)."""
+        return self.robot if self.plant_model is None else dataclasses.replace(self.robot, model=self.plant_model)
 
     @property
     def control_dt(self) -> float:
@@ -65,6 +86,7 @@ class Experiment:
             sensors=self.encoders,
             threads=threads,
             delay_ticks=self.spec.sim.delay_ticks,
+            models=None if self.plant_model is None else [self.plant_model] * size,
         )
 
 
@@ -94,6 +116,46 @@ def load_robot(spec: Spec) -> Robot:
             arr = per_joint(values, f"robot.{name}", robot, spec)
             getattr(robot.model, f"dof_{name}")[robot.dof_adr] = arr
     return robot
+
+
+def model_edits(spec: Spec, robot: Robot) -> ModelEdits:
+    """The spec's payload and scale factors as :class:`ModelEdits` of ``robot``, vectors checked per joint."""
+    payload, scale = spec.robot.payload, spec.robot.scale
+    return ModelEdits(
+        payload_mass=0.0 if payload is None else payload.mass,
+        payload_inertia=(0.0, 0.0, 0.0) if payload is None else tuple(payload.inertia),
+        **{f"{k}_scale": per_joint(getattr(scale, k), f"robot.scale.{k}", robot, spec) for k in ScaleSpec.model_fields},
+    )
+
+
+def model_variants(spec: Spec, robot: Robot) -> ModelVariants:
+    """The variants of ``robot`` a spec (or a sweep of it) makes: with a payload body if it carries a payload."""
+    payload = spec.robot.payload
+    if payload is None:
+        return ModelVariants(robot)
+    site = payload.site
+    if site is None:
+        if robot.ee_site is None:
+            raise SpecError(
+                f"{spec.where}: robot.payload.site: {robot.name} has no {END_EFFECTOR_SITE!r} site; name the site"
+            )
+        site = END_EFFECTOR_SITE
+    try:
+        return ModelVariants(robot, payload_site=site)
+    except ModelError as exc:
+        raise SpecError(f"{spec.where}: robot.payload.site: {exc}") from None
+
+
+def load_plant(spec: Spec, robot: Robot) -> tuple[Robot, mujoco.MjModel | None]:
+    """(the arm as the controller knows it, the simulated model or None): the spec's payload and scales."""
+    if not spec.robot.varied:
+        return robot, None
+    variants = model_variants(spec, robot)
+    plant = variants.model(model_edits(spec, robot))
+    nominal = variants.nominal()
+    if spec.robot.gravity_model == "actual":
+        return dataclasses.replace(nominal, model=plant), None
+    return nominal, plant
 
 
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
@@ -177,11 +239,12 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
 
 def build(spec: Spec) -> Experiment:
     """Load the robot and check the whole spec against it; nothing has run yet."""
-    robot = load_robot(spec)
+    robot, plant = load_plant(spec, load_robot(spec))
     return Experiment(
         spec=spec,
         robot=robot,
         schedule=build_schedule(spec, robot),
         encoders=build_encoders(spec, robot),
         controllers={c.name: build_one_controller(c, i, robot, spec) for i, c in enumerate(spec.controllers)},
+        plant_model=plant,
     )

@@ -134,7 +134,7 @@ class Robot:
         if len(set(joints)) != len(joints):
             raise ModelError(f"robot {model!r}: more than one motor drives the same joint")
         limits = np.array([_torque_limit(m, a, n) for a, n in zip(motors, act_names, strict=True)])
-        _drive_by_torque(m, motors, limits)
+        drive_by_torque(m, motors, limits)
         dof = m.jnt_dofadr[joints].astype(int)
         if physics_dt is not None:
             m.opt.timestep = physics_dt
@@ -172,7 +172,7 @@ class Robot:
             raise ModelError(f"{where}: not a variant of robot {self.name!r}: {why}")
         names = [f"actuator{a}" for a in self.actuator_ids]
         limits = np.array([_torque_limit(m, a, n) for a, n in zip(self.actuator_ids, names, strict=True)])
-        _drive_by_torque(m, self.actuator_ids, limits)
+        drive_by_torque(m, self.actuator_ids, limits)
         return m, limits
 
     def copy(self) -> Robot:
@@ -249,7 +249,7 @@ class Robot:
             raise UnknownNameError("joint", name, list(self.joint_names)) from None
 
 
-def _drive_by_torque(m: mujoco.MjModel, actuators: list[int] | np.ndarray, limits: np.ndarray) -> None:
+def drive_by_torque(m: mujoco.MjModel, actuators: list[int] | np.ndarray, limits: np.ndarray) -> None:
     """Controls of ``actuators`` become joint torques (Nm) clamped by MuJoCo to +-``limits``.
 
     Unit gain and gear, ``ctrlrange = +-limit`` with the clamp on; the force ranges folded into

@@ -103,7 +103,7 @@ def run(
         t0 = _time.perf_counter()
         report = (lambda done, total, _label=label: progress(_label, done, total)) if progress else None
         traj = engine.run(controller, exp.schedule, progress=report).trajectory(0)
-        traj.lyapunov = lyapunov(traj, controller, exp.robot)
+        traj.lyapunov = lyapunov(traj, controller, exp.plant)  # the simulated arm's energy
         walls[label] = _time.perf_counter() - t0
         trajectories[label] = traj
         with held:

@@ -62,12 +62,52 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
+class PayloadSpec(StrictModel):
+    """A load carried at a site of the arm (``robotctl.variants``): mass at the site's origin, inertia about it."""
+
+    mass: Number = Field(ge=0, description="kg")
+    inertia: Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=3, max_length=3)] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="principal inertia about the site, site frame, kg m^2"
+    )
+    site: str | None = Field(None, description="the site it is held at; default: the end-effector site")
+
+
+class ScaleSpec(StrictModel):
+    """Model error: factors on the nominal model's values, per controlled joint (one value: every joint)."""
+
+    mass: Vector = Field(default_factory=lambda: [1.0], description="mass and inertia of the body each joint moves")
+    damping: Vector = Field(default_factory=lambda: [1.0], description="viscous damping of each joint")
+    frictionloss: Vector = Field(default_factory=lambda: [1.0], description="dry friction of each joint")
+    armature: Vector = Field(default_factory=lambda: [1.0], description="armature (rotor inertia) of each joint")
+
+    @field_validator("mass", "damping", "frictionloss", "armature")
+    @classmethod
+    def _non_negative(cls, v: list[float]) -> list[float]:
+        if any(x < 0 for x in v):
+            raise ValueError("a scale factor must be non-negative")
+        return v
+
+    @property
+    def nominal(self) -> bool:
+        """Every factor is 1: the model as it is."""
+        return all(x == 1.0 for v in (self.mass, self.damping, self.frictionloss, self.armature) for x in v)
+
+
 class RobotSpec(StrictModel):
-    """Which arm, and the physical parameters the papers did not publish (overrides of the MJCF)."""
+    """Which arm, the physical parameters the papers did not publish (overrides of the MJCF), and model error.
+
+    ``payload`` and ``scale`` change the simulated arm only: the controller's gravity compensation
+    keeps the nominal model (with the overrides) unless ``gravity_model: actual``.
+    """
 
     model: str = Field(description="built-in robot name (see `robotctl list`) or path to an MJCF file")
     damping: Vector | None = Field(None, description="viscous friction per joint, Nm s/rad (MJCF value if unset)")
     frictionloss: Vector | None = Field(None, description="static (dry) friction per joint, Nm (MJCF value if unset)")
+    payload: PayloadSpec | None = Field(None, description="a load at the end-effector (or another site)")
+    scale: ScaleSpec = Field(default_factory=ScaleSpec, description="factors on masses, damping, friction, armature")
+    gravity_model: Literal["nominal", "actual"] = Field(
+        "nominal", description="the model of gravity compensation: the nominal one, or the simulated (payload, scales)"
+    )
 
     @field_validator("damping", "frictionloss")
     @classmethod
@@ -75,6 +115,11 @@ class RobotSpec(StrictModel):
         if v is not None and any(x < 0 for x in v):
             raise ValueError("friction must be non-negative")
         return v
+
+    @property
+    def varied(self) -> bool:
+        """Whether the simulated arm differs from the nominal one (a payload, or a scale other than 1)."""
+        return self.payload is not None or not self.scale.nominal
 
 
 class SimSpec(StrictModel):

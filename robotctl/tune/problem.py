@@ -31,6 +31,7 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from robotctl.build import Experiment, per_joint
@@ -98,6 +99,7 @@ class TuneProblem:
     encoders: Encoders
     control_dt: float
     delay_ticks: int
+    plant_model: mujoco.MjModel | None  # the simulated arm when it is not the robot's model
     kind: str
     gravity_compensation: bool | None
     start: dict[str, np.ndarray]
@@ -138,7 +140,12 @@ class TuneProblem:
     def engine(self, size: int) -> Engine:
         """A one-thread engine for ``size`` rollouts of this problem's robot, timing and sensors."""
         return Engine(
-            self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders, delay_ticks=self.delay_ticks
+            self.robot,
+            control_dt=self.control_dt,
+            size=size,
+            sensors=self.encoders,
+            delay_ticks=self.delay_ticks,
+            models=None if self.plant_model is None else [self.plant_model] * size,
         )
 
     def evaluate(self, X: np.ndarray, engine: Engine) -> Scores:
@@ -224,6 +231,7 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
         encoders=exp.encoders,
         control_dt=exp.control_dt,
         delay_ticks=exp.spec.sim.delay_ticks,
+        plant_model=exp.plant_model,
         kind=cspec.kind,
         gravity_compensation=cspec.gravity_compensation,
         start=start,
