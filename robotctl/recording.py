@@ -9,10 +9,12 @@ Entity paths (``<c>`` = controller label, ``<j>`` = joint name, ``<b>`` = body, 
   sample) and drawn as a step, so its latest-at value at every sample equals the time series';
 - ``/<c>/joint/<j>/q_meas``: measured (encoder) position, rad, every control tick;
 - ``/<c>/joint/<j>/error_deg``: position error q_ref - q_true, deg, every control tick;
-- ``/<c>/joint/<j>/tau_applied``: applied torque after clipping, Nm, every control tick;
+- ``/<c>/joint/<j>/tau_applied``: applied torque after clipping, Nm, every control tick, drawn with
+  min-max aggregation (:data:`TORQUE_AGGREGATION`);
 - ``/<c>/joint/<j>/tau_cmd``: commanded torque, Nm, drawn as points and logged only at the ticks where
   it was clipped; at every other tick it equals ``tau_applied`` (so nothing is lost);
-- ``/robot/joint/<j>/tau_limit``: the actuator limit, +limit and -limit, at the first and last time;
+- ``/robot/joint/<j>/tau_limit``: the actuator limit, +limit and -limit, at the first and last time,
+  each line named with its value (``+60 Nm limit``);
 - ``/<c>/lyapunov``: the run's Lyapunov function V (J, :mod:`robotctl.analysis.lyapunov`), every
   control tick, for the laws that have one;
 - ``/<c>/arm/<b>``: world pose of each body (static for bodies welded to the world), from
@@ -29,7 +31,8 @@ is lossless; the body poses, which only animate the 3D view, are sampled at 50 H
 at 2.5 ms), which keeps that run near 26 MB.
 
 The default blueprint puts the 3D view beside one error plot per joint (all controllers overlaid)
-and one torque plot per joint (applied, clipped commands, limits), with positions on a second tab.
+and one torque plot per joint (applied, clipped commands, limits; its title gives the limit), with
+positions on a second tab.
 """
 
 from __future__ import annotations
@@ -65,6 +68,10 @@ POSE_RATE_HZ = 50.0
 """Highest rate at which body poses are logged (they only animate the 3D view)."""
 
 LIMIT_GREY = (130, 130, 130)
+
+TORQUE_AGGREGATION = rr.components.AggregationPolicy.MinMax
+"""How a torque plot draws many ticks in one pixel column: their minimum and maximum, so a torque that
+chatters from tick to tick (atanh at its limits) shows its whole swing instead of a smooth average."""
 
 _VISIBLE_GROUPS = 3  # MuJoCo's viewer shows geom groups 0, 1 and 2 by default; 3+ are collision / hidden
 _DRAWABLE = {
@@ -266,8 +273,9 @@ def blueprint(
 ) -> rrb.Blueprint:
     """3D view | error per joint (positions on a second tab) | torque per joint; controllers overlaid.
 
-    The torque plots are scaled to +-1.25 x the limit (commanded torques beyond it are the clipped
-    ones; zoom out to see how far); their legends are hidden, the error plots' name the colours.
+    The torque plots are titled with their limit and scaled to +-1.25 x it (commanded torques beyond
+    it are the clipped ones; zoom out to see how far); their legends are hidden (hovering names each
+    line, the limits with their values), the error plots' name the colours.
     ``center`` and ``extent`` (the model's ``stat``) place the 3D camera.
     """
     c = np.asarray(center, dtype=float)
@@ -311,7 +319,7 @@ def blueprint(
         limit = float(torque_limits[k]) if torque_limits is not None else None
         torque_views.append(
             rrb.TimeSeriesView(
-                name=f"{j} torque (Nm)",
+                name=f"{j} torque (Nm), limit ±{limit:g}" if limit else f"{j} torque (Nm)",
                 contents=[_path("robot", "joint", j, "tau_limit")]
                 + [_path(label, "joint", j, q) for label in labels for q in ("tau_applied", "tau_cmd")],
                 axis_y=rrb.ScalarAxis(range=(-1.25 * limit, 1.25 * limit)) if limit else None,
@@ -386,7 +394,11 @@ class Recorder:
         for name, limit in zip(self.robot.joint_names, self.robot.torque_limits, strict=True):
             path = _path("robot", "joint", name, "tau_limit")
             rec.log(
-                path, rr.SeriesLines(colors=[LIMIT_GREY] * 2, names=["+limit", "-limit"], widths=[1, 1]), static=True
+                path,
+                rr.SeriesLines(
+                    colors=[LIMIT_GREY] * 2, names=[f"+{limit:g} Nm limit", f"-{limit:g} Nm limit"], widths=[1, 1]
+                ),
+                static=True,
             )
             rec.send_columns(
                 path,
@@ -416,7 +428,9 @@ class Recorder:
                 "q_ref": rr.SeriesLines(colors=[light], names=[f"{label} reference"], interpolation_mode="StepAfter"),
                 "q_meas": rr.SeriesLines(colors=[rgb], names=[f"{label} measured"]),
                 "error_deg": rr.SeriesLines(colors=[rgb], names=[label]),
-                "tau_applied": rr.SeriesLines(colors=[rgb], names=[f"{label} applied"]),
+                "tau_applied": rr.SeriesLines(
+                    colors=[rgb], names=[f"{label} applied"], aggregation_policy=TORQUE_AGGREGATION
+                ),
                 "tau_cmd": rr.SeriesPoints(colors=[rgb], names=[f"{label} commanded (clipped)"], marker_sizes=[2.0]),
             }
             for q, style in styles.items():

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pytest
+import rerun as rr
 import yaml
 from rerun.chunk import RrdReader
 
@@ -127,6 +128,49 @@ def test_torque_limits_are_drawn(store, result):
         t, values = series(store, f"/robot/joint/{joint}/tau_limit")
         np.testing.assert_array_equal(t, ns(np.array([0.0, 0.5])))
         np.testing.assert_array_equal(values, [[limit, -limit], [limit, -limit]])
+
+
+def static_value(store, path: str, component: str) -> list:
+    """The one static value of ``component`` on the entity ``path``."""
+    table = store.reader(index=None, contents=path).to_arrow_table()
+    return table.column(f"{path}:{component}").to_pylist()[0]
+
+
+def test_torques_are_drawn_with_min_max_aggregation(store):
+    """Many ticks in one pixel column show their extremes (atanh's chattering), not their average; stored as
+    the series' own setting, so every viewer of the file draws it so."""
+    min_max = rr.components.AggregationPolicy.MinMax.value
+    for label in LABELS:
+        for joint in JOINTS:
+            path = f"/{label}/joint/{joint}"
+            assert static_value(store, f"{path}/tau_applied", "SeriesLines:aggregation_policy") == [min_max]
+            assert f"{path}/error_deg:SeriesLines:aggregation_policy" not in {
+                c.name for c in store.schema().component_columns()
+            }  # the other plots keep rerun's default
+
+
+def test_torque_limits_are_named_with_their_values(store, result):
+    for joint, limit in zip(JOINTS, result.experiment.robot.torque_limits, strict=True):
+        names = static_value(store, f"/robot/joint/{joint}/tau_limit", "SeriesLines:names")
+        assert names == [f"+{limit:g} Nm limit", f"-{limit:g} Nm limit"]
+
+
+def test_torque_plots_give_the_limit_in_their_title_and_frame_it(result):
+    """In the blueprint stored in run.rrd: each torque view's title names its limit; its y axis spans +-1.25 x it."""
+    reader = RrdReader(result.run_dir / recording.RECORDING_FILE)
+    blueprint = reader.stream(store=reader.blueprints()[0]).collect()
+    table = blueprint.reader(index="blueprint", contents="/view/**").to_arrow_table()
+    views = {}
+    for column in table.column_names:
+        if column.endswith(":ViewBlueprint:display_name"):
+            view = column.split(":")[0]
+            axis = f"{view}/ScalarAxis:ScalarAxis:range"
+            ranges = table.column(axis).to_pylist() if axis in table.column_names else [None]
+            views[table.column(column).to_pylist()[0][0]] = ranges[0]
+    limits = dict(zip(JOINTS, result.experiment.robot.torque_limits, strict=True))
+    assert limits == {"base": 60.0, "shoulder": 100.0, "elbow": 4.0}
+    for joint, limit in limits.items():
+        assert views[f"{joint} torque (Nm), limit ±{limit:g}"] == [[-1.25 * limit, 1.25 * limit]]
 
 
 @pytest.mark.parametrize("label", LABELS)
