@@ -37,12 +37,24 @@ positions on a second tab.
 
 from __future__ import annotations
 
+import ctypes
+import ipaddress
+import json
 import os
 import re
+import signal
+import socket
 import subprocess
 import sys
+import tempfile
+import threading
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import mujoco
@@ -343,7 +355,8 @@ class Recorder:
     """Streams one run into a rerun recording: the scene first, then each controller as it finishes.
 
     ``path`` writes an ``.rrd`` file; ``spawn`` also starts a native viewer (after checking there is a
-    display) and streams to it live. Use as a context manager or call :meth:`close`.
+    display) and streams to it live, over the gRPC ``port`` (a free one when None, so that two runs
+    can stream side by side). Use as a context manager or call :meth:`close`.
     """
 
     def __init__(
@@ -356,7 +369,7 @@ class Recorder:
         spawn: bool = False,
         name: str = "run",
         spec_yaml: str | None = None,
-        port: int = 9876,
+        port: int | None = None,
     ) -> None:
         if spawn:
             require_display()
@@ -368,6 +381,7 @@ class Recorder:
         self.rec = rr.RecordingStream(application_id(name), recording_id=uuid.uuid4())
         sinks: list = []
         if spawn:
+            port = port if port is not None else free_ports("127.0.0.1", 1)[0]
             rr.spawn(port=port, connect=False, recording=self.rec, executable_path=str(viewer_executable()))
             sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
         if self.path is not None:
@@ -538,24 +552,227 @@ def viewer_executable() -> Path:
     return base / ("rerun.exe" if sys.platform.startswith("win") else "rerun")
 
 
-def viewer_command(path: Path, *, web: bool = False, port: int = 9090) -> list[str]:
-    """The command that opens ``path`` in the rerun viewer shipped with rerun-sdk (``rerun_cli``)."""
-    cmd = [str(viewer_executable()), str(path)]
-    if web:
-        cmd += ["--web-viewer", "--web-viewer-port", str(port)]
+def bind_address(bind: str) -> str:
+    """``bind`` as a normalised IP address (rerun's servers take no host name); :class:`ViewerError` if it is none."""
+    try:
+        return str(ipaddress.ip_address(bind))
+    except ValueError:
+        raise ViewerError(f"bind address: expected an IP address such as 127.0.0.1 or 0.0.0.0, got {bind!r}") from None
+
+
+def free_ports(bind: str, count: int) -> list[int]:
+    """``count`` distinct TCP ports that are free on the address ``bind`` now (the operating system picks them).
+
+    :class:`ViewerError` if nothing can listen on ``bind`` (not an address of this machine).
+    """
+    family = socket.AF_INET6 if ipaddress.ip_address(bind).version == 6 else socket.AF_INET
+    with ExitStack() as stack:
+        sockets = [stack.enter_context(socket.socket(family, socket.SOCK_STREAM)) for _ in range(count)]
+        try:
+            for s in sockets:
+                s.bind((bind, 0))
+        except OSError as exc:
+            raise ViewerError(f"bind address {bind}: cannot listen there ({exc.strerror})") from None
+        return [s.getsockname()[1] for s in sockets]
+
+
+def viewer_ports(
+    bind: str, *, web: bool, port: int | None = None, grpc_port: int | None = None
+) -> tuple[int | None, int]:
+    """``(HTTP port, gRPC port)`` of the viewer's servers: the given ones, free ones on ``bind`` for the others.
+
+    The HTTP port (the web viewer's page) is None without ``web``. :class:`ViewerError` for a port
+    outside 1..65535, an HTTP port without ``web``, or both ports equal.
+    """
+    for what, value in (("web viewer HTTP port", port), ("gRPC port", grpc_port)):
+        if value is not None and not (isinstance(value, int) and 1 <= value <= 65535):
+            raise ViewerError(f"{what}: expected an integer in 1..65535, got {value!r}")
+    if port is not None and not web:
+        raise ViewerError(f"web viewer HTTP port {port} given, but no web viewer is served")
+    if port is not None and port == grpc_port:
+        raise ViewerError(f"the web viewer's HTTP port and the gRPC port are both {port}: they must differ")
+    wanted = (web and port is None) + (grpc_port is None)
+    free = [p for p in free_ports(bind, 3) if p not in (port, grpc_port)] if wanted else []  # 2+ left
+    if web and port is None:
+        port = free.pop()
+    return port, grpc_port if grpc_port is not None else free.pop()
+
+
+def viewer_command(path: Path, *, bind: str, grpc_port: int, web_port: int | None = None) -> list[str]:
+    """The command that opens ``path`` in the rerun viewer shipped with rerun-sdk (``rerun_cli``).
+
+    The viewer's gRPC server listens on ``bind:grpc_port``. With ``web_port`` it serves the web viewer
+    on ``bind:web_port`` instead of opening a window (``--serve-web``: ``--web-viewer`` would also open
+    a browser on this machine).
+    """
+    cmd = [str(viewer_executable()), str(path), "--bind", bind, "--port", str(grpc_port)]
+    if web_port is not None:
+        cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
     return cmd
 
 
-def web_address(port: int = 9090, grpc_port: int = 9876) -> str:
-    """Where ``rerun --web-viewer`` serves the viewer, connected to its gRPC server."""
-    return f"http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
+def url_host(address: str, *, local: bool = False) -> str:
+    """``address`` as the host of a URL: IPv6 in brackets; a wildcard (0.0.0.0, ::) as this machine's name, or
+    its loopback address when ``local`` (robotctl's own polling)."""
+    ip = ipaddress.ip_address(address)
+    if ip.is_unspecified:
+        if not local:
+            return socket.gethostname()
+        ip = ipaddress.ip_address("::1" if ip.version == 6 else "127.0.0.1")
+    return f"[{ip}]" if ip.version == 6 else str(ip)
 
 
-def open_viewer(path: str | Path, *, web: bool = False, port: int = 9090) -> int:
-    """Open a recording in the viewer and wait until it closes; returns the viewer's exit code."""
+def web_address(host: str, port: int, grpc_port: int) -> str:
+    """The web viewer's page on ``host:port``, told to load the recording from the gRPC server on ``host:grpc_port``."""
+    grpc = urllib.parse.quote(f"rerun+http://{host}:{grpc_port}/proxy", safe="")
+    return f"http://{host}:{port}/?url={grpc}"
+
+
+def viewer_environment(config_home: Path) -> dict[str, str]:
+    """The viewer's environment: a private rerun config in ``config_home`` with analytics off, and warnings only.
+
+    Without an analytics config rerun prints its analytics banner (on its first start on a machine)
+    and serves the web page with an analytics notice. The viewer reads this config instead of the
+    user's (``XDG_CONFIG_HOME``, Linux), so neither shows and nothing is sent; the user's own rerun
+    config is left as it is. ``RUST_LOG`` (unless set) is ``warn``: rerun's info lines, which print
+    addresses before they answer, stay out of robotctl's output.
+    """
+    config = config_home / "rerun" / "analytics.json"
+    config.parent.mkdir(parents=True, exist_ok=True)
+    settings = {
+        "analytics_enabled": False,
+        "analytics_id": uuid.uuid4().hex,
+        "metadata": {},
+        "config_file_path": str(config),
+        "data_dir_path": str(config_home / "analytics"),
+    }
+    config.write_text(json.dumps(settings))
+    env = dict(os.environ, XDG_CONFIG_HOME=str(config_home))
+    env.setdefault("RUST_LOG", "warn")
+    return env
+
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _end_with_parent() -> Callable[[], None] | None:
+    """On Linux, a ``preexec_fn`` after which the kernel sends the child SIGTERM when robotctl dies (even by SIGKILL).
+
+    ``prctl`` is looked up here, in the parent: the child between fork and exec only calls it.
+    """
+    if not sys.platform.startswith("linux"):
+        return None
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    parent = os.getpid()
+
+    def preexec() -> None:
+        if prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM)) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+        if os.getppid() != parent:  # robotctl died before prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return preexec
+
+
+def _answers(url: str, *, page: bool) -> bool:
+    """True once ``url`` answers HTTP at all (``page``: with rerun's web viewer page). Proxies are bypassed."""
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    try:
+        with opener.open(url, timeout=1.0) as response:
+            return not page or b"Rerun" in response.read(4096)
+    except urllib.error.HTTPError:  # an answer, though not a page (the gRPC server's to a plain GET)
+        return not page
+    except OSError:  # refused, reset or timed out: not listening yet
+        return False
+
+
+def wait_until_answering(proc: subprocess.Popen, host: str, port: int, grpc_port: int, *, timeout: float) -> None:
+    """Poll until the web viewer's page on ``host:port`` and the gRPC server on ``host:grpc_port`` answer.
+
+    :class:`ViewerError` if ``proc`` exits first or ``timeout`` (s) passes.
+    """
+    deadline = time.monotonic() + timeout
+    while not (_answers(f"http://{host}:{port}/", page=True) and _answers(f"http://{host}:{grpc_port}/", page=False)):
+        code = proc.poll()
+        if code is not None:
+            raise ViewerError(f"rerun exited with code {code} before serving ports {port} and {grpc_port} (in use?)")
+        if time.monotonic() > deadline:
+            raise ViewerError(f"rerun's web viewer did not answer on ports {port} and {grpc_port} within {timeout:g} s")
+        time.sleep(0.05)
+
+
+def _stop(proc: subprocess.Popen, grace: float = 5.0) -> None:
+    """End ``proc``: SIGTERM, then SIGKILL if it is still running after ``grace`` s."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(grace)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """Inside, SIGTERM raises KeyboardInterrupt as SIGINT does, so cleanup runs (main thread only; else a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+READY_TIMEOUT = 30.0
+"""How long (s) the web viewer may take to answer before robotctl gives up."""
+
+
+def open_viewer(
+    path: str | Path,
+    *,
+    web: bool = False,
+    bind: str = "127.0.0.1",
+    port: int | None = None,
+    grpc_port: int | None = None,
+    on_ready: Callable[[str], None] | None = None,
+    timeout: float = READY_TIMEOUT,
+) -> int:
+    """Open a recording in rerun's viewer and wait until it ends; returns the viewer's exit code.
+
+    A native window, or with ``web`` the web viewer served over HTTP; its gRPC server and its page
+    listen on ``bind`` at ``grpc_port`` and ``port`` (free ones when None). ``on_ready`` gets the web
+    viewer's address once both answer (within ``timeout`` s). SIGINT or SIGTERM stops the viewer and
+    returns 0; the viewer also ends if robotctl dies (Linux). Raises :class:`ViewerError` (or
+    :class:`NoDisplayError`) before starting anything when the recording, address, ports or display
+    will not do.
+    """
     rrd = resolve_recording(path)
-    if web and not (isinstance(port, int) and 1 <= port <= 65535):
-        raise ViewerError(f"web viewer port: expected an integer in 1..65535, got {port!r}")
+    bind = bind_address(bind)
     if not web:
         require_display()
-    return subprocess.call(viewer_command(rrd, web=web, port=port))
+    web_port, grpc_port = viewer_ports(bind, web=web, port=port, grpc_port=grpc_port)
+    cmd = viewer_command(rrd, bind=bind, grpc_port=grpc_port, web_port=web_port)
+    with tempfile.TemporaryDirectory(prefix="robotctl-rerun-") as home, _sigterm_interrupts():
+        proc = subprocess.Popen(
+            cmd,
+            env=viewer_environment(Path(home)),
+            stdin=subprocess.DEVNULL,
+            process_group=0,  # Ctrl-C reaches robotctl only; robotctl ends the viewer
+            preexec_fn=_end_with_parent(),
+        )
+        try:
+            if web_port is not None:
+                wait_until_answering(proc, url_host(bind, local=True), web_port, grpc_port, timeout=timeout)
+                if on_ready is not None:
+                    on_ready(web_address(url_host(bind), web_port, grpc_port))
+            return proc.wait()
+        except KeyboardInterrupt:
+            return 0
+        finally:
+            _stop(proc)

@@ -15,31 +15,49 @@ from robotctl.errors import RobotctlError
 def view(
     path: Annotated[Path, typer.Argument(help="a .rrd recording, or a run folder holding run.rrd")],
     web: Annotated[
-        bool, typer.Option("--web", help="serve the web viewer over HTTP and print its address (no window needed)")
+        bool,
+        typer.Option("--web", help="serve the web viewer over HTTP and print its address (no window, no browser)"),
     ] = False,
     port: Annotated[
-        int, typer.Option("--port", help="HTTP port of the web viewer (with --web)", min=1, max=65535)
-    ] = 9090,
+        int | None,
+        typer.Option(
+            "--port", help="HTTP port of the web viewer (with --web)", min=1, max=65535, show_default="a free port"
+        ),
+    ] = None,
+    grpc_port: Annotated[
+        int | None,
+        typer.Option(
+            "--grpc-port",
+            help="gRPC port the viewer loads the recording from",
+            min=1,
+            max=65535,
+            show_default="a free port",
+        ),
+    ] = None,
+    bind: Annotated[
+        str, typer.Option("--bind", help="IP address the viewer's servers listen on (0.0.0.0: every interface)")
+    ] = "127.0.0.1",
 ) -> None:
-    """Replay a recording in the rerun viewer: a native window, or the web viewer with --web."""
+    """Replay a recording in the rerun viewer: a native window, or the web viewer with --web.
+
+    The viewer ends with robotctl (Ctrl-C, SIGTERM, or robotctl dying).
+    """
     from robotctl import recording
 
+    if port is not None and not web:
+        fail("--port is the web viewer's HTTP port: use it with --web")
+    if port is not None and port == grpc_port:
+        fail(f"--port and --grpc-port are both {port}: they must differ")
     try:
         rrd = recording.resolve_recording(path)
-        if not web:
-            recording.require_display()
+
+        def announce(address: str) -> None:
+            console.print(f"web viewer: {address} (serving {rrd}; Ctrl-C to stop)", highlight=False)
+
+        code = recording.open_viewer(rrd, web=web, bind=bind, port=port, grpc_port=grpc_port, on_ready=announce)
     except recording.NoDisplayError as exc:
         fail(f"{exc}: use --web to serve the web viewer instead")
         return
-    except RobotctlError as exc:
-        fail(str(exc))
-        return
-    if web:
-        console.print(f"web viewer: {recording.web_address(port)} (serving {rrd}; Ctrl-C to stop)", highlight=False)
-    try:
-        code = recording.open_viewer(rrd, web=web, port=port)
-    except KeyboardInterrupt:  # the way to stop the web viewer's server
-        code = 0
     except RobotctlError as exc:
         fail(str(exc))
         return
