@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 from pathlib import Path
 
 import mujoco
@@ -264,3 +265,30 @@ def test_spawn_without_display_fails_before_anything(monkeypatch, result):
         recording.Recorder(result.experiment.robot, ["pd"], duration=1.0, spawn=True)
     with pytest.raises(recording.NoDisplayError, match="no display"):
         run(short_spec(0.05), write=False, spawn=True)
+
+
+def test_spawned_viewers_get_free_grpc_ports(monkeypatch, tmp_path, result):
+    """``run --spawn`` twice side by side: each viewer on a port of its own (not rerun's shared default 9876)."""
+    monkeypatch.setenv("DISPLAY", ":0")
+    spawned, streamed, viewers = [], [], []
+
+    def spawn(**kwargs):  # a viewer listening on its port: the next free port is another one
+        spawned.append(kwargs["port"])
+        viewers.append(socket.create_server(("127.0.0.1", kwargs["port"])))
+
+    monkeypatch.setattr(recording.rr, "spawn", spawn)
+
+    def sink(url):
+        streamed.append(url)
+        return rr.FileSink(tmp_path / f"{len(streamed)}.rrd")  # stands in for the viewer's gRPC server
+
+    monkeypatch.setattr(recording.rr, "GrpcSink", sink)
+    for _ in range(2):
+        recording.Recorder(result.experiment.robot, ["pd"], duration=1.0, spawn=True).close()
+    assert len(set(spawned)) == 2 and 9876 not in spawned
+    assert streamed == [f"rerun+http://127.0.0.1:{port}/proxy" for port in spawned]
+    for viewer in viewers:
+        viewer.close()
+    recording.Recorder(result.experiment.robot, ["pd"], duration=1.0, spawn=True, port=spawned[0]).close()
+    assert spawned[-1] == spawned[0]
+    viewers[-1].close()
