@@ -18,7 +18,7 @@ from .conftest import ROOT, short_spec_file
 
 runner = CliRunner()
 
-COMMANDS = ("run", "tune", "ik", "check", "list")
+COMMANDS = ("run", "tune", "ik", "check", "list", "view")
 
 
 def words(output: str) -> str:

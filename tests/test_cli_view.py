@@ -256,7 +256,7 @@ def test_addresses_in_urls():
 
 # --- the web viewer: rerun's real server, headless, in a robotctl subprocess ------------------
 
-ADDRESS = re.compile(r"web viewer: http://(\S+?):(\d+)/\?url=rerun%2Bhttp%3A%2F%2F(\S+?)%3A(\d+)%2Fproxy ")
+ADDRESS = re.compile(r"(?:web viewer: )?http://(\S+?):(\d+)/\?url=rerun%2Bhttp%3A%2F%2F(\S+?)%3A(\d+)%2Fproxy(?:\s|$)")
 
 
 def processes_with_parent(pid: int) -> list[int]:
@@ -430,6 +430,13 @@ def test_two_web_viewers_side_by_side(recording_file, tmp_path):
         for viewer in (a, b):
             assert "Rerun" in get(f"http://{viewer.host}:{viewer.port}/")
             assert running(viewer.child) and viewer.proc.poll() is None
+
+
+@linux_only
+def test_quiet_prints_the_address_alone(recording_file, tmp_path):
+    with serving(tmp_path, str(recording_file), "-q") as viewer:
+        assert viewer.line.startswith("http://127.0.0.1:") and viewer.line.strip() == viewer.line.split()[0]
+        assert "Rerun" in get(viewer.line.strip().split("/?")[0] + "/")
 
 
 @linux_only

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from robotctl.cli import app, console, fail
+from robotctl.cli import QUIET, app, console, fail
 from robotctl.errors import RobotctlError
 
 
@@ -37,10 +37,12 @@ def view(
     bind: Annotated[
         str, typer.Option("--bind", help="IP address the viewer's servers listen on (0.0.0.0: every interface)")
     ] = "127.0.0.1",
+    quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Replay a recording in the rerun viewer: a native window, or the web viewer with --web.
 
-    The viewer ends with robotctl (Ctrl-C, SIGTERM, or robotctl dying).
+    The viewer ends with robotctl (Ctrl-C, SIGTERM, or robotctl dying). With --web the address is
+    printed once the server answers (-q: the address alone).
     """
     from robotctl import recording
 
@@ -52,7 +54,10 @@ def view(
         rrd = recording.resolve_recording(path)
 
         def announce(address: str) -> None:
-            console.print(f"web viewer: {address} (serving {rrd}; Ctrl-C to stop)", highlight=False)
+            if quiet:
+                print(address, flush=True)
+            else:
+                console.print(f"web viewer: {address} (serving {rrd}; Ctrl-C to stop)", highlight=False)
 
         code = recording.open_viewer(rrd, web=web, bind=bind, port=port, grpc_port=grpc_port, on_ready=announce)
     except recording.NoDisplayError as exc:
