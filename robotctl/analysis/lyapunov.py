@@ -9,7 +9,8 @@ e asinh(e) - sqrt(e^2 + 1) + 1, the first paper's eq. 8 without its cross terms,
 epsilon_0 -> 0; for atanh e atanh(e) + ln(1 - e^2)/2). In continuous time, without saturation and
 with the gravity compensated exactly, dV/dt = -qdot^T Kv f(qdot) - qdot^T B qdot <= 0; a sampled
 controller, encoders, friction and clipped torques make it rise at times, which is what the
-run's figures of V report. q~ = q_ref - q_true and qdot are MuJoCo's, M from ``mj_mulM`` at q.
+run's figures of V report. q~ = q_ref - q_true and qdot are MuJoCo's; the kinetic energy is MuJoCo's
+(``mj_energyVel``, batched).
 """
 
 from __future__ import annotations
@@ -25,22 +26,44 @@ if TYPE_CHECKING:
     from robotctl.robot import Robot
 
 
-def kinetic_energy(robot: Robot, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-    """1/2 qdot^T M(q) qdot (J) of every row of ``q`` (rad) and ``qdot`` (rad/s), ``(K, n)`` -> ``(K,)``."""
-    import mujoco
+ENERGY_ROWS = 512
+"""Samples whose kinetic energy MuJoCo computes in one batched call."""
 
-    m = robot.model
-    d = mujoco.MjData(m)
-    v, mv = np.zeros(m.nv), np.zeros(m.nv)
+
+def kinetic_energy(robot: Robot, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """1/2 qdot^T M(q) qdot (J) of every row of ``q`` (rad) and ``qdot`` (rad/s), ``(K, n)`` -> ``(K,)``.
+
+    MuJoCo's own ``mj_energyVel`` (``mjENBL_ENERGY``) on a :class:`mujoco.batch.Batch`, one
+    simulation per sample, :data:`ENERGY_ROWS` at a time, forwarded to the velocity stage with
+    everything that does not enter M(q) switched off.
+    """
+    import copy
+
+    import mujoco
+    from mujoco import batch as mjbatch
+
+    m = copy.deepcopy(robot.model)
+    m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    for bit in (
+        mujoco.mjtDisableBit.mjDSBL_CONSTRAINT,
+        mujoco.mjtDisableBit.mjDSBL_ACTUATION,
+        mujoco.mjtDisableBit.mjDSBL_SENSOR,
+        mujoco.mjtDisableBit.mjDSBL_SPRING,
+        mujoco.mjtDisableBit.mjDSBL_DAMPER,
+    ):
+        m.opt.disableflags |= int(bit)
+    rows = max(1, min(ENERGY_ROWS, len(q)))
+    batch = mjbatch.Batch(m, rows, 1)
+    batch.reset(stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+    qpos, qvel, energy = batch.bind("qpos"), batch.bind("qvel"), batch.bind("energy")
     out = np.empty(len(q))
-    for k, (qk, vk) in enumerate(zip(q, qdot, strict=True)):
-        d.qpos[robot.qpos_adr] = qk
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_crb(m, d)
-        v[robot.dof_adr] = vk
-        mujoco.mj_mulM(m, d, mv, v)
-        out[k] = 0.5 * v @ mv
+    for start in range(0, len(q), rows):
+        stop = min(start + rows, len(q))
+        k = stop - start
+        qpos[:k, robot.qpos_index] = q[start:stop]
+        qvel[:k, robot.dof_index] = qdot[start:stop]
+        batch.forward(None, int(mujoco.mjtStage.mjSTAGE_VEL))
+        out[start:stop] = energy[:k, 1]
     return out
 
 
