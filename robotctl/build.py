@@ -121,9 +121,11 @@ def load_robot(spec: Spec) -> Robot:
 def model_edits(spec: Spec, robot: Robot) -> ModelEdits:
     """The spec's payload and scale factors as :class:`ModelEdits` of ``robot``, vectors checked per joint."""
     payload, scale = spec.robot.payload, spec.robot.scale
+    given = {k: getattr(spec.robot, k) for k in ("damping", "frictionloss")}
     return ModelEdits(
         payload_mass=0.0 if payload is None else payload.mass,
         payload_inertia=(0.0, 0.0, 0.0) if payload is None else tuple(payload.inertia),
+        **{k: None if v is None else per_joint(v, f"robot.{k}", robot, spec) for k, v in given.items()},
         **{f"{k}_scale": per_joint(getattr(scale, k), f"robot.scale.{k}", robot, spec) for k in ScaleSpec.model_fields},
     )
 

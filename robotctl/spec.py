@@ -337,6 +337,68 @@ class TuneSpec(StrictModel):
         return bounds
 
 
+NumberOrVector = Annotated[list[FiniteFloat], BeforeValidator(_vector)]
+"""One number, or one per joint (as a per-joint vector)."""
+
+
+class VarySpec(StrictModel):
+    """How one spec field varies over a sweep: on a grid (``values``, ``linspace``) or at random.
+
+    Random draws (``uniform: [low, high]``, ``normal: [mean, std]``; each a number or one per
+    joint, drawn independently per joint) are made ``sweep.count`` times per grid point.
+    ``scale: true`` multiplies the spec's own value of the field by the drawn or listed one.
+    """
+
+    values: list[Any] | None = Field(None, description="grid: these values, in order")
+    linspace: tuple[Number, Number, Annotated[int, Field(ge=1)]] | None = Field(
+        None, description="grid: [first, last, how many], evenly spaced"
+    )
+    uniform: tuple[NumberOrVector, NumberOrVector] | None = Field(None, description="random: [low, high]")
+    normal: tuple[NumberOrVector, NumberOrVector] | None = Field(None, description="random: [mean, std]")
+    scale: bool = Field(False, description="multiply the spec's value of the field by the value (a factor)")
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> VarySpec:
+        given = [k for k in ("values", "linspace", "uniform", "normal") if getattr(self, k) is not None]
+        if len(given) != 1:
+            got = ", ".join(given) or "none"
+            raise ValueError(f"give exactly one of values, linspace, uniform, normal (got {got})")
+        if self.values is not None and not self.values:
+            raise ValueError("values: give at least one value")
+        if self.uniform is not None:
+            low, high = self.uniform
+            if len(low) != len(high) and 1 not in (len(low), len(high)):
+                raise ValueError(f"uniform: low has {len(low)} values, high {len(high)}")
+            width = max(len(low), len(high))
+            if any(a > b for a, b in zip(low * (width // len(low)), high * (width // len(high)), strict=True)):
+                raise ValueError(f"uniform: low {low} exceeds high {high}")
+        if self.normal is not None and any(x < 0 for x in self.normal[1]):
+            raise ValueError(f"normal: the standard deviation must be non-negative, got {self.normal[1]}")
+        return self
+
+    @property
+    def random(self) -> bool:
+        """Drawn at random (uniform, normal), not listed on a grid."""
+        return self.uniform is not None or self.normal is not None
+
+
+class SweepSpec(StrictModel):
+    """What a study varies (``robotctl sweep``): spec fields, each on a grid or at random.
+
+    Keys of ``vary`` are field paths of the spec: ``robot.payload.mass``, ``robot.scale.damping``,
+    ``sensors.noise_std``, ``sim.delay_ticks``, ``task.q_d``, ``seed``,
+    ``controllers.<label>.gains.kp`` (``controllers.*`` for every controller with that gain). The
+    samples are every combination of the grid values (the first key slowest), each with ``count``
+    draws of the random ones; every sample runs every controller on its own copy of the task.
+    """
+
+    vary: dict[str, VarySpec] = Field(min_length=1, description="field path -> how it varies")
+    count: int = Field(1, ge=1, description="random draws per grid point")
+    seed: int | None = Field(None, ge=0, description="seed of the random draws; the spec's seed if unset")
+    batch: int = Field(64, ge=1, description="samples simulated together (one batch of the engine, one file)")
+    record: bool = Field(True, description="rerun recordings of the best and the worst sample per controller")
+
+
 class Spec(StrictModel):
     """A whole experiment."""
 
@@ -355,6 +417,9 @@ class Spec(StrictModel):
     outputs: OutputSpec = Field(default_factory=OutputSpec)
     tune: TuneSpec | None = Field(
         None, exclude_if=lambda v: v is None, description="gain tuning settings for `robotctl tune` (optional)"
+    )
+    sweep: SweepSpec | None = Field(
+        None, exclude_if=lambda v: v is None, description="what `robotctl sweep` varies (optional)"
     )
 
     source: Path | None = Field(None, exclude=True, description="the YAML file this spec came from")

@@ -9,13 +9,14 @@ the spec for each variant and compiles it; the file on disk is never touched. Wh
   site's origin and its principal inertia (kg m^2) about it, in the site's frame;
 - the mass of the body that joint ``j`` moves, scaled (its inertia scales with it, its centre of
   mass stays);
-- joint ``j``'s viscous damping (Nm s/rad), dry friction (Nm) and armature (kg m^2), each scaled.
+- joint ``j``'s viscous damping (Nm s/rad) and dry friction (Nm), given or the nominal, and its
+  armature (kg m^2), each scaled.
 
 Scales multiply the nominal values: the model's own, or the spec's ``robot.damping`` /
-``robot.frictionloss`` overrides when given. So that every variant has the nominal model's layout
-(what :meth:`robotctl.robot.Robot.adopt` requires), a robot whose variants carry a payload gets a
-massless payload body in its nominal model too (:meth:`ModelVariants.nominal`): a body without mass
-changes no number of the simulation or of g(q).
+``robot.frictionloss`` overrides when given (a sweep may give each sample its own). So that every
+variant has the nominal model's layout (what :meth:`robotctl.robot.Robot.adopt` requires), a robot
+whose variants carry a payload gets a massless payload body in its nominal model too
+(:meth:`ModelVariants.nominal`): a body without mass changes no number of the simulation or of g(q).
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ class ModelEdits:
 
     payload_mass: float = 0.0  # kg
     payload_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)  # kg m^2, principal, about the site
+    damping: np.ndarray | None = None  # Nm s/rad, instead of the nominal (before the scale)
+    frictionloss: np.ndarray | None = None  # Nm, instead of the nominal (before the scale)
     mass_scale: np.ndarray | None = None
     damping_scale: np.ndarray | None = None
     frictionloss_scale: np.ndarray | None = None
@@ -46,7 +49,8 @@ class ModelEdits:
 
     def key(self) -> tuple:
         """A hashable form: equal keys compile to equal models."""
-        arrays = (self.mass_scale, self.damping_scale, self.frictionloss_scale, self.armature_scale)
+        arrays = (self.damping, self.frictionloss, self.mass_scale, self.damping_scale, self.frictionloss_scale)
+        arrays += (self.armature_scale,)
         return (
             self.payload_mass,
             self.payload_inertia,
@@ -110,8 +114,10 @@ class ModelVariants:
             body.mass, body.ipos, body.iquat, body.inertia = m0 * s, ipos, iquat, inertia * s
         scales = {"damping": edits.damping_scale, "frictionloss": edits.frictionloss_scale}
         scales["armature"] = edits.armature_scale
+        given = {"damping": edits.damping, "frictionloss": edits.frictionloss, "armature": None}
         for name, scale in scales.items():
-            values = self._nominal_dof[name] * (ones if scale is None else scale)
+            own = self._nominal_dof[name] if given[name] is None else given[name]
+            values = own * (ones if scale is None else scale)
             for joint, value in zip(self._joints, values, strict=True):
                 if name == "damping":  # MuJoCo 4: a polynomial, the first coefficient is the viscous one
                     joint.damping = [float(value), *list(joint.damping)[1:]]

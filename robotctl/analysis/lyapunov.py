@@ -15,9 +15,12 @@ run's figures of V report. q~ = q_ref - q_true and qdot are MuJoCo's; the kineti
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
+from mujoco import batch as mjbatch
 
 from robotctl.control import Controller, ShapedPD
 from robotctl.trajectory import Trajectory
@@ -25,36 +28,50 @@ from robotctl.trajectory import Trajectory
 if TYPE_CHECKING:
     from robotctl.robot import Robot
 
+_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+
 
 ENERGY_ROWS = 512
 """Samples whose kinetic energy MuJoCo computes in one batched call."""
 
 
+def _energy_batch(models: Sequence[mujoco.MjModel], rows: int) -> mjbatch.Batch:
+    """A batch of ``rows`` simulations (row ``i`` on ``models[i]``, or all on ``models[0]``) that computes
+    kinetic energy (``mj_energyVel``) when forwarded to the velocity stage, with everything that does
+    not enter M(q) switched off."""
+    import copy
+
+    def energy_model(m: mujoco.MjModel) -> mujoco.MjModel:
+        m = copy.deepcopy(m)
+        m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+        for bit in _NOT_IN_ENERGY:
+            m.opt.disableflags |= int(bit)
+        return m
+
+    batch = mjbatch.Batch(energy_model(models[0]), rows, 1)
+    if len(models) > 1:
+        batch.set_models([energy_model(m) for m in models])
+    batch.reset(stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+    return batch
+
+
+_NOT_IN_ENERGY = (
+    mujoco.mjtDisableBit.mjDSBL_CONSTRAINT,
+    mujoco.mjtDisableBit.mjDSBL_ACTUATION,
+    mujoco.mjtDisableBit.mjDSBL_SENSOR,
+    mujoco.mjtDisableBit.mjDSBL_SPRING,
+    mujoco.mjtDisableBit.mjDSBL_DAMPER,
+)
+
+
 def kinetic_energy(robot: Robot, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     """1/2 qdot^T M(q) qdot (J) of every row of ``q`` (rad) and ``qdot`` (rad/s), ``(K, n)`` -> ``(K,)``.
 
-    MuJoCo's own ``mj_energyVel`` (``mjENBL_ENERGY``) on a :class:`mujoco.batch.Batch`, one
-    simulation per sample, :data:`ENERGY_ROWS` at a time, forwarded to the velocity stage with
-    everything that does not enter M(q) switched off.
+    MuJoCo's own ``mj_energyVel`` on a :class:`mujoco.batch.Batch`, one simulation per sample,
+    :data:`ENERGY_ROWS` at a time.
     """
-    import copy
-
-    import mujoco
-    from mujoco import batch as mjbatch
-
-    m = copy.deepcopy(robot.model)
-    m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
-    for bit in (
-        mujoco.mjtDisableBit.mjDSBL_CONSTRAINT,
-        mujoco.mjtDisableBit.mjDSBL_ACTUATION,
-        mujoco.mjtDisableBit.mjDSBL_SENSOR,
-        mujoco.mjtDisableBit.mjDSBL_SPRING,
-        mujoco.mjtDisableBit.mjDSBL_DAMPER,
-    ):
-        m.opt.disableflags |= int(bit)
     rows = max(1, min(ENERGY_ROWS, len(q)))
-    batch = mjbatch.Batch(m, rows, 1)
-    batch.reset(stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+    batch = _energy_batch([robot.model], rows)
     qpos, qvel, energy = batch.bind("qpos"), batch.bind("qvel"), batch.bind("energy")
     out = np.empty(len(q))
     for start in range(0, len(q), rows):
@@ -62,17 +79,42 @@ def kinetic_energy(robot: Robot, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         k = stop - start
         qpos[:k, robot.qpos_index] = q[start:stop]
         qvel[:k, robot.dof_index] = qdot[start:stop]
-        batch.forward(None, int(mujoco.mjtStage.mjSTAGE_VEL))
+        batch.forward(None, _STAGE_VEL)
         out[start:stop] = energy[:k, 1]
     return out
+
+
+def rollout_kinetic_energy(
+    robot: Robot, q: np.ndarray, qdot: np.ndarray, models: Sequence[mujoco.MjModel] | None = None
+) -> np.ndarray:
+    """Kinetic energy (J) of B rollouts' logs ``q``, ``qdot`` ``(K, B, n)`` -> ``(K, B)``.
+
+    Rollout ``b`` on ``models[b]`` (a variant of the robot: a payload, scaled masses), else on the
+    robot's model; one batched MuJoCo call per tick.
+    """
+    K, B, _ = q.shape
+    batch = _energy_batch(list(models) if models is not None else [robot.model], B)
+    qpos, qvel, energy = batch.bind("qpos"), batch.bind("qvel"), batch.bind("energy")
+    out = np.empty((K, B))
+    with np.errstate(all="ignore"):  # rows past a diverged rollout's end may hold anything
+        for k in range(K):
+            qpos[:, robot.qpos_index] = q[k]
+            qvel[:, robot.dof_index] = qdot[k]
+            batch.forward(None, _STAGE_VEL)
+            out[k] = energy[:, 1]
+    return out
+
+
+def spring_energy(controller: ShapedPD, error: np.ndarray) -> np.ndarray:
+    """sum_i Kp_i F(q~_i) (J) of the errors ``(..., n)`` rad: the controller's share of V (gains (n,) or (B, n))."""
+    return (controller.gains["kp"] * controller.shaping.potential(error)).sum(axis=-1)
 
 
 def lyapunov(traj: Trajectory, controller: Controller, robot: Robot) -> np.ndarray | None:
     """V at every sample of ``traj`` (J, ``(K + 1,)``), or None for a law with no known Lyapunov function."""
     if not isinstance(controller, ShapedPD) or len(traj.time) == 0:
         return None
-    spring = (controller.gains["kp"] * controller.shaping.potential(traj.q_ref - traj.q_true)).sum(axis=1)
-    return kinetic_energy(robot, traj.q_true, traj.qdot_true) + spring
+    return kinetic_energy(robot, traj.q_true, traj.qdot_true) + spring_energy(controller, traj.q_ref - traj.q_true)
 
 
 def increases(values: np.ndarray, *, tolerance: float) -> tuple[float, float]:

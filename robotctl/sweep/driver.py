@@ -1,0 +1,206 @@
+"""``robotctl.sweep(spec)``: plan, run every unit where it fits, write the sweep folder.
+
+The folder (``experiments/<name>-sweep/<stamp>/`` or ``out``) holds ``spec.yaml``, ``plan.json``,
+``sweep.parquet/`` (one file per finished unit, :mod:`robotctl.sweep.store`) and, once every unit
+has run, ``rows.csv`` (the whole table), ``summary.json`` and
+``recordings/<controller>-best/`` and ``-worst/`` (the sample with the lowest and the highest L2
+index of each controller, run again alone by :func:`robotctl.run`: its ``run.rrd`` and a
+``metrics.csv`` that equals its row of the sweep).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from robotctl.results import EXPERIMENTS_DIR, prepare_folder, write_atomic, write_json
+from robotctl.spec import Spec, load_spec, spec_from_dict
+from robotctl.sweep import store
+from robotctl.sweep.execute import parameter_columns, run_unit
+from robotctl.sweep.plan import SweepPlan, check_resumable, plan_sweep
+from robotctl.sweep.pool import run_units
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+Progress = Callable[[int, int], None]
+"""``progress(samples_done, samples_total)``, after every finished unit."""
+
+RECORDINGS = "recordings"
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: its folder, its rows (every finished unit), and whether it was cut short."""
+
+    plan: SweepPlan
+    folder: Path
+    rows: pd.DataFrame
+    interrupted: bool
+    facts: dict[str, Any] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
+
+
+def sweep(
+    spec: Spec | str | Path,
+    *,
+    out: str | Path | None = None,
+    force: bool = False,
+    resume: str | Path | None = None,
+    backend: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    outputs: bool = True,
+    progress: Progress | None = None,
+) -> SweepResult:
+    """Run the sweep of ``spec`` (a Spec or a YAML path with a ``sweep:`` section); see the module docstring.
+
+    ``resume``: a sweep folder of the same spec; only its missing units run. Ctrl-C (or a lost
+    worker) keeps the finished units on disk: the result is marked interrupted and the summary
+    is not written until a resumed run completes.
+    """
+    spec = spec if isinstance(spec, Spec) else load_spec(spec)
+    plan = plan_sweep(spec)
+    folder = _folder(plan, out=out, force=force, resume=resume)
+    done = store.done_units(folder)
+    todo = [u for u in plan.units if u.index not in done]
+    finished = sum(len(u.samples) for u in plan.units if u.index in done)
+    if progress is not None:
+        progress(finished, plan.size)
+    started, interrupted = time.perf_counter(), False
+    try:
+        for unit, rows in run_units(run_unit, plan, todo, backend=backend, workers=workers, address=address):
+            store.write_unit(folder, unit.index, rows)
+            finished += len(unit.samples)
+            if progress is not None:
+                progress(finished, plan.size)
+    except KeyboardInterrupt:
+        interrupted = True
+    wall = time.perf_counter() - started
+    rows = store.read_rows(folder)
+    runs = sum(len(u.samples) for u in todo if u.index in store.done_units(folder)) * len(spec.controllers)
+    facts = {
+        "samples": plan.size,
+        "controllers": len(spec.controllers),
+        "runs": plan.size * len(spec.controllers),
+        "units": len(plan.units),
+        "units_run_now": len(store.done_units(folder)) - len(done),
+        "simulated_time_per_run_s": _duration(plan),
+        "wall_time_s": wall,
+        "runs_per_s": runs / wall if wall > 0 else float("nan"),
+        "backend": backend,
+        "workers": workers,
+    }
+    result = SweepResult(plan, folder, rows, interrupted, facts)
+    if not interrupted and outputs:
+        result.files = write_outputs(result)
+    return result
+
+
+def _folder(plan: SweepPlan, *, out: str | Path | None, force: bool, resume: str | Path | None) -> Path:
+    """The sweep folder: a resumed one (checked to be this sweep's), or a new one with the plan written."""
+    if resume is not None:
+        folder = Path(resume)
+        check_resumable(plan, store.read_plan(folder).get("fingerprint", ""))
+        return folder
+    if out is None:
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        out, i = EXPERIMENTS_DIR / f"{plan.spec.name}-sweep" / stamp, 1
+        while Path(out).exists():
+            i += 1
+            out = EXPERIMENTS_DIR / f"{plan.spec.name}-sweep" / f"{stamp}-{i}"
+    folder = prepare_folder(out, force=force)
+    write_atomic(folder / "spec.yaml", lambda p: p.write_text(plan.spec.to_yaml()))
+    store.write_plan(folder, plan_info(plan))
+    return folder
+
+
+def plan_info(plan: SweepPlan) -> dict[str, Any]:
+    """What ``plan.json`` says: the fingerprint, the parameters and their columns, the sizes."""
+    joints = _joint_names(plan)
+    first = parameter_columns(plan, 0, joints)
+    return {
+        "fingerprint": plan.fingerprint(),
+        "name": plan.spec.name,
+        "samples": plan.size,
+        "units": len(plan.units),
+        "controllers": [c.name for c in plan.spec.controllers],
+        "parameters": [
+            {
+                "key": p.key,
+                "grid": not p.vary.random,
+                "columns": [c for c in first if c == p.key or c.startswith(f"{p.key}.")],
+            }
+            for p in plan.parameters
+        ],
+    }
+
+
+def _joint_names(plan: SweepPlan) -> tuple[str, ...]:
+    from robotctl.build import load_robot
+
+    return load_robot(plan.spec).joint_names
+
+
+def _duration(plan: SweepPlan) -> float:
+    from robotctl.build import build_schedule, load_robot
+
+    spec = plan.sample_spec(0)
+    return float(build_schedule(spec, load_robot(spec)).duration)
+
+
+def headline(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per sample and controller: the ``mean`` row of a multi-segment task, else the only one."""
+    if rows.empty:
+        return rows
+    several = rows.groupby(["sample", "controller"])["segment"].transform("size") > 1
+    return rows[~several | (rows["segment"] == "mean")].reset_index(drop=True)
+
+
+def write_outputs(result: SweepResult) -> list[Path]:
+    """``rows.csv`` (the whole table), ``summary.json`` (the plan and the facts) and the best / worst recordings."""
+    folder, rows, plan = result.folder, result.rows, result.plan
+    files = [write_atomic(folder / "rows.csv", lambda p: rows.to_csv(p, index=False))]
+    if plan.spec.sweep is not None and plan.spec.sweep.record:
+        files += record_extremes(result)
+    write_json(folder / "summary.json", {**store.read_plan(folder), **result.facts})
+    files.append(folder / "summary.json")
+    return files
+
+
+def extremes(rows: pd.DataFrame) -> dict[str, tuple[int, int]]:
+    """Per controller, (the sample with the lowest L2 index, the one with the highest; a diverged one first)."""
+    out = {}
+    for label, group in headline(rows).groupby("controller", sort=False):
+        l2 = group["l2_deg"].to_numpy(dtype=float)
+        samples = group["sample"].to_numpy()
+        if np.isfinite(l2).any():
+            best = int(samples[np.nanargmin(l2)])
+            bad = group["status"].to_numpy() != "ok"
+            worst = int(samples[np.flatnonzero(bad)[0]]) if bad.any() else int(samples[np.nanargmax(l2)])
+            out[str(label)] = (best, worst)
+    return out
+
+
+def record_extremes(result: SweepResult) -> list[Path]:
+    """Run each controller's best and worst sample again alone, with its rerun recording; their folders."""
+    from robotctl.runner import run
+
+    folders = []
+    for label, (best, worst) in extremes(result.rows).items():
+        for which, i in (("best", best), ("worst", worst)):
+            data = result.plan.sample_data(i)
+            data["controllers"] = [c for c in data["controllers"] if (c.get("label") or c["kind"]) == label]
+            data["outputs"] = {"dir": None, "timeseries": False, "rerun": True, "figures": False, "report": False}
+            data["description"] = f"{which} sample of {label} in the sweep: sample {i}"
+            spec = spec_from_dict(data, source=result.plan.spec.source)
+            target = result.folder / RECORDINGS / f"{label}-{which}"
+            run(spec, out=target, force=True)
+            folders.append(target)
+    return folders

@@ -1,0 +1,228 @@
+"""A sweep, planned before anything runs: its parameters, every sample's values and spec, the batches.
+
+:func:`plan_sweep` checks the spec's ``sweep:`` section completely (every path, every value, every
+sample's spec) and returns a :class:`SweepPlan`:
+
+- the samples: every combination of the grid parameters (``values``, ``linspace``; the first key
+  slowest), each with ``count`` draws of the random ones (``uniform``, ``normal``). The draws come
+  from ``numpy.random.default_rng([seed, SWEEP_STREAM])``, one parameter after the other in the
+  order of the spec, ``(samples, width)`` at a time: a sample's values never depend on batching,
+  workers or what ran before;
+- each sample's spec: the spec with the sample's values written in (a ``scale: true`` value
+  multiplies the spec's own), validated as any spec is;
+- the units of work: samples that can share one batch of the engine (same robot and timing, same
+  controllers, same task length; they may differ in model parameters, sensors, set-points, seeds
+  and gains) in runs of ``sweep.batch``, numbered in sample order. A unit is what a worker runs
+  and what is written to disk as one file, so resuming skips whole units.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from robotctl.errors import RobotctlError, SpecError
+from robotctl.spec import Spec, VarySpec, spec_from_dict
+from robotctl.sweep import paths
+
+SWEEP_STREAM = 0x5EE9
+"""Mixed into the sweep's seed, so that its draws are not the stream of the spec's other random choices."""
+
+PER_ROLLOUT = (
+    ("robot", "damping"),
+    ("robot", "frictionloss"),
+    ("robot", "payload"),
+    ("robot", "scale"),
+    ("sensors", "encoder_counts"),
+    ("sensors", "noise_std"),
+    ("sensors", "noise_seed"),
+    ("seed",),
+    ("task", "q0"),
+    ("task", "q_d"),
+    ("task", "low"),
+    ("task", "high"),
+    ("task", "seed"),
+    ("task", "ik"),
+)
+"""Fields in which the samples of one batch may differ (each rollout gets its own); gains too."""
+
+PLANT = PER_ROLLOUT[:4]
+"""The simulated arm's fields: per rollout, unless gravity compensation uses the simulated model."""
+
+NOT_RUN = (("description",), ("outputs",), ("sweep",), ("tune",))
+"""Fields that do not change a rollout."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One varied field: its path as written in ``sweep.vary``, where it lands, how it varies."""
+
+    key: str
+    locations: tuple[paths.Location, ...]
+    vary: VarySpec
+
+
+@dataclass(frozen=True)
+class Unit:
+    """Samples run together: one batch of the engine, one file of results."""
+
+    index: int
+    samples: tuple[int, ...]
+
+
+@dataclass
+class SweepPlan:
+    """Everything a sweep will run, checked (see the module docstring)."""
+
+    spec: Spec
+    parameters: list[Parameter]
+    values: list[dict[str, Any]]  # per sample: parameter key -> the value written into its spec
+    units: list[Unit]
+    base: dict[str, Any] = field(repr=False)
+    _specs: dict[int, Spec] = field(default_factory=dict, repr=False)
+
+    @property
+    def size(self) -> int:
+        """Number of samples."""
+        return len(self.values)
+
+    def sample_data(self, i: int) -> dict[str, Any]:
+        """Sample ``i``'s spec as a mapping."""
+        data = json.loads(json.dumps(self.base))
+        for p in self.parameters:
+            for loc in p.locations:
+                paths.put(data, loc, self.values[i][p.key])
+        return data
+
+    def sample_spec(self, i: int) -> Spec:
+        """Sample ``i``'s spec (validated; cached)."""
+        spec = self._specs.get(i)
+        if spec is None:
+            spec = self._specs[i] = spec_from_dict(self.sample_data(i), source=self.spec.source)
+        return spec
+
+    def fingerprint(self) -> str:
+        """SHA-256 of what the sweep runs (the spec and every sample's values): a resumed sweep must match it."""
+        text = json.dumps({"spec": self.base, "values": self.values, "units": [u.samples for u in self.units]})
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def plan_sweep(spec: Spec) -> SweepPlan:
+    """Check the spec's ``sweep:`` section and plan every sample; :class:`SpecError` naming the field."""
+    where = spec.where
+    if spec.sweep is None:
+        raise SpecError(f"{where}: no sweep: section (or --vary KEY=VALUES on the command line)")
+    sweep = spec.sweep
+    base = spec.portable()
+    for loc in NOT_RUN[2:]:
+        base.pop(loc[0], None)
+    parameters = []
+    for key, vary in sweep.vary.items():
+        try:
+            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary))
+        except SpecError as exc:
+            raise SpecError(f"{where}: sweep.vary.{exc}") from None
+    randoms = [p for p in parameters if p.vary.random]
+    if sweep.count > 1 and not randoms:
+        raise SpecError(
+            f"{where}: sweep.count: {sweep.count} draws of nothing random; add a uniform or normal entry to vary"
+        )
+    grid = [_grid_values(p, where) for p in parameters if not p.vary.random]
+    combos = list(itertools.product(*grid)) if grid else [()]
+    size = len(combos) * sweep.count
+    rng = np.random.default_rng([spec.seed_of(sweep.seed), SWEEP_STREAM])
+    draws = {p.key: _draws(p, rng, size) for p in randoms}
+    values: list[dict[str, Any]] = []
+    grid_keys = [p.key for p in parameters if not p.vary.random]
+    for c, combo in enumerate(combos):
+        for r in range(sweep.count):
+            i = c * sweep.count + r
+            row = dict(zip(grid_keys, combo, strict=True))
+            row.update({k: v[i] for k, v in draws.items()})
+            values.append({p.key: _applied(p, row[p.key], base, where) for p in parameters})
+    plan = SweepPlan(spec=spec, parameters=parameters, values=values, units=[], base=base)
+    plan.units = _units(plan, where)
+    return plan
+
+
+def _grid_values(p: Parameter, where: str) -> list[Any]:
+    if p.vary.linspace is not None:
+        first, last, n = p.vary.linspace
+        return [float(x) for x in np.linspace(first, last, n)]
+    assert p.vary.values is not None
+    return list(p.vary.values)
+
+
+def _draws(p: Parameter, rng: np.random.Generator, size: int) -> list[Any]:
+    """``size`` draws of a random parameter: a float each, or a list when it is drawn per joint."""
+    if p.vary.uniform is not None:
+        low, high = (np.asarray(v, dtype=float) for v in p.vary.uniform)
+        width = max(low.size, high.size)
+        x = rng.uniform(np.broadcast_to(low, width), np.broadcast_to(high, width), size=(size, width))
+    else:
+        assert p.vary.normal is not None
+        mean, std = (np.asarray(v, dtype=float) for v in p.vary.normal)
+        width = max(mean.size, std.size)
+        x = rng.normal(np.broadcast_to(mean, width), np.broadcast_to(std, width), size=(size, width))
+    return [float(row[0]) if width == 1 else [float(v) for v in row] for row in x]
+
+
+def _applied(p: Parameter, value: Any, base: dict[str, Any], where: str) -> Any:
+    """The value written into the sample's spec: ``value``, or with ``scale`` the spec's own times it."""
+    if not p.vary.scale:
+        return value
+    own = paths.get(base, p.locations[0])
+    if own is None:
+        raise SpecError(
+            f"{where}: sweep.vary.{p.key}: scale: the spec gives no value to scale; set one "
+            "(robot.scale.* scales the model's own masses and friction)"
+        )
+    try:
+        product = np.asarray(own, dtype=float) * np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SpecError(f"{where}: sweep.vary.{p.key}: scale: {value!r} does not multiply {own!r}") from None
+    return float(product) if product.ndim == 0 else [float(v) for v in product]
+
+
+def group_key(data: dict[str, Any]) -> str:
+    """What the samples of one batch share: the sample's spec without the fields a rollout may have of its own."""
+    shared = json.loads(json.dumps(data))
+    own = PER_ROLLOUT if (shared.get("robot") or {}).get("gravity_model") != "actual" else PER_ROLLOUT[len(PLANT) :]
+    for loc in own + NOT_RUN:
+        node = paths.get(shared, loc[:-1]) if len(loc) > 1 else shared
+        if isinstance(node, dict):
+            node.pop(loc[-1], None)
+    for controller in shared.get("controllers") or []:
+        controller.pop("gains", None)
+    shared["exact_sensors"] = (data.get("sensors") or {}).get("encoder_counts") == "exact"  # counts or none
+    return json.dumps(shared, sort_keys=True)
+
+
+def _units(plan: SweepPlan, where: str) -> list[Unit]:
+    """Every sample validated; batches of one group, ``sweep.batch`` samples at most, in sample order."""
+    groups: dict[str, list[int]] = {}
+    for i in range(plan.size):
+        try:
+            data = plan.sample_spec(i).model_dump(mode="json")
+        except SpecError as exc:
+            keys = ", ".join(f"{k} = {v!r}" for k, v in plan.values[i].items())
+            problem = str(exc).split(": ", 1)[-1].splitlines()[0]
+            raise SpecError(f"{where}: sweep: sample {i} ({keys}): {problem}") from None
+        groups.setdefault(group_key(data), []).append(i)
+    size = plan.spec.sweep.batch if plan.spec.sweep is not None else 1
+    chunks = [tuple(members[s : s + size]) for members in groups.values() for s in range(0, len(members), size)]
+    return [Unit(index, samples) for index, samples in enumerate(sorted(chunks))]
+
+
+def check_resumable(plan: SweepPlan, recorded: str) -> None:
+    """:class:`RobotctlError` unless ``recorded`` (a sweep folder's fingerprint) is this plan's."""
+    if recorded != plan.fingerprint():
+        raise RobotctlError(
+            "--resume: the folder holds another sweep (the spec or its samples changed since); "
+            "resume with the spec it was started with, or start a new folder"
+        )
