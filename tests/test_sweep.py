@@ -107,3 +107,11 @@ def test_the_best_and_worst_samples_are_recorded_and_their_metrics_are_their_row
             assert (folder / "run.rrd").stat().st_size > 0
             assert pd.read_csv(folder / "metrics.csv")["l2_deg"].iloc[0] == l2
     assert len(pd.read_csv(tmp_path / "s" / "rows.csv")) == len(rows)
+
+
+def test_a_local_ray_gives_the_same_rows(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    path = sweep_spec(tmp_path, duration=0.1)
+    local = sweep(path, out=tmp_path / "local", outputs=False, workers=1).rows
+    on_ray = sweep(path, out=tmp_path / "ray", outputs=False, backend="ray", workers=2).rows
+    pd.testing.assert_frame_equal(local, on_ray)

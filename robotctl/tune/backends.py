@@ -21,7 +21,7 @@ from __future__ import annotations
 import multiprocessing
 import signal
 import warnings
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -113,26 +113,11 @@ class RayBackend:
     """One Ray task per chunk (see the module docstring)."""
 
     def __init__(self, problem: TuneProblem, *, workers: int | None = None, address: str | None = None) -> None:
-        try:
-            import ray
-        except ImportError:
-            raise RobotctlError(
-                'backend ray: ray is not installed; install the extra: pip install -e ".[ray]"'
-            ) from None
-        self._ray = ray
-        self._owns = not ray.is_initialized()
-        if self._owns:
-            kwargs: dict[str, Any] = {"include_dashboard": False, "logging_level": "WARNING", "log_to_driver": False}
-            if address is None:
-                kwargs["num_cpus"] = check_workers(workers)
-            try:
-                ray.init(address=address, **kwargs)
-            except Exception as exc:  # ConnectionError, ValueError, RuntimeError from ray.init
-                raise RobotctlError(
-                    f"backend ray: cannot start or reach Ray at {address or 'local'}: {first_line(exc)}"
-                ) from None
-        cpus = int(ray.cluster_resources().get("CPU", 1))
-        self.workers = check_workers(workers) if workers is not None else max(1, cpus)
+        from robotctl.cluster import cluster_cpus, import_ray, start_ray
+
+        ray = self._ray = import_ray()
+        self._owns = start_ray(address, workers)
+        self.workers = check_workers(workers) if workers is not None else cluster_cpus()
         self._problem = ray.put(problem)
         self._task = ray.remote(num_cpus=1, max_retries=0)(evaluate_chunk)
 
