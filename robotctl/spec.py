@@ -522,6 +522,22 @@ def spec_error_from_validation(exc: ValidationError, where: str) -> SpecError:
     return SpecError("\n".join(lines))
 
 
+EXPECTED = {
+    "int_parsing": "a whole number",
+    "int_type": "a whole number",
+    "int_from_float": "a whole number",
+    "float_parsing": "a number",
+    "float_type": "a number",
+    "finite_number": "a finite number",
+    "bool_parsing": "true or false",
+    "bool_type": "true or false",
+    "string_type": "text",
+    "list_type": "a list",
+    "tuple_type": "a list",
+}
+"""What a field of pydantic's type errors expects, in the spec's words."""
+
+
 def _problem(error: Any) -> str:
     """``<field>: <what is wrong>`` for one pydantic error, worded for someone editing YAML."""
     loc, kind, ctx = _format_loc(error["loc"]), error["type"], error.get("ctx") or {}
@@ -546,18 +562,8 @@ def _problem(error: Any) -> str:
         limit = next(iter(ctx.values()), "?")
         limit = f"{limit:g}" if isinstance(limit, float) else limit
         return f"{loc}: expected a number {bounds[kind]} {limit}, got {got}"
-    if kind in ("int_parsing", "int_type", "int_from_float"):
-        return f"{loc}: expected a whole number, got {got}"
-    if kind in ("float_parsing", "float_type"):
-        return f"{loc}: expected a number, got {got}"
-    if kind == "finite_number":
-        return f"{loc}: expected a finite number, got {got}"
-    if kind in ("bool_parsing", "bool_type"):
-        return f"{loc}: expected true or false, got {got}"
-    if kind == "string_type":
-        return f"{loc}: expected text, got {got}"
-    if kind in ("list_type", "tuple_type"):
-        return f"{loc}: expected a list, got {got}"
+    if kind in EXPECTED:
+        return f"{loc}: expected {EXPECTED[kind]}, got {got}"
     if kind == "literal_error":
         return f"{loc}: expected {ctx.get('expected', '?')}, got {got}"
     if kind in ("too_short", "too_long"):
