@@ -1,0 +1,1 @@
+"""Sweeps: many samples of a spec's variations, every controller on each."""
