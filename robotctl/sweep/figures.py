@@ -150,7 +150,7 @@ def parameter_figure(summary: pd.DataFrame, parameter: SweepParameter, *, contro
     from matplotlib.figure import Figure
 
     mine = summary[(summary["parameter"] == parameter.key) & (summary["metric"] == "l2_deg")]
-    columns = list(dict.fromkeys(mine["column"]))
+    columns = parameter.summary_columns
     width, height = PANEL_IN
     fig = Figure(figsize=(max(MIN_WIDTH_IN, width * len(columns)), 2 * height + 1.0), dpi=DPI, layout="constrained")
     axes = fig.subplots(2, len(columns), squeeze=False, sharex="col", sharey="row")

@@ -137,6 +137,11 @@ class SweepParameter:
     scale: bool = False
     """True: the values are factors on the spec's own value (``scale: true``)."""
 
+    @property
+    def summary_columns(self) -> tuple[str, ...]:
+        """Its ``column`` values in the summary: the key of a grid parameter, each column of a random one."""
+        return (self.key,) if self.grid else self.columns
+
 
 def unit_of(parameter: SweepParameter) -> str:
     """The unit of a parameter's values: ``factor`` for a scale (``scale: true`` or ``robot.scale.*``), else
@@ -219,7 +224,8 @@ def grid_grouping(runs: pd.DataFrame, parameter: SweepParameter) -> Grouping:
     numeric = len(columns) == 1 and pd.api.types.is_numeric_dtype(runs[columns[0]])
     values = firsts[columns[0]].to_numpy(dtype=float) if numeric else _nan(len(keys))
     labels = tuple(_label(v) for v in keys)
-    return Grouping(parameter.key, parameter.key, "grid", group, labels, values, _nan(len(keys)), _nan(len(keys)))
+    (column,) = parameter.summary_columns
+    return Grouping(parameter.key, column, "grid", group, labels, values, _nan(len(keys)), _nan(len(keys)))
 
 
 def quantile_edges(draws: np.ndarray, bins: int = N_BINS) -> np.ndarray:
@@ -251,7 +257,7 @@ def groupings_of(runs: pd.DataFrame, parameters: Sequence[SweepParameter]) -> li
     """All samples first, then each parameter in the given order (a random one column by column)."""
     out = [all_grouping(runs)]
     for p in parameters:
-        out += [grid_grouping(runs, p)] if p.grid else [random_grouping(runs, p, c) for c in p.columns]
+        out += [grid_grouping(runs, p)] if p.grid else [random_grouping(runs, p, c) for c in p.summary_columns]
     return out
 
 
