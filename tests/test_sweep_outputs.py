@@ -157,6 +157,9 @@ def test_quantile_bins_merge_tied_edges():
     edges = summary.quantile_edges(np.array([1.0, 1.0, 1.0, 1.0, 2.0]))
     np.testing.assert_allclose(edges, [1.0, 1.2, 2.0])
     np.testing.assert_array_equal(summary.bin_of(np.array([1.0, 1.5, 2.0]), edges), [0, 1, 1])
+    draws = np.arange(6.0)  # the quintiles fall on draws: a draw on an edge opens the bin above it
+    np.testing.assert_array_equal(summary.quantile_edges(draws), draws)
+    np.testing.assert_array_equal(summary.bin_of(draws, draws), [0, 1, 2, 3, 4, 4])
     single = summary.quantile_edges(np.full(4, 3.0))
     np.testing.assert_array_equal(summary.bin_of(np.full(4, 3.0), single), np.zeros(4))
 
@@ -379,6 +382,19 @@ def test_report_names_every_controller_links_every_figure_and_gives_the_facts(ro
         assert f"]({path.name})" in text
     assert "[summary.csv](summary.csv)" in text
     assert "| robot.payload.mass (kg) |" in text and "| robot.frictionloss.elbow (Nm) |" in text
+
+
+def test_best_is_the_lowest_l2_and_worst_the_first_failed_run(rows):
+    runs = summary.final_rows(rows)
+    for label in LAWS:
+        best, worst = report.extremes(runs, label)
+        mine = runs[runs["controller"] == label]
+        assert runs.loc[best, "l2_deg"] == mine["l2_deg"].min()
+        failed = mine[mine["status"] != "ok"]
+        want = failed.index[0] if len(failed) else mine["l2_deg"].idxmax()
+        assert worst == want and runs.loc[worst, "controller"] == label
+    assert runs.loc[report.extremes(runs, "atanh")[1], "verdict"] == "diverged"
+    assert report.extremes(runs.assign(l2_deg=np.nan), "pd") is None
 
 
 def test_findings_follow_the_numbers(rows, table):

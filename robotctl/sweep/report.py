@@ -2,7 +2,8 @@
 
 Sections: the name and description; the command and the run's facts (given by the caller); the
 findings (:func:`findings`), written from the summary's numbers; the all-samples table per
-controller; each controller's best and worst sample; one compact table per varied parameter
+controller; each controller's best and worst sample (:func:`extremes`: lowest L2; a run that did not
+end ``ok``, else the highest L2); one compact table per varied parameter
 (values or bins as rows, the controllers' mean L2 [95 % CI] and success rate side by side, as in
 the first paper's tables); the figures; the files. Every number comes from
 :func:`robotctl.sweep.summary.summary_table` and the rows; the text names no controller of its own.
@@ -25,6 +26,7 @@ import pandas as pd
 from robotctl.report import REPORT_FILE, fmt, markdown_table
 from robotctl.sweep.summary import (
     ALL,
+    SUCCESS,
     SUMMARY_FILE,
     SweepParameter,
     controllers_of,
@@ -38,13 +40,13 @@ STAT_COLUMNS = ("mean", "ci_low", "ci_high", "success_rate", "success_ci_low", "
 """The summary's columns the per-parameter tables and the findings read."""
 
 
-def with_ci(value: float, low: float, high: float, *, scale: float = 1.0, digits: int = 4) -> str:
-    """``value [low, high]`` (each times ``scale``, ``digits`` significant figures); the value alone without an
-    interval, a dash when there is no value."""
-    text = fmt(float(value) * scale, digits)
+def with_ci(value: float, low: float, high: float, *, digits: int = 4) -> str:
+    """``value [low, high]`` to ``digits`` significant figures; the value alone without an interval, a dash when
+    there is no value."""
+    text = fmt(float(value), digits)
     if np.isnan(low) or np.isnan(high):
         return text
-    return f"{text} [{fmt(float(low) * scale, digits)}, {fmt(float(high) * scale, digits)}]"
+    return f"{text} [{fmt(float(low), digits)}, {fmt(float(high), digits)}]"
 
 
 def percent(rate: float, low: float = np.nan, high: float = np.nan) -> str:
@@ -70,7 +72,7 @@ def wide(rows: pd.DataFrame, controllers: Sequence[str]) -> pd.DataFrame:
 def all_samples_table(summary: pd.DataFrame, controllers: Sequence[str]) -> str:
     """Per controller over every sample: runs, L2 and final error (mean [CI], median), success and verdicts (%)."""
     rows = summary[summary["parameter"] == ALL].set_index(["controller", "metric"])
-    verdicts = [c for c in summary.columns if c.startswith("verdict_") and c != "verdict_settled"]
+    verdicts = [c for c in summary.columns if c.startswith("verdict_") and c != f"verdict_{SUCCESS}"]
     verdicts = [c for c in verdicts if (summary[c] > 0).any()]
     headers = ["controller", "runs", "no L2", "L2 mean [95 % CI] (deg)", "L2 median (deg)"]
     headers += ["final error mean [95 % CI] (deg)", "settled (%) [95 % CI]"]
@@ -85,16 +87,26 @@ def all_samples_table(summary: pd.DataFrame, controllers: Sequence[str]) -> str:
     return markdown_table(body, headers)
 
 
+def extremes(runs: pd.DataFrame, label: str) -> tuple[int, int] | None:
+    """The row indices of ``label``'s best run (lowest L2) and worst (the first that did not end ``ok``, else the
+    highest L2); None when no run has an L2."""
+    mine = runs[runs["controller"] == label]
+    if not np.isfinite(mine["l2_deg"].to_numpy(dtype=float)).any():
+        return None
+    failed = mine.index[mine["status"] != "ok"]
+    return mine["l2_deg"].idxmin(), failed[0] if len(failed) else mine["l2_deg"].idxmax()
+
+
 def extremes_table(runs: pd.DataFrame, parameters: Sequence[SweepParameter]) -> str:
-    """Each controller's samples of lowest and highest finite L2, with their verdicts and parameter values."""
+    """Each controller's best and worst sample (:func:`extremes`), with their verdicts and parameter values."""
     columns = [c for p in parameters for c in p.columns]
     body = []
     for label in controllers_of(runs):
-        mine = runs[(runs["controller"] == label) & np.isfinite(runs["l2_deg"].to_numpy(dtype=float))]
-        if mine.empty:
+        pair = extremes(runs, label)
+        if pair is None:
             continue
-        for which, index in (("best", mine["l2_deg"].idxmin()), ("worst", mine["l2_deg"].idxmax())):
-            row = mine.loc[index]
+        for which, index in zip(("best", "worst"), pair, strict=True):
+            row = runs.loc[index]
             body.append([label, which, row["sample"], row["l2_deg"], row["verdict"], *(row[c] for c in columns)])
     headers = ["controller", "", "sample", "L2 (deg)", "verdict", *columns]
     return markdown_table(body, headers, align="ll" + "r" * 2 + "l" + "r" * len(columns))
@@ -255,41 +267,6 @@ def findings(summary: pd.DataFrame, parameters: Sequence[SweepParameter], contro
     return out
 
 
-def render_report(
-    rows: pd.DataFrame,
-    parameters: Sequence[SweepParameter],
-    *,
-    name: str,
-    description: str,
-    command: str,
-    facts: dict[str, Any],
-    figures: Sequence[Path],
-    summary: pd.DataFrame,
-    files: Sequence[str] = (),
-) -> str:
-    """The report as Markdown (figures and files linked relative to the sweep's folder)."""
-    runs = final_rows(rows)
-    controllers = controllers_of(runs)
-    parts = [f"# {name}", ""]
-    if description:
-        parts += [description, ""]
-    parts += ["## Run", "", f"`{command}`", "", markdown_table(facts.items(), ["", ""], align="ll"), ""]
-    parts += ["## Findings", "", *(f"{p}\n" for p in findings(summary, parameters, controllers))]
-    parts += ["## All samples", "", all_samples_table(summary, controllers), ""]
-    parts += ["Best and worst sample of each controller (by L2):", "", extremes_table(runs, parameters), ""]
-    for p in parameters:
-        how = "listed values, the other parameters pooled" if p.grid else "quintile bins of the draws"
-        parts += [f"## {p.key} ({how})", ""]
-        for column in p.summary_columns:
-            parts += [parameter_table(summary, p, column, controllers), ""]
-    if figures:
-        parts += ["## Figures", ""]
-        parts += [f"![{Path(f).stem}]({Path(f).name})\n" for f in figures]
-    if files:
-        parts += ["## Files", "", *(f"- [{f}]({f})" for f in files), ""]
-    return "\n".join(parts)
-
-
 def write_report(
     folder: Path,
     rows: pd.DataFrame,
@@ -302,20 +279,29 @@ def write_report(
     figures: list[Path],
     summary: pd.DataFrame,
 ) -> Path:
-    """Write ``folder/report.md`` (:func:`render_report`, listing the sweep's files already there); returns its path."""
+    """Write ``folder/report.md`` (figures and the sweep's files already there linked relative to ``folder``);
+    returns its path."""
     from robotctl.results import write_atomic
 
     folder = Path(folder)
+    runs = final_rows(rows)
+    controllers = controllers_of(runs)
+    parts = [f"# {name}", ""]
+    if description:
+        parts += [description, ""]
+    parts += ["## Run", "", f"`{command}`", "", markdown_table(facts.items(), ["", ""], align="ll"), ""]
+    parts += ["## Findings", "", *(f"{p}\n" for p in findings(summary, parameters, controllers))]
+    parts += ["## All samples", "", all_samples_table(summary, controllers), ""]
+    parts += ["Best and worst sample of each controller:", "", extremes_table(runs, parameters), ""]
+    for p in parameters:
+        how = "listed values, the other parameters pooled" if p.grid else "quintile bins of the draws"
+        parts += [f"## {p.key} ({how})", ""]
+        for column in p.summary_columns:
+            parts += [parameter_table(summary, p, column, controllers), ""]
+    if figures:
+        parts += ["## Figures", "", *(f"![{Path(f).stem}]({Path(f).name})\n" for f in figures)]
     files = [f for f in (PARQUET_FILE, SUMMARY_FILE) if (folder / f).exists()]
-    text = render_report(
-        rows,
-        parameters,
-        name=name,
-        description=description,
-        command=command,
-        facts=facts,
-        figures=figures,
-        summary=summary,
-        files=files,
-    )
+    if files:
+        parts += ["## Files", "", *(f"- [{f}]({f})" for f in files), ""]
+    text = "\n".join(parts)
     return write_atomic(folder / REPORT_FILE, lambda p: p.write_text(text))

@@ -122,6 +122,7 @@ UNITS = {
 """Units of a parameter by the last part of its key (see :func:`unit_of`)."""
 
 FACTOR = "factor"
+"""The unit of a scale factor (dimensionless)."""
 
 
 @dataclass(frozen=True)
