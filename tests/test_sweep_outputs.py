@@ -157,8 +157,8 @@ def test_quantile_bins_merge_tied_edges():
     edges = summary.quantile_edges(np.array([1.0, 1.0, 1.0, 1.0, 2.0]))
     np.testing.assert_allclose(edges, [1.0, 1.2, 2.0])
     np.testing.assert_array_equal(summary.bin_of(np.array([1.0, 1.5, 2.0]), edges), [0, 1, 1])
-    draws = np.arange(6.0)  # the quintiles fall on draws: a draw on an edge opens the bin above it
-    np.testing.assert_array_equal(summary.quantile_edges(draws), draws)
+    draws = np.arange(6.0)  # the quintiles fall on draws (to rounding): a draw on an edge opens the bin above it
+    np.testing.assert_allclose(summary.quantile_edges(draws), draws)
     np.testing.assert_array_equal(summary.bin_of(draws, draws), [0, 1, 2, 3, 4, 4])
     single = summary.quantile_edges(np.full(4, 3.0))
     np.testing.assert_array_equal(summary.bin_of(np.full(4, 3.0), single), np.zeros(4))
