@@ -66,6 +66,23 @@ def _unknown_option(
     return UnknownOptionError(option, method, known, context=context)
 
 
+def split_options(
+    options: Mapping[str, Any] | None, known: Mapping[str, Iterable[str]], *, context: str = "optimiser option"
+) -> dict[str, dict[str, Any]]:
+    """One options mapping shared by several methods -> per method, the part with the names it takes.
+
+    ``known`` maps each method to the names it takes (``Options.names()``). A name that none of
+    them takes is an :class:`UnknownOptionError` ("... is an option of none of ga, pso; known:
+    ..."), its message starting with ``context``.
+    """
+    given = dict(options or {})
+    names = {m: set(k) for m, k in known.items()}
+    for key in given:
+        if not any(key in n for n in names.values()):
+            raise UnknownOptionError(key, tuple(names), set().union(*names.values()), context=context)
+    return {m: {k: v for k, v in given.items() if k in n} for m, n in names.items()}
+
+
 @dataclass(frozen=True, kw_only=True)
 class MethodOptions:
     """Base of every method's options; subclasses declare the fields and check them in ``__post_init__``."""
@@ -148,3 +165,39 @@ class OptimOptions(MethodOptions):
 
     def __post_init__(self) -> None:
         self._set(population=check_int("population", self.population, 2))
+
+    @property
+    def evaluations(self) -> int:
+        """Candidates a whole run evaluates (objective rows, rollouts when tuning), iteration 0 included.
+
+        A run stopped early (callback, ``tol``) evaluates fewer; this is the budget it was given.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not say its evaluations")
+
+
+@dataclass(frozen=True, kw_only=True)
+class WholePopulationOptions(OptimOptions):
+    """Options of a method that evaluates its whole population every iteration (PSO, CMA-ES).
+
+    Its budget ``iterations`` is :attr:`iterations` itself; nfev = population * (iterations + 1)
+    unless the run stops early. The defaults are the first paper's tuning budget, 25 x 15.
+    """
+
+    population: int = 25
+    """Candidates per iteration (particles, samples); >= 2."""
+    iterations: int = 15
+    """Iterations after the initial population; >= 0."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._set(iterations=check_int("iterations", self.iterations, 0))
+
+    @property
+    def total_iterations(self) -> int:
+        """Iterations: :attr:`iterations`."""
+        return self.iterations
+
+    @property
+    def evaluations(self) -> int:
+        """Candidates evaluated by a whole run: population * (iterations + 1)."""
+        return self.population * (self.iterations + 1)
