@@ -2,8 +2,8 @@
 
 The folder (``experiments/<name>-sweep/<stamp>/`` or ``out``) holds ``spec.yaml``, ``plan.json``,
 ``sweep.parquet/`` (one file per finished unit, :mod:`robotctl.sweep.store`) and, once every unit
-has run, ``rows.csv`` (the whole table), ``summary.json`` and
-``recordings/<controller>-best/`` and ``-worst/`` (the sample with the lowest and the highest L2
+has run, ``rows.csv`` (the whole table), ``summary.csv``, the figures, ``summary.json``,
+``report.md`` and ``recordings/<controller>-best/`` and ``-worst/`` (the sample with the lowest and the highest L2
 index of each controller, run again alone by :func:`robotctl.run`: its ``run.rrd`` and a
 ``metrics.csv`` that equals its row of the sweep).
 """
@@ -16,8 +16,6 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import numpy as np
 
 from robotctl.results import EXPERIMENTS_DIR, prepare_folder, write_atomic, write_json
 from robotctl.spec import Spec, load_spec, spec_from_dict
@@ -135,6 +133,7 @@ def plan_info(plan: SweepPlan) -> dict[str, Any]:
             {
                 "key": p.key,
                 "grid": not p.vary.random,
+                "scale": p.vary.scale,
                 "columns": [c for c in first if c == p.key or c.startswith(f"{p.key}.")],
             }
             for p in plan.parameters
@@ -155,36 +154,51 @@ def _duration(plan: SweepPlan) -> float:
     return float(build_schedule(spec, load_robot(spec)).duration)
 
 
-def headline(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per sample and controller: the ``mean`` row of a multi-segment task, else the only one."""
-    if rows.empty:
-        return rows
-    several = rows.groupby(["sample", "controller"])["segment"].transform("size") > 1
-    return rows[~several | (rows["segment"] == "mean")].reset_index(drop=True)
-
-
 def write_outputs(result: SweepResult) -> list[Path]:
-    """``rows.csv`` (the whole table), ``summary.json`` (the plan and the facts) and the best / worst recordings."""
+    """``rows.csv``, ``summary.csv``, the figures, ``summary.json``, ``report.md`` and the best / worst recordings."""
+    from robotctl.sweep.figures import write_figures
+    from robotctl.sweep.report import write_report
+    from robotctl.sweep.summary import SweepParameter, summary_table, write_summary
+
     folder, rows, plan = result.folder, result.rows, result.plan
+    info = store.read_plan(folder)
+    parameters = [
+        SweepParameter(p["key"], tuple(p["columns"]), p["grid"], scale=p["scale"]) for p in info["parameters"]
+    ]
+    seed = plan.spec.seed_of(plan.spec.sweep.seed if plan.spec.sweep else None)
     files = [write_atomic(folder / "rows.csv", lambda p: rows.to_csv(p, index=False))]
+    files.append(write_summary(folder, rows, parameters, seed=seed))
+    figures = write_figures(folder, rows, parameters, seed=seed)
+    files += figures
     if plan.spec.sweep is not None and plan.spec.sweep.record:
         files += record_extremes(result)
-    write_json(folder / "summary.json", {**store.read_plan(folder), **result.facts})
+    write_json(folder / "summary.json", {**info, **result.facts})
     files.append(folder / "summary.json")
-    return files
+    report = write_report(
+        folder,
+        rows,
+        parameters,
+        name=plan.spec.name,
+        description=plan.spec.description,
+        command=f"robotctl.sweep.sweep({str(plan.spec.source or '<spec>')!r})",
+        facts=result.facts,
+        figures=figures,
+        summary=summary_table(rows, parameters, seed=seed),
+    )
+    return [*files, report]
 
 
 def extremes(rows: pd.DataFrame) -> dict[str, tuple[int, int]]:
-    """Per controller, (the sample with the lowest L2 index, the one with the highest; a diverged one first)."""
+    """Per controller, the samples of its best and worst run (:func:`robotctl.sweep.report.extremes`)."""
+    from robotctl.sweep.report import extremes as extreme_rows
+    from robotctl.sweep.summary import controllers_of, final_rows
+
+    runs = final_rows(rows)
     out = {}
-    for label, group in headline(rows).groupby("controller", sort=False):
-        l2 = group["l2_deg"].to_numpy(dtype=float)
-        samples = group["sample"].to_numpy()
-        if np.isfinite(l2).any():
-            best = int(samples[np.nanargmin(l2)])
-            bad = group["status"].to_numpy() != "ok"
-            worst = int(samples[np.flatnonzero(bad)[0]]) if bad.any() else int(samples[np.nanargmax(l2)])
-            out[str(label)] = (best, worst)
+    for label in controllers_of(runs):
+        pair = extreme_rows(runs, label)
+        if pair is not None:
+            out[label] = (int(runs.loc[pair[0], "sample"]), int(runs.loc[pair[1], "sample"]))
     return out
 
 
