@@ -62,12 +62,52 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
+class PayloadSpec(StrictModel):
+    """A load carried at a site of the arm (``robotctl.variants``): mass at the site's origin, inertia about it."""
+
+    mass: Number = Field(ge=0, description="kg")
+    inertia: Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=3, max_length=3)] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="principal inertia about the site, site frame, kg m^2"
+    )
+    site: str | None = Field(None, description="the site it is held at; default: the end-effector site")
+
+
+class ScaleSpec(StrictModel):
+    """Model error: factors on the nominal model's values, per controlled joint (one value: every joint)."""
+
+    mass: Vector = Field(default_factory=lambda: [1.0], description="mass and inertia of the body each joint moves")
+    damping: Vector = Field(default_factory=lambda: [1.0], description="viscous damping of each joint")
+    frictionloss: Vector = Field(default_factory=lambda: [1.0], description="dry friction of each joint")
+    armature: Vector = Field(default_factory=lambda: [1.0], description="armature (rotor inertia) of each joint")
+
+    @field_validator("mass", "damping", "frictionloss", "armature")
+    @classmethod
+    def _non_negative(cls, v: list[float]) -> list[float]:
+        if any(x < 0 for x in v):
+            raise ValueError("a scale factor must be non-negative")
+        return v
+
+    @property
+    def nominal(self) -> bool:
+        """Every factor is 1: the model as it is."""
+        return all(x == 1.0 for v in (self.mass, self.damping, self.frictionloss, self.armature) for x in v)
+
+
 class RobotSpec(StrictModel):
-    """Which arm, and the physical parameters the papers did not publish (overrides of the MJCF)."""
+    """Which arm, the physical parameters the papers did not publish (overrides of the MJCF), and model error.
+
+    ``payload`` and ``scale`` change the simulated arm only: the controller's gravity compensation
+    keeps the nominal model (with the overrides) unless ``gravity_model: actual``.
+    """
 
     model: str = Field(description="built-in robot name (see `robotctl list`) or path to an MJCF file")
     damping: Vector | None = Field(None, description="viscous friction per joint, Nm s/rad (MJCF value if unset)")
     frictionloss: Vector | None = Field(None, description="static (dry) friction per joint, Nm (MJCF value if unset)")
+    payload: PayloadSpec | None = Field(None, description="a load at the end-effector (or another site)")
+    scale: ScaleSpec = Field(default_factory=ScaleSpec, description="factors on masses, damping, friction, armature")
+    gravity_model: Literal["nominal", "actual"] = Field(
+        "nominal", description="the model of gravity compensation: the nominal one, or the simulated (payload, scales)"
+    )
 
     @field_validator("damping", "frictionloss")
     @classmethod
@@ -76,12 +116,20 @@ class RobotSpec(StrictModel):
             raise ValueError("friction must be non-negative")
         return v
 
+    @property
+    def varied(self) -> bool:
+        """Whether the simulated arm differs from the nominal one (a payload, or a scale other than 1)."""
+        return self.payload is not None or not self.scale.nominal
+
 
 class SimSpec(StrictModel):
     """Timing of the sampled-data loop."""
 
     physics_dt: Number = Field(0.0005, gt=0, description="physics step, s")
     control_dt: Number = Field(0.0025, gt=0, description="control period (zero-order hold), s")
+    delay_ticks: int = Field(
+        0, ge=0, description="control delay: whole control periods between computing a torque and applying it"
+    )
 
     @model_validator(mode="after")
     def _integer_ratio(self) -> SimSpec:
@@ -106,6 +154,17 @@ class SensorSpec(StrictModel):
         "robot",
         description="counts per revolution per joint; 'robot' = the MJCF's, 'exact' = no quantisation",
     )
+    noise_std: Vector = Field(
+        default_factory=lambda: [0.0], description="Gaussian noise added to each measured position, std per joint, rad"
+    )
+    noise_seed: int | None = Field(None, ge=0, description="seed of the noise; the spec's seed if unset")
+
+    @field_validator("noise_std")
+    @classmethod
+    def _non_negative_std(cls, v: list[float]) -> list[float]:
+        if any(x < 0 for x in v):
+            raise ValueError("a standard deviation must be non-negative")
+        return v
 
     @field_validator("encoder_counts")
     @classmethod
@@ -300,6 +359,68 @@ class TuneSpec(StrictModel):
         return bounds
 
 
+NumberOrVector = Annotated[list[FiniteFloat], BeforeValidator(_vector)]
+"""One number, or one per joint (as a per-joint vector)."""
+
+
+class VarySpec(StrictModel):
+    """How one spec field varies over a sweep: on a grid (``values``, ``linspace``) or at random.
+
+    Random draws (``uniform: [low, high]``, ``normal: [mean, std]``; each a number or one per
+    joint, drawn independently per joint) are made ``sweep.count`` times per grid point.
+    ``scale: true`` multiplies the spec's own value of the field by the drawn or listed one.
+    """
+
+    values: list[Any] | None = Field(None, description="grid: these values, in order")
+    linspace: tuple[Number, Number, Annotated[int, Field(ge=1)]] | None = Field(
+        None, description="grid: [first, last, how many], evenly spaced"
+    )
+    uniform: tuple[NumberOrVector, NumberOrVector] | None = Field(None, description="random: [low, high]")
+    normal: tuple[NumberOrVector, NumberOrVector] | None = Field(None, description="random: [mean, std]")
+    scale: bool = Field(False, description="multiply the spec's value of the field by the value (a factor)")
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> VarySpec:
+        given = [k for k in ("values", "linspace", "uniform", "normal") if getattr(self, k) is not None]
+        if len(given) != 1:
+            got = ", ".join(given) or "none"
+            raise ValueError(f"give exactly one of values, linspace, uniform, normal (got {got})")
+        if self.values is not None and not self.values:
+            raise ValueError("values: give at least one value")
+        if self.uniform is not None:
+            low, high = self.uniform
+            if len(low) != len(high) and 1 not in (len(low), len(high)):
+                raise ValueError(f"uniform: low has {len(low)} values, high {len(high)}")
+            width = max(len(low), len(high))
+            if any(a > b for a, b in zip(low * (width // len(low)), high * (width // len(high)), strict=True)):
+                raise ValueError(f"uniform: low {low} exceeds high {high}")
+        if self.normal is not None and any(x < 0 for x in self.normal[1]):
+            raise ValueError(f"normal: the standard deviation must be non-negative, got {self.normal[1]}")
+        return self
+
+    @property
+    def random(self) -> bool:
+        """Drawn at random (uniform, normal), not listed on a grid."""
+        return self.uniform is not None or self.normal is not None
+
+
+class SweepSpec(StrictModel):
+    """What a study varies (``robotctl sweep``): spec fields, each on a grid or at random.
+
+    Keys of ``vary`` are field paths of the spec: ``robot.payload.mass``, ``robot.scale.damping``,
+    ``sensors.noise_std``, ``sim.delay_ticks``, ``task.q_d``, ``seed``,
+    ``controllers.<label>.gains.kp`` (``controllers.*`` for every controller with that gain). The
+    samples are every combination of the grid values (the first key slowest), each with ``count``
+    draws of the random ones; every sample runs every controller on its own copy of the task.
+    """
+
+    vary: dict[str, VarySpec] = Field(min_length=1, description="field path -> how it varies")
+    count: int = Field(1, ge=1, description="random draws per grid point")
+    seed: int | None = Field(None, ge=0, description="seed of the random draws; the spec's seed if unset")
+    batch: int = Field(64, ge=1, description="samples simulated together (one batch of the engine, one file)")
+    record: bool = Field(True, description="rerun recordings of the best and the worst sample per controller")
+
+
 class Spec(StrictModel):
     """A whole experiment."""
 
@@ -318,6 +439,9 @@ class Spec(StrictModel):
     outputs: OutputSpec = Field(default_factory=OutputSpec)
     tune: TuneSpec | None = Field(
         None, exclude_if=lambda v: v is None, description="gain tuning settings for `robotctl tune` (optional)"
+    )
+    sweep: SweepSpec | None = Field(
+        None, exclude_if=lambda v: v is None, description="what `robotctl sweep` varies (optional)"
     )
 
     source: Path | None = Field(None, exclude=True, description="the YAML file this spec came from")
@@ -420,6 +544,22 @@ def spec_error_from_validation(exc: ValidationError, where: str) -> SpecError:
     return SpecError("\n".join(lines))
 
 
+EXPECTED = {
+    "int_parsing": "a whole number",
+    "int_type": "a whole number",
+    "int_from_float": "a whole number",
+    "float_parsing": "a number",
+    "float_type": "a number",
+    "finite_number": "a finite number",
+    "bool_parsing": "true or false",
+    "bool_type": "true or false",
+    "string_type": "text",
+    "list_type": "a list",
+    "tuple_type": "a list",
+}
+"""What a field of pydantic's type errors expects, in the spec's words."""
+
+
 def _problem(error: Any) -> str:
     """``<field>: <what is wrong>`` for one pydantic error, worded for someone editing YAML."""
     loc, kind, ctx = _format_loc(error["loc"]), error["type"], error.get("ctx") or {}
@@ -444,18 +584,8 @@ def _problem(error: Any) -> str:
         limit = next(iter(ctx.values()), "?")
         limit = f"{limit:g}" if isinstance(limit, float) else limit
         return f"{loc}: expected a number {bounds[kind]} {limit}, got {got}"
-    if kind in ("int_parsing", "int_type", "int_from_float"):
-        return f"{loc}: expected a whole number, got {got}"
-    if kind in ("float_parsing", "float_type"):
-        return f"{loc}: expected a number, got {got}"
-    if kind == "finite_number":
-        return f"{loc}: expected a finite number, got {got}"
-    if kind in ("bool_parsing", "bool_type"):
-        return f"{loc}: expected true or false, got {got}"
-    if kind == "string_type":
-        return f"{loc}: expected text, got {got}"
-    if kind in ("list_type", "tuple_type"):
-        return f"{loc}: expected a list, got {got}"
+    if kind in EXPECTED:
+        return f"{loc}: expected {EXPECTED[kind]}, got {got}"
     if kind == "literal_error":
         return f"{loc}: expected {ctx.get('expected', '?')}, got {got}"
     if kind in ("too_short", "too_long"):

@@ -31,6 +31,7 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from robotctl.build import Experiment, per_joint
@@ -97,6 +98,8 @@ class TuneProblem:
     schedule: Schedule
     encoders: Encoders
     control_dt: float
+    delay_ticks: int
+    plant_model: mujoco.MjModel | None  # the simulated arm when it is not the robot's model
     kind: str
     gravity_compensation: bool | None
     start: dict[str, np.ndarray]
@@ -136,7 +139,14 @@ class TuneProblem:
 
     def engine(self, size: int) -> Engine:
         """A one-thread engine for ``size`` rollouts of this problem's robot, timing and sensors."""
-        return Engine(self.robot, control_dt=self.control_dt, size=size, sensors=self.encoders)
+        return Engine(
+            self.robot,
+            control_dt=self.control_dt,
+            size=size,
+            sensors=self.encoders,
+            delay_ticks=self.delay_ticks,
+            models=None if self.plant_model is None else [self.plant_model] * size,
+        )
 
     def evaluate(self, X: np.ndarray, engine: Engine) -> Scores:
         """Roll out the candidates X (B, dim) on ``engine`` (size B) and score them."""
@@ -220,6 +230,8 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
         schedule=exp.schedule,
         encoders=exp.encoders,
         control_dt=exp.control_dt,
+        delay_ticks=exp.spec.sim.delay_ticks,
+        plant_model=exp.plant_model,
         kind=cspec.kind,
         gravity_compensation=cspec.gravity_compensation,
         start=start,
