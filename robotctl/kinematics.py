@@ -27,11 +27,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from robotctl.errors import ModelError
+
+if TYPE_CHECKING:
+    from robotctl.robot import Robot
+    from robotctl.tasks import Schedule
 
 _SNAP = 1e-14
 """Transform entries within this of 0 or +-1 are taken as exactly that (error <= 1e-14 m per m)."""
@@ -502,3 +507,11 @@ def reach_sphere(
             lo, hi = model.jnt_range[cj.joint] if model.jnt_limited[cj.joint] else (-np.inf, np.inf)
             radius += float(max(abs(lo), abs(hi)))
     return centre, radius
+
+
+def ee_position_function(robot: Robot, schedules: Sequence[Schedule]) -> Callable[[np.ndarray], np.ndarray] | None:
+    """End-effector position (m, world) of a joint vector, for the Cartesian metrics; None when no segment of
+    ``schedules`` has a Cartesian target or the robot has no end-effector site."""
+    if robot.ee_site is None or all(seg.target is None for s in schedules for seg in s.segments):
+        return None
+    return kinematics_for(robot.model, robot.ee_site, robot.joint_ids).position

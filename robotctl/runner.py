@@ -20,6 +20,7 @@ import pandas as pd
 from robotctl.analysis.lyapunov import lyapunov
 from robotctl.build import Experiment, build
 from robotctl.interrupts import SigintGuard
+from robotctl.kinematics import ee_position_function
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
 from robotctl.spec import Spec, load_spec
@@ -130,7 +131,7 @@ def _finish(
     if recorder is not None:
         recorder.close()
 
-    ee_position = _ee_position(exp)  # built once, shared by every controller's metrics
+    ee_position = ee_position_function(exp.robot, [exp.schedule])  # built once, shared by every controller
     metrics = pd.concat(
         [_metrics(exp, label, traj, ee_position) for label, traj in trajectories.items()], ignore_index=True
     )
@@ -188,16 +189,6 @@ def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any) ->
     if exp.schedule.skipped:
         frame["skipped_targets"] = ", ".join(exp.schedule.skipped)
     return frame
-
-
-def _ee_position(exp: Experiment) -> Any:
-    """End-effector position (m, world) of a joint vector, when some segment has a Cartesian target."""
-    if exp.robot.ee_site is None or all(seg.target is None for seg in exp.schedule.segments):
-        return None
-    from robotctl.kinematics import kinematics_for
-
-    kin = kinematics_for(exp.robot.model, exp.robot.ee_site, exp.robot.joint_ids)
-    return kin.position
 
 
 def _recorder(spec: Spec, exp: Experiment, run_dir: Path | None, *, spawn: bool) -> Any:

@@ -22,6 +22,7 @@ from robotctl.analysis.lyapunov import rollout_kinetic_energy, spring_energy
 from robotctl.build import build_encoders, build_one_controller, build_schedule, load_robot, model_edits
 from robotctl.control import ShapedPD, build_controller
 from robotctl.errors import SpecError
+from robotctl.kinematics import ee_position_function
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.robot import END_EFFECTOR_SITE, Robot
 from robotctl.sensors import Encoders
@@ -155,7 +156,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
         models=arms.models,
         delay_ticks=shared.sim.delay_ticks,
     )
-    ee_position = _ee_position(robot, schedules)
+    ee_position = ee_position_function(robot, schedules)
     frames = []
     for index, cspec in enumerate(shared.controllers):
         per_sample = [build_one_controller(s.controllers[index], index, robot, s) for s in specs]
@@ -200,11 +201,3 @@ def parameter_columns(plan: SweepPlan, i: int, joint_names: tuple[str, ...]) -> 
         else:
             out[key] = value if not isinstance(value, list) else json.dumps(value)
     return out
-
-
-def _ee_position(robot: Robot, schedules: list[Schedule]) -> Any:
-    if robot.ee_site is None or all(seg.target is None for s in schedules for seg in s.segments):
-        return None
-    from robotctl.kinematics import kinematics_for
-
-    return kinematics_for(robot.model, robot.ee_site, robot.joint_ids).position
