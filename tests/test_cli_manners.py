@@ -18,7 +18,7 @@ from .conftest import ROOT, short_spec_file
 
 runner = CliRunner()
 
-COMMANDS = ("run", "tune", "ik", "check", "list", "view")
+COMMANDS = ("run", "tune", "ik", "check", "list", "view", "sweep")
 
 
 def words(output: str) -> str:
@@ -46,7 +46,7 @@ def test_shell_completion_is_offered() -> None:
     assert "--install-completion" in runner.invoke(app, ["--help"]).output
 
 
-@pytest.mark.parametrize("command", ["run", "tune", "list", "check", "ik"])
+@pytest.mark.parametrize("command", ["run", "tune", "list", "check", "ik", "sweep"])
 def test_json_is_offered(command: str) -> None:
     assert "--json" in runner.invoke(app, [command, "--help"]).output
 

@@ -79,11 +79,11 @@ def table(rows) -> pd.DataFrame:
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory, rows):
+def folder(tmp_path_factory, rows, table):
     """A sweep folder with the figures and summary.csv of ``rows``."""
     out = tmp_path_factory.mktemp("sweep")
     figures.write_figures(out, rows, PARAMETERS, seed=SEED)
-    summary.write_summary(out, rows, PARAMETERS, seed=SEED)
+    summary.write_summary(out, table)
     return out
 
 

@@ -349,7 +349,8 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
 
 
 def test_cli_choices_are_the_registries():
-    from robotctl.cli.tune import Backend, Method
+    from robotctl.cli import Backend
+    from robotctl.cli.tune import Method
     from robotctl.optim import OPTIMIZERS
     from robotctl.tune import BACKENDS
 

@@ -10,6 +10,7 @@ import json
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any, NoReturn
 
@@ -41,6 +42,14 @@ JSON = typer.Option("--json", help="machine-readable output on stdout: the same 
 
 FORCE = typer.Option("--force", help="write into an --out folder (or over an --out file) that already exists")
 """The ``--force`` of the commands that take ``--out``."""
+
+
+class Backend(StrEnum):
+    """Where tune's rollouts and sweep's units run: :data:`robotctl.tune.BACKENDS` and
+    :data:`robotctl.sweep.pool.BACKEND_NAMES` by name (a test keeps them equal)."""
+
+    LOCAL = "local"
+    RAY = "ray"
 
 
 def _version(value: bool) -> None:
@@ -169,4 +178,4 @@ def cell(value: object, digits: int = 4) -> str:
 
 
 # Each command module registers itself on `app` when imported.
-from robotctl.cli import check, ik, listing, run, tune, view  # noqa: E402, F401
+from robotctl.cli import check, ik, listing, run, sweep, tune, view  # noqa: E402, F401

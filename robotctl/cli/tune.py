@@ -20,6 +20,7 @@ from robotctl.cli import (
     FORCE,
     JSON,
     QUIET,
+    Backend,
     app,
     cell,
     console,
@@ -40,13 +41,6 @@ class Method(StrEnum):
     GA = "ga"
     GSO = "gso"
     CMAES = "cmaes"
-
-
-class Backend(StrEnum):
-    """Where rollouts run: :data:`robotctl.tune.BACKENDS` by name (a test keeps them equal)."""
-
-    LOCAL = "local"
-    RAY = "ray"
 
 
 def comparison_table(result, *, title: str) -> Table:  # noqa: ANN001 - a robotctl.tune.TuneResult

@@ -22,7 +22,7 @@ from robotctl.spec import Spec, load_spec, spec_from_dict
 from robotctl.sweep import store
 from robotctl.sweep.execute import parameter_columns, run_unit
 from robotctl.sweep.plan import SweepPlan, check_resumable, plan_sweep
-from robotctl.sweep.pool import run_units
+from robotctl.sweep.pool import UnitsLost, run_units
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -43,10 +43,12 @@ class SweepResult:
     interrupted: bool
     facts: dict[str, Any] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
+    summary: pd.DataFrame | None = None
+    """``summary.csv``'s table, once the outputs are written."""
 
 
 def sweep(
-    spec: Spec | str | Path,
+    spec: Spec | SweepPlan | str | Path,
     *,
     out: str | Path | None = None,
     force: bool = False,
@@ -56,15 +58,21 @@ def sweep(
     address: str | None = None,
     outputs: bool = True,
     progress: Progress | None = None,
+    command: str | None = None,
 ) -> SweepResult:
-    """Run the sweep of ``spec`` (a Spec or a YAML path with a ``sweep:`` section); see the module docstring.
+    """Run the sweep of ``spec`` (a Spec or YAML path with a ``sweep:`` section, or its plan); see the module docstring.
 
-    ``resume``: a sweep folder of the same spec; only its missing units run. Ctrl-C (or a lost
-    worker) keeps the finished units on disk: the result is marked interrupted and the summary
-    is not written until a resumed run completes.
+    ``resume``: a sweep folder of the same spec; only its missing units run. Ctrl-C keeps the
+    finished units on disk: the result is marked interrupted and the summary is not written until
+    a resumed run completes (Ctrl-C while the outputs are written: the same). A lost worker
+    raises :class:`~robotctl.sweep.pool.UnitsLost` naming the folder to resume. ``command``: how
+    the report says the sweep was started (default: this call).
     """
-    spec = spec if isinstance(spec, Spec) else load_spec(spec)
-    plan = plan_sweep(spec)
+    if isinstance(spec, SweepPlan):
+        plan, spec = spec, spec.spec
+    else:
+        spec = spec if isinstance(spec, Spec) else load_spec(spec)
+        plan = plan_sweep(spec)
     folder = _folder(plan, out=out, force=force, resume=resume)
     done = store.done_units(folder)
     todo = [u for u in plan.units if u.index not in done]
@@ -80,6 +88,8 @@ def sweep(
                 progress(finished, plan.size)
     except KeyboardInterrupt:
         interrupted = True
+    except UnitsLost as exc:
+        raise UnitsLost(f"{exc}; the finished units are kept in {folder} (--resume it to run the rest)") from None
     wall = time.perf_counter() - started
     rows = store.read_rows(folder)
     runs = sum(len(u.samples) for u in todo if u.index in store.done_units(folder)) * len(spec.controllers)
@@ -97,7 +107,10 @@ def sweep(
     }
     result = SweepResult(plan, folder, rows, interrupted, facts)
     if not interrupted and outputs:
-        result.files = write_outputs(result)
+        try:
+            result.files = write_outputs(result, command=command)
+        except KeyboardInterrupt:  # the rows are all on disk: a resume writes the outputs
+            result.interrupted = True
     return result
 
 
@@ -154,8 +167,11 @@ def _duration(plan: SweepPlan) -> float:
     return float(build_schedule(spec, load_robot(spec)).duration)
 
 
-def write_outputs(result: SweepResult) -> list[Path]:
-    """``rows.csv``, ``summary.csv``, the figures, ``summary.json``, ``report.md`` and the best / worst recordings."""
+def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Path]:
+    """``rows.csv``, ``summary.csv``, the figures, ``summary.json``, ``report.md`` and the best / worst recordings.
+
+    Sets ``result.summary``; ``command`` is how the report says the sweep was started.
+    """
     from robotctl.sweep.figures import write_figures
     from robotctl.sweep.report import write_report
     from robotctl.sweep.summary import SweepParameter, summary_table, write_summary
@@ -167,7 +183,8 @@ def write_outputs(result: SweepResult) -> list[Path]:
     ]
     seed = plan.spec.seed_of(plan.spec.sweep.seed if plan.spec.sweep else None)
     files = [write_atomic(folder / "rows.csv", lambda p: rows.to_csv(p, index=False))]
-    files.append(write_summary(folder, rows, parameters, seed=seed))
+    result.summary = summary = summary_table(rows, parameters, seed=seed)
+    files.append(write_summary(folder, summary))
     figures = write_figures(folder, rows, parameters, seed=seed)
     files += figures
     if plan.spec.sweep is not None and plan.spec.sweep.record:
@@ -180,10 +197,10 @@ def write_outputs(result: SweepResult) -> list[Path]:
         parameters,
         name=plan.spec.name,
         description=plan.spec.description,
-        command=f"robotctl.sweep.sweep({str(plan.spec.source or '<spec>')!r})",
+        command=command or f"robotctl.sweep.sweep({str(plan.spec.source or '<spec>')!r})",
         facts=result.facts,
         figures=figures,
-        summary=summary_table(rows, parameters, seed=seed),
+        summary=summary,
     )
     return [*files, report]
 

@@ -204,7 +204,7 @@ def group_key(data: dict[str, Any]) -> str:
 
 
 def _units(plan: SweepPlan, where: str) -> list[Unit]:
-    """Every sample validated; batches of one group, ``sweep.batch`` samples at most, in sample order."""
+    """Every sample validated (its values then as validated); batches of one group, ``sweep.batch`` samples at most."""
     groups: dict[str, list[int]] = {}
     for i in range(plan.size):
         try:
@@ -213,10 +213,19 @@ def _units(plan: SweepPlan, where: str) -> list[Unit]:
             keys = ", ".join(f"{k} = {v!r}" for k, v in plan.values[i].items())
             problem = str(exc).split(": ", 1)[-1].splitlines()[0]
             raise SpecError(f"{where}: sweep: sample {i} ({keys}): {problem}") from None
+        plan.values[i] = {p.key: _validated(data, p, plan.values[i][p.key]) for p in plan.parameters}
         groups.setdefault(group_key(data), []).append(i)
     size = plan.spec.sweep.batch if plan.spec.sweep is not None else 1
     chunks = [tuple(members[s : s + size]) for members in groups.values() for s in range(0, len(members), size)]
     return [Unit(index, samples) for index, samples in enumerate(sorted(chunks))]
+
+
+def _validated(data: dict[str, Any], p: Parameter, value: Any) -> Any:
+    """A sample's value as its validated spec ``data`` holds it (``1e-3`` read as text by YAML 1.1 -> 0.001)."""
+    validated = paths.get(data, p.locations[0])
+    if isinstance(validated, list) and len(validated) == 1 and not isinstance(value, list):
+        return validated[0]  # one number for every joint, as it was given
+    return value if validated is None else validated
 
 
 def check_resumable(plan: SweepPlan, recorded: str) -> None:

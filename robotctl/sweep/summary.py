@@ -354,9 +354,8 @@ def summary_table(rows: pd.DataFrame, parameters: list[SweepParameter], *, seed:
     return pd.DataFrame.from_records(records, columns=list(COLUMNS))
 
 
-def write_summary(folder: Path, rows: pd.DataFrame, parameters: list[SweepParameter], *, seed: int) -> Path:
-    """Write :func:`summary_table` as ``folder/summary.csv`` (atomically); returns its path."""
+def write_summary(folder: Path, table: pd.DataFrame) -> Path:
+    """Write a :func:`summary_table` as ``folder/summary.csv`` (atomically); returns its path."""
     from robotctl.results import write_atomic
 
-    table = summary_table(rows, parameters, seed=seed)
     return write_atomic(Path(folder) / SUMMARY_FILE, lambda p: table.to_csv(p, index=False))

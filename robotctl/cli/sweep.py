@@ -1,0 +1,270 @@
+"""``robotctl sweep SPEC``: a study over many variations of one spec -> a sweep folder (:mod:`robotctl.sweep`).
+
+What varies comes from the spec's ``sweep:`` section or from ``--vary KEY=VALUES`` options, which
+replace it (the spec's ``count``, ``seed``, ``batch`` and ``record`` stay unless given here). The
+sweep itself is the library's (:func:`robotctl.sweep.driver.sweep`); this module parses, calls and
+prints.
+"""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+from rich.progress import MofNCompleteColumn, ProgressColumn, Task, TimeElapsedColumn
+from rich.table import Table
+from rich.text import Text
+
+from robotctl.cli import (
+    EXIT_INTERRUPTED,
+    FORCE,
+    JSON,
+    QUIET,
+    Backend,
+    app,
+    cell,
+    console,
+    err_console,
+    fail,
+    prepare_out,
+    print_json,
+    progress_bar,
+)
+from robotctl.errors import RobotctlError, SpecError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from robotctl.spec import Spec
+    from robotctl.sweep.driver import SweepResult
+
+VARY_HELP = (
+    "a spec field and how it varies, replacing the spec's sweep.vary (repeat for several): "
+    "a YAML list of values (`sensors.noise_std=[0, 1e-4, 1e-3]`) or a mapping "
+    "(`robot.payload.mass='{linspace: [0, 0.5, 21]}'`, `'{uniform: [0.5, 1.5]}'`, `'{normal: [0, 0.1]}'`, "
+    "with `scale: true` for factors)"
+)
+
+
+class RateColumn(ProgressColumn):
+    """Samples per second, as rich measures the task's speed."""
+
+    def render(self, task: Task) -> Text:
+        speed = task.speed
+        return Text("-- samples/s" if not speed else f"{speed:.1f} samples/s")
+
+
+def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
+    """``KEY=VALUES`` -> ``(key, vary mapping)``: a YAML list means ``values``; checked as ``sweep.vary`` entries are.
+
+    A missing ``=``, bad YAML or a value of the wrong shape is a one-line :class:`SpecError`
+    naming ``--vary`` and the key.
+    """
+    import yaml
+    from pydantic import ValidationError
+
+    from robotctl.spec import VarySpec, spec_error_from_validation
+
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise SpecError(f"--vary {text!r}: expected KEY=VALUES, e.g. robot.payload.mass='{{linspace: [0, 0.5, 21]}}'")
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError as exc:
+        raise SpecError(f"--vary {key}: not valid YAML: {getattr(exc, 'problem', exc)}: {value!r}") from None
+    if isinstance(parsed, list):
+        parsed = {"values": parsed}
+    if not isinstance(parsed, dict):
+        raise SpecError(
+            f"--vary {key}: expected a list of values or a mapping with one of values, linspace, uniform, "
+            f"normal; got {value!r}"
+        )
+    try:
+        VarySpec.model_validate(parsed)
+    except ValidationError as exc:
+        raise spec_error_from_validation(exc, f"--vary {key}") from None
+    return key, parsed
+
+
+def sweep_spec(spec: str, vary: list[str], *, count: int | None, seed: int | None) -> Spec:
+    """The spec at ``spec`` (a path or a built-in name) with the command line's sweep settings written in."""
+    from robotctl.resources import spec_path
+    from robotctl.spec import read_yaml, spec_from_dict
+
+    path = spec_path(spec)
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        return spec_from_dict(data, source=path)  # its own error: not a mapping
+    settings = dict(data.get("sweep") or {})
+    if vary:
+        settings["vary"] = dict(parse_vary(v) for v in vary)
+    if count is not None:
+        settings["count"] = count
+    if seed is not None:
+        settings["seed"] = seed
+    if settings:
+        data["sweep"] = settings
+    return spec_from_dict(data, source=path)
+
+
+def command_line(spec: str, options: dict[str, Any]) -> list[str]:
+    """``robotctl sweep SPEC`` with the options that decide what runs and where (not --out, --force, -q)."""
+    args = ["robotctl", "sweep", spec]
+    for name, value in options.items():
+        for one in value if isinstance(value, list) else [value]:
+            if one is not None:
+                args += [f"--{name}", str(one)]
+    return args
+
+
+@app.command()
+def sweep(
+    spec: Annotated[
+        str, typer.Argument(help="YAML experiment spec or built-in experiment name (robustness_payload, ...)")
+    ],
+    vary: Annotated[list[str] | None, typer.Option("--vary", "-V", metavar="KEY=VALUES", help=VARY_HELP)] = None,
+    count: Annotated[
+        int | None, typer.Option(help="random draws per grid point (default: the spec's sweep.count, else 1)", min=1)
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option(help="seed of the random draws (default: the spec's sweep.seed, else its seed)", min=0)
+    ] = None,
+    backend: Annotated[
+        Backend, typer.Option(help="where the batches run: this machine's cores, or a Ray cluster")
+    ] = Backend.LOCAL,
+    workers: Annotated[
+        int | None, typer.Option(help="worker processes (default: every core; ray: the cluster's CPUs)", min=1)
+    ] = None,
+    address: Annotated[str | None, typer.Option(help="Ray cluster address (backend ray; default: a local Ray)")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="sweep folder (default `experiments/<name>-sweep/<stamp>/`)")
+    ] = None,
+    force: Annotated[bool, FORCE] = False,
+    resume: Annotated[
+        Path | None,
+        typer.Option(help="a sweep folder of the same spec and options: run only its missing batches, then summarise"),
+    ] = None,
+    as_json: Annotated[bool, JSON] = False,
+    quiet: Annotated[bool, QUIET] = False,
+) -> None:
+    """Run every controller of SPEC over every variation its sweep names; write a sweep folder.
+
+    The samples are every combination of the grid values (`values`, `linspace`), each with
+    --count random draws (`uniform`, `normal`); samples that share a compiled model run as one
+    batch of the engine, batches spread over --workers processes or a Ray cluster. Each finished
+    batch is written at once (`sweep.parquet/`): Ctrl-C (exit 130) or a lost worker keeps them,
+    and --resume DIR runs only what is missing. The same spec and seed give the same rows whatever
+    the backend, the workers or the resumes. When all ran: `rows.csv`, `summary.csv` (mean, median,
+    95 % bootstrap interval and success rate per controller and per value of each parameter),
+    figures, `report.md`, and rerun recordings of each controller's best and worst sample.
+    Everything is checked before the first batch runs.
+    """
+    from robotctl.sweep.driver import sweep as run_sweep
+    from robotctl.sweep.plan import plan_sweep
+
+    quiet = quiet or as_json
+    try:
+        if out is not None and resume is not None:
+            raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
+        loaded = sweep_spec(spec, vary or [], count=count, seed=seed)
+        try:
+            plan = plan_sweep(loaded)
+        except SpecError as exc:
+            raise SpecError(_from_command_line(str(exc), vary or [])) from None
+        if resume is not None and not (resume / "plan.json").is_file():
+            raise SpecError(f"--resume {resume}: not a sweep folder (no plan.json)")
+        if out is not None:
+            prepare_out(out, force=force)
+        options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
+                   "address": address}  # fmt: skip
+        command = command_line(spec, options)
+        result = _run(plan, run_sweep, dict(out=out, force=force, resume=resume, backend=backend.value,
+                      workers=workers, address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
+    except RobotctlError as exc:
+        fail(str(exc))
+    _report(result, command=command, as_json=as_json, quiet=quiet)
+
+
+def _from_command_line(message: str, vary: list[str]) -> str:
+    """A planning error about a ``--vary`` key says ``--vary KEY``, not ``sweep.vary.KEY``."""
+    for text in vary:
+        key = text.partition("=")[0].strip()
+        message = message.replace(f"sweep.vary.{key}", f"--vary {key}")
+    return message
+
+
+def _run(plan, run_sweep, args: dict, *, quiet: bool) -> SweepResult:  # noqa: ANN001 - a SweepPlan, the driver
+    """The sweep under a progress bar of samples done, rate, elapsed time and ETA."""
+    columns = (MofNCompleteColumn(), RateColumn(), TimeElapsedColumn())
+    with progress_bar(*columns, quiet=quiet) as bar:
+        task = bar.add_task(f"{plan.size} samples x {len(plan.spec.controllers)} controllers", total=plan.size)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done)
+
+        return run_sweep(plan, progress=progress, **args)
+
+
+def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bool) -> None:
+    """The summary table (or JSON), the figures of the run, the folder; exit 130 if interrupted."""
+    facts, folder = result.facts, result.folder
+    overall = None if result.summary is None else _overall(result.summary)
+    if as_json:
+        print_json(
+            {
+                "folder": folder,
+                "interrupted": result.interrupted,
+                "facts": facts,
+                "summary": None if overall is None else overall.to_dict(orient="records"),
+                "files": result.files,
+            }
+        )
+    else:
+        if not quiet and overall is not None:
+            console.print(overall_table(overall, title=f"{result.plan.spec.name}: {facts['samples']} samples"))
+        if not quiet:
+            console.print(
+                f"{facts['runs']} runs of {facts['simulated_time_per_run_s']:g} s; {facts['units_run_now']} of "
+                f"{facts['units']} batches run now in {facts['wall_time_s']:.1f} s "
+                f"({facts['runs_per_s']:.1f} runs/s, {facts['backend']})"
+            )
+        if result.interrupted:
+            done = len(result.rows["sample"].unique()) if len(result.rows) else 0
+            err_console.print(
+                f"[yellow]interrupted: {done} of {facts['samples']} samples kept; resume with[/]\n"
+                f"  {shlex.join([*command, '--resume', str(folder)])}",
+                highlight=False,
+            )
+        console.print(f"sweep folder: {folder}")
+    if result.interrupted:
+        raise typer.Exit(EXIT_INTERRUPTED)
+
+
+def _overall(summary: pd.DataFrame) -> pd.DataFrame:
+    """The ``all samples`` rows of ``summary.csv``'s table for the L2 index, one per controller."""
+    keep = (summary["parameter"] == "all") & (summary["metric"] == "l2_deg")
+    columns = ["controller", "runs", "n", "mean", "ci_low", "ci_high", "median", "success_rate"]
+    columns += ["success_ci_low", "success_ci_high"]
+    return summary.loc[keep, columns].reset_index(drop=True)
+
+
+def overall_table(overall: pd.DataFrame, *, title: str) -> Table:
+    """Per controller over all samples: runs, L2 mean with its 95 % interval, median, success rate with its interval."""
+    table = Table(title=title)
+    table.add_column("controller")
+    for header in ("runs", "L2 mean (deg)", "95 % CI", "L2 median (deg)", "settled", "95 % CI"):
+        table.add_column(header, justify="right")
+    for _, row in overall.iterrows():
+        table.add_row(
+            str(row["controller"]),
+            str(int(row["runs"])),
+            cell(float(row["mean"])),
+            f"[{cell(float(row['ci_low']))}, {cell(float(row['ci_high']))}]",
+            cell(float(row["median"])),
+            f"{100 * row['success_rate']:.1f} %",
+            f"[{100 * row['success_ci_low']:.1f}, {100 * row['success_ci_high']:.1f}] %",
+        )
+    return table
