@@ -88,7 +88,7 @@ def test_the_backend_choices_are_the_pools() -> None:
 def test_ctrl_c_keeps_the_finished_batches_and_resume_runs_the_rest(tmp_path: Path) -> None:
     spec = short_spec_file(tmp_path, "asinh.yaml", duration=0.1)
     data = yaml.safe_load(spec.read_text())
-    data["sweep"] = {"count": 300, "batch": 1, "record": False, "vary": {"robot.payload.mass": {"uniform": [0, 0.3]}}}
+    data["sweep"] = {"count": 80, "batch": 1, "record": False, "vary": {"robot.payload.mass": {"uniform": [0, 0.3]}}}
     spec.write_text(yaml.safe_dump(data))
     out = tmp_path / "cut"
     args = ["sweep", str(spec), "--out", str(out), "--workers", "2", "-q"]
@@ -106,14 +106,14 @@ def test_ctrl_c_keeps_the_finished_batches_and_resume_runs_the_rest(tmp_path: Pa
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
     kept = store.done_units(out)
-    assert 0 < len(kept) < 300
+    assert 0 < len(kept) < 80
     assert "resume with" in stderr and f"--resume {out}" in stderr and "--out" not in stderr.split("resume with")[1]
     assert not (out / "summary.csv").exists()
 
     resumed = runner.invoke(app, ["sweep", str(spec), "--resume", str(out), "--workers", "1", "--json"])
     assert resumed.exit_code == 0, resumed.output
     facts = json.loads(resumed.stdout)["facts"]
-    assert facts["units_run_now"] == 300 - len(kept)
+    assert facts["units_run_now"] == 80 - len(kept)
     whole = sweep(spec, out=tmp_path / "whole", outputs=False, workers=1).rows
     pd.testing.assert_frame_equal(store.read_rows(out), whole)
     assert (out / "summary.csv").is_file()

@@ -115,3 +115,17 @@ def test_a_local_ray_gives_the_same_rows(tmp_path: Path) -> None:
     local = sweep(path, out=tmp_path / "local", outputs=False, workers=1).rows
     on_ray = sweep(path, out=tmp_path / "ray", outputs=False, backend="ray", workers=2).rows
     pd.testing.assert_frame_equal(local, on_ray)
+
+
+@pytest.mark.parametrize(
+    ("config", "samples", "keys"),
+    [
+        ("robustness_payload.yaml", 21 * 20, ["robot.payload.mass", "robot.scale.damping", "robot.scale.frictionloss"]),
+        ("robustness_noise_delay.yaml", 6 * 2 * 10, ["sensors.noise_std", "sim.delay_ticks", "sensors.noise_seed"]),
+    ],
+)
+def test_the_shipped_studies_plan_what_their_comments_say(config: str, samples: int, keys: list[str]) -> None:
+    plan = plan_sweep(load_spec(CONFIGS / config))
+    assert plan.size == samples and [p.key for p in plan.parameters] == keys
+    assert [c.name for c in plan.spec.controllers] == ["pd", "asinh", "atanh"]
+    assert plan.sample_spec(0).task.duration == 5.0
