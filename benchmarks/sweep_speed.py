@@ -1,0 +1,143 @@
+"""Throughput of ``robotctl sweep`` against the bare cost of its physics, measured side by side.
+
+The study is ``configs/robustness_payload.yaml`` (21 payloads x 20 friction draws = 420 samples, x 3
+controllers = 1260 runs of 5 s, 10 000 physics steps each), in its units of 64 samples. Figures:
+
+1. **throughput ratio**: the sweep's wall time for its units (``wall_time_s`` of the driver: batches,
+   metrics, Lyapunov functions, parquet files, worker start) against ``bare``: the same runs as
+   ``mujoco.batch.Batch`` rollouts on the same compiled per-sample models, one ``step(nstep=10000)``
+   C call per unit and controller from the task's start under a constant random torque (no Python
+   between steps, no controller, no metrics; building the batches is not timed). On 1 worker against
+   a 1-thread batch, and on 2 workers against a 2-thread batch. Target <= 1.3;
+2. **parallel efficiency** 1 -> 2 workers of the sweep, T1 / (2 T2), beside that of the bare batch;
+3. **the whole command**: ``robotctl sweep configs/robustness_payload.yaml`` from the shell with every
+   output (rows.csv, summary.csv with its bootstrap intervals, figures, report, the six recordings),
+   2 workers (target: under 60 s on 2 cores).
+
+Everything is repeated ``--repeats`` times, interleaved; medians and fastest runs are printed.
+
+    python benchmarks/sweep_speed.py [--spec configs/robustness_payload.yaml] [--repeats 1] [--no-cli]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from robotctl.spec import load_spec
+from robotctl.sweep import plan_sweep, sweep
+from robotctl.sweep.execute import group_spec, unit_arms, unit_schedules
+from robotctl.sweep.plan import SweepPlan
+
+ROOT = Path(__file__).resolve().parents[1]
+_NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
+
+
+def bare_batches(plan: SweepPlan, threads: int) -> list[tuple[mjbatch.Batch, np.ndarray, int]]:
+    """Per unit: a batch on its samples' compiled models, its start positions ``(B, n)``, its physics steps."""
+    out = []
+    for unit in plan.units:
+        specs = [plan.sample_spec(i) for i in unit.samples]
+        arms = unit_arms(group_spec(plan, unit), specs)
+        robot = arms.nominal
+        schedules = unit_schedules(specs, group_spec(plan, unit), robot)
+        b = mjbatch.Batch(robot.model, len(specs), max(1, min(threads, len(specs))))
+        if arms.models is not None:
+            b.set_models(arms.models)
+        q0 = np.stack([s.q0 for s in schedules])
+        substeps = round(specs[0].sim.control_dt / robot.model.opt.timestep)
+        out.append((b, q0, int(round(schedules[0].duration / specs[0].sim.control_dt)) * substeps))
+    return out
+
+
+def bare(plan: SweepPlan, batches: list[tuple[mjbatch.Batch, np.ndarray, int]]) -> float:
+    """Seconds for every unit's rollouts, once per controller, as single ``Batch.step`` calls."""
+    from robotctl.build import load_robot
+
+    robot = load_robot(plan.spec)
+    rng = np.random.default_rng(0)
+    total = 0.0
+    for b, q0, steps in batches:
+        qpos, ctrl = b.bind("qpos"), b.bind("ctrl")
+        for _ in plan.spec.controllers:
+            b.reset(stage=_NONE)
+            qpos[:, robot.qpos_index] = q0
+            ctrl[:, robot.actuator_index] = rng.uniform(-0.5, 0.5, (len(q0), robot.n_joints)) * robot.torque_limits
+            started = time.perf_counter()
+            b.step(None, steps)
+            total += time.perf_counter() - started
+    return total
+
+
+def run_sweep(spec: str, workers: int) -> float:
+    """The driver's wall time for every unit of the sweep on ``workers`` (outputs off)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return sweep(spec, out=Path(tmp) / "s", outputs=False, workers=workers).facts["wall_time_s"]
+
+
+def run_cli(spec: str, workers: int) -> float:
+    """Wall time of the whole command from the shell, every output on."""
+    with tempfile.TemporaryDirectory() as tmp:
+        script = Path(sys.executable).with_name("robotctl")  # the installed console script
+        cmd = [str(script)] if script.is_file() else [sys.executable, "-m", "robotctl"]
+        cmd += ["sweep", spec, "--workers", str(workers), "--out", str(Path(tmp) / "s"), "--quiet"]
+        started = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - started
+
+
+def line(label: str, values: list[float]) -> str:
+    return f"  {label:44s} median {statistics.median(values):6.2f} s  fastest {min(values):6.2f} s"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spec", default=str(ROOT / "configs" / "robustness_payload.yaml"))
+    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--no-cli", action="store_true", help="skip figure 3 (the whole command)")
+    args = parser.parse_args()
+
+    plan = plan_sweep(load_spec(args.spec))
+    runs = plan.size * len(plan.spec.controllers)
+    batches = {threads: bare_batches(plan, threads) for threads in (1, 2)}
+    t: dict[str, list[float]] = {k: [] for k in ("sweep1", "sweep2", "bare1", "bare2", "cli2")}
+    for _ in range(args.repeats):
+        for workers in (2, 1):
+            t[f"bare{workers}"].append(bare(plan, batches[workers]))
+            t[f"sweep{workers}"].append(run_sweep(args.spec, workers))
+        if not args.no_cli:
+            t["cli2"].append(run_cli(args.spec, 2))
+    med = {k: statistics.median(v) for k, v in t.items() if v}
+    fast = {k: min(v) for k, v in t.items() if v}
+    print(f"robotctl sweep {Path(args.spec).name}: {plan.size} samples x {len(plan.spec.controllers)} controllers "
+          f"= {runs} runs in {len(plan.units)} units; {args.repeats} runs of each")  # fmt: skip
+    for k, label in (
+        ("bare1", "baseline bare batch, nthread 1"),
+        ("sweep1", "sweep, 1 worker"),
+        ("bare2", "baseline bare batch, nthread 2"),
+        ("sweep2", "sweep, 2 workers"),
+        ("cli2", "whole command with every output, 2 workers"),
+    ):
+        if t[k]:
+            print(line(label, t[k]))
+    for w in (1, 2):
+        ratio, fastest = med[f"sweep{w}"] / med[f"bare{w}"], fast[f"sweep{w}"] / fast[f"bare{w}"]
+        print(f"1. sweep / bare, {w} worker(s) = {ratio:.3f} median, {fastest:.3f} fastest (target <= 1.3)")
+    eff, bare_eff = med["sweep1"] / (2 * med["sweep2"]), med["bare1"] / (2 * med["bare2"])
+    print(f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} %; bare batch {100 * bare_eff:.1f} %")
+    print(f"   runs per second: {runs / med['sweep2']:.1f} (sweep, 2 workers), {runs / med['bare2']:.1f} (bare)")
+    if t["cli2"]:
+        print(f"3. whole command, 2 workers = {med['cli2']:.1f} s median (target < 60 s)")
+
+
+if __name__ == "__main__":
+    main()
