@@ -69,7 +69,7 @@ def main(
     """MuJoCo experiment harness for joint-space control of robot arms.
 
     Built-in experiments run by name from any folder (`robotctl run compare_setpoint`); `robotctl list`
-    names them. Every command takes -q; run, tune, list, check and ik take --json.
+    names them. Every command takes -q; run, tune, sweep, list, check and ik take --json.
     """
 
 
