@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 from pathlib import Path
 
 import pandas as pd
@@ -12,6 +14,7 @@ import robotctl
 from robotctl.errors import SpecError
 from robotctl.spec import load_spec
 from robotctl.sweep import plan_sweep, store, sweep
+from robotctl.sweep.execute import run_unit
 
 from .conftest import CONFIGS
 
@@ -95,6 +98,29 @@ def test_workers_and_resume_give_identical_rows(tmp_path: Path) -> None:
     other = sweep_spec(tmp_path / "x", duration=0.5)
     with pytest.raises(robotctl.errors.RobotctlError, match="--resume: the folder holds another sweep"):
         sweep(other, resume=tmp_path / "two", outputs=False)
+
+
+def killed_on_unit_1(plan, unit):  # noqa: ANN001, ANN201 - a worker that dies there (out of memory, killed)
+    if unit.index == 1:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return run_unit(plan, unit)
+
+
+def test_a_killed_worker_keeps_the_finished_units_and_resume_runs_the_rest(tmp_path: Path, monkeypatch) -> None:
+    from robotctl.sweep import driver
+    from robotctl.sweep.pool import UnitsLost
+
+    path = sweep_spec(tmp_path, duration=0.1)
+    whole = sweep(path, out=tmp_path / "whole", outputs=False, workers=1).rows
+
+    monkeypatch.setattr(driver, "run_unit", killed_on_unit_1)
+    lost = r"a worker process died; \d+ units did not finish; the finished units are kept in .*--resume"
+    with pytest.raises(UnitsLost, match=lost):
+        sweep(path, out=tmp_path / "cut", outputs=False, workers=2)
+    assert 1 not in store.done_units(tmp_path / "cut")
+    monkeypatch.undo()
+    resumed = sweep(path, resume=tmp_path / "cut", outputs=False, workers=2)
+    pd.testing.assert_frame_equal(resumed.rows, whole)
 
 
 def test_the_best_and_worst_samples_are_recorded_and_their_metrics_are_their_rows(tmp_path: Path) -> None:
