@@ -24,9 +24,17 @@ from robotctl.spec import (
     ScaleSpec,
     SetpointTask,
     Spec,
+    TrajectoryTask,
     spec_from_dict,
 )
-from robotctl.tasks import Schedule, random_setpoints, setpoint
+from robotctl.tasks import (
+    Schedule,
+    Sinusoid,
+    minimum_jerk_trajectory,
+    random_setpoints,
+    setpoint,
+    sine_trajectory,
+)
 from robotctl.variants import ModelEdits, ModelVariants
 
 if TYPE_CHECKING:
@@ -163,6 +171,10 @@ def load_plant(spec: Spec, robot: Robot) -> tuple[Robot, mujoco.MjModel | None]:
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
     """The task's reference schedule, with joint-limit checks on every set-point."""
     task = spec.task
+    if isinstance(task, TrajectoryTask):
+        sched = trajectory_schedule(task, robot, spec)
+        _check_limits(sched.reference(spec.sim.control_dt), "task reference", robot, spec)
+        return sched
     q0 = per_joint(task.q0, "task.q0", robot, spec)
     if isinstance(task, SetpointTask):
         sched = setpoint(q0, per_joint(task.q_d, "task.q_d", robot, spec), task.duration)
@@ -185,12 +197,30 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
     return sched
 
 
+def trajectory_schedule(task: TrajectoryTask, robot: Robot, spec: Spec) -> Schedule:
+    """The ``trajectory`` task's schedule: a sinusoid, or minimum-jerk moves through joint waypoints."""
+    if task.sine is not None:
+        sine = task.sine
+        fields = ("amplitude", "frequency", "phase", "offset")
+        motion = Sinusoid(**{k: per_joint(getattr(sine, k), f"task.sine.{k}", robot, spec) for k in fields})
+        start = motion.at(np.zeros(1))[0][0]
+        q0 = start if task.q0 is None else per_joint(task.q0, "task.q0", robot, spec)
+        sched = sine_trajectory(q0, motion, float(task.duration))
+    else:
+        points = np.stack([per_joint(q, f"task.waypoints.q[{i}]", robot, spec) for i, q in enumerate(task.waypoints.q)])
+        q0 = points[0] if task.q0 is None else per_joint(task.q0, "task.q0", robot, spec)
+        sched = minimum_jerk_trajectory(q0, np.array(task.waypoints.times), points)
+    _check_on_the_tick_grid(sched, spec)
+    _check_limits(q0[None], "task.q0", robot, spec)
+    return sched
+
+
 def _check_on_the_tick_grid(sched: Schedule, spec: Spec) -> None:
     """Every segment must start and end on a control tick (durations are whole control periods)."""
     dt = spec.sim.control_dt
-    field = {SetpointTask: "task.duration", RandomSetpointsTask: "task.hold"}.get(
-        type(spec.task), "task.hold / task.transition"
-    )
+    fields = {SetpointTask: "task.duration", RandomSetpointsTask: "task.hold"}
+    fields[TrajectoryTask] = "task.waypoints.times" if getattr(spec.task, "waypoints", None) else "task.duration"
+    field = fields.get(type(spec.task), "task.hold / task.transition")
     for seg in sched.segments:
         for t in (seg.start, seg.end):
             ticks = t / dt

@@ -19,6 +19,17 @@ Segments solved from a Cartesian target (``ik_waypoints``) also get the segment'
 target at the end of the segment (the end of its hold), and per joint
 ``mean_abs_error_rad.<joint>``: the mean of |q_ref - q| over the segment's samples, in rad (the
 second paper's Table 7 measure). The ``mean`` row adds ``max_cartesian_error_m``.
+
+Tracking. A segment that follows a motion (the ``trajectory`` task) measures every error above
+against the moving reference, q_ref(t) - q(t), instead of a set-point, and has no step-response
+figures. Every segment whose reference moves (a motion, or an ``ik_waypoints`` transition) adds
+``rms_tracking_error_deg`` and ``max_tracking_error_deg`` (the norm ||q_ref - q|| over the
+segment: its RMS over time, trapezoid rule, and its largest sample) and the same per joint
+(``rms_tracking_error_deg.<joint>``, ``max_tracking_error_deg.<joint>``); with a Cartesian target
+(IK tasks) also ``rms_path_error_m`` and ``max_path_error_m``, the distance of the end-effector
+from where the reference puts it. ``tracking_l2_deg`` is the L2 index of q_ref - q over the whole
+run, in the ``mean`` row (the only row of a one-segment task). A task whose reference never moves
+gets none of these columns.
 """
 
 from __future__ import annotations
@@ -112,7 +123,8 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
         return out
     t = traj.time[rows] - segment.start
     q = traj.q_true[rows]
-    err_deg = np.degrees(segment.q_d - q)
+    error = (traj.q_ref[rows] if segment.motion is not None else segment.q_d) - q  # rad, (k, n)
+    err_deg = np.degrees(error)
     norm = np.linalg.norm(err_deg, axis=1)
     out["l2_deg"] = l2_index(t, err_deg)
     out["final_error_deg"] = float(norm[-1]) if complete else float("nan")
@@ -125,12 +137,14 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
     clipped = ms.controller.clipped_ticks(traj.error_meas[applied], traj.qdot_est[applied])
     out["atanh_clipped_ticks"] = int(clipped.sum())
     out["status"] = status
-    out["verdict"] = segment_verdict_of(status, segment.q_d - q, float(saturated.mean()), t, ms)
-    out.update(_joint_figures(traj, segment, t, applied, saturated, ms))
+    out["verdict"] = segment_verdict_of(status, error, float(saturated.mean()), t, ms)
+    out.update(_joint_figures(traj, segment, t, error, applied, saturated, ms))
     out.update(_lyapunov_figures(traj, rows, ms))
     out.update(_readings(t, err_deg, ms))
     if segment.target is not None:
         out.update(_target_figures(traj, segment, rows, complete, ms))
+    if segment.moving:
+        out.update(_tracking_figures(traj, rows, t, ms))
     return out
 
 
@@ -156,18 +170,25 @@ def segment_verdict_of(
 
 
 def _joint_figures(
-    traj: Trajectory, segment: Segment, t: np.ndarray, applied: np.ndarray, saturated: np.ndarray, ms: MetricsSettings
+    traj: Trajectory,
+    segment: Segment,
+    t: np.ndarray,
+    error: np.ndarray,
+    applied: np.ndarray,
+    saturated: np.ndarray,
+    ms: MetricsSettings,
 ) -> dict[str, float]:
-    """Per joint: step response, peak applied torque, final error, saturated fraction."""
+    """Per joint: step response (not for a motion), peak applied torque, final error, saturated fraction."""
     rows = segment.sample_rows(traj.time)
     q = traj.q_true[rows]
     band = np.radians(ms.settings.settling_band_deg)
     out: dict[str, float] = {}
     for j, name in enumerate(ms.joint_names):
-        for key, value in step_response(t, q[:, j], segment.q_d[j], band).items():
-            out[f"{key}.{name}"] = value
+        if segment.motion is None:
+            for key, value in step_response(t, q[:, j], segment.q_d[j], band).items():
+                out[f"{key}.{name}"] = value
         out[f"peak_torque_nm.{name}"] = float(np.abs(traj.tau_applied[applied, j]).max())
-        out[f"final_error_deg.{name}"] = float(abs(np.degrees(segment.q_d[j] - q[-1, j])))
+        out[f"final_error_deg.{name}"] = float(abs(np.degrees(error[-1, j])))
         out[f"saturated_fraction.{name}"] = float(saturated[:, j].mean())
     return out
 
@@ -194,7 +215,27 @@ def _readings(t: np.ndarray, err_deg: np.ndarray, ms: MetricsSettings) -> dict[s
         out["reading_mean_error_norm_deg"] = float(np.trapezoid(np.linalg.norm(err_deg, axis=1), t) / span)
     if "joint_rms" in ms.settings.extra:
         for j, name in enumerate(ms.joint_names):
-            out[f"reading_rms_deg.{name}"] = float(np.sqrt(np.trapezoid(np.square(err_deg[:, j]), t) / span))
+            out[f"reading_rms_deg.{name}"] = time_rms(t, err_deg[:, j])
+    return out
+
+
+def time_rms(t: np.ndarray, x: np.ndarray) -> float:
+    """RMS over time of a signal ``x`` ``(k,)`` sampled at ``t`` (s): sqrt(integral x^2 dt / T), trapezoid rule."""
+    return float(np.sqrt(np.trapezoid(np.square(x), t) / (t[-1] - t[0])))
+
+
+def _tracking_figures(traj: Trajectory, rows: np.ndarray, t: np.ndarray, ms: MetricsSettings) -> dict[str, float]:
+    """A segment whose reference moves: RMS and largest ||q_ref - q|| and per joint (deg); the path error (m)."""
+    q_ref, q = traj.q_ref[rows], traj.q_true[rows]
+    err_deg = np.degrees(q_ref - q)
+    norm = np.linalg.norm(err_deg, axis=1)
+    out = {"rms_tracking_error_deg": time_rms(t, norm), "max_tracking_error_deg": float(norm.max())}
+    for j, name in enumerate(ms.joint_names):
+        out[f"rms_tracking_error_deg.{name}"] = time_rms(t, err_deg[:, j])
+        out[f"max_tracking_error_deg.{name}"] = float(np.abs(err_deg[:, j]).max())
+    if ms.ee_position is not None:
+        path = np.linalg.norm(ms.ee_position(q) - ms.ee_position(q_ref), axis=1)
+        out.update(rms_path_error_m=time_rms(t, path), max_path_error_m=float(path.max()))
     return out
 
 
@@ -223,6 +264,10 @@ def run_metrics(traj: Trajectory, schedule: Schedule, *, label: str, ms: Metrics
     frame = pd.DataFrame(rows)
     if len(rows) > 1:
         frame = pd.concat([frame, _mean_row(frame, label, traj.status)], ignore_index=True)
+    if any(seg.moving for seg in schedule.segments) and len(traj.time) > 1:
+        whole = np.full(len(frame), np.nan)
+        whole[-1] = l2_index(traj.time, np.degrees(traj.q_ref - traj.q_true))
+        frame["tracking_l2_deg"] = whole
     return frame
 
 

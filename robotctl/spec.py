@@ -229,12 +229,70 @@ class IkWaypointsTask(StrictModel):
     ik: IkSpec = Field(default_factory=IkSpec)
 
 
-TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask, Field(discriminator="kind")]
+class SineSpec(StrictModel):
+    """Per joint ``q = amplitude sin(2 pi frequency t + phase) + offset``; each a per-joint vector (or one value)."""
+
+    amplitude: Vector = Field(description="rad")
+    frequency: Vector = Field(description="Hz")
+    phase: Vector = Field(default_factory=lambda: [0.0], description="rad")
+    offset: Vector = Field(default_factory=lambda: [0.0], description="rad")
+
+    @field_validator("frequency")
+    @classmethod
+    def _non_negative(cls, v: list[float]) -> list[float]:
+        if any(x < 0 for x in v):
+            raise ValueError("a frequency must be non-negative")
+        return v
+
+
+class JointWaypointsSpec(StrictModel):
+    """Joint waypoints ``q`` (one per-joint vector each) reached at ``times``: minimum-jerk moves between them."""
+
+    times: list[Annotated[Number, Field(ge=0)]] = Field(min_length=2, description="s, rising strictly from 0")
+    q: list[Vector] = Field(min_length=2, description="rad, one per-joint vector per time")
+
+    @model_validator(mode="after")
+    def _times_rise(self) -> JointWaypointsSpec:
+        if self.times[0] != 0:
+            raise ValueError(f"times: the first waypoint is at t = 0, got {self.times[0]:g}")
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
+            raise ValueError(f"times: expected strictly rising times, got {self.times}")
+        if len(self.q) != len(self.times):
+            raise ValueError(f"q: expected one waypoint per time ({len(self.times)}), got {len(self.q)}")
+        return self
+
+
+class TrajectoryTask(StrictModel):
+    """Track a smooth joint reference with its derivatives: ``sine`` for ``duration`` s, or ``waypoints``.
+
+    The arm starts at ``q0``, by default where the reference starts. A sinusoid is one segment; the
+    waypoints make one segment per move.
+    """
+
+    kind: Literal["trajectory"] = "trajectory"
+    q0: Vector | None = Field(None, description="initial joint positions, rad; unset = the reference at t = 0")
+    sine: SineSpec | None = Field(None, description="per-joint sinusoids (give sine or waypoints)")
+    duration: Number | None = Field(None, gt=0, description="experiment time T with sine, s")
+    waypoints: JointWaypointsSpec | None = Field(None, description="joint waypoints and their times (or sine)")
+
+    @model_validator(mode="after")
+    def _one_reference(self) -> TrajectoryTask:
+        if (self.sine is None) == (self.waypoints is None):
+            raise ValueError("give exactly one of sine, waypoints")
+        if self.sine is not None and self.duration is None:
+            raise ValueError("duration: required with sine")
+        if self.waypoints is not None and self.duration is not None:
+            raise ValueError("duration: the waypoints' last time is the duration; leave duration out")
+        return self
+
+
+TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask | TrajectoryTask, Field(discriminator="kind")]
 
 TASK_KINDS: dict[str, type[StrictModel]] = {
     "setpoint": SetpointTask,
     "random_setpoints": RandomSetpointsTask,
     "ik_waypoints": IkWaypointsTask,
+    "trajectory": TrajectoryTask,
 }
 """The task sections by their ``kind``."""
 

@@ -1,31 +1,90 @@
 """Reference schedules: what the joints should do over time.
 
-A task becomes a :class:`Schedule`: the initial position, and a list of segments, each holding a
-constant set-point for a while. The reference at control tick ``k`` (time ``k * control_dt``) is
-the set-point of the segment that contains that time. Metrics are computed per segment.
+A task becomes a :class:`Schedule`: the initial position, and a list of segments back to back.
+The reference at control tick ``k`` (time ``k * control_dt``) is given by the segment that
+contains that time. Metrics are computed per segment.
 
-A segment may begin with a ``transition``: for its first ``transition`` seconds the reference
-moves from the previous segment's set-point (``q0`` for the first segment) to its own along a
+A segment holds a constant set-point ``q_d``, or follows a :class:`Motion` (``motion``: a
+sinusoid or a minimum-jerk move of the ``trajectory`` task) over the whole segment. A set-point
+segment may begin with a ``transition``: for its first ``transition`` seconds the reference moves
+from the previous segment's set-point (``q0`` for the first segment) to its own along a
 minimum-jerk curve, q_prev + (q_d - q_prev) (10 s^3 - 15 s^4 + 6 s^5), s = (t - start) / transition,
-then holds ``q_d``. The simulation loop reads the precomputed reference array either way, so a
-time-varying reference costs nothing there.
+then holds ``q_d``. Every motion has analytic derivatives: :meth:`Schedule.reference_rates` gives
+the reference's velocity and acceleration at every tick (None when the reference only holds, whose
+derivatives are zero between steps). The simulation loop reads the precomputed arrays either way,
+so a time-varying reference costs nothing there.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 
+class Motion(Protocol):
+    """A smooth reference over a time interval: position, velocity and acceleration at absolute times.
+
+    ``at(t)`` for times ``t`` (s, ``(k,)``) returns ``(q, qdot, qddot)``, each ``(k, n)``, in rad,
+    rad/s and rad/s^2. A motion is a frozen dataclass of numbers (picklable: tuning ships it to
+    worker processes).
+    """
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class MinimumJerk:
+    """From ``q_start`` to ``q_end`` (rad, ``(n,)``) over ``[start, start + duration]`` (s), at rest at both ends.
+
+    q = q_start + (q_end - q_start) m(s), s = (t - start) / duration, m(s) = 10 s^3 - 15 s^4 + 6 s^5;
+    qdot = (q_end - q_start) m'(s) / duration, qddot = (q_end - q_start) m''(s) / duration^2; s is
+    clipped to [0, 1] (at rest before and after).
+    """
+
+    q_start: np.ndarray
+    q_end: np.ndarray
+    start: float
+    duration: float
+
+    def position(self, t: np.ndarray) -> np.ndarray:
+        """q at times ``t`` (s, ``(k,)``), rad, ``(k, n)``."""
+        s = (np.asarray(t, float) - self.start) / self.duration
+        return self.q_start + np.outer(minimum_jerk(s), self.q_end - self.q_start)
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s = np.clip((np.asarray(t, float) - self.start) / self.duration, 0.0, 1.0)
+        step = self.q_end - self.q_start
+        velocity = 30.0 * s**2 * (1.0 - s) ** 2 / self.duration
+        acceleration = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / self.duration**2
+        return self.position(t), np.outer(velocity, step), np.outer(acceleration, step)
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """Per joint ``q = amplitude sin(2 pi frequency t + phase) + offset`` (rad, Hz, rad; each ``(n,)``)."""
+
+    amplitude: np.ndarray
+    frequency: np.ndarray
+    phase: np.ndarray
+    offset: np.ndarray
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        w = 2.0 * np.pi * self.frequency
+        angle = np.outer(np.asarray(t, float), w) + self.phase
+        sin, cos = np.sin(angle), np.cos(angle)
+        return self.amplitude * sin + self.offset, self.amplitude * w * cos, -self.amplitude * w**2 * sin
+
+
 @dataclass(frozen=True)
 class Segment:
-    """A set-point ``q_d`` (rad, shape ``(n,)``) held from ``start`` to ``end`` (s).
+    """A set-point ``q_d`` (rad, shape ``(n,)``) held from ``start`` to ``end`` (s), or a motion followed.
 
     With ``transition > 0`` the reference first moves to ``q_d`` by minimum jerk over
-    ``[start, start + transition)`` (see the module docstring). ``target`` is the Cartesian
+    ``[start, start + transition)`` (see the module docstring). With a ``motion`` the reference is
+    the motion over the whole segment, and ``q_d`` is where it ends. ``target`` is the Cartesian
     point (m, world) the set-point was solved for, if any; ``info`` holds extra figures that
     the metrics copy into the segment's row (e.g. the target's name and the IK residual).
     """
@@ -36,6 +95,12 @@ class Segment:
     transition: float = 0.0
     target: np.ndarray | None = None
     info: Mapping[str, Any] = field(default_factory=dict)
+    motion: Motion | None = None
+
+    @property
+    def moving(self) -> bool:
+        """Whether the reference moves within the segment (a motion, or a transition): a tracking segment."""
+        return self.motion is not None or self.transition > 0
 
     @property
     def duration(self) -> float:
@@ -67,18 +132,44 @@ class Schedule:
         return round(self.duration / control_dt)
 
     def reference(self, control_dt: float) -> np.ndarray:
-        """Set-point at every sample time ``k * control_dt``, k = 0..n_ticks, shape ``(K + 1, n)``."""
-        t = np.arange(self.n_ticks(control_dt) + 1) * control_dt
+        """Reference position at every sample time ``k * control_dt``, k = 0..n_ticks, shape ``(K + 1, n)``, rad."""
+        t = self.sample_times(control_dt)
+        ref = self.q_d_matrix()[self.segment_index(t)]
+        for rows, motion in self._motions(t):
+            ref[rows] = motion.at(t[rows])[0]
+        return ref
+
+    def reference_rates(self, control_dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """The reference's velocity (rad/s) and acceleration (rad/s^2) at every sample time, each ``(K + 1, n)``.
+
+        None when no segment moves (set-points held: the derivatives are zero between the steps,
+        and a step has none).
+        """
+        if not any(seg.moving for seg in self.segments):
+            return None
+        t = self.sample_times(control_dt)
+        velocity, acceleration = np.zeros((t.size, self.q0.size)), np.zeros((t.size, self.q0.size))
+        for rows, motion in self._motions(t):
+            _, velocity[rows], acceleration[rows] = motion.at(t[rows])
+        return velocity, acceleration
+
+    def sample_times(self, control_dt: float) -> np.ndarray:
+        """``k * control_dt`` for k = 0..n_ticks, s."""
+        return np.arange(self.n_ticks(control_dt) + 1) * control_dt
+
+    def _motions(self, t: np.ndarray) -> list[tuple[np.ndarray, Motion]]:
+        """The sample rows (of times ``t``) each moving part of the reference covers, and its motion."""
         index = self.segment_index(t)
-        ref = self.q_d_matrix()[index]
+        out: list[tuple[np.ndarray, Motion]] = []
         previous = self.q0
         for i, seg in enumerate(self.segments):
-            if seg.transition > 0:
+            if seg.motion is not None:
+                out.append((np.flatnonzero(index == i), seg.motion))
+            elif seg.transition > 0:
                 rows = np.flatnonzero((index == i) & (t < seg.start + seg.transition - 1e-12))
-                s = (t[rows] - seg.start) / seg.transition
-                ref[rows] = previous + np.outer(minimum_jerk(s), seg.q_d - previous)
+                out.append((rows, MinimumJerk(previous, seg.q_d, seg.start, seg.transition)))
             previous = seg.q_d
-        return ref
+        return out
 
     def q_d_matrix(self) -> np.ndarray:
         """Set-points of all segments, shape ``(S, n)``."""
@@ -149,4 +240,24 @@ def random_setpoints(
     u = np.random.default_rng(seed).uniform(size=(count, low.size))
     points = low + (high - low) * u
     segments = tuple(Segment(i * hold, (i + 1) * hold, points[i]) for i in range(count))
+    return Schedule(np.asarray(q0, float), segments)
+
+
+def sine_trajectory(q0: np.ndarray, motion: Sinusoid, duration: float) -> Schedule:
+    """Follow the sinusoid ``motion`` for ``duration`` s, starting the arm at ``q0`` (rad): one segment."""
+    end = motion.at(np.array([float(duration)]))[0][0]
+    return Schedule(np.asarray(q0, float), (Segment(0.0, float(duration), end, motion=motion),))
+
+
+def minimum_jerk_trajectory(q0: np.ndarray, times: np.ndarray, points: np.ndarray) -> Schedule:
+    """Minimum-jerk moves through the joint waypoints ``points`` (rad, ``(P, n)``) at ``times`` (s, ``(P,)``).
+
+    ``times`` rise strictly from 0; segment ``i`` is the move from waypoint ``i`` to ``i + 1`` (at
+    rest at each waypoint). The arm starts at ``q0``, the reference at ``points[0]``.
+    """
+    times, points = np.asarray(times, float), np.atleast_2d(np.asarray(points, float))
+    segments = tuple(
+        Segment(a, b, points[i + 1], motion=MinimumJerk(points[i], points[i + 1], a, b - a))
+        for i, (a, b) in enumerate(zip(times[:-1].tolist(), times[1:].tolist(), strict=True))
+    )
     return Schedule(np.asarray(q0, float), segments)

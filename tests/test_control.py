@@ -13,19 +13,29 @@ DT = 0.0025
 
 
 def make(kind: str, n: int = 3, scale: float = 1.0, **kw: object) -> object:
+    """``kind`` with gains 1..2 over the joints; a gravity_compensation option only for laws that have one."""
     cls = CONTROLLERS.get(kind)
     gains = {g: np.linspace(1.0, 2.0, n) * scale for g in cls.gain_names}
+    if cls.gravity_compensation_default is None:
+        kw.pop("gravity_compensation", None)
     return build_controller(kind, gains, **kw)
 
 
 def context(error, qdot, gravity, dt: float = DT) -> ControlContext:
-    """A context holding these (B, n) arrays, as the engine would hand it over."""
+    """A context holding these (B, n) arrays, as the engine would hand it over.
+
+    With a held reference (q_ref = 0, zero derivatives); the on-request fields are a diagonal mass
+    matrix (0.5, 1, 1.5 kg m^2 ...) and bias forces equal to ``gravity`` (the arm at rest).
+    """
     error = np.atleast_2d(np.asarray(error, float))
     ctx = ControlContext(error.shape, dt=dt)
     ctx.error[...] = error
     ctx.qdot_est[...] = np.atleast_2d(qdot)
     ctx.gravity = np.atleast_2d(np.asarray(gravity, float)).copy()
     ctx.q_meas = -error  # with q_ref = 0
+    B, n = error.shape
+    ctx.mass_matrix = np.broadcast_to(np.diag(np.linspace(0.5, 0.5 * n, n)), (B, n, n)).copy()
+    ctx.bias = ctx.gravity.copy()
     return ctx
 
 
@@ -57,7 +67,9 @@ def test_gains_per_rollout_give_each_row_its_own_law(kind: str) -> None:
         np.testing.assert_array_equal(both[-1][b], one[-1][0])
 
 
-@pytest.mark.parametrize("kind", CONTROLLERS.names())
+@pytest.mark.parametrize(
+    "kind", [k for k in CONTROLLERS.names() if CONTROLLERS.get(k).gravity_compensation_default is not None]
+)
 def test_gravity_compensation_adds_g(kind: str) -> None:
     g = np.array([0.5, -2.0, 3.0])
     e, v = np.array([0.1, 0.2, -0.3]), np.array([0.0, 0.1, 0.2])
@@ -106,7 +118,7 @@ def test_pid_integrates_the_error_over_the_engines_period() -> None:
 
 
 def test_unknown_controller_lists_the_known() -> None:
-    with pytest.raises(UnknownNameError, match="known: asinh, atanh, pd, pid"):
+    with pytest.raises(UnknownNameError, match="known: asinh, atanh, computed_torque, pd, pd_plus, pid"):
         build_controller("lqr", {})
 
 

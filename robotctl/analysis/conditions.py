@@ -15,7 +15,9 @@ says it in the arm's numbers. Which conditions apply depends on the law's struct
 - the sampled-data limits of a control period dt on the smallest joint inertia m of the task
   (armature included): the derivative term Kv dt / m < 2 (Kd for PID; the damping pole of the
   backward-difference velocity leaves the unit circle beyond), and the proportional term
-  Kp dt^2 / m < 4 (f's slope at 0 times Kp: the discrete oscillator's limit);
+  Kp dt^2 / m < 4 (f's slope at 0 times Kp: the discrete oscillator's limit); for any law that
+  declares its proportional or damping gain (:attr:`~robotctl.control.Controller.proportional_gain`,
+  :attr:`~robotctl.control.Controller.damping_gain`: pd_plus, a user's law), these and positive gains;
 - PI-D loops (pid): Routh-Hurwitz of I s^3 + (Kd + b) s^2 + Kp s + Ki, i.e. (Kd + b) Kp > I Ki,
   with the largest inertia I of the task (the hardest case).
 """
@@ -140,20 +142,25 @@ def first_tick_torque(
 
 
 def sampling_limits(label: str, controller: Controller, facts: ArmFacts) -> list[Condition]:
-    """Per joint: Kv dt / m < 2 and Kp f'(0) dt^2 / m < 4, m the smallest joint inertia of the task."""
+    """Per joint: Kv dt / m < 2 and Kp f'(0) dt^2 / m < 4, m the smallest joint inertia of the task.
+
+    Kv and Kp are the law's declared :attr:`~Controller.damping_gain` and
+    :attr:`~Controller.proportional_gain` (each condition only when the law declares that gain).
+    """
     g, dt, m = controller.gains, facts.control_dt, facts.inertia_min
-    damping = g["kd"] if isinstance(controller, PID) else g["kv"]
-    slope = 1.0 if isinstance(controller, PID) else _slope_at_zero(controller)
-    d_name = "Kd" if isinstance(controller, PID) else "Kv"
+    slope = _slope_at_zero(controller) if isinstance(controller, ShapedPD) else 1.0
+    damping, proportional = controller.damping_gain, controller.proportional_gain
     out = []
     for j, name in enumerate(facts.joint_names):
-        d_value = np.broadcast_to(damping, m.shape)[j] * dt / m[j]
-        p_value = np.broadcast_to(g["kp"], m.shape)[j] * slope * dt**2 / m[j]
         note = f"m = {m[j]:.4g} kg m^2 (smallest over the task)"
-        sides = (f"{d_name} dt / m", d_value, "<", DERIVATIVE_LIMIT, "limit")
-        out.append(condition(label, "derivative_sampling", name, sides, note=note, source="sampled-data limit"))
-        sides = ("Kp dt^2 / m", p_value, "<", PROPORTIONAL_LIMIT, "limit")
-        out.append(condition(label, "proportional_sampling", name, sides, note=note, source="sampled-data limit"))
+        if damping is not None:
+            d_value = np.broadcast_to(g[damping], m.shape)[j] * dt / m[j]
+            sides = (f"{damping.capitalize()} dt / m", d_value, "<", DERIVATIVE_LIMIT, "limit")
+            out.append(condition(label, "derivative_sampling", name, sides, note=note, source="sampled-data limit"))
+        if proportional is not None:
+            p_value = np.broadcast_to(g[proportional], m.shape)[j] * slope * dt**2 / m[j]
+            sides = (f"{proportional.capitalize()} dt^2 / m", p_value, "<", PROPORTIONAL_LIMIT, "limit")
+            out.append(condition(label, "proportional_sampling", name, sides, note=note, source="sampled-data limit"))
     return out
 
 
@@ -202,13 +209,20 @@ def pid_routh(label: str, controller: PID, facts: ArmFacts) -> list[Condition]:
 def conditions_of(
     label: str, controller: Controller, robot: Robot, schedule: Schedule, facts: ArmFacts
 ) -> list[Condition]:
-    """Every condition that applies to ``controller`` (none for a law of unknown structure)."""
-    if not isinstance(controller, ShapedPD | PID):
+    """Every condition that applies to ``controller``'s structure (none for a law that declares nothing).
+
+    Shaped regulators and PID get them all; any other law with a declared proportional or damping
+    gain (:attr:`~Controller.proportional_gain`, :attr:`~Controller.damping_gain`) gets positive
+    gains and the sampled-data limits of the gains it declares.
+    """
+    shaped_or_pid = isinstance(controller, ShapedPD | PID)
+    if not shaped_or_pid and controller.proportional_gain is None and controller.damping_gain is None:
         return []
     out = [positive_gains(label, controller)]
     if isinstance(controller, ShapedPD) and controller.shaping is ASINH:
         out.append(eq15(label, controller, facts))
-    out += first_tick_torque(label, controller, robot, schedule, facts)
+    if shaped_or_pid:
+        out += first_tick_torque(label, controller, robot, schedule, facts)
     out += sampling_limits(label, controller, facts)
     if isinstance(controller, PID):
         out += pid_routh(label, controller, facts)

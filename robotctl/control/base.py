@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -16,7 +17,8 @@ class Controller:
     """Base class: per-joint gains, an optional gravity-compensation term, optional state.
 
     Subclasses set :attr:`gain_names` (the gains a spec must give, e.g. ``("kp", "kv")``),
-    :attr:`gravity_compensation_default` and implement :meth:`torque`. The engine calls
+    :attr:`gravity_compensation_default`, :attr:`needs` (the context fields computed on request)
+    and implement :meth:`torque`. The engine calls
     :meth:`reset` once before the first tick of every run, with the run's context (its shape
     ``(B, n)`` and control period ``dt`` are then final), and :meth:`torque` at every tick.
 
@@ -25,7 +27,17 @@ class Controller:
     """
 
     gain_names: ClassVar[tuple[str, ...]] = ()
-    gravity_compensation_default: ClassVar[bool] = True
+    gravity_compensation_default: ClassVar[bool | None] = True
+    """Whether g(q_meas) is added unless the spec says; None: the law has no such option (its bias forces hold g)."""
+    needs: ClassVar[frozenset[str]] = frozenset()
+    """Context fields of :data:`~robotctl.control.context.ON_REQUEST` the law reads (``"mass_matrix"``,
+    ``"bias"``): the engine computes them only for such a law."""
+    proportional_gain: ClassVar[str | None] = None
+    """The gain acting on the position error like a spring (Nm/rad at q~ = 0), if any: ``robotctl check``
+    applies the sampled-data limit of a proportional term to it."""
+    damping_gain: ClassVar[str | None] = None
+    """The gain acting on the velocity like a damper (Nm s/rad), if any: ``robotctl check`` applies the
+    sampled-data limit of a derivative term to it."""
     clips: ClassVar[bool] = False
     """Whether the law clips its arguments to a domain (then :meth:`clipped_ticks` counts the ticks)."""
     description: ClassVar[str] = ""
@@ -39,8 +51,10 @@ class Controller:
                 + (f"missing {', '.join(missing)}" if missing else f"unknown {', '.join(extra)}")
             )
         self.gains = {k: np.asarray(gains[k], dtype=float) for k in self.gain_names}
-        self.gravity_compensation = (
-            self.gravity_compensation_default if gravity_compensation is None else bool(gravity_compensation)
+        if self.gravity_compensation_default is None and gravity_compensation is not None:
+            raise SpecError(f"{type(self).__name__} has no gravity_compensation option (its law holds g(q) itself)")
+        self.gravity_compensation = bool(
+            self.gravity_compensation_default if gravity_compensation is None else gravity_compensation
         )
 
     @property
@@ -69,12 +83,19 @@ class Controller:
 
 
 CONTROLLERS: Registry[type[Controller]] = Registry("controller")
-"""Controller classes by spec name (``pd``, ``atanh``, ``asinh``, ``pid``)."""
+"""Controller classes by spec name (``pd``, ``atanh``, ``asinh``, ``pid``, ``computed_torque``, ``pd_plus``)."""
 
 
 def build_controller(
-    kind: str, gains: Mapping[str, np.ndarray], *, gravity_compensation: bool | None = None
+    kind: str,
+    gains: Mapping[str, np.ndarray],
+    *,
+    gravity_compensation: bool | None = None,
+    base_dir: Path | None = None,
 ) -> Controller:
-    """Instantiate the registered controller ``kind`` (:class:`UnknownNameError` lists the known)."""
-    cls = CONTROLLERS.get(kind)
+    """Instantiate the controller ``kind``: a registered name, an entry point's, or ``file.py:Class`` /
+    ``module:Class`` (:mod:`robotctl.control.loading`; a file relative to ``base_dir``)."""
+    from robotctl.control.loading import controller_class
+
+    cls = controller_class(kind, base_dir=base_dir)
     return cls(gains, gravity_compensation=gravity_compensation)

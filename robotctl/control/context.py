@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+ON_REQUEST = ("mass_matrix", "bias")
+"""Context fields computed only for controllers that name them in :attr:`Controller.needs` (MuJoCo calls per tick)."""
+
 
 class ControlContext:
     """The controller's view of B >= 1 rollouts at one tick; the engine owns it.
@@ -16,6 +19,8 @@ class ControlContext:
         dt: control period, s (the engine's; the same for the whole run).
         t: time of this tick, s (``k * dt``).
         q_ref: reference position, rad.
+        qdot_ref: reference velocity, rad/s (zeros while the reference holds a set-point).
+        qddot_ref: reference acceleration, rad/s^2 (likewise).
         q_meas: measured position (sensor model applied), rad.
         qdot_est: velocity estimate, the backward difference of ``q_meas``, rad/s (0 at tick 0).
         error: ``q_ref - q_meas``, rad.
@@ -23,11 +28,20 @@ class ControlContext:
             for laws that shape both with one elementwise function call.
         gravity: g(q_meas), Nm: the nominal model's gravity torque at the measured position, only
             computed when the controller uses it (:attr:`Controller.uses_gravity`), zeros otherwise.
+        mass_matrix: M(q_meas), kg m^2, ``(B, n, n)``: the nominal model's joint-space inertia
+            (armature included) at the measured position; only for a controller whose
+            :attr:`Controller.needs` names ``"mass_matrix"``, else None.
+        bias: the nominal model's bias forces at (q_meas, qdot_est), Nm: Coriolis, centrifugal
+            and gravity, C(q, qdot) qdot + g(q) (MuJoCo's ``qfrc_bias``); only for a controller
+            whose :attr:`Controller.needs` names ``"bias"``, else None.
         tau: a ``(B, n)`` buffer a controller may write its torque into and return (the engine's
             command buffer, the actuators' controls themselves): returning it saves a copy.
     """
 
-    __slots__ = ("dt", "t", "q_ref", "q_meas", "qdot_est", "error", "error_and_qdot", "gravity", "tau")
+    __slots__ = (
+        "dt", "t", "q_ref", "qdot_ref", "qddot_ref", "q_meas", "qdot_est", "error", "error_and_qdot", "gravity",
+        "mass_matrix", "bias", "tau",
+    )  # fmt: skip
 
     def __init__(self, shape: tuple[int, int], *, dt: float, gravity: np.ndarray | None = None) -> None:
         self.dt = float(dt)
@@ -35,8 +49,12 @@ class ControlContext:
         self.error_and_qdot = np.zeros((2, *shape))
         self.error, self.qdot_est = self.error_and_qdot[0], self.error_and_qdot[1]
         self.q_ref = np.zeros(shape)
+        self.qdot_ref = np.zeros(shape)
+        self.qddot_ref = np.zeros(shape)
         self.q_meas = np.zeros(shape)
         self.gravity = np.zeros(shape) if gravity is None else gravity
+        self.mass_matrix: np.ndarray | None = None
+        self.bias: np.ndarray | None = None
         self.tau = np.zeros(shape)
 
     @property

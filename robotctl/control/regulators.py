@@ -84,6 +84,8 @@ class ShapedPD(Controller):
     """
 
     gain_names = ("kp", "kv")
+    proportional_gain = "kp"
+    damping_gain = "kv"
     shaping: ClassVar[Shaping] = IDENTITY
 
     def reset(self, ctx: ControlContext) -> None:

@@ -7,8 +7,12 @@ numbers do not depend on the company it runs in. At every control tick ``k`` (``
 1. the sensor model reads the true joint positions (encoders: whole counts; plus Gaussian noise
    drawn in advance from a seed, if asked for), ``(B, n)``;
 2. the velocity estimate is the backward difference of successive measurements (0 at tick 0);
-3. the controller gets one :class:`~robotctl.control.ControlContext`: t, q_ref(t_k), q_meas,
-   qdot_est, q~ = q_ref - q_meas and, if it uses it, the nominal model's g(q_meas);
+3. the controller gets one :class:`~robotctl.control.ControlContext`: t, q_ref(t_k) and its
+   derivatives qdot_ref, qddot_ref (zeros for a reference that only holds set-points), q_meas,
+   qdot_est, q~ = q_ref - q_meas and, if it uses it, the nominal model's g(q_meas); a controller
+   that declares it (:attr:`~robotctl.control.Controller.needs`) also gets the nominal model's
+   M(q_meas) and bias forces at (q_meas, qdot_est) (:class:`~robotctl.sim.physics.Dynamics`),
+   computed for it alone: a law that declares nothing costs nothing more;
 4. its torque is clipped to the actuator limits and held (zero-order hold) for the
    ``dt / physics_dt`` physics steps until the next tick; with a control delay of ``d`` ticks
    (``delay_ticks``) the torque computed at tick ``k`` is the one applied at tick ``k + d``, and
@@ -46,7 +50,7 @@ from robotctl.errors import RobotctlError
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim.divergence import Divergence, DivergenceCheck
-from robotctl.sim.physics import Gravity, make_physics
+from robotctl.sim.physics import Dynamics, Gravity, make_physics
 from robotctl.sim.rollouts import Rollouts
 from robotctl.tasks import Schedule
 from robotctl.trajectory import Status, Trajectory
@@ -111,12 +115,19 @@ class Engine:
         physics_models = [m for m, _ in adopted] if adopted else None
         self.physics = make_physics(robot, self.size, threads=threads, models=physics_models)
         self._gravity: tuple[Gravity, Gravity] | None = None
+        self._dynamics: dict[bool, Dynamics] = {}
 
     def gravity_slots(self) -> tuple[Gravity, Gravity]:
         """Two evaluators of the nominal model's g(q) for B rollouts (this tick's and the last one's)."""
         if self._gravity is None:
             self._gravity = (Gravity(self.robot, self.size), Gravity(self.robot, self.size))
         return self._gravity
+
+    def dynamics(self, *, bias: bool) -> Dynamics:
+        """The evaluator of the nominal model's M(q) (and, with ``bias``, its bias forces) for B rollouts."""
+        if bias not in self._dynamics:
+            self._dynamics[bias] = Dynamics(self.robot, self.size, bias=bias)
+        return self._dynamics[bias]
 
     def run(
         self, controller: Controller, schedule: Schedule | Sequence[Schedule], *, progress: Progress | None = None
@@ -144,8 +155,11 @@ def _contiguous(a: np.ndarray) -> bool:
     return bool(a.flags.c_contiguous)
 
 
-def _references(schedule: Schedule | Sequence[Schedule], dt: float, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """(q0 ``(B, n)``, reference ``(K + 1, B, n)``) of one schedule for all rollouts, or one each."""
+def _references(
+    schedule: Schedule | Sequence[Schedule], dt: float, size: int
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+    """(q0 ``(B, n)``, reference ``(K + 1, B, n)``, its velocity and acceleration ``(K + 1, B, n)`` or None)
+    of one schedule for all rollouts, or one each; None when no schedule's reference moves."""
     schedules = [schedule] if isinstance(schedule, Schedule) else list(schedule)
     if len(schedules) not in (1, size):
         raise RobotctlError(f"schedules: expected one, or one per rollout ({size}), found {len(schedules)}")
@@ -157,7 +171,19 @@ def _references(schedule: Schedule | Sequence[Schedule], dt: float, size: int) -
     q0 = np.stack([s.q0 for s in schedules])
     ref = np.stack([s.reference(dt) for s in schedules], axis=1)
     shape = (ref.shape[0], size, ref.shape[2])
-    return np.ascontiguousarray(np.broadcast_to(q0, shape[1:])), np.ascontiguousarray(np.broadcast_to(ref, shape))
+
+    def per_rollout(a: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(np.broadcast_to(a, shape))
+
+    rates = [s.reference_rates(dt) for s in schedules]
+    moving = None
+    if any(r is not None for r in rates):
+        zeros = np.zeros(ref.shape[:1] + ref.shape[2:])
+        velocity, acceleration = (
+            per_rollout(np.stack([zeros if r is None else r[i] for r in rates], axis=1)) for i in (0, 1)
+        )
+        moving = velocity, acceleration
+    return np.ascontiguousarray(np.broadcast_to(q0, shape[1:])), per_rollout(ref), moving
 
 
 class _Run:
@@ -176,7 +202,7 @@ class _Run:
     def __init__(self, engine: Engine, controller: Controller, schedule: Schedule | Sequence[Schedule]) -> None:
         B, n, dt = engine.size, engine.robot.n_joints, engine.control_dt
         self.engine, self.controller, self.shape, self.physics = engine, controller, (B, n), engine.physics
-        q0, self.ref = _references(schedule, dt, B)
+        q0, self.ref, self.rates = _references(schedule, dt, B)
         self.K = self.ref.shape[0] - 1
         self.time = np.arange(self.K + 1) * dt
         self.times = self.time.tolist()
@@ -199,6 +225,11 @@ class _Run:
         self.applied = self.tau_cmd if not self.delay else np.zeros_like(self.tau_cmd)
         self.inv_dt = np.full(self.shape, 1.0 / dt)
         self.ctx = ControlContext(self.shape, dt=dt)
+        needs = controller.needs
+        self.dynamics = engine.dynamics(bias="bias" in needs) if needs else None
+        if self.dynamics is not None:
+            self.ctx.mass_matrix = self.dynamics.mass_matrix if "mass_matrix" in needs else None
+            self.ctx.bias = self.dynamics.bias if "bias" in needs else None
         ctrl = self.physics.ctrl
         self.direct_ctrl = ctrl is not None and _contiguous(ctrl) and not self.delay
         self.ctx.tau = ctrl if self.direct_ctrl else np.zeros(self.shape)
@@ -252,14 +283,17 @@ class _Run:
         qt, vt = physics.q, physics.v
         noisy, delay, applied = self.noise is not None, self.delay, self.applied
         noise = self.noise[start:stop] if noisy else self.time[start:stop]  # (a placeholder without noise)
+        dynamics, moving = self.dynamics, self.rates is not None
+        v_ref, a_ref = self.rates if moving else (self.time, self.time)  # (placeholders for a held reference)
         rows = zip(
             range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
-            self.qdot_true[start:stop], self.tau_cmd[start:stop], applied[start:stop], noise, strict=True,
+            self.qdot_true[start:stop], self.tau_cmd[start:stop], applied[start:stop], noise,
+            v_ref[start:stop], a_ref[start:stop], strict=True,
         )  # fmt: skip
         K = self.K
         k = start
         try:
-            for k, rk, t, q_row, v_row, tau_row, applied_row, noise_row in rows:  # noqa: B007 - k is read after
+            for k, rk, t, q_row, v_row, tau_row, applied_row, noise_row, vk, ak in rows:  # noqa: B007 - k is read after
                 if gather:
                     qt, vt = physics.positions(), physics.velocities()
                 q_row[...] = qt  # the true positions: logged, and read from the log (contiguous)
@@ -283,6 +317,12 @@ class _Run:
                     else:
                         slot.compute(ids)
                         ctx.gravity = slot.g
+                if moving:
+                    ctx.qdot_ref, ctx.qddot_ref = vk, ak
+                if dynamics is not None:
+                    np.copyto(dynamics.q, qm)
+                    np.copyto(dynamics.v, qdot)
+                    dynamics.compute(ids)
                 ctx.t, ctx.q_ref, ctx.q_meas = t, rk, qm
                 tau = torque(ctx)
                 if tau is not tau_buffer:

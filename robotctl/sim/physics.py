@@ -14,6 +14,13 @@ velocity, which also holds Coriolis terms). One rollout uses an ``MjData`` and t
 :class:`~mujoco.batch.Batch` of the model with constraints, passive forces, actuation and sensors
 disabled (they do not enter g), forwarded to the velocity stage, where ``qfrc_bias`` at zero
 velocity is exactly g. Both give the same numbers to the bit.
+
+:class:`Dynamics` computes, for controllers that ask (:attr:`~robotctl.control.Controller.needs`),
+the nominal model's mass matrix M(q) and bias forces C(q, qdot) qdot + g(q) at the measured
+positions and estimated velocities, on the same reduced model: one ``MjData`` forwarded by
+``mj_fwdPosition`` (and ``mj_fwdVelocity`` for the bias) for one rollout, a batch forwarded to
+the position (velocity) stage for more. M comes out of MuJoCo's sparse ``M`` by the index map
+``mj_fullM`` itself makes of it (:func:`dense_index`), so both paths give the same numbers.
 """
 
 from __future__ import annotations
@@ -38,7 +45,16 @@ _NOT_IN_GRAVITY = (
     mujoco.mjtDisableBit.mjDSBL_ACTUATION,
     mujoco.mjtDisableBit.mjDSBL_SENSOR,
 )
-"""Pipeline parts that do not enter g(q): the gravity batch skips them."""
+"""Pipeline parts that do not enter g(q), M(q) or the bias forces: their evaluators skip them."""
+_STAGE_POS = int(mujoco.mjtStage.mjSTAGE_POS)
+
+
+def reduced_model(m: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of ``m`` with the pipeline parts of :data:`_NOT_IN_GRAVITY` disabled."""
+    reduced = copy.deepcopy(m)
+    for bit in _NOT_IN_GRAVITY:
+        reduced.opt.disableflags |= int(bit)
+    return reduced
 
 
 def warning_names(raised: np.ndarray) -> list[str]:
@@ -219,9 +235,7 @@ class Gravity:
                 rne(m, d, 0, bias)
 
         else:
-            gm = copy.deepcopy(m)
-            for bit in _NOT_IN_GRAVITY:
-                gm.opt.disableflags |= int(bit)
+            gm = reduced_model(m)
             # on the calling thread only: a thread pool beside the physics one costs more than g(q)
             batch = mjbatch.Batch(gm, size, 1)
             batch.reset(stage=_STAGE_NONE)
@@ -230,5 +244,67 @@ class Gravity:
 
             def compute(ids: np.ndarray | None) -> None:
                 forward(ids, _STAGE_VEL)
+
+        self.compute = compute
+
+
+def dense_index(m: mujoco.MjModel, dofs: np.ndarray) -> np.ndarray:
+    """Where each entry of the dense mass matrix of ``dofs`` lies in MuJoCo's sparse ``M``, ``(n, n)`` int.
+
+    ``mj_fullM`` itself writes the map: run on a sparse matrix holding 1..nM, the dense matrix holds
+    each entry's position plus one (0 where the matrix is structurally zero: index 0 of
+    ``[0, *M]``). Gathering ``[0, *M]`` at the map is then ``mj_fullM`` restricted to ``dofs``.
+    """
+    d = mujoco.MjData(m)
+    d.M[:] = np.arange(1, m.nM + 1)
+    dense = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, dense)
+    return dense[np.ix_(dofs, dofs)].astype(int)
+
+
+class Dynamics:
+    """M(q) and the bias forces b(q, qdot) of the robot's nominal model for B rollouts.
+
+    Write measured positions into :attr:`q` and velocities into :attr:`v` (``(B, n)``), call
+    ``compute(ids)`` (None: every rollout), read :attr:`mass_matrix` (``(B, n, n)``, kg m^2,
+    armature included) and :attr:`bias` (``(B, n)``, Nm, MuJoCo's ``qfrc_bias``: Coriolis,
+    centrifugal and gravity). ``bias=False`` skips the velocity stage (:attr:`bias` then stays zero).
+    """
+
+    def __init__(self, robot: Robot, size: int, *, bias: bool = True) -> None:
+        m, n = reduced_model(robot.model), robot.n_joints
+        dofs = np.asarray(robot.dof_adr)
+        index = dense_index(m, dofs)
+        self.q, self.v = np.zeros((size, n)), np.zeros((size, n))
+        self.mass_matrix, self.bias = np.zeros((size, n, n)), np.zeros((size, n))
+        padded = np.zeros((size, m.nM + 1))  # [0, *M] per rollout
+        qi, di = robot.qpos_adr, dofs
+        if size == 1:
+            d = mujoco.MjData(m)
+            qpos, qvel, sparse, qfrc_bias = d.qpos[None], d.qvel[None], d.M[None], d.qfrc_bias[None]
+            position, velocity = mujoco.mj_fwdPosition, mujoco.mj_fwdVelocity
+
+            def forward(ids: np.ndarray | None) -> None:
+                position(m, d)
+                if bias:
+                    velocity(m, d)
+
+        else:
+            batch = mjbatch.Batch(m, size, 1)  # the calling thread, as g(q)'s batch
+            batch.reset(stage=_STAGE_NONE)
+            qpos, qvel, sparse, qfrc_bias = (batch.bind(f) for f in ("qpos", "qvel", "M", "qfrc_bias"))
+            stage, batch_forward = (_STAGE_VEL if bias else _STAGE_POS), batch.forward
+
+            def forward(ids: np.ndarray | None) -> None:
+                batch_forward(ids, stage)
+
+        def compute(ids: np.ndarray | None) -> None:
+            qpos[:, qi] = self.q
+            qvel[:, di] = self.v
+            forward(ids)
+            padded[:, 1:] = sparse
+            np.take(padded, index, axis=1, out=self.mass_matrix)
+            if bias:
+                self.bias[...] = qfrc_bias[:, di]
 
         self.compute = compute
