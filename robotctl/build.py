@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from robotctl.control import Controller, build_controller
+from robotctl.control import Controller
+from robotctl.control.loading import controller_class
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import END_EFFECTOR_SITE, Robot
 from robotctl.sensors import Encoders
@@ -76,7 +77,8 @@ class Experiment:
         data = self.spec.portable()
         for entry, (label, controller) in zip(data["controllers"], self.controllers.items(), strict=True):
             entry["label"] = label
-            entry["gravity_compensation"] = controller.gravity_compensation
+            has_option = type(controller).gravity_compensation_default is not None
+            entry["gravity_compensation"] = controller.gravity_compensation if has_option else None
         data["robot"]["damping"] = self.robot.damping.tolist()
         data["robot"]["frictionloss"] = self.robot.frictionloss.tolist()
         counts = self.encoders.counts
@@ -113,7 +115,7 @@ def per_joint(values: list[float], field: str, robot: Robot, spec: Spec) -> np.n
 
 def load_robot(spec: Spec) -> Robot:
     """The spec's robot with its friction overrides and physics step applied."""
-    base_dir = spec.source.parent if spec.source else None
+    base_dir = spec.folder
     try:
         robot = Robot.load(spec.robot.model, base_dir=base_dir, physics_dt=spec.sim.physics_dt)
     except (ModelError, UnknownNameError) as exc:
@@ -258,15 +260,20 @@ def build_encoders(spec: Spec, robot: Robot) -> Encoders:
 
 
 def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec) -> Controller:
-    """The controller of ``controllers[index]`` with its gains checked against the robot."""
-    where = f"controllers[{index}]"
-    gains = {k: per_joint(v, f"{where}.gains.{k}", robot, spec) for k, v in c.gains.items()}
+    """The controller of ``controllers[index]``: its kind resolved (a file relative to the spec's folder),
+    its gravity option and gains checked against the robot."""
+    where = f"{spec.where}: controllers[{index}]"
     try:
-        return build_controller(c.kind, gains, gravity_compensation=c.gravity_compensation)
+        cls = controller_class(c.kind, base_dir=spec.folder)
+    except (SpecError, KeyError) as exc:  # KeyError: UnknownNameError
+        raise SpecError(f"{where}.kind: {exc}") from None
+    if c.gravity_compensation is not None and cls.gravity_compensation_default is None:
+        raise SpecError(f"{where}.gravity_compensation: {c.kind} has no such option (its law holds g(q)); leave it out")
+    gains = {k: per_joint(v, f"controllers[{index}].gains.{k}", robot, spec) for k, v in c.gains.items()}
+    try:
+        return cls(gains, gravity_compensation=c.gravity_compensation)
     except SpecError as exc:
-        raise SpecError(f"{spec.where}: {where}.gains: {exc}") from None
-    except KeyError as exc:  # UnknownNameError
-        raise SpecError(f"{spec.where}: {where}.kind: {exc}") from None
+        raise SpecError(f"{where}.gains: {exc}") from None
 
 
 def build(spec: Spec) -> Experiment:

@@ -300,7 +300,9 @@ TASK_KINDS: dict[str, type[StrictModel]] = {
 class ControllerSpec(StrictModel):
     """One controller: its registered kind, a label for tables, and its per-joint gains."""
 
-    kind: str = Field(description="registered controller name (see `robotctl list`)")
+    kind: str = Field(
+        description="controller name (see `robotctl list`), or file.py:Class (relative to the spec) or module:Class"
+    )
     label: str | None = Field(None, description="name in tables and plots; defaults to the kind")
     gains: dict[str, Vector] = Field(description="per-joint gain vectors, e.g. kp, kv")
     gravity_compensation: bool | None = Field(None, description="add g(q) at the measured q; kind's default if unset")
@@ -534,6 +536,11 @@ class Spec(StrictModel):
         """How error messages name this spec: its file, or ``<spec>``."""
         return str(self.source) if self.source else "<spec>"
 
+    @property
+    def folder(self) -> Path | None:
+        """The spec file's folder, against which the relative paths written in it are read (None: no file)."""
+        return self.source.parent if self.source else None
+
     def resolve_path(self, path: str) -> Path:
         """A path written in the spec, relative to the spec file's folder."""
         p = Path(path).expanduser()
@@ -545,9 +552,14 @@ class Spec(StrictModel):
         """The spec as a mapping, defaults filled in, with the files it names made absolute.
 
         Such a mapping validates back into a spec that runs from any folder: the robot's MJCF file
-        (a built-in name stays a name), the outputs folder and an ``ik_waypoints`` targets file.
+        (a built-in name stays a name), the outputs folder, an ``ik_waypoints`` targets file and a
+        controller's file (``kind: my_laws.py:SaturatedPD``).
         """
+        from robotctl.control.loading import absolute_kind
+
         data = self.model_dump(mode="json")
+        for entry in data["controllers"]:
+            entry["kind"] = absolute_kind(entry["kind"], self.folder)
         model_file = self.resolve_path(self.robot.model)
         if model_file.is_file():
             data["robot"]["model"] = str(model_file.resolve())

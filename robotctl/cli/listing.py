@@ -7,11 +7,13 @@ from typing import Annotated
 from rich.table import Table
 
 from robotctl.cli import JSON, QUIET, app, console, print_json
+from robotctl.errors import RobotctlError
 
 TASKS = {
     "setpoint": "q0 -> q_d, held for duration s",
     "random_setpoints": "count set-points drawn in [low, high], each held hold s",
     "ik_waypoints": "Cartesian targets solved by IK, each reached and held hold s",
+    "trajectory": "track per-joint sinusoids for duration s, or minimum-jerk moves through joint waypoints",
 }
 """The task kinds of a spec's ``task.kind``, in brief."""
 
@@ -21,6 +23,7 @@ def registry_rows() -> list[dict[str, str]]:
     import yaml
 
     from robotctl.control import CONTROLLERS
+    from robotctl.control.loading import controller_class, controller_entry_points
     from robotctl.optim import OPTIMIZERS
     from robotctl.resources import built_in_experiments
     from robotctl.robot import BUILTIN_ROBOTS
@@ -30,10 +33,16 @@ def registry_rows() -> list[dict[str, str]]:
         description = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("description", "")
         rows.append({"kind": "experiment", "name": name, "details": f"configs/{path.name}: {description}"})
     for name in CONTROLLERS.names():
-        cls = CONTROLLERS.get(name)
-        rows.append(
-            {"kind": "controller", "name": name, "details": f"gains {', '.join(cls.gain_names)}: {cls.description}"}
-        )
+        rows.append({"kind": "controller", "name": name, "details": controller_details(CONTROLLERS.get(name))})
+    for name, ep in controller_entry_points().items():
+        if name in CONTROLLERS:
+            details = f"entry point {ep.value}: not used, the registered {name} comes first"
+        else:
+            try:
+                details = f"entry point {ep.value}: {controller_details(controller_class(name))}"
+            except RobotctlError as exc:
+                details = f"entry point {ep.value}: unusable: {exc}"
+        rows.append({"kind": "controller", "name": name, "details": details})
     rows += [{"kind": "task", "name": name, "details": details} for name, details in TASKS.items()]
     for name in OPTIMIZERS.names():
         rows.append({"kind": "optimiser", "name": name, "details": "robotctl tune --method / robotctl ik --method"})
@@ -41,6 +50,12 @@ def registry_rows() -> list[dict[str, str]]:
         {"kind": "ik method", "name": "dls", "details": "damped least squares on MuJoCo's site Jacobian (robotctl ik)"}
     )
     return rows
+
+
+def controller_details(cls: type) -> str:
+    """A controller class in brief: its gains, its law, and the context fields it asks for."""
+    needs = f" (needs {', '.join(sorted(cls.needs))})" if cls.needs else ""
+    return f"gains {', '.join(cls.gain_names)}: {cls.description}{needs}"
 
 
 @app.command("list")

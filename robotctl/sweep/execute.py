@@ -20,7 +20,7 @@ import numpy as np
 
 from robotctl.analysis.lyapunov import rollout_kinetic_energy, spring_energy
 from robotctl.build import build_encoders, build_one_controller, build_schedule, load_robot, model_edits
-from robotctl.control import ShapedPD, build_controller
+from robotctl.control import ShapedPD
 from robotctl.errors import SpecError
 from robotctl.kinematics import ee_position_function
 from robotctl.metrics import MetricsSettings, run_metrics
@@ -161,7 +161,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
     for index, cspec in enumerate(shared.controllers):
         per_sample = [build_one_controller(s.controllers[index], index, robot, s) for s in specs]
         gains = {g: np.stack([c.gains[g] for c in per_sample]) for g in per_sample[0].gains}
-        controller = build_controller(cspec.kind, gains, gravity_compensation=cspec.gravity_compensation)
+        controller = type(per_sample[0])(gains, gravity_compensation=cspec.gravity_compensation)
         rollouts = engine.run(controller, schedules)
         if (rollouts.status == Status.INTERRUPTED).any():
             raise KeyboardInterrupt  # Ctrl-C reached the engine: this unit is not finished, and not written

@@ -35,7 +35,8 @@ import mujoco
 import numpy as np
 
 from robotctl.build import Experiment, per_joint
-from robotctl.control import CONTROLLERS, Controller, build_controller
+from robotctl.control import Controller, build_controller
+from robotctl.control.loading import absolute_kind, controller_class
 from robotctl.errors import SpecError
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
@@ -181,7 +182,7 @@ def search_box(
     The rules are in the module docstring.
     """
     cspec = spec.controllers[index]
-    gain_names = CONTROLLERS.get(cspec.kind).gain_names
+    gain_names = controller_class(cspec.kind, base_dir=spec.folder).gain_names
     where = f"{spec.where}: tune.bounds"
     if settings.bounds is not None:
         unknown = sorted(set(settings.bounds) - set(gain_names))
@@ -207,7 +208,7 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
     """The search box and objective for controller ``label`` of ``spec`` (SpecError if unusable)."""
     index = [c.name for c in spec.controllers].index(label)
     cspec, robot = spec.controllers[index], exp.robot
-    gain_names = CONTROLLERS.get(cspec.kind).gain_names
+    gain_names = exp.controllers[label].gain_names
     start = {g: per_joint(cspec.gains[g], f"controllers[{index}].gains.{g}", robot, spec) for g in gain_names}
     box = search_box(spec, robot, index, settings, start)
     free, lower, upper = [], [], []
@@ -232,7 +233,7 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
         control_dt=exp.control_dt,
         delay_ticks=exp.spec.sim.delay_ticks,
         plant_model=exp.plant_model,
-        kind=cspec.kind,
+        kind=absolute_kind(cspec.kind, spec.folder),
         gravity_compensation=cspec.gravity_compensation,
         start=start,
         free=free,

@@ -1,0 +1,49 @@
+"""A controller written outside robotctl: a PD whose spring saturates smoothly.
+
+    tau = s tanh(Kp q~ / s) - Kv qdot + g(q)
+
+Near q~ = 0 it is the PD of the first paper (slope Kp, Nm/rad); far from it the spring's torque
+tends to +-s (Nm), so a large step asks at most s + Kv |qdot| + |g| of the actuators. A spec names
+it by file and class, relative to the spec's folder:
+
+    controllers:
+      - kind: my_controller.py:SaturatedPD
+        gains: {kp: [...], kv: [...], s: [...]}
+
+robotctl validates the gains by :attr:`gain_names` (one value per joint, or one for all), tunes
+any of them (``robotctl tune``), checks the conditions its declared proportional and damping
+gains allow (``robotctl check``) and sweeps it (``robotctl sweep``), with no edit to robotctl.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robotctl.control import ControlContext, Controller
+
+
+class SaturatedPD(Controller):
+    """tau = s tanh(Kp q~ / s) - Kv qdot + g(q); gains kp (Nm/rad), kv (Nm s/rad), s (Nm)."""
+
+    gain_names = ("kp", "kv", "s")
+    proportional_gain = "kp"  # robotctl check: the proportional sampling limit applies to kp (slope at 0)
+    damping_gain = "kv"  # and the derivative sampling limit to kv
+    description = "tau = s tanh(Kp q~ / s) - Kv qdot + g(q)   (examples/my_controller.py)"
+
+    def reset(self, ctx: ControlContext) -> None:
+        """Bind the gains at the run's shape (B, n) once; nothing is allocated per tick."""
+        rows = self.gain_rows(ctx.shape)
+        self._kp, self._kv, self._s = rows["kp"], rows["kv"], rows["s"]
+        self._spring = np.empty(ctx.shape)
+
+    def torque(self, ctx: ControlContext) -> np.ndarray:
+        spring, tau = self._spring, ctx.tau
+        np.multiply(self._kp, ctx.error, spring)
+        np.divide(spring, self._s, spring)
+        np.tanh(spring, spring)
+        np.multiply(spring, self._s, spring)
+        np.multiply(self._kv, ctx.qdot_est, tau)
+        np.subtract(spring, tau, tau)
+        if self.gravity_compensation:
+            np.add(tau, ctx.gravity, tau)
+        return tau
