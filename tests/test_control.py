@@ -145,3 +145,43 @@ def test_every_law_damps_motion(kind: str) -> None:
     forward = ticks(c, context(zero, [0.3, 0.5, 0.7], zero), 1)[0][0]
     backward = ticks(c, context(zero, [-0.3, -0.5, -0.7], zero), 1)[0][0]
     assert (forward < 0).all() and (backward > 0).all()
+
+
+def _moving_context(rng: np.random.Generator, B: int = 4, n: int = 3) -> ControlContext:
+    """A context with a moving reference and a random symmetric positive definite mass matrix per rollout."""
+    ctx = context(rng.normal(size=(B, n)), rng.normal(size=(B, n)), rng.normal(size=(B, n)))
+    ctx.qdot_ref[...] = rng.normal(size=(B, n))
+    ctx.qddot_ref[...] = rng.normal(size=(B, n))
+    A = rng.normal(size=(B, n, n))
+    ctx.mass_matrix = A @ A.transpose(0, 2, 1) + np.eye(n)
+    ctx.bias = rng.normal(size=(B, n))
+    return ctx
+
+
+def test_computed_torque_is_m_times_the_commanded_acceleration_plus_the_bias() -> None:
+    ctx = _moving_context(np.random.default_rng(5))
+    kp, kv = np.array([400.0, 300.0, 200.0]), np.array([40.0, 35.0, 30.0])
+    tau = ticks(build_controller("computed_torque", {"kp": kp, "kv": kv}), ctx, 1)[0]
+    a = ctx.qddot_ref + kp * ctx.error + kv * (ctx.qdot_ref - ctx.qdot_est)
+    np.testing.assert_allclose(tau, np.einsum("bij,bj->bi", ctx.mass_matrix, a) + ctx.bias, rtol=1e-13)
+
+
+def test_pd_plus_is_a_pd_on_the_tracking_error_plus_the_models_feedforward() -> None:
+    ctx = _moving_context(np.random.default_rng(6))
+    kp, kv = np.array([40.0, 50.0, 5.0]), np.array([22.0, 31.0, 2.9])
+    tau = ticks(build_controller("pd_plus", {"kp": kp, "kv": kv}), ctx, 1)[0]
+    feedforward = np.einsum("bij,bj->bi", ctx.mass_matrix, ctx.qddot_ref) + ctx.bias
+    np.testing.assert_allclose(tau, kp * ctx.error + kv * (ctx.qdot_ref - ctx.qdot_est) + feedforward, rtol=1e-13)
+
+
+@pytest.mark.parametrize("kind", ["computed_torque", "pd_plus"])
+def test_model_based_laws_ask_for_the_dynamics_and_refuse_a_gravity_option(kind: str) -> None:
+    cls = CONTROLLERS.get(kind)
+    assert cls.needs == {"mass_matrix", "bias"} and not make(kind).uses_gravity
+    with pytest.raises(SpecError, match="no gravity_compensation option"):
+        build_controller(kind, {"kp": np.ones(3), "kv": np.ones(3)}, gravity_compensation=True)
+
+
+@pytest.mark.parametrize("kind", ["pd", "asinh", "atanh", "pid"])
+def test_the_regulators_ask_for_nothing_extra(kind: str) -> None:
+    assert CONTROLLERS.get(kind).needs == frozenset()

@@ -478,3 +478,75 @@ def test_a_control_delay_applies_the_torque_of_d_ticks_before(tmp_path: Path) ->
     assert_bit_identical(later, run(2, size=3).trajectory(1))  # and in a batch
     with pytest.raises(RobotctlError, match="delay_ticks: expected a whole number >= 0"):
         run(-1)
+
+
+class _DynamicsSpy(Controller):
+    """Computed-torque-like law that records the reference's rates and the on-request dynamics it was handed."""
+
+    gain_names = ()
+    gravity_compensation_default = None
+    needs = frozenset({"mass_matrix", "bias"})
+
+    def reset(self, ctx):
+        self.seen = []
+
+    def torque(self, ctx):
+        self.seen.append(
+            (ctx.q_meas.copy(), ctx.qdot_est.copy(), ctx.qdot_ref.copy(), ctx.qddot_ref.copy(),
+             ctx.mass_matrix.copy(), ctx.bias.copy())
+        )  # fmt: skip
+        a = ctx.qddot_ref + 100.0 * ctx.error + 20.0 * (ctx.qdot_ref - ctx.qdot_est)
+        return np.einsum("bij,bj->bi", ctx.mass_matrix, a) + ctx.bias
+
+
+def _tracking(tmp_path: Path, duration: float = 0.4):
+    return build(load_spec(short_spec_file(tmp_path, "tracking_sine.yaml", duration=duration)))
+
+
+@pytest.mark.parametrize("size", [1, 3])
+def test_a_law_that_needs_them_gets_mujocos_mass_matrix_and_bias_at_the_measured_state(tmp_path: Path, size) -> None:
+    exp = _tracking(tmp_path)
+    spy = _DynamicsSpy({})
+    exp.engine(size).run(spy, exp.schedule)
+    m = exp.robot.model
+    d = mujoco.MjData(m)
+    dense, bias = np.zeros((m.nv, m.nv)), np.zeros(m.nv)
+    velocity, acceleration = exp.schedule.reference_rates(exp.control_dt)
+    for k, (q, qdot, v_ref, a_ref, M, b) in enumerate(spy.seen):
+        np.testing.assert_array_equal(v_ref, np.broadcast_to(velocity[k], v_ref.shape))
+        np.testing.assert_array_equal(a_ref, np.broadcast_to(acceleration[k], a_ref.shape))
+        for i in range(size):
+            d.qpos[:], d.qvel[:] = q[i], qdot[i]
+            mujoco.mj_forward(m, d)
+            mujoco.mj_fullM(m, d, dense)
+            mujoco.mj_rne(m, d, 0, bias)  # C(q, qdot) qdot + g(q)
+            np.testing.assert_allclose(M[i], dense, rtol=1e-12, atol=1e-14)
+            np.testing.assert_allclose(b[i], bias, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(spy.seen[-1][4][0], spy.seen[0][4][0])  # M follows the arm's pose
+
+
+def test_a_law_that_declares_nothing_gets_no_dynamics_and_no_evaluator(tmp_path: Path) -> None:
+    exp = _tracking(tmp_path)
+    seen = []
+
+    class Plain(Controller):
+        gain_names = ()
+
+        def torque(self, ctx):
+            seen.append((ctx.mass_matrix, ctx.bias))
+            return 10.0 * ctx.error
+
+    engine = exp.engine()
+    engine.run(Plain({}), exp.schedule)
+    assert all(M is None and b is None for M, b in seen)
+    assert engine._dynamics == {}
+
+
+@pytest.mark.parametrize("kind", ["computed_torque", "pd_plus"])
+def test_a_model_based_rollout_in_a_batch_is_bit_identical_alone(tmp_path: Path, kind: str) -> None:
+    exp = _tracking(tmp_path)
+    gains = {"kp": np.array([[400.0], [100.0], [50.0], [900.0]]) * np.ones(3), "kv": np.full((4, 3), 30.0)}
+    batch = exp.engine(4, threads=2).run(build_controller(kind, gains), exp.schedule)
+    for i in (0, 3):
+        single = exp.engine().run(build_controller(kind, {k: v[i] for k, v in gains.items()}), exp.schedule)
+        assert_bit_identical(single.trajectory(0), batch.trajectory(i))

@@ -135,3 +135,20 @@ def test_the_recording_of_an_ik_run_shows_the_targets_as_points(tmp_path: Path) 
     positions = table.column("/targets:Points3D:positions").combine_chunks().flatten().flatten().to_numpy()
     np.testing.assert_allclose(positions.reshape(-1, 3), [[0.11, 0.25, 0.14], [0.15, 0.10, 0.30]], atol=1e-6)
     assert table.column("/targets:Points3D:labels").to_pylist()[0] == ["A", "G"]
+
+
+def test_a_transition_is_tracked_with_its_rates_and_its_cartesian_path_error() -> None:
+    spec = spec_from_dict(
+        _ik_spec(targets={"A": [0.11, 0.25, 0.14], "G": [0.15, 0.10, 0.30]}, hold=0.5, transition=0.5),
+        source=CONFIGS / "ik_targets.yaml",
+    )
+    result = run(spec, write=False)
+    exp = result.experiment
+    velocity, _ = exp.schedule.reference_rates(exp.control_dt)
+    assert np.abs(velocity).max() > 0  # the controllers were handed the transition's velocity
+    rows = result.metrics[result.metrics["segment"] != "mean"]
+    assert (rows["max_path_error_m"] >= rows["rms_path_error_m"]).all() and (rows["rms_path_error_m"] > 0).all()
+    mean = result.metrics[result.metrics["segment"] == "mean"].set_index("controller")
+    # the PD with gravity compensation follows the moving reference better than Table 6's PID, whose joint 1 is unstable
+    assert mean.loc["pd_gravity", "rms_path_error_m"] < mean.loc["pid_gso", "rms_path_error_m"]
+    assert mean.loc["pd_gravity", "tracking_l2_deg"] < mean.loc["pid_gso", "tracking_l2_deg"]

@@ -45,3 +45,68 @@ def test_a_step_no_larger_than_the_band_has_no_step_figures() -> None:
     for q_d in (0.0, 0.004):  # no step, and a step inside a 0.005 rad band
         r = step_response(t, 0.001 * np.sin(30 * t), q_d, band=0.005)
         assert all(np.isnan(v) for v in r.values())
+
+
+def _tracking_run(schedule, offset_deg: np.ndarray, dt: float = 0.01):
+    """A trajectory that lags its reference by a constant ``offset_deg`` per joint, and its metric settings."""
+    from robotctl.control import build_controller
+    from robotctl.metrics import MetricsSettings
+    from robotctl.spec import MetricsSpec
+    from robotctl.trajectory import Trajectory
+
+    q_ref = schedule.reference(dt)
+    t = np.arange(q_ref.shape[0]) * dt
+    q = q_ref - np.radians(offset_deg)
+    zeros = np.zeros_like(q)
+    traj = Trajectory(time=t, q_ref=q_ref, q_meas=q, q_true=q, qdot_true=zeros, qdot_est=zeros, tau_cmd=zeros,
+                      tau_applied=zeros)  # fmt: skip
+    n = q.shape[1]
+    controller = build_controller("pd", {"kp": np.ones(n), "kv": np.ones(n)})
+    names = tuple(f"j{i}" for i in range(n))
+    return traj, MetricsSettings(controller, np.full(n, 10.0), names, MetricsSpec())
+
+
+def test_tracking_errors_of_a_constant_lag_behind_a_sinusoid() -> None:
+    from robotctl.metrics import run_metrics
+    from robotctl.tasks import Sinusoid, sine_trajectory
+
+    motion = Sinusoid(np.array([0.5, 0.2]), np.array([0.5, 1.0]), np.zeros(2), np.zeros(2))
+    schedule = sine_trajectory(np.zeros(2), motion, 2.0)
+    traj, ms = _tracking_run(schedule, np.array([3.0, -4.0]))
+    row = run_metrics(traj, schedule, label="x", ms=ms).iloc[0]
+    assert row["rms_tracking_error_deg.j0"] == pytest.approx(3.0) and row["rms_tracking_error_deg.j1"] == pytest.approx(
+        4.0
+    )
+    assert row["max_tracking_error_deg.j1"] == pytest.approx(4.0)
+    assert row["rms_tracking_error_deg"] == pytest.approx(5.0) and row["max_tracking_error_deg"] == pytest.approx(5.0)
+    assert row["tracking_l2_deg"] == pytest.approx(5.0)
+    # a motion's segment measures every error against the moving reference, and has no step figures
+    assert row["l2_deg"] == pytest.approx(5.0) and row["final_error_deg"] == pytest.approx(5.0)
+    assert not any(c.startswith("overshoot_pct") for c in row.index)
+
+
+def test_waypoint_moves_get_a_row_each_and_the_whole_run_l2_in_the_mean_row() -> None:
+    from robotctl.metrics import run_metrics
+    from robotctl.tasks import minimum_jerk_trajectory
+
+    schedule = minimum_jerk_trajectory(np.zeros(1), np.array([0.0, 1.0, 3.0]), np.array([[0.0], [1.0], [0.0]]))
+    traj, ms = _tracking_run(schedule, np.array([2.0]))
+    traj.q_true[traj.time >= 1.0 - 1e-9] = traj.q_ref[traj.time >= 1.0 - 1e-9]  # no error in the second move
+    frame = run_metrics(traj, schedule, label="x", ms=ms)
+    assert list(frame["segment"]) == ["0", "1", "mean"]
+    assert (
+        frame["max_tracking_error_deg"].iloc[0] == pytest.approx(2.0) and frame["max_tracking_error_deg"].iloc[1] == 0
+    )
+    # over the whole 3 s: 2 deg for the first second only (the trapezoid's half sample at t = 1 aside)
+    assert frame["tracking_l2_deg"].iloc[-1] == pytest.approx(np.sqrt(4.0 / 3.0), rel=0.01)
+    assert frame["tracking_l2_deg"].iloc[:2].isna().all()
+
+
+def test_a_held_reference_gets_no_tracking_columns() -> None:
+    from robotctl.metrics import run_metrics
+    from robotctl.tasks import setpoint
+
+    schedule = setpoint(np.zeros(2), np.full(2, 0.5), 1.0)
+    traj, ms = _tracking_run(schedule, np.array([1.0, 1.0]))
+    frame = run_metrics(traj, schedule, label="x", ms=ms)
+    assert not [c for c in frame.columns if "tracking" in c or "path_error" in c]

@@ -36,7 +36,10 @@ BAD = {
         lambda d: d["controllers"][1]["gains"].update(kv=[1, 2]),
         "controllers[1].gains.kv: expected 3 values",
     ),
-    "unknown controller": (lambda d: d["controllers"][0].update(kind="lqr"), "known: asinh, atanh, computed_torque, pd, pd_plus, pid"),
+    "unknown controller": (
+        lambda d: d["controllers"][0].update(kind="lqr"),
+        "known: asinh, atanh, computed_torque, pd, pd_plus, pid",
+    ),
     "missing gain": (lambda d: d["controllers"][0]["gains"].pop("kv"), "missing kv"),
     "unknown robot": (lambda d: d["robot"].update(model="ur5"), "robot.model: unknown robot 'ur5'"),
     "unknown task kind": (
