@@ -14,8 +14,8 @@ from robotctl.spec import load_spec, parse_number
 from .conftest import CONFIGS
 
 
-def write_variant(tmp_path: Path, edit) -> Path:
-    data = yaml.safe_load((CONFIGS / "compare_setpoint.yaml").read_text())
+def write_variant(tmp_path: Path, edit, config: str = "compare_setpoint.yaml") -> Path:
+    data = yaml.safe_load((CONFIGS / config).read_text())
     edit(data)
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
@@ -44,7 +44,7 @@ BAD = {
     "unknown robot": (lambda d: d["robot"].update(model="ur5"), "robot.model: unknown robot 'ur5'"),
     "unknown task kind": (
         lambda d: d["task"].update(kind="spiral"),
-        "task.kind: unknown kind 'spiral'; known: ik_waypoints, random_setpoints, setpoint",
+        "task.kind: unknown kind 'spiral'; known: ik_waypoints, random_setpoints, setpoint, trajectory",
     ),
     "duration off the tick grid": (
         lambda d: d["task"].update(duration=0.0113),
@@ -165,3 +165,49 @@ def test_a_robot_that_is_neither_name_nor_mapping_says_what_is_expected(tmp_path
     path = write_variant(tmp_path, lambda d: d.update(robot=["reyes_3dof"]))
     with pytest.raises(SpecError, match=r"robot: expected a mapping such as \{model: reyes_3dof\}, got a list of 1$"):
         load_spec(path)
+
+
+WAYPOINTS = {"times": [0, 1, 2], "q": [[0, 0.5, 0.5], [0.3, 0.8, 0.2], [0, 0.5, 0.5]]}
+
+BAD_TRAJECTORY = {
+    "both references": (lambda t: t.update(waypoints=WAYPOINTS), "task: give exactly one of sine, waypoints"),
+    "sine without duration": (lambda t: t.pop("duration"), "task: duration: required with sine"),
+    "negative frequency": (lambda t: t["sine"].update(frequency=-1), "task.sine.frequency: a frequency must be"),
+    "amplitude length": (lambda t: t["sine"].update(amplitude=[1, 2]), "task.sine.amplitude: expected 3 values"),
+    "times not rising": (
+        lambda t: (t.pop("sine"), t.pop("duration"), t.update(waypoints={**WAYPOINTS, "times": [0, 2, 1]})),
+        "task.waypoints: times: expected strictly rising times, got [0.0, 2.0, 1.0]",
+    ),
+    "times off the tick grid": (
+        lambda t: (t.pop("sine"), t.pop("duration"), t.update(waypoints={**WAYPOINTS, "times": [0, 1.001, 2]})),
+        "task.waypoints.times: 1.001 s is not a whole number of control periods",
+    ),
+    "a waypoint per time": (
+        lambda t: (t.pop("sine"), t.pop("duration"), t.update(waypoints={**WAYPOINTS, "times": [0, 1]})),
+        "task.waypoints: q: expected one waypoint per time (2), got 3",
+    ),
+    "waypoint length": (
+        lambda t: (t.pop("sine"), t.pop("duration"), t.update(waypoints={**WAYPOINTS, "q": [[0, 0], [1], [2]]})),
+        "task.waypoints.q[0]: expected 3 values",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", BAD_TRAJECTORY)
+def test_bad_trajectory_tasks_name_the_field(tmp_path: Path, case: str) -> None:
+    edit, expected = BAD_TRAJECTORY[case]
+    path = write_variant(tmp_path, lambda d: edit(d["task"]), config="tracking_sine.yaml")
+    with pytest.raises(SpecError) as info:
+        check(path)
+    message = str(info.value)
+    assert expected in message and message.startswith(str(path)) and "\n" not in message
+
+
+def test_waypoints_start_the_arm_on_the_reference(tmp_path: Path) -> None:
+    path = write_variant(
+        tmp_path, lambda d: (d["task"].pop("sine"), d["task"].pop("duration"), d["task"].update(waypoints=WAYPOINTS)),
+        config="tracking_sine.yaml",
+    )  # fmt: skip
+    exp = build(load_spec(path))
+    assert exp.schedule.q0.tolist() == [0, 0.5, 0.5] and exp.schedule.duration == 2.0
+    assert len(exp.schedule.segments) == 2

@@ -1,0 +1,68 @@
+"""examples/: a controller written outside robotctl runs, tunes, checks and sweeps from a folder of its own.
+
+The example law and its spec are copied to a temporary folder outside the repository (nothing of
+robotctl is edited) and driven through the CLI: ``robotctl run``, ``robotctl tune`` (a small swarm,
+two worker processes), ``robotctl check``; the sweep goes through :func:`robotctl.sweep.driver.sweep`
+(note: the ``robotctl sweep`` command is being added on main; once it is there, drive it through the
+CLI here as well).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from robotctl.cli import app
+from robotctl.sweep.driver import sweep
+
+from .conftest import ROOT
+
+runner = CliRunner()
+
+
+@pytest.fixture
+def outside(tmp_path: Path, monkeypatch) -> Path:
+    """examples/my_controller.{py,yaml} in a folder of their own (0.3 s task), the working folder elsewhere."""
+    folder = tmp_path / "my_study"
+    folder.mkdir()
+    shutil.copy(ROOT / "examples" / "my_controller.py", folder)
+    data = yaml.safe_load((ROOT / "examples" / "my_controller.yaml").read_text())
+    data["task"]["duration"] = 0.3
+    (folder / "my_controller.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert ROOT not in folder.resolve().parents
+    return folder / "my_controller.yaml"
+
+
+def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outside: Path, tmp_path: Path) -> None:
+    ran = runner.invoke(app, ["run", str(outside), "--out", str(tmp_path / "run"), "--no-rerun", "--json"])
+    assert ran.exit_code == 0, ran.output
+    metrics = pd.read_csv(tmp_path / "run" / "metrics.csv").set_index("controller")
+    assert list(metrics.index) == ["pd", "saturated_pd"] and (metrics["status"] == "ok").all()
+
+    budget = ["--population", "4", "--iterations", "1", "--workers", "2", "--seed", "1"]
+    tuned = runner.invoke(app, ["tune", str(outside), *budget, "--out", str(tmp_path / "tune"), "--json"])
+    assert tuned.exit_code == 0, tuned.output
+    summary = json.loads(tuned.stdout)
+    assert summary["tuned"]["fitness"] <= summary["start"]["fitness"]
+    assert set(summary["tuned"]["gains"]) == {"kp", "kv", "s"}  # every gain of the user's law was searched
+    again = runner.invoke(app, ["run", str(tmp_path / "tune" / "tuned.yaml"), "--out", str(tmp_path / "r2"), "-q"])
+    assert again.exit_code == 0, again.output  # the tuned spec names the law's file absolutely
+
+    checked = runner.invoke(app, ["check", str(outside), "--json"])
+    assert checked.exit_code == 0, checked.output
+    conditions = [c for c in json.loads(checked.stdout)["conditions"] if c["controller"] == "saturated_pd"]
+    assert {c["name"] for c in conditions} == {"positive_gains", "derivative_sampling", "proportional_sampling"}
+
+    result = sweep(outside, out=tmp_path / "sweep", workers=2)
+    assert not result.interrupted
+    mine = result.rows[result.rows["controller"] == "saturated_pd"]
+    assert sorted(mine["robot.payload.mass"]) == [0.0, 0.2, 0.4] and (mine["status"] == "ok").all()
