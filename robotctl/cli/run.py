@@ -37,6 +37,9 @@ HEADLINE = {
     "final_error_deg": "final (deg)",
     "cartesian_error_m": "Cartesian (m)",
     "max_cartesian_error_m": "max Cartesian (m)",
+    "rms_tracking_error_deg": "RMS tracking (deg)",
+    "max_tracking_error_deg": "max tracking (deg)",
+    "rms_path_error_m": "RMS path (m)",
     "saturated_ticks": "saturated",
     "atanh_clipped_ticks": "atanh clip",
     "status": "status",
@@ -62,13 +65,15 @@ def metrics_table(frame: pd.DataFrame, *, title: str, clipping: bool = True) -> 
     """The headline metrics as a rich table (the ``mean`` rows only, for multi-segment runs).
 
     Joint-space errors, the end-effector's distance from its Cartesian targets (``ik_waypoints``),
-    saturated ticks, atanh's clipped ticks (only with ``clipping``: some controller clips), status
-    and verdict.
+    the tracking errors of a moving reference (``trajectory``, transitions), saturated ticks, atanh's
+    clipped ticks (only with ``clipping``: some controller clips), status and verdict.
     """
     frame = headline_rows(frame)
     cols = ["controller", "l2_deg", "final_error_deg"]
     cols += [c for c in frame.columns if c.startswith("error_at_")]
-    cols += ["cartesian_error_m", "max_cartesian_error_m", "saturated_ticks"]
+    cols += ["cartesian_error_m", "max_cartesian_error_m"]
+    cols += ["rms_tracking_error_deg", "max_tracking_error_deg", "rms_path_error_m"]
+    cols += ["saturated_ticks"]
     cols += ["atanh_clipped_ticks"] if clipping else []
     cols += ["status", "verdict"]
     cols = [c for c in cols if c in frame.columns]
