@@ -233,16 +233,11 @@ class SineSpec(StrictModel):
     """Per joint ``q = amplitude sin(2 pi frequency t + phase) + offset``; each a per-joint vector (or one value)."""
 
     amplitude: Vector = Field(description="rad")
-    frequency: Vector = Field(description="Hz")
+    frequency: Annotated[list[Annotated[FiniteFloat, Field(ge=0)]], BeforeValidator(_vector)] = Field(
+        description="Hz, >= 0"
+    )
     phase: Vector = Field(default_factory=lambda: [0.0], description="rad")
     offset: Vector = Field(default_factory=lambda: [0.0], description="rad")
-
-    @field_validator("frequency")
-    @classmethod
-    def _non_negative(cls, v: list[float]) -> list[float]:
-        if any(x < 0 for x in v):
-            raise ValueError("a frequency must be non-negative")
-        return v
 
 
 class JointWaypointsSpec(StrictModel):

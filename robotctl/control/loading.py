@@ -73,11 +73,10 @@ def controller_class(kind: str, *, base_dir: Path | None = None) -> type[Control
         return _checked(_load_entry_point(offered[kind]), f"entry point {kind!r} ({offered[kind].value})")
     if not source or not name:
         raise SpecError(f"controller {kind!r}: expected <file.py or module>:<class>, e.g. my_laws.py:SaturatedPD")
-    module = (
-        _import_file(Path(absolute_kind(kind, base_dir).rpartition(":")[0]), source)
-        if is_file_kind(kind)
-        else (_import_module(source))
-    )
+    if is_file_kind(kind):
+        module = _import_file(Path(absolute_kind(kind, base_dir).rpartition(":")[0]), source)
+    else:
+        module = _import_module(source)
     cls = getattr(module, name, None)
     if cls is None:
         known = sorted(k for k, v in vars(module).items() if isinstance(v, type) and issubclass(v, Controller))
