@@ -284,16 +284,15 @@ class _Run:
         noisy, delay, applied = self.noise is not None, self.delay, self.applied
         noise = self.noise[start:stop] if noisy else self.time[start:stop]  # (a placeholder without noise)
         dynamics, moving = self.dynamics, self.rates is not None
-        v_ref, a_ref = self.rates if moving else (self.time, self.time)  # (placeholders for a held reference)
+        rates = zip(self.rates[0][start:stop], self.rates[1][start:stop], strict=True) if moving else None
         rows = zip(
             range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
-            self.qdot_true[start:stop], self.tau_cmd[start:stop], applied[start:stop], noise,
-            v_ref[start:stop], a_ref[start:stop], strict=True,
+            self.qdot_true[start:stop], self.tau_cmd[start:stop], applied[start:stop], noise, strict=True,
         )  # fmt: skip
         K = self.K
         k = start
         try:
-            for k, rk, t, q_row, v_row, tau_row, applied_row, noise_row, vk, ak in rows:  # noqa: B007 - k is read after
+            for k, rk, t, q_row, v_row, tau_row, applied_row, noise_row in rows:  # noqa: B007 - k is read after
                 if gather:
                     qt, vt = physics.positions(), physics.velocities()
                 q_row[...] = qt  # the true positions: logged, and read from the log (contiguous)
@@ -318,7 +317,7 @@ class _Run:
                         slot.compute(ids)
                         ctx.gravity = slot.g
                 if moving:
-                    ctx.qdot_ref, ctx.qddot_ref = vk, ak
+                    ctx.qdot_ref, ctx.qddot_ref = next(rates)
                 if dynamics is not None:
                     np.copyto(dynamics.q, qm)
                     np.copyto(dynamics.v, qdot)
