@@ -117,3 +117,12 @@ def test_run_prints_the_failed_conditions_first_unless_quiet(tmp_path: Path) -> 
     assert loud.exit_code == 0 and "conditions fail" in loud.output and "robotctl check SPEC" in loud.output
     quiet = runner.invoke(app, ["run", str(spec), "-o", str(tmp_path / "b"), "--no-rerun", "-q"])
     assert quiet.exit_code == 0 and "conditions fail" not in quiet.output
+
+
+def test_a_tracking_task_gets_the_conditions_of_its_laws_and_no_step_bound() -> None:
+    report = check(CONFIGS / "tracking_sine.yaml")
+    assert not report.bounds  # the L2 bound is of set-point steps, not of a moving reference
+    by_law = {c.controller for c in report.conditions}
+    assert by_law == {"pd", "asinh", "pd_plus"} and report.unchecked == ["computed_torque"]
+    pd_plus = {c.name for c in report.conditions if c.controller == "pd_plus"}
+    assert pd_plus == {"positive_gains", "derivative_sampling", "proportional_sampling"}

@@ -172,7 +172,7 @@ WAYPOINTS = {"times": [0, 1, 2], "q": [[0, 0.5, 0.5], [0.3, 0.8, 0.2], [0, 0.5, 
 BAD_TRAJECTORY = {
     "both references": (lambda t: t.update(waypoints=WAYPOINTS), "task: give exactly one of sine, waypoints"),
     "sine without duration": (lambda t: t.pop("duration"), "task: duration: required with sine"),
-    "negative frequency": (lambda t: t["sine"].update(frequency=-1), "task.sine.frequency[0]: expected a number >= 0, got -1"),
+    "negative frequency": (lambda t: t["sine"].update(frequency=-1), "task.sine.frequency[0]: expected a number >= 0"),
     "amplitude length": (lambda t: t["sine"].update(amplitude=[1, 2]), "task.sine.amplitude: expected 3 values"),
     "times not rising": (
         lambda t: (t.pop("sine"), t.pop("duration"), t.update(waypoints={**WAYPOINTS, "times": [0, 2, 1]})),

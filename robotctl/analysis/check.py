@@ -2,7 +2,8 @@
 
 For every controller of the spec: the conditions of :mod:`robotctl.analysis.conditions` with the
 numbers on both sides, and for shaped regulators the L2 lower bound of :mod:`robotctl.analysis.bounds`
-beside the paper's figure when the spec is one of its experiments. Nothing is simulated: the arm's
+beside the paper's figure when the spec is one of its experiments (not on a ``trajectory`` task: the
+bound is of steps between set-points, not of a moving reference). Nothing is simulated: the arm's
 facts come from the loaded MuJoCo model (:mod:`robotctl.analysis.arm`).
 """
 
@@ -88,12 +89,13 @@ def check_experiment(exp: Experiment) -> CheckReport:
     facts = arm_facts(robot, schedule, control_dt=exp.control_dt, seed=spec.seed)
     paper = reference_l2(spec) or {}
     conditions, bounds, unchecked = [], [], []
+    steps = all(seg.motion is None for seg in schedule.segments)  # the bound is of steps between set-points
     for label, controller in exp.controllers.items():
         found = conditions_of(label, controller, robot, schedule, facts)
         if not found:
             unchecked.append(label)
         conditions += found
-        if isinstance(controller, ShapedPD):
+        if isinstance(controller, ShapedPD) and steps:
             g = controller.gains
             l2 = task_l2_lower_bound(controller.shaping, g["kp"], g["kv"], schedule)
             bounds.append(Bound(label, l2, paper.get(label)))
