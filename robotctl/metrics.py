@@ -123,7 +123,7 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
         return out
     t = traj.time[rows] - segment.start
     q = traj.q_true[rows]
-    error = (traj.q_ref[rows] if segment.motion is not None else segment.q_d) - q  # rad, (k, n)
+    error = segment.reference_of(traj.q_ref[rows]) - q  # rad, (k, n)
     err_deg = np.degrees(error)
     norm = np.linalg.norm(err_deg, axis=1)
     out["l2_deg"] = l2_index(t, err_deg)

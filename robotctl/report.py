@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from robotctl import paper
-from robotctl.spec import RandomSetpointsTask, SetpointTask, Spec
+from robotctl.spec import RandomSetpointsTask, SetpointTask, Spec, TrajectoryTask
 
 if TYPE_CHECKING:
     from robotctl.analysis.check import CheckReport
@@ -87,6 +87,17 @@ def _task(spec: Spec) -> str:
             f"{task.count} random set-points, each held {task.hold:g} s ({task.count * task.hold:g} s), drawn "
             f"uniformly in [{_vec(task.low)}, {_vec(task.high)}] rad (seed {seed}), from q0 = {_vec(task.q0, 'rad')}"
         )
+    if isinstance(task, TrajectoryTask):
+        start = "from the reference's start" if task.q0 is None else f"from q0 = {_vec(task.q0, 'rad')}"
+        if task.sine is not None:
+            sine = task.sine
+            return (
+                f"track per-joint sinusoids, amplitude {_vec(sine.amplitude, 'rad')}, frequency "
+                f"{_vec(sine.frequency, 'Hz')}, phase {_vec(sine.phase, 'rad')}, offset {_vec(sine.offset, 'rad')}, "
+                f"T = {task.duration:g} s, {start}"
+            )
+        times = task.waypoints.times
+        return f"track minimum-jerk moves through {len(times)} joint waypoints over {times[-1]:g} s, {start}"
     fields = task.model_dump(mode="json", exclude={"kind"})  # any other task kind: its fields, briefly
     brief = ", ".join(f"{k} = {v}" for k, v in fields.items() if not isinstance(v, dict | list) or len(str(v)) < 60)
     return f"{task.kind}: {brief}"

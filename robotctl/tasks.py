@@ -102,6 +102,11 @@ class Segment:
         """Whether the reference moves within the segment (a motion, or a transition): a tracking segment."""
         return self.motion is not None or self.transition > 0
 
+    def reference_of(self, q_ref: np.ndarray) -> np.ndarray:
+        """What the segment's errors are measured against, given the reference at its samples (rad):
+        the reference itself when the segment follows a motion, else the set-point ``q_d``."""
+        return q_ref if self.motion is not None else self.q_d
+
     @property
     def duration(self) -> float:
         """Length of the segment, s."""

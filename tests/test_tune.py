@@ -403,3 +403,19 @@ def test_cli_interrupted_exits_130(tmp_path, monkeypatch):
 def test_default_spec_is_the_papers_asinh_experiment():
     spec = load_spec(DEFAULT_SPEC)
     assert spec.name == "asinh" and spec.controllers[0].kind == "asinh"
+
+
+@pytest.mark.parametrize("label", ["computed_torque", "pd_plus"])
+def test_tuning_a_tracking_law_scores_the_error_to_the_moving_reference_as_the_run_does(tmp_path, label) -> None:
+    from robotctl.runner import run
+
+    data = yaml.safe_load((CONFIGS_DIR / "tracking_sine.yaml").read_text())
+    data["task"]["duration"] = 0.5
+    data["outputs"] = {"rerun": False, "figures": False, "report": False, "timeseries": False}
+    spec = spec_from_dict(data, source=CONFIGS_DIR / "tracking_sine.yaml")
+    exp = build(spec)
+    problem = make_problem(spec, exp, label, TuneSpec(controller=label))
+    scores = problem.evaluate(problem.x_start()[None], problem.engine(1))
+    metrics = run(exp, write=False).metrics.set_index("controller")
+    assert scores.l2_deg[0] == pytest.approx(metrics.loc[label, "l2_deg"], rel=1e-12)
+    assert scores.l2_deg[0] == pytest.approx(metrics.loc[label, "rms_tracking_error_deg"], rel=1e-12)

@@ -6,7 +6,8 @@ them. Registered in :data:`OBJECTIVES` (``tune.objective`` in a spec names one):
 
 - ``l2`` (default): the L2 index (first paper, eq. 19) squared, i.e. (1/T) integral ||q~||^2 dt,
   trapezoid rule, per set-point segment exactly as :mod:`robotctl.metrics` computes it, averaged
-  over segments (one segment: L2 squared);
+  over segments (one segment: L2 squared); on a segment that follows a motion (``trajectory``)
+  q~ is the error to the moving reference, as the metrics measure it there (so is ``abs_error``'s);
 - ``paper``: first paper eq. 18a + 18b over the whole task, sums over the samples t_k = k dt,
   k = 0..K, times dt: ``sigma_kp/T sum ||q~||^2 dt + sigma_kv/T sum_k sum_i
   [1 - 0.01 exp(-0.01 cosh(qdot_i))]^2 dt``, qdot the controller's backward-difference estimate in
@@ -56,7 +57,7 @@ class Evaluated:
         out = []
         for seg in self.schedule.segments:
             rows = seg.sample_rows(time)
-            out.append(l2_index(time[rows], np.degrees(seg.q_d - q[rows])))  # (B,)
+            out.append(l2_index(time[rows], np.degrees(seg.reference_of(self.res.q_ref[rows]) - q[rows])))  # (B,)
         return np.array(out)
 
 
@@ -110,5 +111,6 @@ def abs_error(ev: Evaluated, settings: ObjectiveSettings) -> np.ndarray:
     res, parts = ev.res, []
     for seg in ev.schedule.segments:
         rows = seg.sample_rows(res.time, start=max(seg.end - settings.steady_window * seg.duration, seg.start))
-        parts.append(np.abs(np.degrees(seg.q_d - res.q_true[rows])).sum(axis=2).mean(axis=0))
+        error = seg.reference_of(res.q_ref[rows]) - res.q_true[rows]
+        parts.append(np.abs(np.degrees(error)).sum(axis=2).mean(axis=0))
     return np.mean(parts, axis=0)
