@@ -122,7 +122,10 @@ def test_run_prints_the_failed_conditions_first_unless_quiet(tmp_path: Path) -> 
 def test_a_tracking_task_gets_the_conditions_of_its_laws_and_no_step_bound() -> None:
     report = check(CONFIGS / "tracking_sine.yaml")
     assert not report.bounds  # the L2 bound is of set-point steps, not of a moving reference
-    by_law = {c.controller for c in report.conditions}
-    assert by_law == {"pd", "asinh", "pd_plus"} and report.unchecked == ["computed_torque"]
-    pd_plus = {c.name for c in report.conditions if c.controller == "pd_plus"}
-    assert pd_plus == {"positive_gains", "derivative_sampling", "proportional_sampling"}
+    assert not report.unchecked
+    for law in ("pd_plus", "computed_torque"):
+        names = {c.name for c in report.conditions if c.controller == law}
+        assert names == {"positive_gains", "derivative_sampling", "proportional_sampling"}
+    ct = {c.name: c for c in report.conditions if c.controller == "computed_torque" and c.joint == "elbow"}
+    assert ct["derivative_sampling"].lhs == pytest.approx(40 * 0.0025)  # Kv dt: per unit inertia
+    assert ct["proportional_sampling"].lhs == pytest.approx(400 * 0.0025**2) and ct["proportional_sampling"].holds

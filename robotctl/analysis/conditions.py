@@ -17,7 +17,8 @@ says it in the arm's numbers. Which conditions apply depends on the law's struct
   backward-difference velocity leaves the unit circle beyond), and the proportional term
   Kp dt^2 / m < 4 (f's slope at 0 times Kp: the discrete oscillator's limit); for any law that
   declares its proportional or damping gain (:attr:`~robotctl.control.Controller.proportional_gain`,
-  :attr:`~robotctl.control.Controller.damping_gain`: pd_plus, a user's law), these and positive gains;
+  :attr:`~robotctl.control.Controller.damping_gain`: pd_plus, a user's law), these and positive gains
+  (computed torque's gains are per unit inertia: Kv dt < 2, Kp dt^2 < 4);
 - PI-D loops (pid): Routh-Hurwitz of I s^3 + (Kd + b) s^2 + Kp s + Ki, i.e. (Kd + b) Kp > I Ki,
   with the largest inertia I of the task (the hardest case).
 """
@@ -145,21 +146,25 @@ def sampling_limits(label: str, controller: Controller, facts: ArmFacts) -> list
     """Per joint: Kv dt / m < 2 and Kp f'(0) dt^2 / m < 4, m the smallest joint inertia of the task.
 
     Kv and Kp are the law's declared :attr:`~Controller.damping_gain` and
-    :attr:`~Controller.proportional_gain` (each condition only when the law declares that gain).
+    :attr:`~Controller.proportional_gain` (each condition only when the law declares that gain); for
+    gains per unit inertia (:attr:`~Controller.gains_per_unit_inertia`: computed torque) m is 1.
     """
-    g, dt, m = controller.gains, facts.control_dt, facts.inertia_min
+    g, dt = controller.gains, facts.control_dt
+    unit = controller.gains_per_unit_inertia
+    m = np.ones_like(facts.inertia_min) if unit else facts.inertia_min
+    per = "" if unit else " / m"
     slope = _slope_at_zero(controller) if isinstance(controller, ShapedPD) else 1.0
     damping, proportional = controller.damping_gain, controller.proportional_gain
     out = []
     for j, name in enumerate(facts.joint_names):
-        note = f"m = {m[j]:.4g} kg m^2 (smallest over the task)"
+        note = f"m = {m[j]:.4g} kg m^2 (smallest over the task)" if not unit else "gains per unit inertia"
         if damping is not None:
             d_value = np.broadcast_to(g[damping], m.shape)[j] * dt / m[j]
-            sides = (f"{damping.capitalize()} dt / m", d_value, "<", DERIVATIVE_LIMIT, "limit")
+            sides = (f"{damping.capitalize()} dt{per}", d_value, "<", DERIVATIVE_LIMIT, "limit")
             out.append(condition(label, "derivative_sampling", name, sides, note=note, source="sampled-data limit"))
         if proportional is not None:
             p_value = np.broadcast_to(g[proportional], m.shape)[j] * slope * dt**2 / m[j]
-            sides = (f"{proportional.capitalize()} dt^2 / m", p_value, "<", PROPORTIONAL_LIMIT, "limit")
+            sides = (f"{proportional.capitalize()} dt^2{per}", p_value, "<", PROPORTIONAL_LIMIT, "limit")
             out.append(condition(label, "proportional_sampling", name, sides, note=note, source="sampled-data limit"))
     return out
 

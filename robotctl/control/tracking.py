@@ -53,6 +53,9 @@ class ComputedTorque(_ModelBased):
     """Computed torque (inverse dynamics) on the nominal model; gains kp (1/s^2), kv (1/s)."""
 
     description = "tau = M(q) (qddot_ref + Kp e + Kv edot) + b(q, qdot)   (b: Coriolis + gravity)"
+    proportional_gain = "kp"
+    damping_gain = "kv"
+    gains_per_unit_inertia = True
 
     def torque(self, ctx: ControlContext) -> np.ndarray:
         self._feedback(ctx)
