@@ -550,3 +550,21 @@ def test_a_model_based_rollout_in_a_batch_is_bit_identical_alone(tmp_path: Path,
     for i in (0, 3):
         single = exp.engine().run(build_controller(kind, {k: v[i] for k, v in gains.items()}), exp.schedule)
         assert_bit_identical(single.trajectory(0), batch.trajectory(i))
+
+
+@pytest.mark.parametrize("size", [1, 2])
+def test_the_dynamics_of_the_controlled_joints_of_an_arm_with_a_passive_joint(tmp_path: Path, size: int) -> None:
+    exp = arm_experiment(tmp_path, write_arm(tmp_path, passive=True))
+    robot, spy = exp.robot, _DynamicsSpy({})
+    exp.engine(size).run(spy, exp.schedule)
+    m, dofs = robot.model, robot.dof_adr
+    d = mujoco.MjData(m)
+    dense, bias = np.zeros((m.nv, m.nv)), np.zeros(m.nv)
+    for q, qdot, _, _, M, b in spy.seen[::50]:
+        d.qpos[:], d.qvel[:] = m.qpos0, 0.0  # the passive joint where the nominal evaluator holds it
+        d.qpos[robot.qpos_adr], d.qvel[dofs] = q[-1], qdot[-1]
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, dense)
+        mujoco.mj_rne(m, d, 0, bias)
+        np.testing.assert_allclose(M[-1], dense[np.ix_(dofs, dofs)], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(b[-1], bias[dofs], rtol=1e-12, atol=1e-12)

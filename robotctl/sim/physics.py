@@ -278,7 +278,7 @@ class Dynamics:
         self.q, self.v = np.zeros((size, n)), np.zeros((size, n))
         self.mass_matrix, self.bias = np.zeros((size, n, n)), np.zeros((size, n))
         padded = np.zeros((size, m.nM + 1))  # [0, *M] per rollout
-        qi, di = robot.qpos_adr, dofs
+        qi, di = robot.qpos_index, robot.dof_index  # slices where contiguous (cheaper to index with)
         if size == 1:
             d = mujoco.MjData(m)
             qpos, qvel, sparse, qfrc_bias = d.qpos[None], d.qvel[None], d.M[None], d.qfrc_bias[None]
