@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from robotctl.control import Controller, build_controller
+from robotctl.control import Controller
+from robotctl.control.loading import controller_class
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import END_EFFECTOR_SITE, Robot
 from robotctl.sensors import Encoders
@@ -24,9 +25,17 @@ from robotctl.spec import (
     ScaleSpec,
     SetpointTask,
     Spec,
+    TrajectoryTask,
     spec_from_dict,
 )
-from robotctl.tasks import Schedule, random_setpoints, setpoint
+from robotctl.tasks import (
+    Schedule,
+    Sinusoid,
+    minimum_jerk_trajectory,
+    random_setpoints,
+    setpoint,
+    sine_trajectory,
+)
 from robotctl.variants import ModelEdits, ModelVariants
 
 if TYPE_CHECKING:
@@ -68,7 +77,8 @@ class Experiment:
         data = self.spec.portable()
         for entry, (label, controller) in zip(data["controllers"], self.controllers.items(), strict=True):
             entry["label"] = label
-            entry["gravity_compensation"] = controller.gravity_compensation
+            has_option = type(controller).gravity_compensation_default is not None
+            entry["gravity_compensation"] = controller.gravity_compensation if has_option else None
         data["robot"]["damping"] = self.robot.damping.tolist()
         data["robot"]["frictionloss"] = self.robot.frictionloss.tolist()
         counts = self.encoders.counts
@@ -105,7 +115,7 @@ def per_joint(values: list[float], field: str, robot: Robot, spec: Spec) -> np.n
 
 def load_robot(spec: Spec) -> Robot:
     """The spec's robot with its friction overrides and physics step applied."""
-    base_dir = spec.source.parent if spec.source else None
+    base_dir = spec.folder
     try:
         robot = Robot.load(spec.robot.model, base_dir=base_dir, physics_dt=spec.sim.physics_dt)
     except (ModelError, UnknownNameError) as exc:
@@ -163,6 +173,10 @@ def load_plant(spec: Spec, robot: Robot) -> tuple[Robot, mujoco.MjModel | None]:
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
     """The task's reference schedule, with joint-limit checks on every set-point."""
     task = spec.task
+    if isinstance(task, TrajectoryTask):
+        sched = trajectory_schedule(task, robot, spec)
+        _check_limits(sched.reference(spec.sim.control_dt), "task reference", robot, spec)
+        return sched
     q0 = per_joint(task.q0, "task.q0", robot, spec)
     if isinstance(task, SetpointTask):
         sched = setpoint(q0, per_joint(task.q_d, "task.q_d", robot, spec), task.duration)
@@ -185,12 +199,30 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
     return sched
 
 
+def trajectory_schedule(task: TrajectoryTask, robot: Robot, spec: Spec) -> Schedule:
+    """The ``trajectory`` task's schedule: a sinusoid, or minimum-jerk moves through joint waypoints."""
+    if task.sine is not None:
+        sine = task.sine
+        fields = ("amplitude", "frequency", "phase", "offset")
+        motion = Sinusoid(**{k: per_joint(getattr(sine, k), f"task.sine.{k}", robot, spec) for k in fields})
+        start = motion.at(np.zeros(1))[0][0]
+        q0 = start if task.q0 is None else per_joint(task.q0, "task.q0", robot, spec)
+        sched = sine_trajectory(q0, motion, float(task.duration))
+    else:
+        points = np.stack([per_joint(q, f"task.waypoints.q[{i}]", robot, spec) for i, q in enumerate(task.waypoints.q)])
+        q0 = points[0] if task.q0 is None else per_joint(task.q0, "task.q0", robot, spec)
+        sched = minimum_jerk_trajectory(q0, np.array(task.waypoints.times), points)
+    _check_on_the_tick_grid(sched, spec)
+    _check_limits(q0[None], "task.q0", robot, spec)
+    return sched
+
+
 def _check_on_the_tick_grid(sched: Schedule, spec: Spec) -> None:
     """Every segment must start and end on a control tick (durations are whole control periods)."""
     dt = spec.sim.control_dt
-    field = {SetpointTask: "task.duration", RandomSetpointsTask: "task.hold"}.get(
-        type(spec.task), "task.hold / task.transition"
-    )
+    fields = {SetpointTask: "task.duration", RandomSetpointsTask: "task.hold"}
+    fields[TrajectoryTask] = "task.waypoints.times" if getattr(spec.task, "waypoints", None) else "task.duration"
+    field = fields.get(type(spec.task), "task.hold / task.transition")
     for seg in sched.segments:
         for t in (seg.start, seg.end):
             ticks = t / dt
@@ -228,15 +260,20 @@ def build_encoders(spec: Spec, robot: Robot) -> Encoders:
 
 
 def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec) -> Controller:
-    """The controller of ``controllers[index]`` with its gains checked against the robot."""
-    where = f"controllers[{index}]"
-    gains = {k: per_joint(v, f"{where}.gains.{k}", robot, spec) for k, v in c.gains.items()}
+    """The controller of ``controllers[index]``: its kind resolved (a file relative to the spec's folder),
+    its gravity option and gains checked against the robot."""
+    where = f"{spec.where}: controllers[{index}]"
     try:
-        return build_controller(c.kind, gains, gravity_compensation=c.gravity_compensation)
+        cls = controller_class(c.kind, base_dir=spec.folder)
+    except (SpecError, KeyError) as exc:  # KeyError: UnknownNameError
+        raise SpecError(f"{where}.kind: {exc}") from None
+    if c.gravity_compensation is not None and cls.gravity_compensation_default is None:
+        raise SpecError(f"{where}.gravity_compensation: {c.kind} has no such option (its law holds g(q)); leave it out")
+    gains = {k: per_joint(v, f"controllers[{index}].gains.{k}", robot, spec) for k, v in c.gains.items()}
+    try:
+        return cls(gains, gravity_compensation=c.gravity_compensation)
     except SpecError as exc:
-        raise SpecError(f"{spec.where}: {where}.gains: {exc}") from None
-    except KeyError as exc:  # UnknownNameError
-        raise SpecError(f"{spec.where}: {where}.kind: {exc}") from None
+        raise SpecError(f"{where}.gains: {exc}") from None
 
 
 def build(spec: Spec) -> Experiment:

@@ -229,12 +229,65 @@ class IkWaypointsTask(StrictModel):
     ik: IkSpec = Field(default_factory=IkSpec)
 
 
-TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask, Field(discriminator="kind")]
+class SineSpec(StrictModel):
+    """Per joint ``q = amplitude sin(2 pi frequency t + phase) + offset``; each a per-joint vector (or one value)."""
+
+    amplitude: Vector = Field(description="rad")
+    frequency: Annotated[list[Annotated[FiniteFloat, Field(ge=0)]], BeforeValidator(_vector)] = Field(
+        description="Hz, >= 0"
+    )
+    phase: Vector = Field(default_factory=lambda: [0.0], description="rad")
+    offset: Vector = Field(default_factory=lambda: [0.0], description="rad")
+
+
+class JointWaypointsSpec(StrictModel):
+    """Joint waypoints ``q`` (one per-joint vector each) reached at ``times``: minimum-jerk moves between them."""
+
+    times: list[Annotated[Number, Field(ge=0)]] = Field(min_length=2, description="s, rising strictly from 0")
+    q: list[Vector] = Field(min_length=2, description="rad, one per-joint vector per time")
+
+    @model_validator(mode="after")
+    def _times_rise(self) -> JointWaypointsSpec:
+        if self.times[0] != 0:
+            raise ValueError(f"times: the first waypoint is at t = 0, got {self.times[0]:g}")
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
+            raise ValueError(f"times: expected strictly rising times, got {self.times}")
+        if len(self.q) != len(self.times):
+            raise ValueError(f"q: expected one waypoint per time ({len(self.times)}), got {len(self.q)}")
+        return self
+
+
+class TrajectoryTask(StrictModel):
+    """Track a smooth joint reference with its derivatives: ``sine`` for ``duration`` s, or ``waypoints``.
+
+    The arm starts at ``q0``, by default where the reference starts. A sinusoid is one segment; the
+    waypoints make one segment per move.
+    """
+
+    kind: Literal["trajectory"] = "trajectory"
+    q0: Vector | None = Field(None, description="initial joint positions, rad; unset = the reference at t = 0")
+    sine: SineSpec | None = Field(None, description="per-joint sinusoids (give sine or waypoints)")
+    duration: Number | None = Field(None, gt=0, description="experiment time T with sine, s")
+    waypoints: JointWaypointsSpec | None = Field(None, description="joint waypoints and their times (or sine)")
+
+    @model_validator(mode="after")
+    def _one_reference(self) -> TrajectoryTask:
+        if (self.sine is None) == (self.waypoints is None):
+            raise ValueError("give exactly one of sine, waypoints")
+        if self.sine is not None and self.duration is None:
+            raise ValueError("duration: required with sine")
+        if self.waypoints is not None and self.duration is not None:
+            raise ValueError("duration: the waypoints' last time is the duration; leave duration out")
+        return self
+
+
+TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask | TrajectoryTask, Field(discriminator="kind")]
 
 TASK_KINDS: dict[str, type[StrictModel]] = {
     "setpoint": SetpointTask,
     "random_setpoints": RandomSetpointsTask,
     "ik_waypoints": IkWaypointsTask,
+    "trajectory": TrajectoryTask,
 }
 """The task sections by their ``kind``."""
 
@@ -242,7 +295,9 @@ TASK_KINDS: dict[str, type[StrictModel]] = {
 class ControllerSpec(StrictModel):
     """One controller: its registered kind, a label for tables, and its per-joint gains."""
 
-    kind: str = Field(description="registered controller name (see `robotctl list`)")
+    kind: str = Field(
+        description="controller name (see `robotctl list`), or file.py:Class (relative to the spec) or module:Class"
+    )
     label: str | None = Field(None, description="name in tables and plots; defaults to the kind")
     gains: dict[str, Vector] = Field(description="per-joint gain vectors, e.g. kp, kv")
     gravity_compensation: bool | None = Field(None, description="add g(q) at the measured q; kind's default if unset")
@@ -476,6 +531,11 @@ class Spec(StrictModel):
         """How error messages name this spec: its file, or ``<spec>``."""
         return str(self.source) if self.source else "<spec>"
 
+    @property
+    def folder(self) -> Path | None:
+        """The spec file's folder, against which the relative paths written in it are read (None: no file)."""
+        return self.source.parent if self.source else None
+
     def resolve_path(self, path: str) -> Path:
         """A path written in the spec, relative to the spec file's folder."""
         p = Path(path).expanduser()
@@ -487,9 +547,14 @@ class Spec(StrictModel):
         """The spec as a mapping, defaults filled in, with the files it names made absolute.
 
         Such a mapping validates back into a spec that runs from any folder: the robot's MJCF file
-        (a built-in name stays a name), the outputs folder and an ``ik_waypoints`` targets file.
+        (a built-in name stays a name), the outputs folder, an ``ik_waypoints`` targets file and a
+        controller's file (``kind: my_laws.py:SaturatedPD``).
         """
+        from robotctl.control.loading import absolute_kind
+
         data = self.model_dump(mode="json")
+        for entry in data["controllers"]:
+            entry["kind"] = absolute_kind(entry["kind"], self.folder)
         model_file = self.resolve_path(self.robot.model)
         if model_file.is_file():
             data["robot"]["model"] = str(model_file.resolve())

@@ -13,19 +13,29 @@ DT = 0.0025
 
 
 def make(kind: str, n: int = 3, scale: float = 1.0, **kw: object) -> object:
+    """``kind`` with gains 1..2 over the joints; a gravity_compensation option only for laws that have one."""
     cls = CONTROLLERS.get(kind)
     gains = {g: np.linspace(1.0, 2.0, n) * scale for g in cls.gain_names}
+    if cls.gravity_compensation_default is None:
+        kw.pop("gravity_compensation", None)
     return build_controller(kind, gains, **kw)
 
 
 def context(error, qdot, gravity, dt: float = DT) -> ControlContext:
-    """A context holding these (B, n) arrays, as the engine would hand it over."""
+    """A context holding these (B, n) arrays, as the engine would hand it over.
+
+    With a held reference (q_ref = 0, zero derivatives); the on-request fields are a diagonal mass
+    matrix (0.5, 1, 1.5 kg m^2 ...) and bias forces equal to ``gravity`` (the arm at rest).
+    """
     error = np.atleast_2d(np.asarray(error, float))
     ctx = ControlContext(error.shape, dt=dt)
     ctx.error[...] = error
     ctx.qdot_est[...] = np.atleast_2d(qdot)
     ctx.gravity = np.atleast_2d(np.asarray(gravity, float)).copy()
     ctx.q_meas = -error  # with q_ref = 0
+    B, n = error.shape
+    ctx.mass_matrix = np.broadcast_to(np.diag(np.linspace(0.5, 0.5 * n, n)), (B, n, n)).copy()
+    ctx.bias = ctx.gravity.copy()
     return ctx
 
 
@@ -57,7 +67,9 @@ def test_gains_per_rollout_give_each_row_its_own_law(kind: str) -> None:
         np.testing.assert_array_equal(both[-1][b], one[-1][0])
 
 
-@pytest.mark.parametrize("kind", CONTROLLERS.names())
+@pytest.mark.parametrize(
+    "kind", [k for k in CONTROLLERS.names() if CONTROLLERS.get(k).gravity_compensation_default is not None]
+)
 def test_gravity_compensation_adds_g(kind: str) -> None:
     g = np.array([0.5, -2.0, 3.0])
     e, v = np.array([0.1, 0.2, -0.3]), np.array([0.0, 0.1, 0.2])
@@ -106,7 +118,7 @@ def test_pid_integrates_the_error_over_the_engines_period() -> None:
 
 
 def test_unknown_controller_lists_the_known() -> None:
-    with pytest.raises(UnknownNameError, match="known: asinh, atanh, pd, pid"):
+    with pytest.raises(UnknownNameError, match="known: asinh, atanh, computed_torque, pd, pd_plus, pid"):
         build_controller("lqr", {})
 
 
@@ -133,3 +145,43 @@ def test_every_law_damps_motion(kind: str) -> None:
     forward = ticks(c, context(zero, [0.3, 0.5, 0.7], zero), 1)[0][0]
     backward = ticks(c, context(zero, [-0.3, -0.5, -0.7], zero), 1)[0][0]
     assert (forward < 0).all() and (backward > 0).all()
+
+
+def _moving_context(rng: np.random.Generator, B: int = 4, n: int = 3) -> ControlContext:
+    """A context with a moving reference and a random symmetric positive definite mass matrix per rollout."""
+    ctx = context(rng.normal(size=(B, n)), rng.normal(size=(B, n)), rng.normal(size=(B, n)))
+    ctx.qdot_ref[...] = rng.normal(size=(B, n))
+    ctx.qddot_ref[...] = rng.normal(size=(B, n))
+    A = rng.normal(size=(B, n, n))
+    ctx.mass_matrix = A @ A.transpose(0, 2, 1) + np.eye(n)
+    ctx.bias = rng.normal(size=(B, n))
+    return ctx
+
+
+def test_computed_torque_is_m_times_the_commanded_acceleration_plus_the_bias() -> None:
+    ctx = _moving_context(np.random.default_rng(5))
+    kp, kv = np.array([400.0, 300.0, 200.0]), np.array([40.0, 35.0, 30.0])
+    tau = ticks(build_controller("computed_torque", {"kp": kp, "kv": kv}), ctx, 1)[0]
+    a = ctx.qddot_ref + kp * ctx.error + kv * (ctx.qdot_ref - ctx.qdot_est)
+    np.testing.assert_allclose(tau, np.einsum("bij,bj->bi", ctx.mass_matrix, a) + ctx.bias, rtol=1e-13)
+
+
+def test_pd_plus_is_a_pd_on_the_tracking_error_plus_the_models_feedforward() -> None:
+    ctx = _moving_context(np.random.default_rng(6))
+    kp, kv = np.array([40.0, 50.0, 5.0]), np.array([22.0, 31.0, 2.9])
+    tau = ticks(build_controller("pd_plus", {"kp": kp, "kv": kv}), ctx, 1)[0]
+    feedforward = np.einsum("bij,bj->bi", ctx.mass_matrix, ctx.qddot_ref) + ctx.bias
+    np.testing.assert_allclose(tau, kp * ctx.error + kv * (ctx.qdot_ref - ctx.qdot_est) + feedforward, rtol=1e-13)
+
+
+@pytest.mark.parametrize("kind", ["computed_torque", "pd_plus"])
+def test_model_based_laws_ask_for_the_dynamics_and_refuse_a_gravity_option(kind: str) -> None:
+    cls = CONTROLLERS.get(kind)
+    assert cls.needs == {"mass_matrix", "bias"} and not make(kind).uses_gravity
+    with pytest.raises(SpecError, match="no gravity_compensation option"):
+        build_controller(kind, {"kp": np.ones(3), "kv": np.ones(3)}, gravity_compensation=True)
+
+
+@pytest.mark.parametrize("kind", ["pd", "asinh", "atanh", "pid"])
+def test_the_regulators_ask_for_nothing_extra(kind: str) -> None:
+    assert CONTROLLERS.get(kind).needs == frozenset()
