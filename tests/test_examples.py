@@ -2,9 +2,7 @@
 
 The example law and its spec are copied to a temporary folder outside the repository (nothing of
 robotctl is edited) and driven through the CLI: ``robotctl run``, ``robotctl tune`` (a small swarm,
-two worker processes), ``robotctl check``; the sweep goes through :func:`robotctl.sweep.driver.sweep`
-(note: the ``robotctl sweep`` command is being added on main; once it is there, drive it through the
-CLI here as well).
+two worker processes), ``robotctl check`` and ``robotctl sweep`` (two worker processes).
 """
 
 from __future__ import annotations
@@ -19,7 +17,6 @@ import yaml
 from typer.testing import CliRunner
 
 from robotctl.cli import app
-from robotctl.sweep.driver import sweep
 
 from .conftest import ROOT
 
@@ -62,7 +59,9 @@ def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outsi
     conditions = [c for c in json.loads(checked.stdout)["conditions"] if c["controller"] == "saturated_pd"]
     assert {c["name"] for c in conditions} == {"positive_gains", "derivative_sampling", "proportional_sampling"}
 
-    result = sweep(outside, out=tmp_path / "sweep", workers=2)
-    assert not result.interrupted
-    mine = result.rows[result.rows["controller"] == "saturated_pd"]
+    swept = runner.invoke(app, ["sweep", str(outside), "--out", str(tmp_path / "sweep"), "--workers", "2", "--json"])
+    assert swept.exit_code == 0, swept.output
+    assert not json.loads(swept.stdout)["interrupted"]
+    rows = pd.read_csv(tmp_path / "sweep" / "rows.csv")
+    mine = rows[rows["controller"] == "saturated_pd"]
     assert sorted(mine["robot.payload.mass"]) == [0.0, 0.2, 0.4] and (mine["status"] == "ok").all()
