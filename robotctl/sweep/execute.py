@@ -157,7 +157,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
         delay_ticks=shared.sim.delay_ticks,
     )
     ee_position = ee_position_function(robot, schedules)
-    frames = []
+    frames, samples = [], []
     for index, cspec in enumerate(shared.controllers):
         per_sample = [build_one_controller(s.controllers[index], index, robot, s) for s in specs]
         gains = {g: np.stack([c.gains[g] for c in per_sample]) for g in per_sample[0].gains}
@@ -182,12 +182,25 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
                 ee_position=ee_position,
             )
             frame = run_metrics(traj, schedules[b], label=cspec.name, ms=ms)
-            frame.insert(0, UNIT, unit.index)
-            frame.insert(0, SAMPLE, i)
-            for col, value in reversed(parameter_columns(plan, i, robot.joint_names).items()):
-                frame.insert(4, col, value)
+            samples.append(np.full(len(frame), i))
             frames.append(frame)
-    return pd.concat(frames, ignore_index=True)
+    return _with_parameters(pd.concat(frames, ignore_index=True), np.concatenate(samples), plan, unit, robot)
+
+
+def _with_parameters(
+    metrics: pd.DataFrame, samples: np.ndarray, plan: SweepPlan, unit: Unit, robot: Robot
+) -> pd.DataFrame:
+    """``sample``, ``unit``, the metrics' ``controller`` and ``segment``, each row's parameter columns, the metrics.
+
+    ``samples``: the sample of each row of ``metrics``, ``(rows,)``.
+    """
+    import pandas as pd
+
+    per_sample = {i: parameter_columns(plan, i, robot.joint_names) for i in unit.samples}
+    columns = list(per_sample[unit.samples[0]])
+    parameters = pd.DataFrame({c: [per_sample[i][c] for i in samples] for c in columns}, index=metrics.index)
+    head = pd.DataFrame({SAMPLE: samples, UNIT: unit.index}, index=metrics.index)
+    return pd.concat([head, metrics.iloc[:, :2], parameters, metrics.iloc[:, 2:]], axis=1)
 
 
 def parameter_columns(plan: SweepPlan, i: int, joint_names: tuple[str, ...]) -> dict[str, Any]:
