@@ -15,7 +15,7 @@ import numpy as np
 
 from robotctl.control import Controller, build_controller
 from robotctl.errors import ModelError, SpecError, UnknownNameError
-from robotctl.robot import END_EFFECTOR_SITE, Robot
+from robotctl.robot import END_EFFECTOR_SITES, Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (
     ControllerSpec,
@@ -62,13 +62,16 @@ class Experiment:
         """The spec as it runs: every default written out, so that its YAML says all that the run used.
 
         Controller labels and gravity compensation, the joints' damping and dry friction (the MJCF's
-        unless overridden), the encoder counts, and file paths made absolute (:meth:`Spec.portable`).
+        unless overridden), the torque limits of an arm whose servos became torque motors, the encoder
+        counts, and file paths made absolute (:meth:`Spec.portable`).
         Running the resolved spec gives the same numbers as running this one.
         """
         data = self.spec.portable()
         for entry, (label, controller) in zip(data["controllers"], self.controllers.items(), strict=True):
             entry["label"] = label
             entry["gravity_compensation"] = controller.gravity_compensation
+        if self.spec.robot.actuators == "torque":  # the limits of the converted servos, whatever their source
+            data["robot"]["torque_limits"] = self.robot.torque_limits.tolist()
         data["robot"]["damping"] = self.robot.damping.tolist()
         data["robot"]["frictionloss"] = self.robot.frictionloss.tolist()
         counts = self.encoders.counts
@@ -103,13 +106,31 @@ def per_joint(values: list[float], field: str, robot: Robot, spec: Spec) -> np.n
     return np.asarray(values, dtype=float)
 
 
+def pose(values: list[float] | str, field: str, robot: Robot, spec: Spec) -> np.ndarray:
+    """Joint positions ``(n,)`` rad: a spec vector (:func:`per_joint`) or the name of one of the robot's keyframes."""
+    if not isinstance(values, str):
+        return per_joint(values, field, robot, spec)
+    try:
+        return robot.keyframe(values)
+    except (ModelError, UnknownNameError) as exc:
+        raise SpecError(f"{spec.where}: {field}: {exc}") from None
+
+
 def load_robot(spec: Spec) -> Robot:
     """The spec's robot with its friction overrides and physics step applied."""
     base_dir = spec.source.parent if spec.source else None
+    r = spec.robot
     try:
-        robot = Robot.load(spec.robot.model, base_dir=base_dir, physics_dt=spec.sim.physics_dt)
+        robot = Robot.load(
+            r.model,
+            base_dir=base_dir,
+            physics_dt=spec.sim.physics_dt,
+            actuators=r.actuators,
+            torque_limits=r.torque_limits,
+            end_effector=r.end_effector,
+        )
     except (ModelError, UnknownNameError) as exc:
-        raise SpecError(f"{spec.where}: robot.model: {exc}") from None
+        raise SpecError(f"{spec.where}: {getattr(exc, 'field', None) or 'robot.model'}: {exc}") from None
     for name in ("damping", "frictionloss"):
         values = getattr(spec.robot, name)
         if values is not None:
@@ -135,13 +156,12 @@ def model_variants(spec: Spec, robot: Robot) -> ModelVariants:
     payload = spec.robot.payload
     if payload is None:
         return ModelVariants(robot)
-    site = payload.site
+    site = payload.site or robot.ee_site_name
     if site is None:
-        if robot.ee_site is None:
-            raise SpecError(
-                f"{spec.where}: robot.payload.site: {robot.name} has no {END_EFFECTOR_SITE!r} site; name the site"
-            )
-        site = END_EFFECTOR_SITE
+        raise SpecError(
+            f"{spec.where}: robot.payload.site: {robot.name} has no end-effector site "
+            f"({' or '.join(END_EFFECTOR_SITES)}); name the site"
+        )
     try:
         return ModelVariants(robot, payload_site=site)
     except ModelError as exc:
@@ -163,9 +183,13 @@ def load_plant(spec: Spec, robot: Robot) -> tuple[Robot, mujoco.MjModel | None]:
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
     """The task's reference schedule, with joint-limit checks on every set-point."""
     task = spec.task
-    q0 = per_joint(task.q0, "task.q0", robot, spec)
+    q0 = pose(task.q0, "task.q0", robot, spec)
     if isinstance(task, SetpointTask):
-        sched = setpoint(q0, per_joint(task.q_d, "task.q_d", robot, spec), task.duration)
+        if task.q_d is None:
+            q_d = q0 + per_joint(task.q_d_offset, "task.q_d_offset", robot, spec)
+        else:
+            q_d = pose(task.q_d, "task.q_d", robot, spec)
+        sched = setpoint(q0, q_d, task.duration)
     elif isinstance(task, RandomSetpointsTask):
         low = per_joint(task.low, "task.low", robot, spec)
         high = per_joint(task.high, "task.high", robot, spec)

@@ -33,7 +33,14 @@ class UnknownNameError(RobotctlError, KeyError):
 
 
 class ModelError(RobotctlError):
-    """An MJCF model cannot be used as a controlled arm (no torque actuators, bad file...)."""
+    """An MJCF model cannot be used as a controlled arm (no torque actuators, bad file...).
+
+    ``field`` names the spec field that can fix it (``robot.actuators``), when there is one.
+    """
+
+    def __init__(self, message: str, *, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 def first_line(exc: BaseException, default: str = "") -> str:

@@ -114,7 +114,9 @@ RANDOM_SETPOINTS = PaperExperiment(
 EXPERIMENTS = (FIXED_SETPOINT, RANDOM_SETPOINTS)
 
 
-def _all(values: Sequence[float], target: float) -> bool:
+def _all(values: Sequence[float] | str | None, target: float) -> bool:
+    if values is None or isinstance(values, str):  # unset, or a keyframe's name
+        return False
     return len(values) > 0 and all(math.isclose(v, target, rel_tol=1e-9, abs_tol=1e-9) for v in values)
 
 

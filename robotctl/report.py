@@ -65,8 +65,10 @@ def markdown_table(rows: Iterable[Sequence[Any]], headers: Sequence[str], *, ali
     return "\n".join(lines)
 
 
-def _vec(values: Sequence[float], unit: str = "") -> str:
-    """``(a, b, c) unit``; one value (broadcast to every joint) as ``a unit``."""
+def _vec(values: Sequence[float] | str, unit: str = "") -> str:
+    """``(a, b, c) unit``; one value (broadcast to every joint) as ``a unit``; a keyframe by its name."""
+    if isinstance(values, str):
+        return f"keyframe {values!r}"
     unit = f" {unit}" if unit else ""
     if len(values) == 1:
         return f"{values[0]:.6g}{unit}"
@@ -76,11 +78,11 @@ def _vec(values: Sequence[float], unit: str = "") -> str:
 def _task(spec: Spec) -> str:
     task = spec.task
     if isinstance(task, SetpointTask):
-        every = " (every joint)" if len(task.q_d) == 1 else ""
-        return (
-            f"fixed set-point q_d = {_vec(task.q_d, 'rad')}{every} from q0 = {_vec(task.q0, 'rad')}, "
-            f"T = {task.duration:g} s"
-        )
+        if task.q_d is None:
+            q_d, every = f"q0 + {_vec(task.q_d_offset, 'rad')}", ""
+        else:
+            q_d, every = _vec(task.q_d, "rad"), " (every joint)" if len(task.q_d) == 1 else ""
+        return f"fixed set-point q_d = {q_d}{every} from q0 = {_vec(task.q0, 'rad')}, T = {task.duration:g} s"
     if isinstance(task, RandomSetpointsTask):
         seed = spec.seed_of(task.seed)
         return (

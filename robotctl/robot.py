@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from robotctl.actuators import Conversion, actuator_kind, actuator_name, convert_servos, is_motor, servos
 from robotctl.errors import ModelError, UnknownNameError, first_line
 from robotctl.resources import MJCF_DIR
 
@@ -31,7 +32,15 @@ BUILTIN_ROBOTS = ("reyes_3dof", "amiri_5dof")
 """Built-in robot names: ``mjcf/<name>/scene.xml``."""
 
 END_EFFECTOR_SITE = "end_effector"
-"""Name of the site whose position is the end-effector (IK, Cartesian metrics)."""
+"""Name of the site whose position is the end-effector (IK, Cartesian metrics), when the model has it."""
+
+END_EFFECTOR_SITES = (END_EFFECTOR_SITE, "attachment_site")
+"""The end-effector site unless one is named: the first of these the model has (Menagerie arms: ``attachment_site``)."""
+
+ACTUATOR_MODES = ("as_is", "torque", "kinematic")
+"""How :meth:`Robot.load` takes a model's actuators: its torque motors as they are (``robot.actuators: as_is``),
+its servos converted to torque motors too (``torque``), or ``kinematic``: like ``torque``, but a servo without a
+force range gets no torque limit (infinite) instead of an error: for kinematics only (IK, listing a model)."""
 
 
 def robot_path(model: str, *, base_dir: Path | None = None) -> Path:
@@ -48,19 +57,10 @@ def robot_path(model: str, *, base_dir: Path | None = None) -> Path:
     return path
 
 
-def _is_motor(m: mujoco.MjModel, a: int) -> bool:
-    return (
-        m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-        and m.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
-        and m.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
-        and m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
-        and m.jnt_type[m.actuator_trnid[a, 0]] == mujoco.mjtJoint.mjJNT_HINGE
-    )
-
-
-def _torque_limit(m: mujoco.MjModel, a: int, name: str) -> float:
+def _torque_limit(m: mujoco.MjModel, a: int, name: str, *, unlimited: bool = False) -> float:
     """The joint torque (Nm) actuator ``a`` can apply either way: the tightest of its control range
-    (times gain and gear), its force range (times gear) and its joint's ``actuatorfrcrange``."""
+    (times gain and gear), its force range (times gear) and its joint's ``actuatorfrcrange``
+    (none: a :class:`ModelError`, or infinity with ``unlimited``)."""
     gear = float(m.actuator_gear[a, 0])
     limits = [np.inf]
     if m.actuator_ctrllimited[a]:
@@ -71,6 +71,8 @@ def _torque_limit(m: mujoco.MjModel, a: int, name: str) -> float:
     if m.jnt_actfrclimited[j]:
         limits += list(np.abs(m.jnt_actfrcrange[j]))
     limit = float(min(limits))
+    if unlimited and limit == np.inf:
+        return limit
     if not np.isfinite(limit) or limit <= 0:
         raise ModelError(f"actuator {name!r} has no torque limit: set ctrlrange or forcerange in the MJCF")
     return limit
@@ -90,7 +92,8 @@ class Robot:
     dof_adr: np.ndarray  # (n,) int, address of each joint in qvel / qfrc
     joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
-    ee_site: int | None  # site id of END_EFFECTOR_SITE, None if the model has none
+    ee_site: int | None  # site id of the end-effector site (END_EFFECTOR_SITES), None if the model has none
+    conversions: tuple[Conversion, ...] = ()  # servos turned into torque motors at load (robot.actuators: torque)
     qpos_index: slice | np.ndarray = field(init=False, repr=False)
     """``qpos_adr`` as a slice when contiguous (cheaper to index with), else the array."""
     dof_index: slice | np.ndarray = field(init=False, repr=False)
@@ -112,49 +115,105 @@ class Robot:
         *,
         base_dir: Path | None = None,
         physics_dt: float | None = None,
+        actuators: str = "as_is",
+        torque_limits: Sequence[float] | np.ndarray | None = None,
+        end_effector: str | None = None,
     ) -> Robot:
         """Load a built-in robot or an MJCF file (relative paths against ``base_dir``).
 
-        ``physics_dt`` (s) overrides the MJCF's time step.
+        ``physics_dt`` (s) overrides the MJCF's time step. ``actuators="torque"`` turns the model's
+        servos on hinge joints into torque motors (:mod:`robotctl.actuators`); with ``"as_is"`` a
+        model with such servos is rejected with a message naming the option. ``torque_limits``
+        (Nm, one per controlled joint or one for all) replace the model's limits. ``end_effector``
+        names the end-effector site; None takes the first of :data:`END_EFFECTOR_SITES` the model
+        has (none: ``ee_site`` is None), and a name the model lacks is a :class:`ModelError` listing its sites.
         """
+        if actuators not in ACTUATOR_MODES:
+            raise UnknownNameError("robot.actuators mode", actuators, list(ACTUATOR_MODES))
         path = robot_path(model, base_dir=base_dir)
-        try:
-            m = mujoco.MjModel.from_xml_path(str(path))
-        except ValueError as exc:
-            raise ModelError(f"robot {model!r} ({path}): {first_line(exc, 'cannot compile')}") from None
-        motors = [a for a in range(m.nu) if _is_motor(m, a)]
-        if not motors:
+        label = model if model in BUILTIN_ROBOTS else (path.parent.name if path.stem == "scene" else path.stem)
+        m = _compile(mujoco.MjModel.from_xml_path, str(path), model, path)
+        convert = actuators != "as_is"
+        controlled = [a for a in range(m.nu) if is_motor(m, a) or (convert and a in servos(m))]
+        joints = [int(m.actuator_trnid[a, 0]) for a in controlled]
+        names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in joints)
+        given = _given_limits(torque_limits, label, names)
+        conversions: tuple[Conversion, ...] = ()
+        if convert and servos(m):
+            mjspec = mujoco.MjSpec.from_file(str(path))
+            limits = None if given is None else dict(zip(names, given, strict=True))
+            unlimited = actuators == "kinematic"
+            conversions = convert_servos(mjspec, m, limits=limits, where=f"robot {label!r}", unlimited=unlimited)
+            m = _compile(lambda _: mjspec.compile(), str(path), model, path)
+        else:
+            _reject_servos(m, model, path)
+        if not controlled:
             raise ModelError(
                 f"robot {model!r} ({path}) has no torque actuators: robotctl drives hinge joints with "
-                "<motor> actuators (fixed gain, no bias); position or velocity servos are not torque control"
+                "<motor> actuators (fixed gain, no bias), or servos with robot.actuators: torque"
             )
-        joints = [int(m.actuator_trnid[a, 0]) for a in motors]
-        names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in joints)
-        act_names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator{a}" for a in motors]
+        act_names = [actuator_name(m, a) for a in controlled]
         if len(set(joints)) != len(joints):
-            raise ModelError(f"robot {model!r}: more than one motor drives the same joint")
-        limits = np.array([_torque_limit(m, a, n) for a, n in zip(motors, act_names, strict=True)])
-        drive_by_torque(m, motors, limits)
+            raise ModelError(f"robot {model!r}: more than one actuator drives the same joint")
+        limits = np.array(
+            [
+                _torque_limit(m, a, n, unlimited=actuators == "kinematic")
+                for a, n in zip(controlled, act_names, strict=True)
+            ]
+        )
+        drive_by_torque(m, controlled, limits if given is None else given)
         dof = m.jnt_dofadr[joints].astype(int)
         if physics_dt is not None:
             m.opt.timestep = physics_dt
         jl = np.tile([-np.inf, np.inf], (len(joints), 1))
         limited = m.jnt_limited[joints].astype(bool)
         jl[limited] = m.jnt_range[joints][limited]
-        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, END_EFFECTOR_SITE)
         return cls(
-            name=model if model in BUILTIN_ROBOTS else path.stem,
+            name=label,
             path=path,
             model=m,
             joint_names=names,
-            actuator_ids=np.array(motors, dtype=int),
+            actuator_ids=np.array(controlled, dtype=int),
             joint_ids=np.array(joints, dtype=int),
             qpos_adr=m.jnt_qposadr[joints].astype(int),
             dof_adr=dof,
             joint_limits=jl,
             encoder_counts=_encoder_counts(m, len(joints)),
-            ee_site=site if site >= 0 else None,
+            ee_site=_end_effector(m, end_effector, label),
+            conversions=conversions,
         )
+
+    def mjspec(self) -> mujoco.MjSpec:
+        """The model's ``MjSpec`` with the edits made at load (servos converted), for variants of this arm."""
+        spec = mujoco.MjSpec.from_file(str(self.path))
+        if self.conversions:
+            m = spec.compile()
+            convert_servos(spec, m, limits={c.joint: c.limit for c in self.conversions})
+        return spec
+
+    @property
+    def site_names(self) -> tuple[str, ...]:
+        """Names of the model's named sites, in model order."""
+        return _names(self.model, mujoco.mjtObj.mjOBJ_SITE, self.model.nsite)
+
+    @property
+    def ee_site_name(self) -> str | None:
+        """Name of the end-effector site, None when there is none."""
+        return None if self.ee_site is None else mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_SITE, self.ee_site)
+
+    @property
+    def keyframe_names(self) -> tuple[str, ...]:
+        """Names of the model's named keyframes, in model order."""
+        return _names(self.model, mujoco.mjtObj.mjOBJ_KEY, self.model.nkey)
+
+    def keyframe(self, name: str) -> np.ndarray:
+        """The controlled joints' positions (rad, ``(n,)``) in keyframe ``name``; an unknown name lists them."""
+        k = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, name)
+        if k < 0:
+            if not self.keyframe_names:
+                raise ModelError(f"robot {self.name!r} has no keyframes, so no pose named {name!r}")
+            raise UnknownNameError(f"keyframe of robot {self.name!r}", name, list(self.keyframe_names))
+        return self.model.key_qpos[k, self.qpos_adr].copy()
 
     def adopt(self, model: mujoco.MjModel, *, where: str = "model") -> tuple[mujoco.MjModel, np.ndarray]:
         """A copy of ``model`` (a variant of this arm: other masses, friction, payload) driven as this one is.
@@ -262,6 +321,74 @@ def drive_by_torque(m: mujoco.MjModel, actuators: list[int] | np.ndarray, limits
     m.actuator_forcelimited[actuators] = 0
     m.jnt_actfrclimited[m.actuator_trnid[actuators, 0]] = 0
     m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
+
+
+def _compile(how: Callable[[str], mujoco.MjModel], file: str, model: str, path: Path) -> mujoco.MjModel:
+    """``how(file)``, a compile error as one line naming the robot."""
+    try:
+        return how(file)
+    except ValueError as exc:
+        raise ModelError(f"robot {model!r} ({path}): {first_line(exc, 'cannot compile')}") from None
+
+
+def _reject_servos(m: mujoco.MjModel, model: str, path: Path) -> None:
+    """A :class:`ModelError` naming ``robot.actuators: torque`` when servos drive hinge joints of ``m``."""
+    found = servos(m)
+    if not found:
+        return
+    kinds: dict[str, list[str]] = {}
+    for a in found:
+        kinds.setdefault(actuator_kind(m, a), []).append(actuator_name(m, a))
+    which = "; ".join(f"{k}: {', '.join(v)}" for k, v in kinds.items())
+    raise ModelError(
+        f"robot {model!r} ({path}) drives joints with servos ({which}), not torque motors: set "
+        "`actuators: torque` under `robot:` to convert them to torque motors limited by their forcerange "
+        "(or robot.torque_limits)",
+        field="robot.actuators",
+    )
+
+
+def _given_limits(
+    limits: Sequence[float] | np.ndarray | None, robot: str, joints: tuple[str, ...]
+) -> np.ndarray | None:
+    """``torque_limits`` as ``(n,)`` Nm (one value broadcast), checked: positive, one per joint."""
+    if limits is None:
+        return None
+    arr = np.asarray(limits, dtype=float).reshape(-1)
+    if arr.size == 1:
+        arr = np.full(len(joints), float(arr[0]))
+    if arr.size != len(joints):
+        raise ModelError(
+            f"expected {len(joints)} values (one per joint of {robot}: {', '.join(joints)}) or one for all, "
+            f"got {arr.size}",
+            field="robot.torque_limits",
+        )
+    if not (np.isfinite(arr).all() and (arr > 0).all()):
+        raise ModelError(f"expected finite numbers > 0 (Nm), got {arr.tolist()}", field="robot.torque_limits")
+    return arr
+
+
+def _end_effector(m: mujoco.MjModel, name: str | None, robot: str) -> int | None:
+    """The end-effector site id: ``name``, else the first of :data:`END_EFFECTOR_SITES` in ``m`` (None if none)."""
+    for candidate in (name,) if name is not None else END_EFFECTOR_SITES:
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, candidate)
+        if site >= 0:
+            return site
+    if name is None:
+        return None
+    raise ModelError(no_site_message(m, robot, name), field="robot.end_effector")
+
+
+def no_site_message(m: mujoco.MjModel, robot: str, name: str) -> str:
+    """``robot 'x' has no site named 'y'; its sites: a, b`` (or ``it has no sites``)."""
+    known = _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite)
+    return f"robot {robot!r} has no site named {name!r}; " + (
+        f"its sites: {', '.join(known)}" if known else "it has no sites"
+    )
+
+
+def _names(m: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> tuple[str, ...]:
+    return tuple(n for n in (mujoco.mj_id2name(m, obj, i) for i in range(count)) if n)
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:

@@ -154,6 +154,8 @@ def _finish(
         "verdict": _verdicts(metrics),
         "messages": {k: t.message for k, t in trajectories.items() if t.message},
     }
+    if exp.robot.conversions:  # robot.actuators: torque: the servos turned into torque motors at load
+        summary["model_edits"] = [c.describe() for c in exp.robot.conversions]
     if exp.schedule.warnings:  # e.g. ik_waypoints targets that were skipped as unreachable
         summary["warnings"] = list(exp.schedule.warnings)
         summary["messages"]["task"] = "; ".join(exp.schedule.warnings)

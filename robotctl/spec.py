@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -54,6 +55,16 @@ Number = Annotated[FiniteFloat, BeforeValidator(_number)]
 """A finite number, possibly written as arithmetic on pi."""
 Vector = Annotated[list[FiniteFloat], BeforeValidator(_vector)]
 """A per-joint vector: a list with one value per controlled joint, or one value for all joints."""
+
+
+def _pose(value: Any) -> Any:
+    if isinstance(value, str) and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", value.strip()) and value.strip() != "pi":
+        return value.strip()  # a name: one of the robot's keyframes
+    return _vector(value)
+
+
+Pose = Annotated[list[FiniteFloat] | str, BeforeValidator(_pose)]
+"""Joint positions: a per-joint vector (rad), or the name of a keyframe of the robot's MJCF (``home``)."""
 
 
 class StrictModel(BaseModel):
@@ -108,12 +119,30 @@ class RobotSpec(StrictModel):
     gravity_model: Literal["nominal", "actual"] = Field(
         "nominal", description="the model of gravity compensation: the nominal one, or the simulated (payload, scales)"
     )
+    actuators: Literal["as_is", "torque"] = Field(
+        "as_is",
+        exclude_if=lambda v: v == "as_is",
+        description="'torque': the model's position / velocity / general servos on hinge joints become torque motors",
+    )
+    torque_limits: Vector | None = Field(
+        None, exclude_if=lambda v: v is None, description="torque limit per joint, Nm (default: the MJCF's)"
+    )
+    end_effector: str | None = Field(
+        None, exclude_if=lambda v: v is None, description="end-effector site (default: end_effector, attachment_site)"
+    )
 
     @field_validator("damping", "frictionloss")
     @classmethod
     def _non_negative(cls, v: list[float] | None) -> list[float] | None:
         if v is not None and any(x < 0 for x in v):
             raise ValueError("friction must be non-negative")
+        return v
+
+    @field_validator("torque_limits")
+    @classmethod
+    def _positive(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and any(x <= 0 for x in v):
+            raise ValueError(f"torque limits must be > 0 (Nm), got {v}")
         return v
 
     @property
@@ -178,16 +207,25 @@ class SetpointTask(StrictModel):
     """Move from ``q0`` to the fixed set-point ``q_d`` and hold it for ``duration`` seconds."""
 
     kind: Literal["setpoint"] = "setpoint"
-    q0: Vector = Field(default_factory=lambda: [0.0], description="initial joint positions, rad")
-    q_d: Vector = Field(description="set-point, rad")
+    q0: Pose = Field(default_factory=lambda: [0.0], description="initial joint positions, rad, or a keyframe name")
+    q_d: Pose | None = Field(None, exclude_if=lambda v: v is None, description="set-point, rad, or a keyframe name")
+    q_d_offset: Vector | None = Field(
+        None, exclude_if=lambda v: v is None, description="set-point relative to q0, rad (instead of q_d)"
+    )
     duration: Number = Field(5.0, gt=0, description="experiment time T, s")
+
+    @model_validator(mode="after")
+    def _one_setpoint(self) -> SetpointTask:
+        if (self.q_d is None) == (self.q_d_offset is None):
+            raise ValueError("give exactly one of q_d (the set-point) or q_d_offset (the set-point relative to q0)")
+        return self
 
 
 class RandomSetpointsTask(StrictModel):
     """``count`` set-points drawn uniformly in ``[low, high]`` per joint, each held ``hold`` seconds."""
 
     kind: Literal["random_setpoints"] = "random_setpoints"
-    q0: Vector = Field(default_factory=lambda: [0.0], description="initial joint positions, rad")
+    q0: Pose = Field(default_factory=lambda: [0.0], description="initial joint positions, rad, or a keyframe name")
     count: int = Field(20, ge=1, description="number of set-points")
     hold: Number = Field(5.0, gt=0, description="time each set-point is held, s")
     low: Vector = Field(default_factory=lambda: [0.0], description="lower bound per joint, rad")
@@ -218,7 +256,7 @@ class IkWaypointsTask(StrictModel):
     """
 
     kind: Literal["ik_waypoints"] = "ik_waypoints"
-    q0: Vector = Field(default_factory=lambda: [0.0], description="initial joint positions, rad")
+    q0: Pose = Field(default_factory=lambda: [0.0], description="initial joint positions, rad, or a keyframe name")
     targets: str | dict[str, list[Number]] | list[list[Number]] | None = Field(
         None,
         description="targets file (relative to the spec), or name: [x, y, z] / a list of [x, y, z] in m, world "

@@ -68,7 +68,7 @@ class ModelVariants:
     def __init__(self, robot: Robot, *, payload_site: str | None = None) -> None:
         self.robot = robot
         try:
-            self.spec = mujoco.MjSpec.from_file(str(robot.path))
+            self.spec = robot.mjspec()  # with the load's own edits (servos converted to torque motors)
         except ValueError as exc:  # pragma: no cover - the robot was loaded from this very file
             raise ModelError(f"robot {robot.name!r}: {exc}") from None
         m = robot.model

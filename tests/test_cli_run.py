@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -70,3 +71,27 @@ def test_ctrl_c_on_a_real_run_writes_the_finished_part_and_exits_130(tmp_path: P
     metrics = pd.read_csv(out / "metrics.csv")
     assert (metrics["status"] == "interrupted").any()
     assert len(pd.read_parquet(out / "timeseries.parquet")) > 0
+
+
+def test_list_robot_prints_joints_limits_sites_and_keyframes() -> None:
+    arm = str(Path(__file__).resolve().parents[1] / "mjcf" / "servo_arm_6dof" / "scene.xml")
+    table = runner.invoke(app, ["list", "--robot", arm])
+    assert table.exit_code == 0, table.output
+    assert "joint2 (position)" in table.output and "[-0.5, 2.6]" in table.output and "80 (forcerange)" in table.output
+    assert "attachment_site (end-effector)" in table.output and "keyframe home: joint1 0, joint2 0.8" in table.output
+    assert "robot: {actuators: torque}" in table.output
+    data = json.loads(runner.invoke(app, ["list", "--robot", arm, "--json"]).output)
+    assert [j["name"] for j in data["joints"]] == [f"joint{i}" for i in range(1, 7)]
+    assert data["keyframes"]["home"]["joint3"] == -1.6 and data["end_effector"] == "attachment_site"
+    names = runner.invoke(app, ["list", "--robot", "amiri_5dof", "-q"]).output.splitlines()
+    assert "site\tend_effector" in names and "keyframe\thome" in names and names[0] == "joint\tjoint1"
+    missing = runner.invoke(app, ["list", "--robot", "nope.xml"])
+    assert missing.exit_code == 2 and "--robot: robot 'nope.xml': no MJCF file" in missing.output
+
+
+def test_ik_site_names_a_site_and_an_unknown_one_lists_them() -> None:
+    ok = runner.invoke(app, ["ik", "--site", "end_effector", "--target", "0.2", "0.1", "0.3", "-m", "dls", "-q"])
+    assert ok.exit_code == 0, ok.output
+    bad = runner.invoke(app, ["ik", "--site", "tool", "--target", "0.2", "0.1", "0.3"])
+    assert bad.exit_code == 2
+    assert "--site: robot 'amiri_5dof' has no site named 'tool'; its sites: end_effector" in bad.output

@@ -40,10 +40,87 @@ def test_a_user_model_is_read_from_its_motors(tmp_path: Path) -> None:
     assert robot.ee_site is not None
 
 
-def test_a_model_without_torque_actuators_is_rejected(tmp_path: Path) -> None:
-    path = write(tmp_path, '<position joint="j1" kp="10" ctrlrange="-1 1"/>')
+def test_a_model_without_actuators_on_its_joints_is_rejected(tmp_path: Path) -> None:
     with pytest.raises(ModelError, match="no torque actuators"):
+        Robot.load(str(write(tmp_path, "")))
+
+
+def test_a_model_with_servos_is_rejected_with_the_option_named(tmp_path: Path) -> None:
+    path = write(
+        tmp_path, '<position name="p1" joint="j1" kp="10" ctrlrange="-1 1"/><motor joint="j2" ctrlrange="-1 1"/>'
+    )
+    with pytest.raises(ModelError, match=r"servos \(position: p1\).*`actuators: torque` under `robot:`") as info:
         Robot.load(str(path))
+    assert info.value.field == "robot.actuators"
+
+
+SERVOS = (
+    '<position name="p" joint="j1" kp="50" kv="3" ctrlrange="-1 1" forcerange="-7 7" gear="2"/>'
+    '<velocity name="v" joint="j2" kv="4" forcerange="-3 3"/>'
+    '<general name="g" joint="j2" gainprm="9" biastype="affine" biasprm="1 -5 -1" forcerange="-2 2"/>'
+)
+
+
+def test_servos_become_torque_motors_limited_by_their_forcerange_and_the_file_is_kept(tmp_path: Path) -> None:
+    path = write(tmp_path, SERVOS[: SERVOS.index("<general")])
+    before = path.read_bytes()
+    robot = Robot.load(str(path), actuators="torque")
+    assert path.read_bytes() == before  # the MJCF on disk is never edited
+    assert robot.joint_names == ("j1", "j2")
+    np.testing.assert_array_equal(robot.torque_limits, [14.0, 3.0])  # forcerange x gear, at the joint
+    assert [(c.actuator, c.was, c.source) for c in robot.conversions] == [
+        ("p", "position", "forcerange"),
+        ("v", "velocity", "forcerange"),
+    ]
+    import mujoco
+
+    d = mujoco.MjData(robot.model)
+    d.qpos[:] = [0.4, -0.2]
+    d.qvel[:] = [1.0, 2.0]
+    d.ctrl[robot.actuator_ids] = [5.0, -100.0]
+    mujoco.mj_forward(robot.model, d)
+    np.testing.assert_array_equal(d.qfrc_actuator[robot.dof_adr], [5.0, -3.0])  # torque, no servo bias, clamped
+
+
+def test_a_general_servo_is_converted_and_torque_limits_replace_the_forcerange(tmp_path: Path) -> None:
+    path = write(tmp_path, SERVOS[: SERVOS.index("<velocity")] + SERVOS[SERVOS.index("<general") :])
+    robot = Robot.load(str(path), actuators="torque", torque_limits=[4.0, 1.5])
+    assert [c.was for c in robot.conversions] == ["position", "general"]
+    np.testing.assert_array_equal(robot.torque_limits, [4.0, 1.5])
+    assert robot.model.actuator_biastype[robot.actuator_ids].tolist() == [0, 0]
+
+
+def test_a_servo_without_a_force_range_needs_torque_limits(tmp_path: Path) -> None:
+    path = write(tmp_path, '<position name="p" joint="j1" kp="10"/><motor joint="j2" ctrlrange="-1 1"/>')
+    with pytest.raises(ModelError, match="actuators p have no forcerange.*give robot.torque_limits") as info:
+        Robot.load(str(path), actuators="torque")
+    assert info.value.field == "robot.torque_limits"
+    assert Robot.load(str(path), actuators="torque", torque_limits=[9.0, 1.0]).torque_limits.tolist() == [9.0, 1.0]
+    with pytest.raises(ModelError, match=r"expected 2 values \(one per joint of arm: j1, j2\) or one for all, got 3"):
+        Robot.load(str(path), actuators="torque", torque_limits=[1.0, 2.0, 3.0])
+
+
+def test_the_end_effector_site_default_rule_and_a_named_site(tmp_path: Path) -> None:
+    path = tmp_path / "arm.xml"
+    path.write_text(
+        ARM.format(actuators='<motor joint="j1" ctrlrange="-1 1"/>').replace("end_effector", "attachment_site")
+    )
+    robot = Robot.load(str(path))
+    assert robot.ee_site_name == "attachment_site"  # Menagerie's flange, when there is no end_effector
+    with pytest.raises(ModelError, match="has no site named 'tool'; its sites: attachment_site") as info:
+        Robot.load(str(path), end_effector="tool")
+    assert info.value.field == "robot.end_effector"
+    path.write_text(ARM.format(actuators='<motor joint="j1" ctrlrange="-1 1"/>').replace("end_effector", "tip"))
+    assert Robot.load(str(path)).ee_site is None
+    assert Robot.load(str(path), end_effector="tip").ee_site_name == "tip"
+
+
+def test_keyframes_give_the_controlled_joints_positions() -> None:
+    robot = Robot.load("amiri_5dof")
+    assert robot.keyframe_names == ("home",)
+    np.testing.assert_array_equal(robot.keyframe("home"), np.zeros(5))
+    with pytest.raises(UnknownNameError, match="unknown keyframe of robot 'amiri_5dof' 'rest'; known: home"):
+        robot.keyframe("rest")
 
 
 def test_a_motor_without_limits_is_rejected(tmp_path: Path) -> None:

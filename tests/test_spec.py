@@ -55,6 +55,25 @@ BAD = {
     "duplicate labels": (lambda d: d["controllers"][1].update(kind="pd"), "labels must be unique"),
     "bad pi expression": (lambda d: d["task"].update(q_d="pi/0"), "task.q_d"),
     "q0 length": (lambda d: d["task"].update(q0=[0, 0, 0, 0]), "task.q0: expected 3 values"),
+    "unknown keyframe": (
+        lambda d: d["task"].update(q0="rest"),
+        "task.q0: unknown keyframe of robot 'reyes_3dof' 'rest'; known: home",
+    ),
+    "set-point twice": (lambda d: d["task"].update(q_d_offset=[0.1]), "task: give exactly one of q_d"),
+    "offset length": (
+        lambda d: (d["task"].pop("q_d"), d["task"].update(q_d_offset=[0.1, 0.2])),
+        "task.q_d_offset: expected 3 values",
+    ),
+    "torque limits length": (
+        lambda d: d["robot"].update(torque_limits=[1, 2]),
+        "robot.torque_limits: expected 3 values (one per joint of reyes_3dof: base, shoulder, elbow) or one for all",
+    ),
+    "negative torque limit": (lambda d: d["robot"].update(torque_limits=[-1]), "robot.torque_limits: torque limits"),
+    "unknown site": (
+        lambda d: d["robot"].update(end_effector="tool"),
+        "robot.end_effector: robot 'reyes_3dof' has no site named 'tool'; its sites: end_effector",
+    ),
+    "unknown actuators mode": (lambda d: d["robot"].update(actuators="servo"), "robot.actuators: expected 'as_is'"),
 }
 
 

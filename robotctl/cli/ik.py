@@ -61,6 +61,10 @@ def ik(
             "--robot", help="built-in robot or MJCF path (default: the targets file's robot, else amiri_5dof)"
         ),
     ] = None,
+    site: Annotated[
+        str | None,
+        typer.Option("--site", help="end-effector site (default: end_effector, else attachment_site)"),
+    ] = None,
     method: Annotated[
         str, typer.Option("--method", "-m", help="gso, ga, pso, cmaes or dls; a comma list (ga,pso,gso) compares them")
     ] = "gso",
@@ -133,7 +137,7 @@ def ik(
                 raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
             prepare_out(out, force=force, file=True)
             prepare_out(runs_file(out), force=force, file=True)
-        solver = _solver(robot_name, fix or [])
+        solver = _solver(robot_name, fix or [], site)
         if single:
             result = solver.solve(
                 points["target"],
@@ -178,13 +182,19 @@ def _targets(
     return parse_targets({"target": list(target or ())}, where="--target"), robot or "amiri_5dof"
 
 
-def _solver(robot_name: str, fix: list[str]) -> IkSolver:
-    """The solver of ``robot_name`` with the ``--fix`` joints held."""
+def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
+    """The solver of ``robot_name``'s ``--site`` (servos count as joints: IK needs no torque) with ``--fix`` held."""
+    from robotctl.errors import ModelError
     from robotctl.ik import IkSolver
     from robotctl.robot import Robot
 
-    arm = Robot.load(robot_name)
-    return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
+    try:
+        arm = Robot.load(robot_name, actuators="kinematic", end_effector=site)
+        return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
+    except ModelError as exc:
+        if exc.field == "robot.end_effector":
+            raise ModelError(f"--site: {exc}") from None
+        raise
 
 
 def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -> IkStatistics:

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from typing import Annotated
 
+import typer
 from rich.table import Table
 
-from robotctl.cli import JSON, QUIET, app, console, print_json
+from robotctl.cli import JSON, QUIET, app, console, fail, print_json
+from robotctl.errors import RobotctlError
 
 TASKS = {
     "setpoint": "q0 -> q_d, held for duration s",
@@ -45,6 +47,10 @@ def registry_rows() -> list[dict[str, str]]:
 
 @app.command("list")
 def list_names(
+    robot: Annotated[
+        str | None,
+        typer.Option("--robot", help="describe this model instead (built-in name or MJCF path): joints, sites, keys"),
+    ] = None,
     as_json: Annotated[bool, JSON] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
@@ -53,8 +59,13 @@ def list_names(
     One row each, with its kind, its name and details: a robot's MJCF file; an experiment's spec
     file and description (run it by name: `robotctl run compare_setpoint`); a controller's gain
     names and law; what a task kind does; which commands take an optimiser. -q prints `kind name`
-    lines; --json a list of {kind, name, details}.
+    lines; --json a list of {kind, name, details}. With --robot MODEL: that model's controlled
+    joints (actuator, limits, torque limit), its sites (the end-effector marked) and keyframes;
+    -q prints `kind<TAB>name` lines (joint, site, keyframe), --json one mapping.
     """
+    if robot is not None:
+        _describe(robot, as_json=as_json, quiet=quiet)
+        return
     rows = registry_rows()
     if as_json:
         print_json(rows)
@@ -69,3 +80,44 @@ def list_names(
     for row in rows:
         table.add_row(row["kind"], row["name"], row["details"], end_section=False)
     console.print(table, highlight=False, markup=False)
+
+
+def _describe(model: str, *, as_json: bool, quiet: bool) -> None:
+    """``list --robot MODEL``: the model's joints, sites and keyframes (a table, names or JSON)."""
+    from robotctl.model_info import describe_model
+
+    try:
+        info = describe_model(model)
+    except RobotctlError as exc:
+        fail(f"--robot: {exc}")
+    if as_json:
+        print_json(info)
+        return
+    if quiet:
+        for kind, names in (("joint", [j["name"] for j in info["joints"]]), ("site", info["sites"])):
+            for name in names:
+                print(f"{kind}\t{name}")
+        for name in info["keyframes"]:
+            print(f"keyframe\t{name}")
+        return
+    table = Table(title=f"{info['robot']} ({info['path']}): controlled joints")
+    for column in ("joint", "actuator", "range (rad)", "torque limit (Nm)"):
+        table.add_column(column)
+    for j in info["joints"]:
+        lo, hi = j["lower"], j["upper"]
+        span = "unlimited" if lo is None else f"[{lo:.6g}, {hi:.6g}]"
+        limit = "none" if j["torque_limit_nm"] is None else f"{j['torque_limit_nm']:.6g} ({j['torque_limit_from']})"
+        table.add_row(j["name"], f"{j['actuator']} ({j['kind']})", span, limit)
+    console.print(table, highlight=False, markup=False)
+    ee = info["end_effector"]
+    sites = ", ".join(f"{s} (end-effector)" if s == ee else s for s in info["sites"]) or "none"
+    console.print(f"sites: {sites}", highlight=False, markup=False, soft_wrap=True)
+    for name, q in info["keyframes"].items():
+        pose = ", ".join(f"{k} {v:.6g}" for k, v in q.items())
+        console.print(f"keyframe {name}: {pose}", highlight=False, markup=False, soft_wrap=True)
+    if not info["keyframes"]:
+        console.print("keyframes: none", highlight=False, markup=False)
+    if info["needs"]:
+        console.print(
+            f"servos drive these joints: a spec needs robot: {{{info['needs']}}}", highlight=False, markup=False
+        )

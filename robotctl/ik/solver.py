@@ -24,7 +24,7 @@ from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
 from robotctl.optim import OPTIMIZERS, MethodOptions, derived_seeds
-from robotctl.robot import Robot
+from robotctl.robot import END_EFFECTOR_SITES, Robot
 
 DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
 """Joints held during IK unless told otherwise, per built-in robot (second paper, eq. 25)."""
@@ -52,7 +52,12 @@ class IkSolver:
 
     def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
         if robot.ee_site is None:
-            raise ModelError(f"robot {robot.name!r} has no site named 'end_effector'; IK needs one")
+            known = ", ".join(robot.site_names) or "none"
+            raise ModelError(
+                f"robot {robot.name!r} has no end-effector site ({' or '.join(END_EFFECTOR_SITES)}); its sites: "
+                f"{known}; name one (robotctl ik --site, spec robot.end_effector)",
+                field="robot.end_effector",
+            )
         self.robot = robot
         self.fixed = self._checked_fixed(DEFAULT_FIXED.get(robot.name, {}) if fixed is None else fixed)
         held = {robot.joint_index(n) for n in self.fixed}

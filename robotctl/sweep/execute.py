@@ -24,7 +24,7 @@ from robotctl.control import ShapedPD, build_controller
 from robotctl.errors import SpecError
 from robotctl.kinematics import ee_position_function
 from robotctl.metrics import MetricsSettings, run_metrics
-from robotctl.robot import END_EFFECTOR_SITE, Robot
+from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim import Engine
 from robotctl.spec import Spec, spec_from_dict
@@ -81,11 +81,11 @@ def group_spec(plan: SweepPlan, unit: Unit) -> Spec:
 def unit_arms(shared: Spec, specs: list[Spec]) -> UnitArms:
     """The nominal arm of ``shared`` and each sample's simulated model (variants by ``mujoco.MjSpec``)."""
     robot = load_robot(shared)
-    sites = {(s.robot.payload.site or END_EFFECTOR_SITE) for s in specs if s.robot.payload is not None}
+    sites = {(s.robot.payload.site or robot.ee_site_name) for s in specs if s.robot.payload is not None}
     if len(sites) > 1:
         raise SpecError(f"{shared.where}: sweep: robot.payload.site: one site for every sample, found {sorted(sites)}")
     site = next(iter(sites), None)
-    if site is not None and site not in _site_names(robot):
+    if site is not None and site not in robot.site_names:
         raise SpecError(f"{shared.where}: robot.payload.site: {robot.name} has no site {site!r}")
     variants = ModelVariants(robot, payload_site=site)
     nominal = variants.nominal()
@@ -106,11 +106,6 @@ def unit_arms(shared: Spec, specs: list[Spec]) -> UnitArms:
     if shared.robot.gravity_model == "actual" and plants[0] is not None:  # one plant per unit (the group key)
         return UnitArms(dataclasses.replace(nominal, model=plants[0]), [None] * len(specs))
     return UnitArms(nominal, plants)
-
-
-def _site_names(robot: Robot) -> list[str]:
-    m = robot.model
-    return [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
 
 
 def unit_sensors(specs: list[Spec], robot: Robot) -> Encoders:
