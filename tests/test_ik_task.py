@@ -135,3 +135,15 @@ def test_the_recording_of_an_ik_run_shows_the_targets_as_points(tmp_path: Path) 
     positions = table.column("/targets:Points3D:positions").combine_chunks().flatten().flatten().to_numpy()
     np.testing.assert_allclose(positions.reshape(-1, 3), [[0.11, 0.25, 0.14], [0.15, 0.10, 0.30]], atol=1e-6)
     assert table.column("/targets:Points3D:labels").to_pylist()[0] == ["A", "G"]
+
+
+def test_a_target_reached_only_in_collision_is_skipped_and_each_solution_is_near_the_last() -> None:
+    targets = {"A": [0.11, 0.25, 0.14], "inside": [0.0, 0.0, 0.05], "C": [0.12, 0.14, 0.12]}
+    exp = build(spec_from_dict(_ik_spec(targets=targets), source=CONFIGS / "ik_targets.yaml"))
+    sched = exp.schedule
+    assert sched.skipped == ("inside",)
+    assert "target inside skipped, in collision: every pose found that reaches the target collides" in sched.warnings[0]
+    a, c = (seg.q_d for seg in sched.segments)
+    solver = IkSolver(exp.robot)
+    plain = solver.solve(targets["C"], method="gso").q  # no preference: the method's own answer
+    assert np.linalg.norm(c - a) <= np.linalg.norm(plain - a)  # C's answer is the one nearer A's

@@ -60,15 +60,29 @@ def test_compiles_and_steps_with_random_torques(path: Path) -> None:
     np.testing.assert_allclose(model.opt.gravity, [0.0, 0.0, -9.81])
     rng = np.random.default_rng(12345)
     lo, hi = model.actuator_ctrlrange.T
-    for _ in range(2000):  # 1 s
+    for _ in range(2000):  # 1 s; random torques may drive the arm into itself or the floor: contacts, no warning
         data.ctrl[:] = rng.uniform(lo, hi)
         mujoco.mj_step(model, data)
-        assert data.ncon == 0
     assert data.time == pytest.approx(1.0)
     for w in WARNINGS:
         assert data.warning[int(w)].number == 0, f"MuJoCo warning {w.name}"
     assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
     assert np.all(np.isfinite(data.qacc))
+
+
+def test_the_arm_collides_with_itself_and_the_floor_but_not_at_home() -> None:
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 0  # home: nothing touches (the column on its plate is an excluded pair)
+    data.qpos[:] = [0.0, -0.13, -2.22, 0.0, 1.57]  # the elbow folded as far as it goes: the wrist meets the column
+    mujoco.mj_forward(model, data)
+    pairs = {tuple(sorted(model.geom(int(g)).name for g in c.geom)) for c in data.contact if c.dist < 0}
+    assert any("link1_column" in p or "link1_motor" in p for p in pairs), pairs
+    data.qpos[:] = [0.0, -0.13, -1.44, 0.0, 1.57]  # the forearm pointing straight down: the tip below the floor
+    mujoco.mj_forward(model, data)
+    floor = {tuple(sorted(model.geom(int(g)).name for g in c.geom)) for c in data.contact if c.dist < 0}
+    assert any("floor" in p for p in floor), floor
 
 
 def test_joints_and_actuators(model: mujoco.MjModel) -> None:

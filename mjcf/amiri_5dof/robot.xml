@@ -12,7 +12,8 @@
   <default>
     <default class="amiri_5dof">
       <joint type="hinge" axis="0 0 1" limited="true" solreflimit="0.005 1"/>
-      <geom type="capsule" contype="0" conaffinity="0" group="2" density="0" material="link"/>
+      <!-- every geom collides (README step 10): self-collision and the floor; MuJoCo skips parent-child pairs -->
+      <geom type="capsule" contype="1" conaffinity="1" group="2" density="0" material="link"/>
       <motor gear="1" ctrllimited="true"/>
       <!-- torque limits (Nm), not published: README step 8 -->
       <default class="motor_large">
@@ -78,6 +79,11 @@
       </body>
     </body>
   </worldbody>
+
+  <contact>
+    <!-- the column stands on the static base plate: they touch by design -->
+    <exclude body1="base" body2="link1"/>
+  </contact>
 
   <actuator>
     <motor name="joint1" joint="joint1" class="motor_large"/>

@@ -27,7 +27,7 @@ from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
 from robotctl.cli import EXIT_INTERRUPTED, FORCE, QUIET, app, console, err_console, fail, prepare_out, progress_bar
-from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_options
+from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options
 from robotctl.errors import RobotctlError, SpecError
 
 if TYPE_CHECKING:
@@ -65,6 +65,14 @@ def ik(
         str | None,
         typer.Option("--site", help="end-effector site (default: end_effector, else attachment_site)"),
     ] = None,
+    near: Annotated[
+        str,
+        typer.Option(
+            "--near",
+            help="prefer the solution nearest this pose: a keyframe name, joint angles q1,q2,... (rad), or none "
+            "(default: the home keyframe, else zero)",
+        ),
+    ] = "home",
     method: Annotated[
         str, typer.Option("--method", "-m", help="gso, ga, pso, cmaes or dls; a comma list (ga,pso,gso) compares them")
     ] = "gso",
@@ -147,6 +155,7 @@ def ik(
                 refine=refine,
                 attempts=DEFAULT_ATTEMPTS if attempts is None else attempts,
                 options=options,
+                near=near_pose(near, solver.robot),
             )
             study = None
         else:
@@ -244,6 +253,8 @@ def _print_result(result: IkResult, robot_name: str) -> None:
         table.add_row(name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else "")
     console.print(table)
     p = result.position
+    if result.near_distance is not None:
+        console.print(f"joint-space distance from the --near pose: {result.near_distance:.4g} rad", highlight=False)
     console.print(
         f"end-effector ({p[0]:.9f}, {p[1]:.9f}, {p[2]:.9f}) m, residual {result.residual:.3g} m, "
         f"time {1e3 * result.time_s:.2f} ms ({result.nfev} evaluations, {result.attempts} run"

@@ -25,11 +25,19 @@ Methods:
   top when the yaw limit forbids turning round); repeated runs fail together less often, but not
   independently (the hard targets are hard for every seed).
 
+Collisions (:mod:`robotctl.ik.collision`): an answer counts only if MuJoCo's own collision
+detection (``mj_collision`` at the pose, the model's contact rules) finds no penetration. A run
+that reaches the target in collision is a failed run: dls restarts, and the optimisers' later
+runs minimise the distance plus a penalty on the penetration depth. ``near=`` (a pose) prefers,
+among the collision-free solutions found, one near it (:meth:`IkSolver.nearest`); the joint-space
+distance is reported.
+
 Verdict (:attr:`IkResult.verdict`, :mod:`robotctl.ik.reachability`): ``reached`` (distance <=
-``tol``), ``unreachable`` (beyond the reach sphere, said at once with the closest point found),
-``limits`` (inside the sphere, but the joint limits or the held joints forbid it: a multi-start
-search does no better than ``tol`` either), ``not_converged`` (the method fell short, the arm
-does not).
+``tol``, no collision), ``unreachable`` (beyond the reach sphere, said at once with the closest
+point found), ``limits`` (inside the sphere, but the joint limits or the held joints forbid it: a
+multi-start search does no better than ``tol`` either), ``in_collision`` (every pose found that
+reaches the target collides; the colliding geom pairs are named), ``not_converged`` (the method
+fell short, the arm does not).
 
 Modules, one job each:
 
@@ -38,6 +46,7 @@ Modules, one job each:
   optimisers' from :mod:`robotctl.optim`), IK's defaults :data:`SET3`, :data:`METHODS`;
 - :mod:`~robotctl.ik.solver`: :class:`IkSolver` (variables, box, method runs, attempts, rescue);
 - :mod:`~robotctl.ik.dls`: damped least squares on ``mj_jacSite``, restarts, refinement;
+- :mod:`~robotctl.ik.collision`: collision checks by ``mj_collision``, the optimisers' penalty;
 - :mod:`~robotctl.ik.reachability`: the closest-reachable-point search and the verdicts;
 - :mod:`~robotctl.ik.targets`: targets files, Table 5, the ``ik_waypoints`` schedule;
 - :mod:`~robotctl.ik.statistics`: statistics over runs (Tables 3 and 4), Kruskal-Wallis.
@@ -51,7 +60,17 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _EXPORTS = {
-    "result": ("DEFAULT_TOL", "LIMITS", "NOT_CONVERGED", "REACHED", "UNREACHABLE", "VERDICTS", "IkResult"),
+    "result": (
+        "DEFAULT_TOL",
+        "IN_COLLISION",
+        "LIMITS",
+        "NOT_CONVERGED",
+        "REACHED",
+        "UNREACHABLE",
+        "VERDICTS",
+        "IkResult",
+    ),
+    "collision": ("Collisions", "CollisionFree", "Contact"),
     "options": ("METHODS", "SET3", "DlsOptions", "check_method", "method_options", "resolve_options"),
     "solver": ("DEFAULT_ATTEMPTS", "DEFAULT_FIXED", "REFINE_HANDOVER", "IkSolver", "derived_seeds", "solve_ik"),
     "dls": ("DampedLeastSquares",),
@@ -67,6 +86,7 @@ __all__ = [
     "DEFAULT_ATTEMPTS",
     "DEFAULT_FIXED",
     "DEFAULT_TOL",
+    "IN_COLLISION",
     "LIMITS",
     "METHODS",
     "NOT_CONVERGED",
@@ -77,6 +97,9 @@ __all__ = [
     "TABLE5_TARGETS",
     "UNREACHABLE",
     "VERDICTS",
+    "CollisionFree",
+    "Collisions",
+    "Contact",
     "DampedLeastSquares",
     "DlsOptions",
     "IkResult",
@@ -113,10 +136,20 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
+    from robotctl.ik.collision import CollisionFree, Collisions, Contact
     from robotctl.ik.dls import DampedLeastSquares
     from robotctl.ik.options import METHODS, SET3, DlsOptions, check_method, method_options, resolve_options
     from robotctl.ik.reachability import closest_point
-    from robotctl.ik.result import DEFAULT_TOL, LIMITS, NOT_CONVERGED, REACHED, UNREACHABLE, VERDICTS, IkResult
+    from robotctl.ik.result import (
+        DEFAULT_TOL,
+        IN_COLLISION,
+        LIMITS,
+        NOT_CONVERGED,
+        REACHED,
+        UNREACHABLE,
+        VERDICTS,
+        IkResult,
+    )
     from robotctl.ik.solver import DEFAULT_ATTEMPTS, DEFAULT_FIXED, REFINE_HANDOVER, IkSolver, derived_seeds, solve_ik
     from robotctl.ik.statistics import (
         STAT_COLUMNS,

@@ -17,7 +17,7 @@ seeded random restarts), :meth:`DampedLeastSquares.refine` the polish of ``refin
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import mujoco
 import numpy as np
@@ -144,12 +144,15 @@ class DampedLeastSquares:
         tol: float,
         options: DlsOptions,
         start: np.ndarray | None = None,
+        accept: Callable[[np.ndarray], bool] | None = None,
     ) -> tuple[np.ndarray, float, int]:
         """The ``dls`` method: descents with restarts; returns (best q, its residual in m, steps taken in all).
 
         The first descent starts at ``start`` (None: the box centre), the ``options.restarts``
         others at random points; each takes ``options.steps`` steps at most, all together
-        ``options.iterations`` (None: no bound). Stops at the first descent within ``tol``.
+        ``options.iterations`` (None: no bound). Stops at the first descent within ``tol`` that
+        ``accept`` (e.g. :class:`~robotctl.ik.collision.CollisionFree`) accepts; one it turns down
+        is a failed start, never the answer.
         """
         best_q, best_r = None, math.inf
         total = 0
@@ -161,10 +164,14 @@ class DampedLeastSquares:
             q0 = first if k == 0 else self.random_start(rng)
             q, r, taken = self.descend(q0, target, steps=max(budget, 0), tol=tol, mu=options.damping)
             total += taken
+            if r <= tol and accept is not None and not accept(q):
+                continue  # reached, but in collision: restart
             if best_q is None or r < best_r:
                 best_q, best_r = q, r
             if best_r <= tol:
                 break
+        if best_q is None and accept is not None:  # every descent reached the target in collision
+            best_q, best_r = q, r
         if best_q is None:  # restarts < 0: DlsOptions forbids it, so this is a caller's bug
             raise RobotctlError(f"damped least squares: expected restarts >= 0, got {options.restarts!r}")
         return best_q, best_r, total

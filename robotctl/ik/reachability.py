@@ -22,8 +22,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from robotctl.errors import RobotctlError
+from robotctl.ik.collision import CollisionFree, describe_contacts
 from robotctl.ik.dls import DampedLeastSquares
-from robotctl.ik.result import LIMITS, NOT_CONVERGED, REACHED, UNREACHABLE, IkResult, format_point
+from robotctl.ik.result import IN_COLLISION, LIMITS, NOT_CONVERGED, REACHED, UNREACHABLE, IkResult, format_point
 
 
 class Reach(Protocol):
@@ -56,12 +57,15 @@ def closest_point(
     restarts: int,
     start: np.ndarray | None,
     tol: float = 0.0,
+    accept: CollisionFree | None = None,
 ) -> tuple[np.ndarray, float]:
     """Closest reachable point: bounded damped least squares from several starts, best of all.
 
     Starts: ``start`` (if given), the box centre, then ``restarts`` random points (drawn first,
     in that order); 300 steps each at most. Stops as soon as a start gets within ``tol`` (m) of
-    the target. Returns (q_free (m,), its distance to the target in m).
+    the target at a pose ``accept`` accepts: with ``accept``, a start that ends in collision is a
+    failed start, whether it reached the target or not (the answer is collision-free unless every
+    start ended in collision). Returns (q_free (m,), its distance to the target in m).
     """
     best_q, best_r = None, math.inf
     starts = [start] if start is not None else []
@@ -69,10 +73,14 @@ def closest_point(
     starts += [dls.random_start(rng) for _ in range(restarts)]
     for q0 in starts:
         q, r, _ = dls.descend(q0, target, steps=300, tol=tol, mu=1e-4, stall=12)
+        if accept is not None and not (accept(q) if r <= tol else accept.free(q)):
+            continue
         if best_q is None or r < best_r:
             best_q, best_r = q, r
         if best_r <= tol:
             break
+    if best_q is None and accept is not None:  # every start reached the target in collision
+        best_q, best_r = q, r
     if best_q is None:  # there is always the centre start; kept as a planned error, not an assert
         raise RobotctlError("closest-point search: no start point")
     return best_q, best_r
@@ -127,29 +135,44 @@ def judge(
     diagnose: bool,
     seed: int,
     label: str,
+    guard: CollisionFree,
+    collided: bool,
 ) -> IkResult:
     """The verdict of a solve whose best answer is ``q_free`` (m,); ``common`` holds the result's fields.
 
-    ``label`` names the method in messages (``"gso + refine"``). Above ``tol`` and with
-    ``diagnose``, the closest-point search from ``q_free`` tells ``not_converged`` from
-    ``limits``; if it finds a closer point than the method, that point is the result.
+    ``label`` names the method in messages (``"gso + refine"``). ``collided``: the answer reaches
+    the target, but in collision (every run's did). ``guard`` is the solve's collision check
+    (its ``hit``: a colliding pose some search reached the target with). Above ``tol`` (or in
+    collision) and with ``diagnose``, the closest-point search from ``q_free``, restarting on
+    collision, tells ``not_converged`` (a collision-free pose reaches it) from ``in_collision``
+    (only colliding poses found reach it) and ``limits``; if it finds a closer point than the
+    method, that point is the result.
     """
     r = common["residual"]
-    if r <= tol:
+    if r <= tol and not collided:
         how = " (after the method's runs ended above tol, by damped least squares from random starts)"
         message = f"reached: residual {r:.3g} m <= tol {tol:.3g} m{how if common['rescued'] else ''}"
         return IkResult(**common, verdict=REACHED, message=message)
     if not diagnose:
+        if collided:
+            return _in_collision(solver, guard, q_free, common, closest=None)
         message = f"not reached: {label} residual {r:.3g} m > tol {tol:.3g} m"
         return IkResult(**common, verdict=NOT_CONVERGED, message=message)
     rng = np.random.default_rng(seed)
-    qc, rc = closest_point(solver.dls, target, rng=rng, restarts=DIAGNOSE_RESTARTS, start=q_free, tol=tol)
-    if rc <= tol:
+    qc, rc = closest_point(solver.dls, target, rng=rng, restarts=DIAGNOSE_RESTARTS, start=q_free, tol=tol, accept=guard)
+    free = guard.free(qc)
+    if rc <= tol and free:
         message = (
             f"not reached: {label} stopped at residual {r:.3g} m > tol {tol:.3g} m, but the target is "
-            f"reachable (a damped least-squares search gets to {rc:.3g} m)"
+            f"reachable (a damped least-squares search gets to {rc:.3g} m without collision)"
         )
+        if collided:
+            message = f"not reached: every run of {label} reached the target in collision, but a collision-free "
+            message += f"pose reaches it (a damped least-squares search gets to {rc:.3g} m)"
         return IkResult(**common, verdict=NOT_CONVERGED, message=message)
+    if collided or guard.hit is not None:
+        hit = q_free if collided else guard.hit
+        return _in_collision(solver, guard, hit, common, closest=(solver.position(qc), rc) if free else None)
     if rc < r:  # the search found a closer point than the method: that is the best attempt
         pc = solver.position(qc)
         common = {**common, "q": solver.full(qc), "position": pc, "residual": float(np.linalg.norm(pc - target))}
@@ -161,3 +184,37 @@ def judge(
         f"{format_point(pc)}, {rc:.3g} m away"
     )
     return IkResult(**common, verdict=LIMITS, message=message, closest=pc, closest_distance=rc)
+
+
+def _in_collision(
+    solver: Reach,
+    guard: CollisionFree,
+    hit: np.ndarray,
+    common: dict[str, Any],
+    *,
+    closest: tuple[np.ndarray, float] | None,
+) -> IkResult:
+    """The ``in_collision`` result: the colliding pose ``hit`` (m,) that reaches the target, its geom pairs named.
+
+    ``closest``: the closest collision-free point found and its distance (m), when a search ran.
+    """
+    contacts = guard.collisions.contacts(hit)
+    position = solver.position(hit)
+    where = ""
+    if closest is not None:
+        where = f"; the closest collision-free point found is {format_point(closest[0])}, {closest[1]:.3g} m away"
+    message = f"in collision: every pose found that reaches the target collides: {describe_contacts(contacts)}{where}"
+    common = {
+        **common,
+        "q": solver.full(hit),
+        "position": position,
+        "residual": float(np.linalg.norm(position - common["target"])),
+    }
+    return IkResult(
+        **common,
+        verdict=IN_COLLISION,
+        message=message,
+        collisions=[c.describe() for c in contacts],
+        closest=None if closest is None else closest[0],
+        closest_distance=None if closest is None else closest[1],
+    )

@@ -8,9 +8,10 @@ from typing import Any
 import numpy as np
 
 REACHED, UNREACHABLE, LIMITS, NOT_CONVERGED = "reached", "unreachable", "limits", "not_converged"
+IN_COLLISION = "in_collision"
 """Verdicts of :attr:`IkResult.verdict`; see :mod:`robotctl.ik`."""
 
-VERDICTS = (REACHED, UNREACHABLE, LIMITS, NOT_CONVERGED)
+VERDICTS = (REACHED, UNREACHABLE, LIMITS, NOT_CONVERGED, IN_COLLISION)
 
 DEFAULT_TOL = 1e-9
 """Residual (m) below which a target counts as reached."""
@@ -40,8 +41,12 @@ class IkResult:
     attempts: int = 1  # runs of the method (a run above tol is repeated with a fresh seed)
     rescued: bool = False  # refine: the method's runs all ended above tol, dls restarts finished
     fixed: dict[str, float] = field(default_factory=dict)
-    closest: np.ndarray | None = None  # closest reachable point found (unreachable / limits)
+    closest: np.ndarray | None = (
+        None  # closest (collision-free) reachable point found (unreachable / limits / in_collision)
+    )
     closest_distance: float | None = None
+    collisions: list[str] = field(default_factory=list)  # in_collision: the colliding geom pairs, deepest first
+    near_distance: float | None = None  # rad: from the preferred pose (near=) over the joints IK moves
 
     @property
     def reached(self) -> bool:
@@ -73,6 +78,8 @@ class IkResult:
             "reach_centre": self.centre.tolist(),
             "closest_point": None if self.closest is None else self.closest.tolist(),
             "closest_distance_m": self.closest_distance,
+            "collisions": self.collisions,
+            "near_distance_rad": self.near_distance,
         }
 
 

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from robotctl.errors import ModelError, RobotctlError, SpecError
+from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
 from robotctl.ik.options import SET3, DlsOptions, check_method, resolve_options
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
@@ -34,6 +35,12 @@ DEFAULT_ATTEMPTS = 3
 
 REFINE_HANDOVER = 1e-6
 """With refinement, the optimisers stop at this residual (m) and damped least squares finishes."""
+
+NEAR_DAMPING = (1e-2, 1e-4)
+"""Initial damping (m^2) of the descents from the preferred pose (a stretched arm needs the larger one)."""
+
+NEAR_STEPS = 20
+"""Null-space steps towards the preferred pose at most."""
 
 
 class IkSolver:
@@ -70,6 +77,7 @@ class IkSolver:
         self.kinematics: Kinematics = kinematics_for(robot.model, robot.ee_site, joint_ids[self.free], fixed=fixed_ids)
         self.centre, self.reach = reach_sphere(robot.model, robot.ee_site, fixed=fixed_ids)
         self.dls = DampedLeastSquares(robot, self.free, self.lower, self.upper, self.fixed)
+        self.collisions = Collisions(robot, self.free, self.fixed)
 
     def _checked_fixed(self, fixed: Mapping[str, float]) -> dict[str, float]:
         """The held joints, each a controlled joint within its limits, as floats."""
@@ -133,19 +141,23 @@ class IkSolver:
         attempts: int = DEFAULT_ATTEMPTS,
         options: Mapping[str, Any] | MethodOptions | None = None,
         diagnose: bool = True,
+        near: np.ndarray | None = None,
     ) -> IkResult:
-        """Joint angles putting the end-effector on ``target`` (m, world); see :mod:`robotctl.ik`.
+        """Joint angles putting the end-effector on ``target`` (m, world) without collision; see :mod:`robotctl.ik`.
 
-        ``attempts``: a run that ends above ``tol`` is repeated with a fresh seed (derived from
-        ``seed``) up to this many runs in all; the best is kept, time and nfev count every run.
-        ``options`` override the method's :data:`~robotctl.ik.options.SET3` defaults
-        (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result above
-        ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells the
-        limits from the method (statistics runs).
+        ``attempts``: a run that ends above ``tol``, or in collision, is repeated with a fresh seed
+        (derived from ``seed``) up to this many runs in all (the optimisers' runs after one that
+        collided minimise the distance plus a penetration penalty); the best is kept, time and nfev
+        count every run. ``options`` override the method's :data:`~robotctl.ik.options.SET3`
+        defaults (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result
+        above ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells
+        the limits from the method (statistics runs). ``near`` (every controlled joint, rad, ``(n,)``):
+        prefer, among the collision-free solutions found, the one nearest this pose (:meth:`nearest`).
         """
         target, seed, opts = self._checked(
             target, method=method, seed=seed, tol=tol, attempts=attempts, options=options
         )
+        near_free = None if near is None else self._checked_near(near)
         distance = float(np.linalg.norm(target - self.centre))
         base = {
             "target": target,
@@ -162,20 +174,71 @@ class IkSolver:
         if beyond_reach(self, distance, tol):
             return unreachable(self, target, base, seed=seed)
         t0 = time.perf_counter()
-        q, r, nfev, iterations, used = self._attempts(
-            method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts
+        guard = CollisionFree(self.collisions)
+        q, r, collided, nfev, iterations, used = self._attempts(
+            method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts, guard=guard, near=near_free
         )
         rescued = False
-        if refine and r > tol and method != "dls":
-            q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol)
+        if refine and (r > tol or collided) and method != "dls":
+            q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol, guard=guard)
+            collided = collided and not rescued
             nfev, iterations = nfev + n_k, iterations + it_k
+        if near_free is not None and r <= tol and not collided:
+            q = self.nearest(q, target, near_free, tol=tol, guard=guard)
+            if refine:  # the nearer solution is within tol; refinement polishes it to rounding as it did the first
+                q2, r2 = self.refine(q, target)
+                q = q2 if r2 <= tol and guard.free(q2) else q
         elapsed = time.perf_counter() - t0
         p = self.position(q)
         r = float(np.linalg.norm(p - target))  # the same number, from the batched forward kinematics
         common = {**base, "q": self.full(q), "position": p, "residual": r, "time_s": elapsed, "nfev": nfev}
         common.update(iterations=iterations, attempts=used, rescued=rescued)
+        if near_free is not None:
+            common["near_distance"] = float(np.linalg.norm(q - near_free))
         label = f"{method}{' + refine' if refine else ''}"
-        return judge(self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label)
+        return judge(
+            self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label, guard=guard, collided=collided
+        )
+
+    def nearest(
+        self, q: np.ndarray, target: np.ndarray, near: np.ndarray, *, tol: float, guard: CollisionFree
+    ) -> np.ndarray:
+        """Among collision-free solutions within ``tol`` of ``target``, one near the preferred pose ``near`` (m,).
+
+        Candidates: ``q`` (m,, a solution already) and damped least-squares descents from ``near``
+        (damping :data:`NEAR_DAMPING`, the first of which often lands on the neighbourhood's own
+        solution, so that a target in front of the arm is answered with the arm in front of it,
+        not folded over its base). The nearest is then slid along the solutions towards ``near``:
+        steps in the null space of the site Jacobian, each put back on the target by a descent
+        and kept only while it is closer, within ``tol`` and free (:data:`NEAR_STEPS` at most).
+        """
+        best, best_d = q, float(np.linalg.norm(q - near))
+        for mu in NEAR_DAMPING:
+            q2, r2, _ = self.dls.descend(near, target, steps=SET3["dls"].steps, tol=tol, mu=mu)
+            d2 = float(np.linalg.norm(q2 - near))
+            if r2 <= tol and d2 < best_d and guard(q2):
+                best, best_d = q2, d2
+        for _ in range(NEAR_STEPS):
+            self.dls.site(best)
+            J = self.dls.jacobian()
+            pull = near - best
+            step = pull - np.linalg.pinv(J) @ (J @ pull)  # the part of the pull that keeps the site where it is
+            q2, r2, _ = self.dls.descend(best + 0.5 * step, target, steps=10, tol=tol, mu=1e-6)
+            d2 = float(np.linalg.norm(q2 - near))
+            if not (r2 <= tol and d2 < best_d - 1e-9 and guard(q2)):
+                break
+            best, best_d = q2, d2
+        return best
+
+    def _checked_near(self, near: np.ndarray) -> np.ndarray:
+        """The free joints (m,) of a preferred pose of every controlled joint (n,), clipped into the box."""
+        near = np.asarray(near, dtype=float).reshape(-1)
+        if near.shape != (self.robot.n_joints,) or not np.isfinite(near).all():
+            raise SpecError(
+                f"IK near: expected {self.robot.n_joints} finite joint positions (rad, "
+                f"{', '.join(self.robot.joint_names)}), got {near.tolist()}"
+            )
+        return np.clip(near[self.free], self.lower, self.upper)
 
     def _checked(
         self,
@@ -208,38 +271,75 @@ class IkSolver:
         refine: bool,
         opts: MethodOptions,
         attempts: int,
-    ) -> tuple[np.ndarray, float, int, int, int]:
-        """Up to ``attempts`` runs, until one ends within ``tol``: (best q, its residual, nfev, iterations, runs)."""
-        best: tuple[np.ndarray, float] | None = None
+        guard: CollisionFree,
+        near: np.ndarray | None,
+    ) -> tuple[np.ndarray, float, bool, int, int, int]:
+        """Up to ``attempts`` runs, until one ends within ``tol`` without collision.
+
+        Returns (best q, its residual, whether it collides, nfev, iterations, runs): the best is a
+        collision-free answer within ``tol`` if any run found one, else the closest answer above
+        ``tol``, else (every run reached the target in collision) the first colliding one.
+        """
+        best: tuple[np.ndarray, float, bool] | None = None
         nfev = iterations = used = 0
         for k in range(attempts):
             attempt_seed = seed if k == 0 else derived_seeds(seed, k + 1)[k]
-            q, r, n_k, it_k = self._attempt(method, target, seed=attempt_seed, tol=tol, refine=refine, opts=opts)
+            penalty = guard.hit is not None  # a run reached the target in collision: the next ones avoid it
+            q, r, n_k, it_k = self._attempt(
+                method,
+                target,
+                seed=attempt_seed,
+                tol=tol,
+                refine=refine,
+                opts=opts,
+                guard=guard,
+                penalty=penalty,
+                start=near if k == 0 else None,
+            )
             nfev, iterations, used = nfev + n_k, iterations + it_k, k + 1
-            if best is None or r < best[1]:
-                best = (q, r)
-            if best[1] <= tol:
+            collides = r <= tol and not guard(q)
+            if best is None or (best[2], best[1]) > (collides, r):
+                best = (q, r, collides)
+            if best[1] <= tol and not best[2]:
                 break
         if best is None:  # attempts >= 1 is checked before
             raise RobotctlError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
-        return best[0], best[1], nfev, iterations, used
+        return best[0], best[1], best[2], nfev, iterations, used
 
     def _attempt(
-        self, method: str, target: np.ndarray, *, seed: int, tol: float, refine: bool, opts: MethodOptions
+        self,
+        method: str,
+        target: np.ndarray,
+        *,
+        seed: int,
+        tol: float,
+        refine: bool,
+        opts: MethodOptions,
+        guard: CollisionFree,
+        penalty: bool,
+        start: np.ndarray | None,
     ) -> tuple[np.ndarray, float, int, int]:
-        """One run of ``method`` (then refinement): (q_free, residual, nfev, iterations)."""
+        """One run of ``method`` (then refinement): (q_free, residual, nfev, iterations).
+
+        dls starts at ``start`` (None: the box centre) and restarts when a descent reaches the
+        target in collision; an optimiser minimises the distance, plus the penetration penalty
+        (:func:`~robotctl.ik.collision.penalised`) with ``penalty``.
+        """
         calls0 = self.fk_calls
         if isinstance(opts, DlsOptions):
-            q, r, iterations = self.dls.solve(target, rng=np.random.default_rng(seed), tol=tol, options=opts)
+            rng = np.random.default_rng(seed)
+            q, r, iterations = self.dls.solve(target, rng=rng, tol=tol, options=opts, start=start, accept=guard)
             nfev = 0
         else:
             # with refinement the optimiser only has to land in the target's basin: it hands over
             # at REFINE_HANDOVER and the damped least-squares steps finish to rounding
             stop = max(tol, REFINE_HANDOVER) if refine else tol
-            result = OPTIMIZERS.get(method).run(
-                self.kinematics.distance_function(target), self.lower, self.upper, opts, seed=seed, tol=stop
-            )
-            q, r, nfev, iterations = np.array(result.x), float(result.fun), int(result.nfev), int(result.iterations)
+            objective = self.kinematics.distance_function(target)
+            if penalty:
+                objective = penalised(objective, self.collisions)
+            result = OPTIMIZERS.get(method).run(objective, self.lower, self.upper, opts, seed=seed, tol=stop)
+            q, nfev, iterations = np.array(result.x), int(result.nfev), int(result.iterations)
+            r = float(np.linalg.norm(self.position(q) - target)) if penalty else float(result.fun)
         if refine:
             q2, r2 = self.refine(q, target)
             if r2 < r:
@@ -247,19 +347,20 @@ class IkSolver:
         return q, r, nfev + self.fk_calls - calls0, iterations
 
     def _rescue(
-        self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float
+        self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float, guard: CollisionFree
     ) -> tuple[np.ndarray, float, bool, int, int]:
-        """After every run ended above ``tol``: the dls method (set 3) from ``q`` and seeded random starts.
+        """After every run ended above ``tol`` (or in collision): the dls method (set 3) from ``q`` and random starts.
 
-        Returns (q, r, rescued, nfev, iterations): the dls answer if it is closer (rescued True),
-        else ``q``, ``r`` unchanged; nfev and iterations are the rescue's.
+        Returns (q, r, rescued, nfev, iterations): the dls answer if it reaches the target without
+        collision, or misses it by less (rescued True), else ``q``, ``r`` unchanged; nfev and
+        iterations are the rescue's.
         """
         calls0 = self.fk_calls
         q2, r2, iterations = self.dls.solve(
-            target, rng=np.random.default_rng(seed), tol=tol, options=SET3["dls"], start=q
+            target, rng=np.random.default_rng(seed), tol=tol, options=SET3["dls"], start=q, accept=guard
         )
         nfev = self.fk_calls - calls0
-        if r2 < r:
+        if (r2 <= tol and guard(q2)) or (r > tol and r2 < r):
             return q2, r2, True, nfev, iterations
         return q, r, False, nfev, iterations
 

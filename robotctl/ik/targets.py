@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robotctl.errors import ModelError, SpecError, UnknownNameError
-from robotctl.ik.result import LIMITS, NOT_CONVERGED, UNREACHABLE, format_point
+from robotctl.ik.result import IN_COLLISION, LIMITS, NOT_CONVERGED, UNREACHABLE, format_point
 from robotctl.numbers import parse_number
 from robotctl.resources import CONFIGS_DIR
 from robotctl.spec import read_yaml
@@ -80,9 +80,11 @@ def waypoint_schedule(spec: Any, robot: Robot, q0: np.ndarray) -> Schedule:
     """The :class:`~robotctl.tasks.Schedule` of an ``ik_waypoints`` task: every target solved first.
 
     Each target is solved with the task's ``ik`` settings, seeded from ``ik.seed`` (the spec's seed
-    if unset) through a numpy SeedSequence, one seed per target. A target the arm cannot reach
-    (verdict ``unreachable`` or ``limits``) is left out with a warning in ``Schedule.warnings``;
-    one the method fell short of (``not_converged``) is kept with its best attempt and a warning.
+    if unset) through a numpy SeedSequence, one seed per target, preferring the solution nearest
+    the previous waypoint's (``q0`` for the first). A target the arm cannot reach (verdict
+    ``unreachable`` or ``limits``) or reaches only in collision (``in_collision``) is left out with
+    a warning in ``Schedule.warnings``; one the method fell short of (``not_converged``) is kept
+    with its best attempt and a warning.
     """
     from robotctl.ik.solver import derived_seeds
     from robotctl.tasks import waypoints
@@ -93,6 +95,7 @@ def waypoint_schedule(spec: Any, robot: Robot, q0: np.ndarray) -> Schedule:
     solver = _task_solver(spec, robot)
     seed = spec.seed_of(settings.seed)
     q_points, targets, infos, warnings, skipped = [], [], [], [], []
+    previous = q0
     for (name, point), s in zip(points.items(), derived_seeds(seed, len(points)), strict=True):
         try:
             res = solver.solve(
@@ -103,16 +106,18 @@ def waypoint_schedule(spec: Any, robot: Robot, q0: np.ndarray) -> Schedule:
                 refine=settings.refine,
                 attempts=settings.attempts,
                 options=settings.options,
+                near=previous,
             )
         except SpecError as exc:
             raise SpecError(f"{where}: task.ik: {exc}") from None
-        if res.verdict in (UNREACHABLE, LIMITS):
+        if res.verdict in (UNREACHABLE, LIMITS, IN_COLLISION):
             warnings.append(f"target {name} skipped, {res.message}")
             skipped.append(name)
             continue
         if res.verdict == NOT_CONVERGED:
             warnings.append(f"target {name}: {res.message}; its best attempt is used")
         q_points.append(res.q)
+        previous = res.q
         targets.append(point)
         infos.append(
             {"target": name, "target_xyz": format_point(point), "ik_residual_m": res.residual, "ik_time_s": res.time_s}
