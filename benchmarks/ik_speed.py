@@ -1,19 +1,25 @@
-"""IK speed and success on random reachable targets of the 5-DOF arm (joint 5 held at 1.57 rad).
+"""IK speed and success on random reachable targets, and false "reached" on unreachable ones.
 
-Targets are the end-effector positions of joint vectors drawn uniformly within the joint limits
-(eq. 21-24), so every one is reachable. Each method solves every target once (seed = target
-index) with tol = 1e-9 m; success is residual < 1e-9 m. Rows:
+Arms: ``amiri_5dof`` (joint 5 held at 1.57 rad, eq. 25) and the 6-DOF test arm
+``mjcf/servo_arm_6dof`` (its servos converted, nothing held). Reachable targets are the
+end-effector positions of joint vectors drawn uniformly within the joint limits, kept only when
+the pose is collision-free (MuJoCo's contacts), so each has a collision-free solution.
+Unreachable targets (``--unreachable``): half beyond the reach sphere (1.02-1.5 reaches from its
+centre), half inside it where a thorough search (48 damped least-squares starts, no collision
+check) stays more than 1 mm away: outside what the joint limits allow. Each method solves every
+target once (seed = target index, ``diagnose=False``, no ``--near`` preference) with tol = 1e-9 m;
+success is the verdict ``reached`` (residual <= tol and no collision). Rows (``--methods``):
 
 - ``gso``: the second paper's set 3 (population 40, GA 300 + PSO 300), one run per target;
-- ``gso x3``: the same, a run that ends above tol repeated with a fresh seed, up to 3 runs
-  (robotctl's default for single solves);
+- ``gso x3``: up to 3 runs (robotctl's default for single solves);
 - ``gso --refine``: up to 3 runs, each stopped at 1e-6 m and finished by damped least squares;
-  ``rescued`` counts targets that needed the dls fallback after all runs;
-- ``pso``, ``ga``: set 3 (40 particles x 400 iterations, 40 individuals x 400 generations), one run;
-- ``dls``: damped least squares on mj_jacSite with restarts.
+- ``pso``, ``ga``: set 3, one run;
+- ``dls``: damped least squares on mj_jacSite with restarts, up to 3 runs;
+- ``auto``: dls with restarts, a short PSO swarm when they fail, up to 3 runs.
 
-Usage: ``python benchmarks/ik_speed.py [--n 1000] [--seed 0]``. Targets (issue 5): gso median
-< 20 ms per solve; gso --refine success >= 99.9 %.
+Usage: ``python benchmarks/ik_speed.py [--robot amiri_5dof|servo_arm_6dof] [--n 1000] [--methods gso,dls,auto]
+[--unreachable 1000] [--seed 0]``. Goals (issue 11): gso median <= 7 ms; auto >= 99.99 % on 30,000
+targets, median <= 0.4 ms, p99 <= 3 ms, 0 false reached.
 """
 
 from __future__ import annotations
@@ -24,39 +30,81 @@ import time
 import numpy as np
 
 from robotctl.ik import IkSolver
+from robotctl.resources import MJCF_DIR
 from robotctl.robot import Robot
 
-ROWS = [
-    ("gso", "gso", False, 1),
-    ("gso x3", "gso", False, 3),
-    ("gso --refine", "gso", True, 3),
-    ("pso", "pso", False, 1),
-    ("ga", "ga", False, 1),
-    ("dls", "dls", False, 1),
-]
+ROWS = {
+    "gso": ("gso", False, 1),
+    "gso x3": ("gso", False, 3),
+    "gso --refine": ("gso", True, 3),
+    "pso": ("pso", False, 1),
+    "ga": ("ga", False, 1),
+    "dls": ("dls", False, 3),
+    "auto": ("auto", False, 3),
+}
+"""Row label -> (method, refine, attempts)."""
+
+ARMS = {
+    "amiri_5dof": lambda: Robot.load("amiri_5dof"),
+    "servo_arm_6dof": lambda: Robot.load(str(MJCF_DIR / "servo_arm_6dof" / "scene.xml"), actuators="torque"),
+}
+
+
+def reachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3) site positions of uniform random collision-free poses within the limits, m."""
+    out: list[np.ndarray] = []
+    while len(out) < n:
+        q = solver.lower + (solver.upper - solver.lower) * rng.random((n, solver.n_free))
+        out += [solver.position(row) for row in q if solver.collisions.depth(row) == 0.0]
+    return np.array(out[:n])
+
+
+def unreachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3): n // 2 beyond the reach sphere, the rest inside it but more than 1 mm from any reachable point found."""
+    from robotctl.ik.reachability import closest_point
+
+    def direction() -> np.ndarray:
+        v = rng.standard_normal(3)
+        return v / np.linalg.norm(v)
+
+    out = [solver.centre + solver.reach * rng.uniform(1.02, 1.5) * direction() for _ in range(n // 2)]
+    while len(out) < n:
+        p = solver.centre + solver.reach * rng.random() ** (1 / 3) * direction()
+        _, r = closest_point(solver.dls, p, rng=rng, restarts=48, start=None, tol=1e-3)
+        if r > 1e-3:
+            out.append(p)
+    return np.array(out)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="amiri_5dof", choices=sorted(ARMS), help="the arm")
     parser.add_argument("--n", type=int, default=1000, help="number of random reachable targets")
+    parser.add_argument("--methods", default="gso,gso x3,gso --refine,dls,auto", help="comma list of rows")
+    parser.add_argument("--unreachable", type=int, default=0, help="number of unreachable targets (false reached)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the target draw")
     parser.add_argument("--tol", type=float, default=1e-9, help="success threshold and stopping tolerance, m")
     args = parser.parse_args()
 
-    solver = IkSolver(Robot.load("amiri_5dof"))
+    solver = IkSolver(ARMS[args.robot]())
     rng = np.random.default_rng(args.seed)
-    q = solver.lower + (solver.upper - solver.lower) * rng.random((args.n, solver.n_free))
-    targets = solver.position(q)
-    print(f"{args.n} random reachable targets (seed {args.seed}), tol {args.tol:g} m, joint5 = 1.57 rad held")
+    targets = reachable_targets(solver, args.n, rng)
+    far = unreachable_targets(solver, args.unreachable, rng) if args.unreachable else np.zeros((0, 3))
+    held = ", ".join(f"{k} = {v:g}" for k, v in solver.fixed.items()) or "nothing"
+    print(
+        f"{args.robot}: {args.n} random reachable collision-free targets (seed {args.seed}), "
+        f"{len(far)} unreachable, tol {args.tol:g} m, {held} held"
+    )
     header = (
-        f"{'method':<14}{'median ms':>10}{'p90 ms':>9}{'success':>10}{'fails':>7}"
-        f"{'median res':>12}{'max res':>10}{'runs':>6}{'rescued':>9}"
+        f"{'method':<14}{'median ms':>10}{'p90 ms':>9}{'p99 ms':>9}{'success':>10}{'fails':>7}"
+        f"{'max res':>10}{'runs':>6}{'false reached':>15}"
     )
     print(header)
     print("-" * len(header))
     started = time.perf_counter()
-    for label, method, refine, attempts in ROWS:
-        times, residuals, runs, rescued = [], [], [], 0
+    for label in [m.strip() for m in args.methods.split(",")]:
+        method, refine, attempts = ROWS[label]
+        times, residuals, runs, ok = [], [], [], []
         for i, target in enumerate(targets):
             r = solver.solve(
                 target, method=method, seed=i, tol=args.tol, refine=refine, attempts=attempts, diagnose=False
@@ -64,13 +112,19 @@ def main() -> None:
             times.append(r.time_s)
             residuals.append(r.residual)
             runs.append(r.attempts)
-            rescued += r.rescued
+            ok.append(r.reached)
+        false = sum(
+            solver.solve(
+                t, method=method, seed=i, tol=args.tol, refine=refine, attempts=attempts, diagnose=False
+            ).reached
+            for i, t in enumerate(far)
+        )
         t = np.array(times) * 1e3
-        res = np.array(residuals)
-        ok = res < args.tol
+        good = np.array(ok)
         print(
-            f"{label:<14}{np.median(t):>10.2f}{np.percentile(t, 90):>9.2f}{100 * ok.mean():>9.2f}%{(~ok).sum():>7d}"
-            f"{np.median(res):>12.1e}{res.max():>10.1e}{np.mean(runs):>6.2f}{rescued:>9d}"
+            f"{label:<14}{np.median(t):>10.3f}{np.percentile(t, 90):>9.3f}{np.percentile(t, 99):>9.3f}"
+            f"{100 * good.mean():>9.3f}%{(~good).sum():>7d}{max(residuals):>10.1e}{np.mean(runs):>6.2f}"
+            f"{false if len(far) else '-':>15}"
         )
     print(f"total wall time {time.perf_counter() - started:.1f} s")
 

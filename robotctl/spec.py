@@ -236,7 +236,7 @@ class RandomSetpointsTask(StrictModel):
 class IkSpec(StrictModel):
     """How an ``ik_waypoints`` task turns Cartesian targets into joint set-points (:mod:`robotctl.ik`)."""
 
-    method: Literal["gso", "ga", "pso", "dls"] = Field("gso", description="IK method (second paper: gso)")
+    method: Literal["gso", "ga", "pso", "dls", "auto"] = Field("gso", description="IK method (second paper: gso)")
     refine: bool = Field(False, description="finish the method with damped least-squares steps")
     tol: Number = Field(1e-9, ge=0, description="residual, m, below which a target counts as reached")
     attempts: int = Field(3, ge=1, description="runs of the method per target when a run ends above tol")

@@ -74,7 +74,10 @@ def ik(
         ),
     ] = "home",
     method: Annotated[
-        str, typer.Option("--method", "-m", help="gso, ga, pso, cmaes or dls; a comma list (ga,pso,gso) compares them")
+        str,
+        typer.Option(
+            "--method", "-m", help="gso, ga, pso, cmaes, dls or auto; a comma list (ga,pso,gso) compares them"
+        ),
     ] = "gso",
     refine: Annotated[bool, typer.Option("--refine", help="finish with damped least-squares steps")] = False,
     seed: Annotated[int, typer.Option("--seed", help="seed (statistics: seeds of all runs derive from it)")] = 0,

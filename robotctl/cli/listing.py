@@ -42,6 +42,13 @@ def registry_rows() -> list[dict[str, str]]:
     rows.append(
         {"kind": "ik method", "name": "dls", "details": "damped least squares on MuJoCo's site Jacobian (robotctl ik)"}
     )
+    rows.append(
+        {
+            "kind": "ik method",
+            "name": "auto",
+            "details": "dls with restarts, a short swarm when they fail (robotctl ik)",
+        }
+    )
     return rows
 
 

@@ -29,6 +29,12 @@ from robotctl.robot import Robot
 REFINE_STEPS = 30
 """Damped least-squares steps of a refinement at most."""
 
+CREEP_FLOOR = 1e-4
+"""m: below this residual a descent is never given up for creeping (it converges there, fast or slow)."""
+
+RESTART_CANDIDATES = 32
+"""Random points a restart of :meth:`DampedLeastSquares.solve` chooses its start from (the one nearest the target)."""
+
 _MU_DOWN, _MU_UP = 0.3, 4.0  # Levenberg-Marquardt damping factor after an accepted / a rejected step
 
 
@@ -40,13 +46,24 @@ class DampedLeastSquares:
         free: (m,) indices (into the robot's controlled joints) of the IK variables.
         lower, upper: (m,) finite box of the free joints (rad, m for slides).
         fixed: held joints by name -> value (rad or m), set once in the private ``MjData``.
+        positions: batched forward kinematics of the free joints, (B, m) -> (B, 3) m (the solver's
+            compiled :class:`~robotctl.kinematics.Kinematics`), for choosing restart points; None:
+            restarts start at plain random points.
 
     ``fk_calls`` counts the forward-kinematics evaluations (``mj_kinematics``) so far.
     """
 
     def __init__(
-        self, robot: Robot, free: np.ndarray, lower: np.ndarray, upper: np.ndarray, fixed: Mapping[str, float]
+        self,
+        robot: Robot,
+        free: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        fixed: Mapping[str, float],
+        *,
+        positions: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
+        self._positions = positions
         self.model = robot.model
         self.site_id = robot.ee_site
         self.lower, self.upper = lower, upper
@@ -71,6 +88,16 @@ class DampedLeastSquares:
         """(m,) a point uniform in the box (one ``rng.random(m)`` draw)."""
         return self.lower + (self.upper - self.lower) * rng.random(self.n_free)
 
+    def restart_start(self, rng: np.random.Generator, target: np.ndarray) -> np.ndarray:
+        """(m,) where a restart of :meth:`solve` begins: of :data:`RESTART_CANDIDATES` uniform points
+        (one ``rng.random((k, m))`` draw), the one whose site is nearest ``target``; a plain
+        :meth:`random_start` without batched kinematics."""
+        if self._positions is None:
+            return self.random_start(rng)
+        Q = self.lower + (self.upper - self.lower) * rng.random((RESTART_CANDIDATES, self.n_free))
+        gap = self._positions(Q) - target
+        return Q[int(np.einsum("ij,ij->i", gap, gap).argmin())]
+
     def site(self, q_free: np.ndarray) -> np.ndarray:
         """(3,) end-effector position (m, world) at ``q_free``; the data stays at that configuration."""
         d = self._data
@@ -87,41 +114,64 @@ class DampedLeastSquares:
         return self._jacp[:, self._dadr]
 
     def step(self, J: np.ndarray, e: np.ndarray, q: np.ndarray, mu: float) -> np.ndarray:
-        """(m,) the damped least-squares step for error ``e`` (3,), joints pushed out of the box frozen."""
+        """(m,) the damped least-squares step for error ``e`` (k,), joints pushed out of the box frozen.
+
+        ``(J J^T + mu I) y = e`` is solved by MuJoCo's Cholesky (``mju_cholFactor``, ``mju_cholSolve``;
+        the matrix is positive definite for mu > 0), then ``dq = J^T y``.
+        """
         lo, hi = self.lower, self.upper
-        eye = np.eye(3)
-        free = np.ones(q.size, dtype=bool)
-        dq = np.zeros_like(q)
-        for _ in range(q.size):
-            Jf = J[:, free]
-            dq[:] = 0.0
-            dq[free] = Jf.T @ np.linalg.solve(Jf @ Jf.T + mu * eye, e)
-            pushing = free & (((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0)))
+        y = np.empty(e.size)
+        Jf, free = J, None
+        while True:
+            A = Jf @ Jf.T
+            A.flat[:: e.size + 1] += mu
+            mujoco.mju_cholFactor(A, 0.0)
+            mujoco.mju_cholSolve(y, A, e)
+            step = Jf.T @ y
+            if free is None:
+                dq = step
+            else:
+                dq = np.zeros_like(q)
+                dq[free] = step
+            pushing = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
             if not pushing.any():
                 break
-            free &= ~pushing
+            free = ~pushing if free is None else free & ~pushing
             if not free.any():
-                dq[:] = 0.0
-                break
-        step = float(np.abs(dq).max())
-        if step > 1.0:
-            dq *= 1.0 / step
+                return np.zeros_like(q)
+            Jf = J[:, free]
+        biggest = float(np.abs(dq).max())
+        if biggest > 1.0:
+            dq *= 1.0 / biggest
         return dq
 
     def descend(
-        self, q: np.ndarray, target: np.ndarray, *, steps: int, tol: float, mu: float, stall: int = 10
+        self,
+        q: np.ndarray,
+        target: np.ndarray,
+        *,
+        steps: int,
+        tol: float,
+        mu: float,
+        stall: int = 10,
+        creep: int | None = None,
     ) -> tuple[np.ndarray, float, int]:
         """Levenberg-Marquardt from ``q`` (m,) within the box; returns (q, residual in m, steps taken).
 
         Stops at ``tol`` (m), after ``steps`` steps, or after ``stall`` rejected steps in a row;
-        ``mu`` is the initial damping (m^2).
+        ``mu`` is the initial damping (m^2). With ``creep`` = k it also gives up when the residual,
+        still above :data:`CREEP_FLOOR`, has not halved in the last k steps (a descent creeping
+        into a local minimum at the joint limits: a restart does better than the rest of its steps).
         """
         lo, hi = self.lower, self.upper
         q = np.clip(np.asarray(q, float), lo, hi)
         e = target - self.site(q)
         r = float(np.sqrt(e @ e))
         taken = rejected = 0
+        trail = [r]
         while taken < steps and r > tol and rejected < stall:
+            if creep is not None and taken >= creep and r > CREEP_FLOOR and r > 0.5 * trail[taken - creep]:
+                break
             taken += 1
             q_new = np.clip(q + self.step(self.jacobian(), e, q, mu), lo, hi)
             e_new = target - self.site(q_new)
@@ -134,6 +184,7 @@ class DampedLeastSquares:
                 self.site(q)  # back to the accepted configuration for the next Jacobian
                 mu *= _MU_UP
                 rejected += 1
+            trail.append(r)
         return q, r, taken
 
     def solve(
@@ -161,8 +212,10 @@ class DampedLeastSquares:
             budget = options.steps if options.iterations is None else min(options.steps, options.iterations - total)
             if k > 0 and budget <= 0:
                 break
-            q0 = first if k == 0 else self.random_start(rng)
-            q, r, taken = self.descend(q0, target, steps=max(budget, 0), tol=tol, mu=options.damping)
+            q0 = first if k == 0 else self.restart_start(rng, target)
+            q, r, taken = self.descend(
+                q0, target, steps=max(budget, 0), tol=tol, mu=options.damping, creep=options.creep
+            )
             total += taken
             if r <= tol and accept is not None and not accept(q):
                 continue  # reached, but in collision: restart

@@ -45,9 +45,13 @@ class DlsOptions(MethodOptions):
     """Initial Levenberg-Marquardt damping mu, m^2 (added to J J^T), adapted per step; finite, > 0."""
     iterations: int | None = None
     """Steps of all descents together at most (None: restarts + 1 descents of ``steps``); >= 0."""
+    creep: int | None = None
+    """Give a descent up when its residual (above 0.1 mm) has not halved in this many steps; None: never; >= 1."""
 
     def __post_init__(self) -> None:
         self._set(restarts=self._int("restarts", self.restarts, 0), steps=self._int("steps", self.steps, 1))
+        if self.creep is not None:
+            self._set(creep=self._int("creep", self.creep, 1))
         if self.iterations is not None:
             self._set(iterations=self._int("iterations", self.iterations, 0))
         damping = self.damping
@@ -56,19 +60,46 @@ class DlsOptions(MethodOptions):
             or not isinstance(damping, int | float | np.integer | np.floating)
             or not (math.isfinite(damping) and damping > 0)
         ):
-            raise SpecError(f"IK option damping of dls: expected a finite number > 0, got {damping!r}")
+            raise SpecError(f"IK option damping of {self.method}: expected a finite number > 0, got {damping!r}")
         self._set(damping=float(damping))
 
-    @staticmethod
-    def _int(key: str, value: Any, minimum: int) -> int:
+    def _int(self, key: str, value: Any, minimum: int) -> int:
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-            raise SpecError(f"IK option {key} of dls: expected an integer >= {minimum}, got {value!r}")
+            raise SpecError(f"IK option {key} of {self.method}: expected an integer >= {minimum}, got {value!r}")
         return int(value)
 
     @property
     def total_iterations(self) -> int:
         """Steps at most: :attr:`iterations`, else every descent's :attr:`steps`."""
         return (self.restarts + 1) * self.steps if self.iterations is None else self.iterations
+
+
+@dataclass(frozen=True, kw_only=True)
+class AutoOptions(DlsOptions):
+    """Options of the ``auto`` method: the ``dls`` method first; when none of its descents reaches the
+    target without collision, a short PSO swarm (constricted, :class:`~robotctl.optim.PsoOptions`)
+    over the box, its best finished by a damped least-squares descent.
+
+    The budget ``iterations`` is the dls part's, as for ``dls``.
+    """
+
+    method: ClassVar[str] = "auto"
+
+    swarm_population: int = 20
+    """Particles of the fallback swarm; >= 2."""
+    swarm_iterations: int = 60
+    """Iterations of the fallback swarm; >= 0."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._set(
+            swarm_population=self._int("swarm_population", self.swarm_population, 2),
+            swarm_iterations=self._int("swarm_iterations", self.swarm_iterations, 0),
+        )
+
+    def swarm(self) -> PsoOptions:
+        """The fallback swarm's options."""
+        return PsoOptions(population=self.swarm_population, iterations=self.swarm_iterations)
 
 
 SET3: Mapping[str, MethodOptions] = MappingProxyType(
@@ -78,12 +109,14 @@ SET3: Mapping[str, MethodOptions] = MappingProxyType(
         "pso": PsoOptions(population=40, iterations=400),
         "cmaes": CmaesOptions(population=40, iterations=400),  # not in the paper: pso's budget
         "dls": DlsOptions(restarts=20, steps=60, damping=1e-4),
+        "auto": AutoOptions(restarts=20, steps=60, damping=1e-4, creep=8, swarm_population=20, swarm_iterations=60),
     }
 )
-"""Default options per IK method: the second paper's set 3 (Table 3) for the optimisers (cmaes: pso's 40 x 400)."""
+"""Default options per IK method: the second paper's set 3 (Table 3) for the optimisers (cmaes: pso's 40 x 400);
+dls and auto (not the paper's) their own."""
 
 METHODS = tuple(SET3)
-"""IK methods: gso, ga, pso, cmaes, dls."""
+"""IK methods: gso, ga, pso, cmaes, dls, auto."""
 
 
 def check_method(method: str) -> str:

@@ -20,7 +20,7 @@ import numpy as np
 from robotctl.errors import ModelError, RobotctlError, SpecError
 from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
-from robotctl.ik.options import SET3, DlsOptions, check_method, resolve_options
+from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, resolve_options
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
@@ -76,7 +76,9 @@ class IkSolver:
         fixed_ids = {int(joint_ids[robot.joint_index(n)]): v for n, v in self.fixed.items()}
         self.kinematics: Kinematics = kinematics_for(robot.model, robot.ee_site, joint_ids[self.free], fixed=fixed_ids)
         self.centre, self.reach = reach_sphere(robot.model, robot.ee_site, fixed=fixed_ids)
-        self.dls = DampedLeastSquares(robot, self.free, self.lower, self.upper, self.fixed)
+        self.dls = DampedLeastSquares(
+            robot, self.free, self.lower, self.upper, self.fixed, positions=self.kinematics.position
+        )
         self.collisions = Collisions(robot, self.free, self.fixed)
 
     def _checked_fixed(self, fixed: Mapping[str, float]) -> dict[str, float]:
@@ -179,7 +181,7 @@ class IkSolver:
             method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts, guard=guard, near=near_free
         )
         rescued = False
-        if refine and (r > tol or collided) and method != "dls":
+        if refine and (r > tol or collided) and method not in ("dls", "auto"):
             q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol, guard=guard)
             collided = collided and not rescued
             nfev, iterations = nfev + n_k, iterations + it_k
@@ -330,6 +332,9 @@ class IkSolver:
             rng = np.random.default_rng(seed)
             q, r, iterations = self.dls.solve(target, rng=rng, tol=tol, options=opts, start=start, accept=guard)
             nfev = 0
+            if isinstance(opts, AutoOptions) and not (r <= tol and guard(q)):
+                q, r, nfev, it_k = self._swarm(target, opts, seed=seed, tol=tol, guard=guard)
+                iterations += it_k
         else:
             # with refinement the optimiser only has to land in the target's basin: it hands over
             # at REFINE_HANDOVER and the damped least-squares steps finish to rounding
@@ -345,6 +350,22 @@ class IkSolver:
             if r2 < r:
                 q, r = q2, r2
         return q, r, nfev + self.fk_calls - calls0, iterations
+
+    def _swarm(
+        self, target: np.ndarray, opts: AutoOptions, *, seed: int, tol: float, guard: CollisionFree
+    ) -> tuple[np.ndarray, float, int, int]:
+        """``auto``'s fallback: a short PSO on the distance (plus the penalty once a pose collided), then a descent.
+
+        Returns (q, residual, swarm nfev, iterations of both).
+        """
+        objective = self.kinematics.distance_function(target)
+        if guard.hit is not None:
+            objective = penalised(objective, self.collisions)
+        swarm = OPTIMIZERS.get("pso").run(
+            objective, self.lower, self.upper, opts.swarm(), seed=seed, tol=max(tol, REFINE_HANDOVER)
+        )
+        q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=opts.steps, tol=tol, mu=opts.damping)
+        return q, r, int(swarm.nfev), int(swarm.iterations) + taken
 
     def _rescue(
         self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float, guard: CollisionFree
