@@ -18,7 +18,8 @@ success is the verdict ``reached`` (residual <= tol and no collision). Rows (``-
 - ``auto``: dls with restarts, a short PSO swarm when they fail, up to 3 runs.
 
 Usage: ``python benchmarks/ik_speed.py [--robot amiri_5dof|servo_arm_6dof] [--n 1000] [--methods gso,dls,auto]
-[--unreachable 1000] [--seed 0]``. Goals (issue 11): gso median <= 7 ms; auto >= 99.99 % on 30,000
+[--unreachable 1000] [--orientation] [--seed 0]``; ``--orientation`` asks for each pose's site orientation
+too (dls and auto only). Goals (issue 11): gso median <= 7 ms; auto >= 99.99 % on 30,000
 targets, median <= 0.4 ms, p99 <= 3 ms, 0 false reached.
 """
 
@@ -27,6 +28,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import mujoco
 import numpy as np
 
 from robotctl.ik import IkSolver
@@ -50,13 +52,20 @@ ARMS = {
 }
 
 
-def reachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n, 3) site positions of uniform random collision-free poses within the limits, m."""
-    out: list[np.ndarray] = []
-    while len(out) < n:
+def reachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Of n uniform random collision-free poses within the limits: the site positions (n, 3) m and
+    orientations (n, 4) (unit quaternions, w x y z, world frame)."""
+    poses: list[np.ndarray] = []
+    while len(poses) < n:
         q = solver.lower + (solver.upper - solver.lower) * rng.random((n, solver.n_free))
-        out += [solver.position(row) for row in q if solver.collisions.depth(row) == 0.0]
-    return np.array(out[:n])
+        poses += [row for row in q if solver.collisions.depth(row) == 0.0]
+    points, quats = [], []
+    for row in poses[:n]:
+        points.append(solver.dls.site(row))
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, solver.dls._data.site_xmat[solver.dls.site_id])
+        quats.append(quat)
+    return np.array(points), np.array(quats)
 
 
 def unreachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -83,16 +92,18 @@ def main() -> None:
     parser.add_argument("--methods", default="gso,gso x3,gso --refine,dls,auto", help="comma list of rows")
     parser.add_argument("--unreachable", type=int, default=0, help="number of unreachable targets (false reached)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the target draw")
+    parser.add_argument("--orientation", action="store_true", help="position and orientation targets (dls, auto)")
     parser.add_argument("--tol", type=float, default=1e-9, help="success threshold and stopping tolerance, m")
     args = parser.parse_args()
 
     solver = IkSolver(ARMS[args.robot]())
     rng = np.random.default_rng(args.seed)
-    targets = reachable_targets(solver, args.n, rng)
+    targets, quats = reachable_targets(solver, args.n, rng)
     far = unreachable_targets(solver, args.unreachable, rng) if args.unreachable else np.zeros((0, 3))
     held = ", ".join(f"{k} = {v:g}" for k, v in solver.fixed.items()) or "nothing"
     print(
-        f"{args.robot}: {args.n} random reachable collision-free targets (seed {args.seed}), "
+        f"{args.robot}: {args.n} random reachable collision-free {'poses' if args.orientation else 'targets'} "
+        f"(seed {args.seed}), "
         f"{len(far)} unreachable, tol {args.tol:g} m, {held} held"
     )
     header = (
@@ -107,7 +118,14 @@ def main() -> None:
         times, residuals, runs, ok = [], [], [], []
         for i, target in enumerate(targets):
             r = solver.solve(
-                target, method=method, seed=i, tol=args.tol, refine=refine, attempts=attempts, diagnose=False
+                target,
+                method=method,
+                seed=i,
+                tol=args.tol,
+                refine=refine,
+                attempts=attempts,
+                diagnose=False,
+                orientation=quats[i] if args.orientation else None,
             )
             times.append(r.time_s)
             residuals.append(r.residual)

@@ -27,7 +27,7 @@ from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
 from robotctl.cli import EXIT_INTERRUPTED, FORCE, QUIET, app, console, err_console, fail, prepare_out, progress_bar
-from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options
+from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
 from robotctl.errors import RobotctlError, SpecError
 
 if TYPE_CHECKING:
@@ -64,6 +64,14 @@ def ik(
     site: Annotated[
         str | None,
         typer.Option("--site", help="end-effector site (default: end_effector, else attachment_site)"),
+    ] = None,
+    orientation: Annotated[
+        str | None,
+        typer.Option(
+            "--orientation",
+            help="the site's goal orientation too: a quaternion w,x,y,z or roll,pitch,yaw (rad, extrinsic X-Y-Z), "
+            "world frame (methods dls and auto)",
+        ),
     ] = None,
     near: Annotated[
         str,
@@ -143,6 +151,8 @@ def ik(
         options = parse_options(option or [])
         points, robot_name = _targets(target, targets, robot)
         single = targets is None and runs is None and len(methods) == 1
+        if orientation is not None and not single:
+            raise SpecError("--orientation: for one --target only (statistics are position targets)")
         if out is not None:
             if single:
                 raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
@@ -159,6 +169,7 @@ def ik(
                 attempts=DEFAULT_ATTEMPTS if attempts is None else attempts,
                 options=options,
                 near=near_pose(near, solver.robot),
+                orientation=None if orientation is None else parse_orientation(orientation),
             )
             study = None
         else:
@@ -256,6 +267,8 @@ def _print_result(result: IkResult, robot_name: str) -> None:
         table.add_row(name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else "")
     console.print(table)
     p = result.position
+    if result.orientation_error is not None:
+        console.print(f"orientation error {result.orientation_error:.3g} rad", highlight=False)
     if result.near_distance is not None:
         console.print(f"joint-space distance from the --near pose: {result.near_distance:.4g} rad", highlight=False)
     console.print(

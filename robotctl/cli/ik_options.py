@@ -105,3 +105,15 @@ def near_pose(text: str, robot: Robot) -> np.ndarray | None:
         return robot.keyframe(text)
     except RobotctlError as exc:
         raise SpecError(f"--near: {exc}") from None
+
+
+def parse_orientation(text: str) -> list[float]:
+    """``--orientation w,x,y,z`` (a quaternion) or ``roll,pitch,yaw`` (rad): the numbers (``pi`` allowed)."""
+    parts = [p for p in text.replace(",", " ").split() if p]
+    try:
+        values = [parse_number(p) for p in parts]
+    except ValueError as exc:
+        raise SpecError(f"--orientation {text!r}: {exc}") from None
+    if len(values) not in (3, 4):
+        raise SpecError(f"--orientation {text!r}: expected w,x,y,z (a quaternion) or roll,pitch,yaw (rad)")
+    return values

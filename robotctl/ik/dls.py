@@ -6,6 +6,11 @@ One step from q (the free joints, (m,)) towards a target point (world, m)::
     dq = J^T (J J^T + mu I)^-1 e              J = d x / d q, (3, m), from ``mj_jacSite``
     q <- clip(q + dq, lower, upper)
 
+With a goal orientation (:attr:`DampedLeastSquares.orientation`) e and J get three rows more: the
+rotation from the site's frame to the goal's as a world rotation vector (``mju_subQuat``, rad) and
+the rotational Jacobian (``mj_jacSite``'s ``jacr``), so position and orientation are solved together
+(an error of 1 rad weighs as 1 m).
+
 A joint at a limit that the step pushes outward is frozen for that step (dq solved again without
 it); a step longer than 1 (rad or m) in any joint is scaled down to 1. A step that lowers the
 residual is accepted and mu falls (x 0.3); otherwise it is rejected and mu rises (x 4). A descent
@@ -73,6 +78,10 @@ class DampedLeastSquares:
         self._qadr = robot.qpos_adr[free]
         self._dadr = robot.dof_adr[free]
         self._jacp = np.zeros((3, self.model.nv))
+        self._jacr = np.zeros((3, self.model.nv))
+        self._quat, self._rot = np.zeros(4), np.zeros(3)
+        self.orientation: np.ndarray | None = None
+        """Goal orientation of the site (unit quaternion w, x, y, z, world frame); None: position only."""
         self.fk_calls = 0
 
     @property
@@ -106,12 +115,29 @@ class DampedLeastSquares:
         self.fk_calls += 1
         return d.site_xpos[self.site_id].copy()
 
+    def error(self, q_free: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The error to drive to zero at ``q_free``: ``target - position`` (3,) m, and with :attr:`orientation`
+        set, the rotation from the site's frame to the goal's, as a world-frame rotation vector (3,) rad,
+        after it: (6,). The data stays at that configuration."""
+        e = target - self.site(q_free)
+        goal = self.orientation
+        if goal is None:
+            return e
+        xmat = self._data.site_xmat[self.site_id]
+        mujoco.mju_mat2Quat(self._quat, xmat)
+        mujoco.mju_subQuat(self._rot, goal, self._quat)  # in the site's frame
+        return np.concatenate([e, xmat.reshape(3, 3) @ self._rot])
+
     def jacobian(self) -> np.ndarray:
-        """(3, m) site Jacobian at the configuration of the last :meth:`site` call (``mj_jacSite``)."""
+        """(3, m) site Jacobian at the configuration of the last :meth:`site` call (``mj_jacSite``);
+        (6, m), the rotational rows after, with :attr:`orientation` set."""
         m, d = self.model, self._data
         mujoco.mj_comPos(m, d)
-        mujoco.mj_jacSite(m, d, self._jacp, None, self.site_id)
-        return self._jacp[:, self._dadr]
+        if self.orientation is None:
+            mujoco.mj_jacSite(m, d, self._jacp, None, self.site_id)
+            return self._jacp[:, self._dadr]
+        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.site_id)
+        return np.vstack([self._jacp[:, self._dadr], self._jacr[:, self._dadr]])
 
     def step(self, J: np.ndarray, e: np.ndarray, q: np.ndarray, mu: float) -> np.ndarray:
         """(m,) the damped least-squares step for error ``e`` (k,), joints pushed out of the box frozen.
@@ -156,7 +182,9 @@ class DampedLeastSquares:
         stall: int = 10,
         creep: int | None = None,
     ) -> tuple[np.ndarray, float, int]:
-        """Levenberg-Marquardt from ``q`` (m,) within the box; returns (q, residual in m, steps taken).
+        """Levenberg-Marquardt from ``q`` (m,) within the box; returns (q, residual, steps taken).
+
+        The residual is ``|error|`` (:meth:`error`): m, and with an orientation m and rad together.
 
         Stops at ``tol`` (m), after ``steps`` steps, or after ``stall`` rejected steps in a row;
         ``mu`` is the initial damping (m^2). With ``creep`` = k it also gives up when the residual,
@@ -165,7 +193,7 @@ class DampedLeastSquares:
         """
         lo, hi = self.lower, self.upper
         q = np.clip(np.asarray(q, float), lo, hi)
-        e = target - self.site(q)
+        e = self.error(q, target)
         r = float(np.sqrt(e @ e))
         taken = rejected = 0
         trail = [r]
@@ -174,7 +202,7 @@ class DampedLeastSquares:
                 break
             taken += 1
             q_new = np.clip(q + self.step(self.jacobian(), e, q, mu), lo, hi)
-            e_new = target - self.site(q_new)
+            e_new = self.error(q_new, target)
             r_new = float(np.sqrt(e_new @ e_new))
             if r_new < r:
                 q, e, r = q_new, e_new, r_new

@@ -47,6 +47,8 @@ class IkResult:
     closest_distance: float | None = None
     collisions: list[str] = field(default_factory=list)  # in_collision: the colliding geom pairs, deepest first
     near_distance: float | None = None  # rad: from the preferred pose (near=) over the joints IK moves
+    orientation: np.ndarray | None = None  # (4,) goal orientation of the site (w, x, y, z), if one was given
+    orientation_error: float | None = None  # rad: angle between the site's orientation and the goal
 
     @property
     def reached(self) -> bool:
@@ -80,6 +82,8 @@ class IkResult:
             "closest_distance_m": self.closest_distance,
             "collisions": self.collisions,
             "near_distance_rad": self.near_distance,
+            "orientation": None if self.orientation is None else self.orientation.tolist(),
+            "orientation_error_rad": self.orientation_error,
         }
 
 

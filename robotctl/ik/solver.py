@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import mujoco
@@ -38,6 +38,9 @@ REFINE_HANDOVER = 1e-6
 
 NEAR_DAMPING = (1e-2, 1e-4)
 """Initial damping (m^2) of the descents from the preferred pose (a stretched arm needs the larger one)."""
+
+SWARM_FINISH_STEPS = 60
+"""Damped least-squares steps at most that finish ``auto``'s fallback swarm."""
 
 NEAR_STEPS = 20
 """Null-space steps towards the preferred pose at most."""
@@ -126,6 +129,14 @@ class IkSolver:
         """End-effector position (m, world) of free-joint vector(s), (m,) -> (3,) or (B, m) -> (B, 3)."""
         return self.kinematics.position(q_free)
 
+    def residual(self, q_free: np.ndarray, target: np.ndarray) -> float:
+        """The residual of ``q_free`` (m,): the site's distance to ``target`` (m, from the batched forward
+        kinematics), or with a goal orientation the norm of the position and rotation errors (m and rad)."""
+        if self.dls.orientation is None:
+            return float(np.linalg.norm(self.position(q_free) - target))
+        e = self.dls.error(q_free, target)
+        return float(np.sqrt(e @ e))
+
     def refine(self, q_free: np.ndarray, target: np.ndarray, *, steps: int = REFINE_STEPS) -> tuple[np.ndarray, float]:
         """A few damped least-squares steps from ``q_free``, down to rounding or until they stall."""
         return self.dls.refine(q_free, target, steps=steps)
@@ -144,6 +155,7 @@ class IkSolver:
         options: Mapping[str, Any] | MethodOptions | None = None,
         diagnose: bool = True,
         near: np.ndarray | None = None,
+        orientation: Sequence[float] | np.ndarray | None = None,
     ) -> IkResult:
         """Joint angles putting the end-effector on ``target`` (m, world) without collision; see :mod:`robotctl.ik`.
 
@@ -155,11 +167,33 @@ class IkSolver:
         above ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells
         the limits from the method (statistics runs). ``near`` (every controlled joint, rad, ``(n,)``):
         prefer, among the collision-free solutions found, the one nearest this pose (:meth:`nearest`).
+        ``orientation``: the site's goal orientation too, a unit quaternion (w, x, y, z) or roll, pitch,
+        yaw (rad, extrinsic X-Y-Z), world frame (dls and auto only); the residual is then
+        ``sqrt(position error^2 + angle error^2)`` (m and rad) and both errors are reported.
         """
         target, seed, opts = self._checked(
             target, method=method, seed=seed, tol=tol, attempts=attempts, options=options
         )
         near_free = None if near is None else self._checked_near(near)
+        self.dls.orientation = None if orientation is None else goal_quaternion(orientation, method)
+        try:
+            return self._solve(target, method, seed, tol, refine, attempts, opts, diagnose, near_free)
+        finally:
+            self.dls.orientation = None
+
+    def _solve(
+        self,
+        target: np.ndarray,
+        method: str,
+        seed: int,
+        tol: float,
+        refine: bool,
+        attempts: int,
+        opts: MethodOptions,
+        diagnose: bool,
+        near_free: np.ndarray | None,
+    ) -> IkResult:
+        """:meth:`solve` of a checked request (the goal orientation, if any, set on :attr:`dls`)."""
         distance = float(np.linalg.norm(target - self.centre))
         base = {
             "target": target,
@@ -192,9 +226,14 @@ class IkSolver:
                 q = q2 if r2 <= tol and guard.free(q2) else q
         elapsed = time.perf_counter() - t0
         p = self.position(q)
-        r = float(np.linalg.norm(p - target))  # the same number, from the batched forward kinematics
+        r = self.residual(q, target)
         common = {**base, "q": self.full(q), "position": p, "residual": r, "time_s": elapsed, "nfev": nfev}
         common.update(iterations=iterations, attempts=used, rescued=rescued)
+        goal = self.dls.orientation
+        if goal is not None:
+            common.update(
+                orientation=goal.copy(), orientation_error=float(np.linalg.norm(self.dls.error(q, target)[3:]))
+            )
         if near_free is not None:
             common["near_distance"] = float(np.linalg.norm(q - near_free))
         label = f"{method}{' + refine' if refine else ''}"
@@ -359,13 +398,23 @@ class IkSolver:
         Returns (q, residual, swarm nfev, iterations of both).
         """
         objective = self.kinematics.distance_function(target)
+        if self.dls.orientation is not None:  # the pose error, row by row (a fallback: speed matters less)
+            objective = self._pose_error(target)
         if guard.hit is not None:
             objective = penalised(objective, self.collisions)
         swarm = OPTIMIZERS.get("pso").run(
             objective, self.lower, self.upper, opts.swarm(), seed=seed, tol=max(tol, REFINE_HANDOVER)
         )
-        q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=opts.steps, tol=tol, mu=opts.damping)
+        q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=SWARM_FINISH_STEPS, tol=tol, mu=opts.damping)
         return q, r, int(swarm.nfev), int(swarm.iterations) + taken
+
+    def _pose_error(self, target: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """(B, m) -> (B,): the residual (:meth:`residual`) of each row, position and orientation together."""
+
+        def objective(Q: np.ndarray) -> np.ndarray:
+            return np.array([self.residual(row, target) for row in Q])
+
+        return objective
 
     def _rescue(
         self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float, guard: CollisionFree
@@ -384,6 +433,22 @@ class IkSolver:
         if (r2 <= tol and guard(q2)) or (r > tol and r2 < r):
             return q2, r2, True, nfev, iterations
         return q, r, False, nfev, iterations
+
+
+def goal_quaternion(values: Sequence[float] | np.ndarray, method: str) -> np.ndarray:
+    """A goal orientation as a unit quaternion (4,): given as one (w, x, y, z), or as roll, pitch, yaw (rad,
+    extrinsic X-Y-Z, MuJoCo's ``mju_euler2Quat``); only the dls and auto methods solve for one."""
+    if method not in ("dls", "auto"):
+        raise SpecError(f"IK orientation: only the dls and auto methods solve orientation targets, not {method}")
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.size not in (3, 4) or not np.isfinite(v).all() or (v.size == 4 and np.linalg.norm(v) == 0):
+        raise SpecError(f"IK orientation: expected a quaternion w x y z or roll pitch yaw (rad), got {v.tolist()}")
+    quat = np.zeros(4)
+    if v.size == 3:
+        mujoco.mju_euler2Quat(quat, v, "XYZ")
+    else:
+        quat[:] = v / np.linalg.norm(v)
+    return quat
 
 
 def solve_ik(
