@@ -19,7 +19,6 @@ from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.ik.result import IN_COLLISION, LIMITS, NOT_CONVERGED, UNREACHABLE, format_point
 from robotctl.numbers import parse_number
 from robotctl.resources import CONFIGS_DIR
-from robotctl.spec import read_yaml
 
 if TYPE_CHECKING:
     from robotctl.ik.solver import IkSolver
@@ -34,6 +33,8 @@ _FILE_KEYS = {"targets", "description", "frame", "units", "robot", "source"}
 
 def load_targets(path: str | Path) -> dict[str, np.ndarray]:
     """A targets file: YAML ``targets:`` mapping name -> [x, y, z] (m, world), or a list of points."""
+    from robotctl.spec import read_yaml  # pydantic and yaml: only when a file is read
+
     path = Path(path)
     data = read_yaml(path, what="targets")
     if not isinstance(data, dict) or "targets" not in data:
@@ -48,6 +49,8 @@ def load_targets(path: str | Path) -> dict[str, np.ndarray]:
 
 def targets_robot(path: str | Path) -> str | None:
     """The ``robot:`` a targets file names, if any."""
+    from robotctl.spec import read_yaml
+
     data = read_yaml(Path(path), what="targets")
     name = data.get("robot") if isinstance(data, dict) else None
     return str(name) if name else None
