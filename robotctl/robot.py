@@ -123,10 +123,12 @@ class Robot:
 
         ``physics_dt`` (s) overrides the MJCF's time step. ``actuators="torque"`` turns the model's
         servos on hinge joints into torque motors (:mod:`robotctl.actuators`); with ``"as_is"`` a
-        model with such servos is rejected with a message naming the option. ``torque_limits``
-        (Nm, one per controlled joint or one for all) replace the model's limits. ``end_effector``
-        names the end-effector site; None takes the first of :data:`END_EFFECTOR_SITES` the model
-        has (none: ``ee_site`` is None), and a name the model lacks is a :class:`ModelError` listing its sites.
+        model whose hinge joints are driven by servos only (no torque motor) is rejected with a
+        message naming the option, and in a model with motors too the servos stay as they are
+        (uncontrolled joints). ``torque_limits`` (Nm, one per controlled joint or one for all)
+        replace the model's limits. ``end_effector`` names the end-effector site; None takes the
+        first of :data:`END_EFFECTOR_SITES` the model has (none: ``ee_site`` is None), and a name
+        the model lacks is a :class:`ModelError` listing its sites.
         """
         if actuators not in ACTUATOR_MODES:
             raise UnknownNameError("robot.actuators mode", actuators, list(ACTUATOR_MODES))
@@ -145,7 +147,7 @@ class Robot:
             unlimited = actuators == "kinematic"
             conversions = convert_servos(mjspec, m, limits=limits, where=f"robot {label!r}", unlimited=unlimited)
             m = _compile(lambda _: mjspec.compile(), str(path), model, path)
-        else:
+        elif not controlled:
             _reject_servos(m, model, path)
         if not controlled:
             raise ModelError(
@@ -332,7 +334,7 @@ def _compile(how: Callable[[str], mujoco.MjModel], file: str, model: str, path: 
 
 
 def _reject_servos(m: mujoco.MjModel, model: str, path: Path) -> None:
-    """A :class:`ModelError` naming ``robot.actuators: torque`` when servos drive hinge joints of ``m``."""
+    """A :class:`ModelError` naming ``robot.actuators: torque`` when servos drive hinge joints of ``m`` (no motor)."""
     found = servos(m)
     if not found:
         return

@@ -81,5 +81,7 @@ def test_extra_readings_are_labelled_and_right(tmp_path: Path) -> None:
 
 def test_ik_targets_wrist_has_no_step_figures(tmp_path: Path) -> None:
     r = robotctl.run(CONFIGS / "ik_targets.yaml", write=False)
-    wrist = r.metrics[r.metrics["segment"] != "mean"]["overshoot_pct.joint5"]
-    assert wrist.isna().all()
+    # the wrist is held at 1.57 rad by every IK solution; under PD it never leaves the band, so it has no step.
+    # (Table 6's PID flails, and since the arm collides it knocks the wrist out of the band at times: real steps.)
+    rows = r.metrics[(r.metrics["segment"] != "mean") & (r.metrics["controller"] == "pd_gravity")]
+    assert rows["overshoot_pct.joint5"].isna().all()

@@ -20,7 +20,7 @@ runner = CliRunner()
 
 def test_methods() -> None:
     assert parse_methods(" gso , dls") == ["gso", "dls"]
-    with pytest.raises(SpecError, match=r"--method ',': expected one or more of gso, ga, pso, cmaes, dls"):
+    with pytest.raises(SpecError, match=r"--method ',': expected one or more of gso, ga, pso, cmaes, dls, auto"):
         parse_methods(",")
     with pytest.raises(SpecError, match="--method 'ga,ga': 'ga' is named twice"):
         parse_methods("ga,ga")

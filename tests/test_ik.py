@@ -148,7 +148,7 @@ def test_fixed_joints_are_checked(solver: IkSolver) -> None:
 def test_method_names_and_options_are_checked(solver: IkSolver) -> None:
     assert parse_methods("ga,pso, gso") == ["ga", "pso", "gso"]
     assert parse_methods("cmaes,gso") == ["cmaes", "gso"]
-    with pytest.raises(UnknownNameError, match="known: cmaes, dls, ga, gso, pso"):
+    with pytest.raises(UnknownNameError, match="known: auto, cmaes, dls, ga, gso, pso"):
         parse_methods("gso,bfgs")
     with pytest.raises(SpecError, match="not an option of gso"):
         solver.solve(TABLE5["A"], options={"restarts": 5})
@@ -238,7 +238,7 @@ def test_cli_fix_option() -> None:
     [
         (
             ["--target", "0.1", "0.1", "0.1", "--method", "nope"],
-            "unknown IK method 'nope'; known: cmaes, dls, ga, gso, pso",
+            "unknown IK method 'nope'; known: auto, cmaes, dls, ga, gso, pso",
         ),
         (["--target", "0.1", "0.1", "0.1", "--fix", "joint9=1"], "unknown joint 'joint9'"),
         (["--target", "0.1", "0.1", "0.1", "--fix", "joint5"], "expected joint=value"),

@@ -17,8 +17,8 @@ from robotctl.optim import CmaesOptions, GaOptions, GsoOptions, PsoOptions, Unkn
 
 def test_set3_holds_the_second_papers_parameters() -> None:
     # Table 3, set 3: population 40; GSO = GA 300 then PSO 300, crossover 0.7, mutation 0.3; GA and PSO 400
-    assert METHODS == ("gso", "ga", "pso", "cmaes", "dls")
-    gso, ga, pso, cmaes, dls = (SET3[m] for m in METHODS)
+    assert METHODS == ("gso", "ga", "pso", "cmaes", "dls", "auto")
+    gso, ga, pso, cmaes, dls, _ = (SET3[m] for m in METHODS)
     assert isinstance(gso, GsoOptions) and (gso.population, gso.ga_iterations, gso.pso_iterations) == (40, 300, 300)
     assert (gso.crossover, gso.mutation, gso.total_iterations) == (0.7, 0.3, 600)
     assert isinstance(ga, GaOptions) and (ga.population, ga.iterations) == (40, 400)
@@ -54,11 +54,12 @@ def test_an_unknown_option_names_the_method_and_lists_the_known_ones() -> None:
     assert isinstance(info.value, SpecError)
     with pytest.raises(UnknownOptionError, match=re.escape("IK option 'population' is not an option of dls; known: ")):
         resolve_options("dls", {"population": 4})
-    assert method_options("dls") == {"restarts", "steps", "damping", "iterations"}
+    assert method_options("dls") == {"restarts", "steps", "damping", "iterations", "creep"}
+    assert method_options("auto") == method_options("dls") | {"swarm_population", "swarm_iterations"}
     pso = {"population", "iterations", "phi1", "phi2", "kappa", "w", "c1", "c2", "velocity_clamp"}
     assert method_options("pso") == pso
     assert method_options("cmaes") == {"population", "iterations", "sigma0", "active"}
-    with pytest.raises(UnknownNameError, match="unknown IK method 'bfgs'; known: cmaes, dls, ga, gso, pso"):
+    with pytest.raises(UnknownNameError, match="unknown IK method 'bfgs'; known: auto, cmaes, dls, ga, gso, pso"):
         method_options("bfgs")
 
 

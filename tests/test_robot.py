@@ -46,12 +46,12 @@ def test_a_model_without_actuators_on_its_joints_is_rejected(tmp_path: Path) -> 
 
 
 def test_a_model_with_servos_is_rejected_with_the_option_named(tmp_path: Path) -> None:
-    path = write(
-        tmp_path, '<position name="p1" joint="j1" kp="10" ctrlrange="-1 1"/><motor joint="j2" ctrlrange="-1 1"/>'
-    )
-    with pytest.raises(ModelError, match=r"servos \(position: p1\).*`actuators: torque` under `robot:`") as info:
+    path = write(tmp_path, '<position name="p1" joint="j1" kp="10" ctrlrange="-1 1"/><velocity name="v" joint="j2"/>')
+    with pytest.raises(ModelError, match=r"servos \(position: p1; velocity: v\).*`actuators: torque`") as info:
         Robot.load(str(path))
     assert info.value.field == "robot.actuators"
+    mixed = write(tmp_path, '<position joint="j1" kp="10" ctrlrange="-1 1"/><motor joint="j2" ctrlrange="-1 1"/>')
+    assert Robot.load(str(mixed)).joint_names == ("j2",)  # with a motor, a servo stays: it holds a passive joint
 
 
 SERVOS = (
