@@ -87,33 +87,51 @@ class GeneticPhase:
         self.X = np.array(X, dtype=float)[order]
         self.F = np.array(F, dtype=float)[order]
         self._generation = 0
+        self._draw(rng)
 
-    def ask(self, rng: np.random.Generator) -> np.ndarray:
-        n, dim = self.X.shape
+    def _draw(self, rng: np.random.Generator) -> None:
+        """Every generation's random choices, made up front: what does not depend on the population.
+
+        The draws are the same, in the same order, as one ``rng.random`` and one
+        ``rng.standard_normal`` per generation would be (nothing else draws during the phase), and
+        the arithmetic on them is the same elementwise, so a run is bit for bit what drawing
+        generation by generation gives; numpy is called once per quantity, not once per generation.
+        Per generation ``g``: ``self._winners[g]`` (2, pairs) the tournament winners' indices into
+        the sorted population, ``self._swap[g]`` (pairs, dim) the genes crossed, ``self._noise[g]``
+        (children, dim) the mutation (zero where a gene is not mutated).
+        """
+        gens, n, dim = self.iterations, self.X.shape[0], self.box.dim
         npairs, nc = self.n_pairs, self.n_children
-        u = rng.random(self._n_uniform)
+        u = np.empty((gens, self._n_uniform))
+        noise = np.empty((gens, nc, dim))
+        for g in range(gens):
+            rng.random(out=u[g])
+            noise[g] = rng.standard_normal((nc, dim))
         i = 0
         # binary tournaments on the sorted population: the lower index is the fitter one, so the
         # winner of indices floor(u1 n), floor(u2 n) is floor(min(u1, u2) n)
-        t = u[i : i + 4 * npairs].reshape(2, 2 * npairs)
+        t = u[:, i : i + 4 * npairs].reshape(gens, 2, 2 * npairs)
         i += 4 * npairs
-        winners = (np.minimum(t[0], t[1]) * n).astype(np.intp).reshape(2, npairs)
+        winners = (np.minimum(t[:, 0], t[:, 1]) * n).astype(np.intp).reshape(gens, 2, npairs)
         np.minimum(winners, n - 1, out=winners)  # guards u * n rounding up to n
-        parents = self.X[winners]  # (2, npairs, dim)
         # uniform crossover of each pair with probability `crossover`
-        cross = u[i : i + npairs] < self.crossover
+        cross = u[:, i : i + npairs] < self.crossover
         i += npairs
-        swap = u[i : i + npairs * dim].reshape(npairs, dim) < 0.5
+        swap = u[:, i : i + npairs * dim].reshape(gens, npairs, dim) < 0.5
         i += npairs * dim
-        swap &= cross[:, None]
-        children = np.where(swap, parents[::-1], parents).reshape(2 * npairs, dim)[:nc]
+        swap &= cross[:, :, None]
         # Gaussian mutation of each gene with probability `mutation`
-        k = min(self._generation, self.sigma.shape[0] - 1)
+        k = np.minimum(np.arange(gens), self.sigma.shape[0] - 1)
+        noise *= self.sigma[k][:, None, :]
+        noise *= u[:, i:].reshape(gens, nc, dim) < self.mutation
+        self._winners, self._swap, self._noise = winners, swap, noise
+
+    def ask(self, rng: np.random.Generator) -> np.ndarray:
+        g = self._generation
         self._generation += 1
-        noise = rng.standard_normal((nc, dim))
-        noise *= self.sigma[k]
-        noise *= u[i:].reshape(nc, dim) < self.mutation
-        children += noise
+        parents = self.X[self._winners[g]]  # (2, npairs, dim)
+        children = np.where(self._swap[g], parents[::-1], parents).reshape(2 * self.n_pairs, -1)[: self.n_children]
+        children += self._noise[g]
         return self.box.clip(children)
 
     def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
