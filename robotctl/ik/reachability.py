@@ -41,6 +41,9 @@ class Reach(Protocol):
     def full(self, q_free: np.ndarray) -> np.ndarray:
         """Every controlled joint, the held ones included."""
 
+    def residual(self, q_free: np.ndarray, target: np.ndarray) -> float:
+        """The residual of a free-joint vector (m; with a goal orientation, m and rad together)."""
+
 
 UNREACHABLE_RESTARTS = 4
 """Random starts of the closest-point search for a target beyond the reach."""
@@ -175,7 +178,7 @@ def judge(
         return _in_collision(solver, guard, hit, common, closest=(solver.position(qc), rc) if free else None)
     if rc < r:  # the search found a closer point than the method: that is the best attempt
         pc = solver.position(qc)
-        common = {**common, "q": solver.full(qc), "position": pc, "residual": float(np.linalg.norm(pc - target))}
+        common = {**common, "q": solver.full(qc), "position": pc, "residual": solver.residual(qc, target)}
     pc, rc = common["position"], common["residual"]
     held = f" with {', '.join(f'{k} = {v:g}' for k, v in solver.fixed.items())} held" if solver.fixed else ""
     message = (
@@ -208,7 +211,7 @@ def _in_collision(
         **common,
         "q": solver.full(hit),
         "position": position,
-        "residual": float(np.linalg.norm(position - common["target"])),
+        "residual": solver.residual(hit, common["target"]),
     }
     return IkResult(
         **common,
