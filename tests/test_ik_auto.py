@@ -57,13 +57,18 @@ def test_auto_never_reaches_what_the_arm_cannot() -> None:
     assert behind.verdict == "limits" and behind.closest_distance > 0.01
 
 
-def test_the_swarm_finishes_when_the_descents_do_not() -> None:
+def test_the_polish_and_the_swarm_finish_when_the_descents_do_not() -> None:
+    from robotctl.ik.collision import CollisionFree
+
     solver = IkSolver(Robot.load("amiri_5dof"))
     target = solver.position(free_poses(solver, 1, seed=4)[0])
-    none = resolve_options("auto", {"restarts": 0, "steps": 1})  # one step of dls: the swarm has to do it
-    assert isinstance(none, AutoOptions) and none.swarm().population == 20
-    r = solver.solve(target, method="auto", options={"restarts": 0, "steps": 1}, attempts=1, diagnose=False)
-    assert r.verdict == "reached" and r.nfev > 0  # the swarm's evaluations
+    short = {"restarts": 0, "steps": 1}  # one step of dls: the polish (or the swarm) has to do it
+    r = solver.solve(target, method="auto", options=short, attempts=1, diagnose=False)
+    assert r.verdict == "reached"
+    opts = resolve_options("auto", short)
+    assert isinstance(opts, AutoOptions) and opts.swarm().population == 20
+    q, res, nfev, _ = solver._swarm(target, opts, seed=0, tol=1e-9, guard=CollisionFree(solver.collisions))
+    assert res <= 1e-9 and nfev > 0  # the swarm alone, finished by a descent
     with pytest.raises(SpecError, match="IK option swarm_population of auto: expected an integer >= 2"):
         resolve_options("auto", {"swarm_population": 1})
 

@@ -39,6 +39,9 @@ REFINE_HANDOVER = 1e-6
 NEAR_DAMPING = (1e-2, 1e-4)
 """Initial damping (m^2) of the descents from the preferred pose (a stretched arm needs the larger one)."""
 
+POLISH_STEPS = 300
+"""``auto``: steps at most that continue the closest dls descent before the swarm is tried."""
+
 SWARM_FINISH_STEPS = 60
 """Damped least-squares steps at most that finish ``auto``'s fallback swarm."""
 
@@ -372,8 +375,14 @@ class IkSolver:
             q, r, iterations = self.dls.solve(target, rng=rng, tol=tol, options=opts, start=start, accept=guard)
             nfev = 0
             if isinstance(opts, AutoOptions) and not (r <= tol and guard(q)):
-                q, r, nfev, it_k = self._swarm(target, opts, seed=seed, tol=tol, guard=guard)
-                iterations += it_k
+                # the closest descent may be creeping along a joint limit: let it go on, then the swarm
+                q2, r2, taken = self.dls.descend(q, target, steps=POLISH_STEPS, tol=tol, mu=1e-6, stall=30)
+                iterations += taken
+                if r2 <= tol and guard(q2):
+                    q, r = q2, r2
+                else:
+                    q, r, nfev, it_k = self._swarm(target, opts, seed=seed, tol=tol, guard=guard)
+                    iterations += it_k
         else:
             # with refinement the optimiser only has to land in the target's basin: it hands over
             # at REFINE_HANDOVER and the damped least-squares steps finish to rounding
