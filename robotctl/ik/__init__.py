@@ -29,7 +29,7 @@ Collisions (:mod:`robotctl.ik.collision`): an answer counts only if MuJoCo's own
 detection (``mj_collision`` at the pose, the model's contact rules) finds no penetration. A run
 that reaches the target in collision is a failed run: dls restarts, and the optimisers' later
 runs minimise the distance plus a penalty on the penetration depth. ``near=`` (a pose) prefers,
-among the collision-free solutions found, one near it (:meth:`IkSolver.nearest`); the joint-space
+among the collision-free solutions found, one near it (:mod:`robotctl.ik.near`); the joint-space
 distance is reported.
 
 Verdict (:attr:`IkResult.verdict`, :mod:`robotctl.ik.reachability`): ``reached`` (distance <=
@@ -47,6 +47,7 @@ Modules, one job each:
 - :mod:`~robotctl.ik.solver`: :class:`IkSolver` (variables, box, method runs, attempts, rescue);
 - :mod:`~robotctl.ik.dls`: damped least squares on ``mj_jacSite``, restarts, refinement;
 - :mod:`~robotctl.ik.collision`: collision checks by ``mj_collision``, the optimisers' penalty;
+- :mod:`~robotctl.ik.near`: the solution near a preferred pose (``--near``);
 - :mod:`~robotctl.ik.reachability`: the closest-reachable-point search and the verdicts;
 - :mod:`~robotctl.ik.targets`: targets files, Table 5, the ``ik_waypoints`` schedule;
 - :mod:`~robotctl.ik.statistics`: statistics over runs (Tables 3 and 4), Kruskal-Wallis.

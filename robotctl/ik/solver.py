@@ -20,6 +20,7 @@ import numpy as np
 from robotctl.errors import ModelError, RobotctlError, SpecError
 from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
+from robotctl.ik.near import nearest
 from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, resolve_options
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
@@ -36,17 +37,11 @@ DEFAULT_ATTEMPTS = 3
 REFINE_HANDOVER = 1e-6
 """With refinement, the optimisers stop at this residual (m) and damped least squares finishes."""
 
-NEAR_DAMPING = (1e-2, 1e-4)
-"""Initial damping (m^2) of the descents from the preferred pose (a stretched arm needs the larger one)."""
-
 POLISH_STEPS = 300
 """``auto``: steps at most that continue the closest dls descent before the swarm is tried."""
 
 SWARM_FINISH_STEPS = 60
 """Damped least-squares steps at most that finish ``auto``'s fallback swarm."""
-
-NEAR_STEPS = 20
-"""Null-space steps towards the preferred pose at most."""
 
 
 class IkSolver:
@@ -169,7 +164,7 @@ class IkSolver:
         defaults (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result
         above ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells
         the limits from the method (statistics runs). ``near`` (every controlled joint, rad, ``(n,)``):
-        prefer, among the collision-free solutions found, the one nearest this pose (:meth:`nearest`).
+        prefer, among the collision-free solutions found, one near this pose (:func:`~robotctl.ik.near.nearest`).
         ``orientation``: the site's goal orientation too, a unit quaternion (w, x, y, z) or roll, pitch,
         yaw (rad, extrinsic X-Y-Z), world frame (dls and auto only); the residual is then
         ``sqrt(position error^2 + angle error^2)`` (m and rad) and both errors are reported.
@@ -223,7 +218,7 @@ class IkSolver:
             collided = collided and not rescued
             nfev, iterations = nfev + n_k, iterations + it_k
         if near_free is not None and r <= tol and not collided:
-            q = self.nearest(q, target, near_free, tol=tol, guard=guard)
+            q = nearest(self.dls, q, target, near_free, tol=tol, guard=guard)
             if refine:  # the nearer solution is within tol; refinement polishes it to rounding as it did the first
                 q2, r2 = self.refine(q, target)
                 q = q2 if r2 <= tol and guard.free(q2) else q
@@ -243,36 +238,6 @@ class IkSolver:
         return judge(
             self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label, guard=guard, collided=collided
         )
-
-    def nearest(
-        self, q: np.ndarray, target: np.ndarray, near: np.ndarray, *, tol: float, guard: CollisionFree
-    ) -> np.ndarray:
-        """Among collision-free solutions within ``tol`` of ``target``, one near the preferred pose ``near`` (m,).
-
-        Candidates: ``q`` (m,, a solution already) and damped least-squares descents from ``near``
-        (damping :data:`NEAR_DAMPING`, the first of which often lands on the neighbourhood's own
-        solution, so that a target in front of the arm is answered with the arm in front of it,
-        not folded over its base). The nearest is then slid along the solutions towards ``near``:
-        steps in the null space of the site Jacobian, each put back on the target by a descent
-        and kept only while it is closer, within ``tol`` and free (:data:`NEAR_STEPS` at most).
-        """
-        best, best_d = q, float(np.linalg.norm(q - near))
-        for mu in NEAR_DAMPING:
-            q2, r2, _ = self.dls.descend(near, target, steps=SET3["dls"].steps, tol=tol, mu=mu)
-            d2 = float(np.linalg.norm(q2 - near))
-            if r2 <= tol and d2 < best_d and guard(q2):
-                best, best_d = q2, d2
-        for _ in range(NEAR_STEPS):
-            self.dls.site(best)
-            J = self.dls.jacobian()
-            pull = near - best
-            step = pull - np.linalg.pinv(J) @ (J @ pull)  # the part of the pull that keeps the site where it is
-            q2, r2, _ = self.dls.descend(best + 0.5 * step, target, steps=10, tol=tol, mu=1e-6)
-            d2 = float(np.linalg.norm(q2 - near))
-            if not (r2 <= tol and d2 < best_d - 1e-9 and guard(q2)):
-                break
-            best, best_d = q2, d2
-        return best
 
     def _checked_near(self, near: np.ndarray) -> np.ndarray:
         """The free joints (m,) of a preferred pose of every controlled joint (n,), clipped into the box."""
