@@ -152,3 +152,15 @@ def test_a_transition_is_tracked_with_its_rates_and_its_cartesian_path_error() -
     # the PD with gravity compensation follows the moving reference better than Table 6's PID, whose joint 1 is unstable
     assert mean.loc["pd_gravity", "rms_path_error_m"] < mean.loc["pid_gso", "rms_path_error_m"]
     assert mean.loc["pd_gravity", "tracking_l2_deg"] < mean.loc["pid_gso", "tracking_l2_deg"]
+
+
+def test_a_target_reached_only_in_collision_is_skipped_and_each_solution_is_near_the_last() -> None:
+    targets = {"A": [0.11, 0.25, 0.14], "inside": [0.0, 0.0, 0.05], "C": [0.12, 0.14, 0.12]}
+    exp = build(spec_from_dict(_ik_spec(targets=targets), source=CONFIGS / "ik_targets.yaml"))
+    sched = exp.schedule
+    assert sched.skipped == ("inside",)
+    assert "target inside skipped, in collision: every pose found that reaches the target collides" in sched.warnings[0]
+    a, c = (seg.q_d for seg in sched.segments)
+    solver = IkSolver(exp.robot)
+    plain = solver.solve(targets["C"], method="gso").q  # no preference: the method's own answer
+    assert np.linalg.norm(c - a) <= np.linalg.norm(plain - a)  # C's answer is the one nearer A's

@@ -27,7 +27,7 @@ from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
 from robotctl.cli import EXIT_INTERRUPTED, FORCE, QUIET, app, console, err_console, fail, prepare_out, progress_bar
-from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_options
+from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
 from robotctl.errors import RobotctlError, SpecError
 
 if TYPE_CHECKING:
@@ -61,8 +61,31 @@ def ik(
             "--robot", help="built-in robot or MJCF path (default: the targets file's robot, else amiri_5dof)"
         ),
     ] = None,
+    site: Annotated[
+        str | None,
+        typer.Option("--site", help="end-effector site (default: end_effector, else attachment_site)"),
+    ] = None,
+    orientation: Annotated[
+        str | None,
+        typer.Option(
+            "--orientation",
+            help="the site's goal orientation too: a quaternion w,x,y,z or roll,pitch,yaw (rad, extrinsic X-Y-Z), "
+            "world frame (methods dls and auto)",
+        ),
+    ] = None,
+    near: Annotated[
+        str,
+        typer.Option(
+            "--near",
+            help="prefer the solution nearest this pose: a keyframe name, joint angles q1,q2,... (rad), or none "
+            "(default: the home keyframe, else zero)",
+        ),
+    ] = "home",
     method: Annotated[
-        str, typer.Option("--method", "-m", help="gso, ga, pso, cmaes or dls; a comma list (ga,pso,gso) compares them")
+        str,
+        typer.Option(
+            "--method", "-m", help="gso, ga, pso, cmaes, dls or auto; a comma list (ga,pso,gso) compares them"
+        ),
     ] = "gso",
     refine: Annotated[bool, typer.Option("--refine", help="finish with damped least-squares steps")] = False,
     seed: Annotated[int, typer.Option("--seed", help="seed (statistics: seeds of all runs derive from it)")] = 0,
@@ -128,12 +151,14 @@ def ik(
         options = parse_options(option or [])
         points, robot_name = _targets(target, targets, robot)
         single = targets is None and runs is None and len(methods) == 1
+        if orientation is not None and not single:
+            raise SpecError("--orientation: for one --target only (statistics are position targets)")
         if out is not None:
             if single:
                 raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
             prepare_out(out, force=force, file=True)
             prepare_out(runs_file(out), force=force, file=True)
-        solver = _solver(robot_name, fix or [])
+        solver = _solver(robot_name, fix or [], site)
         if single:
             result = solver.solve(
                 points["target"],
@@ -143,6 +168,8 @@ def ik(
                 refine=refine,
                 attempts=DEFAULT_ATTEMPTS if attempts is None else attempts,
                 options=options,
+                near=near_pose(near, solver.robot),
+                orientation=None if orientation is None else parse_orientation(orientation),
             )
             study = None
         else:
@@ -178,13 +205,19 @@ def _targets(
     return parse_targets({"target": list(target or ())}, where="--target"), robot or "amiri_5dof"
 
 
-def _solver(robot_name: str, fix: list[str]) -> IkSolver:
-    """The solver of ``robot_name`` with the ``--fix`` joints held."""
+def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
+    """The solver of ``robot_name``'s ``--site`` (servos count as joints: IK needs no torque) with ``--fix`` held."""
+    from robotctl.errors import ModelError
     from robotctl.ik import IkSolver
     from robotctl.robot import Robot
 
-    arm = Robot.load(robot_name)
-    return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
+    try:
+        arm = Robot.load(robot_name, actuators="kinematic", end_effector=site)
+        return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
+    except ModelError as exc:
+        if exc.field == "robot.end_effector":
+            raise ModelError(f"--site: {exc}") from None
+        raise
 
 
 def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -> IkStatistics:
@@ -234,6 +267,10 @@ def _print_result(result: IkResult, robot_name: str) -> None:
         table.add_row(name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else "")
     console.print(table)
     p = result.position
+    if result.orientation_error is not None:
+        console.print(f"orientation error {result.orientation_error:.3g} rad", highlight=False)
+    if result.near_distance is not None:
+        console.print(f"joint-space distance from the --near pose: {result.near_distance:.4g} rad", highlight=False)
     console.print(
         f"end-effector ({p[0]:.9f}, {p[1]:.9f}, {p[2]:.9f}) m, residual {result.residual:.3g} m, "
         f"time {1e3 * result.time_s:.2f} ms ({result.nfev} evaluations, {result.attempts} run"

@@ -11,20 +11,22 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import mujoco
 import numpy as np
 
 from robotctl.errors import ModelError, RobotctlError, SpecError
+from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
-from robotctl.ik.options import SET3, DlsOptions, check_method, resolve_options
+from robotctl.ik.near import nearest
+from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, resolve_options
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
 from robotctl.optim import OPTIMIZERS, MethodOptions, derived_seeds
-from robotctl.robot import Robot
+from robotctl.robot import END_EFFECTOR_SITES, Robot
 
 DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
 """Joints held during IK unless told otherwise, per built-in robot (second paper, eq. 25)."""
@@ -34,6 +36,12 @@ DEFAULT_ATTEMPTS = 3
 
 REFINE_HANDOVER = 1e-6
 """With refinement, the optimisers stop at this residual (m) and damped least squares finishes."""
+
+POLISH_STEPS = 300
+"""``auto``: steps at most that continue the closest dls descent before the swarm is tried."""
+
+SWARM_FINISH_STEPS = 60
+"""Damped least-squares steps at most that finish ``auto``'s fallback swarm."""
 
 
 class IkSolver:
@@ -52,7 +60,12 @@ class IkSolver:
 
     def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
         if robot.ee_site is None:
-            raise ModelError(f"robot {robot.name!r} has no site named 'end_effector'; IK needs one")
+            known = ", ".join(robot.site_names) or "none"
+            raise ModelError(
+                f"robot {robot.name!r} has no end-effector site ({' or '.join(END_EFFECTOR_SITES)}); its sites: "
+                f"{known}; name one (robotctl ik --site, spec robot.end_effector)",
+                field="robot.end_effector",
+            )
         self.robot = robot
         self.fixed = self._checked_fixed(DEFAULT_FIXED.get(robot.name, {}) if fixed is None else fixed)
         held = {robot.joint_index(n) for n in self.fixed}
@@ -64,7 +77,10 @@ class IkSolver:
         fixed_ids = {int(joint_ids[robot.joint_index(n)]): v for n, v in self.fixed.items()}
         self.kinematics: Kinematics = kinematics_for(robot.model, robot.ee_site, joint_ids[self.free], fixed=fixed_ids)
         self.centre, self.reach = reach_sphere(robot.model, robot.ee_site, fixed=fixed_ids)
-        self.dls = DampedLeastSquares(robot, self.free, self.lower, self.upper, self.fixed)
+        self.dls = DampedLeastSquares(
+            robot, self.free, self.lower, self.upper, self.fixed, positions=self.kinematics.position
+        )
+        self.collisions = Collisions(robot, self.free, self.fixed)
 
     def _checked_fixed(self, fixed: Mapping[str, float]) -> dict[str, float]:
         """The held joints, each a controlled joint within its limits, as floats."""
@@ -111,6 +127,14 @@ class IkSolver:
         """End-effector position (m, world) of free-joint vector(s), (m,) -> (3,) or (B, m) -> (B, 3)."""
         return self.kinematics.position(q_free)
 
+    def residual(self, q_free: np.ndarray, target: np.ndarray) -> float:
+        """The residual of ``q_free`` (m,): the site's distance to ``target`` (m, from the batched forward
+        kinematics), or with a goal orientation the norm of the position and rotation errors (m and rad)."""
+        if self.dls.orientation is None:
+            return float(np.linalg.norm(self.position(q_free) - target))
+        e = self.dls.error(q_free, target)
+        return float(np.sqrt(e @ e))
+
     def refine(self, q_free: np.ndarray, target: np.ndarray, *, steps: int = REFINE_STEPS) -> tuple[np.ndarray, float]:
         """A few damped least-squares steps from ``q_free``, down to rounding or until they stall."""
         return self.dls.refine(q_free, target, steps=steps)
@@ -128,19 +152,46 @@ class IkSolver:
         attempts: int = DEFAULT_ATTEMPTS,
         options: Mapping[str, Any] | MethodOptions | None = None,
         diagnose: bool = True,
+        near: np.ndarray | None = None,
+        orientation: Sequence[float] | np.ndarray | None = None,
     ) -> IkResult:
-        """Joint angles putting the end-effector on ``target`` (m, world); see :mod:`robotctl.ik`.
+        """Joint angles putting the end-effector on ``target`` (m, world) without collision; see :mod:`robotctl.ik`.
 
-        ``attempts``: a run that ends above ``tol`` is repeated with a fresh seed (derived from
-        ``seed``) up to this many runs in all; the best is kept, time and nfev count every run.
-        ``options`` override the method's :data:`~robotctl.ik.options.SET3` defaults
-        (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result above
-        ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells the
-        limits from the method (statistics runs).
+        ``attempts``: a run that ends above ``tol``, or in collision, is repeated with a fresh seed
+        (derived from ``seed``) up to this many runs in all (the optimisers' runs after one that
+        collided minimise the distance plus a penetration penalty); the best is kept, time and nfev
+        count every run. ``options`` override the method's :data:`~robotctl.ik.options.SET3`
+        defaults (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result
+        above ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells
+        the limits from the method (statistics runs). ``near`` (every controlled joint, rad, ``(n,)``):
+        prefer, among the collision-free solutions found, one near this pose (:func:`~robotctl.ik.near.nearest`).
+        ``orientation``: the site's goal orientation too, a unit quaternion (w, x, y, z) or roll, pitch,
+        yaw (rad, extrinsic X-Y-Z), world frame (dls and auto only); the residual is then
+        ``sqrt(position error^2 + angle error^2)`` (m and rad) and both errors are reported.
         """
         target, seed, opts = self._checked(
             target, method=method, seed=seed, tol=tol, attempts=attempts, options=options
         )
+        near_free = None if near is None else self._checked_near(near)
+        self.dls.orientation = None if orientation is None else goal_quaternion(orientation, method)
+        try:
+            return self._solve(target, method, seed, tol, refine, attempts, opts, diagnose, near_free)
+        finally:
+            self.dls.orientation = None
+
+    def _solve(
+        self,
+        target: np.ndarray,
+        method: str,
+        seed: int,
+        tol: float,
+        refine: bool,
+        attempts: int,
+        opts: MethodOptions,
+        diagnose: bool,
+        near_free: np.ndarray | None,
+    ) -> IkResult:
+        """:meth:`solve` of a checked request (the goal orientation, if any, set on :attr:`dls`)."""
         distance = float(np.linalg.norm(target - self.centre))
         base = {
             "target": target,
@@ -157,20 +208,46 @@ class IkSolver:
         if beyond_reach(self, distance, tol):
             return unreachable(self, target, base, seed=seed)
         t0 = time.perf_counter()
-        q, r, nfev, iterations, used = self._attempts(
-            method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts
+        guard = CollisionFree(self.collisions)
+        q, r, collided, nfev, iterations, used = self._attempts(
+            method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts, guard=guard, near=near_free
         )
         rescued = False
-        if refine and r > tol and method != "dls":
-            q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol)
+        if refine and (r > tol or collided) and method not in ("dls", "auto"):
+            q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol, guard=guard)
+            collided = collided and not rescued
             nfev, iterations = nfev + n_k, iterations + it_k
+        if near_free is not None and r <= tol and not collided:
+            q = nearest(self.dls, q, target, near_free, tol=tol, guard=guard)
+            if refine:  # the nearer solution is within tol; refinement polishes it to rounding as it did the first
+                q2, r2 = self.refine(q, target)
+                q = q2 if r2 <= tol and guard.free(q2) else q
         elapsed = time.perf_counter() - t0
         p = self.position(q)
-        r = float(np.linalg.norm(p - target))  # the same number, from the batched forward kinematics
+        r = self.residual(q, target)
         common = {**base, "q": self.full(q), "position": p, "residual": r, "time_s": elapsed, "nfev": nfev}
         common.update(iterations=iterations, attempts=used, rescued=rescued)
+        goal = self.dls.orientation
+        if goal is not None:
+            common.update(
+                orientation=goal.copy(), orientation_error=float(np.linalg.norm(self.dls.error(q, target)[3:]))
+            )
+        if near_free is not None:
+            common["near_distance"] = float(np.linalg.norm(q - near_free))
         label = f"{method}{' + refine' if refine else ''}"
-        return judge(self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label)
+        return judge(
+            self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label, guard=guard, collided=collided
+        )
+
+    def _checked_near(self, near: np.ndarray) -> np.ndarray:
+        """The free joints (m,) of a preferred pose of every controlled joint (n,), clipped into the box."""
+        near = np.asarray(near, dtype=float).reshape(-1)
+        if near.shape != (self.robot.n_joints,) or not np.isfinite(near).all():
+            raise SpecError(
+                f"IK near: expected {self.robot.n_joints} finite joint positions (rad, "
+                f"{', '.join(self.robot.joint_names)}), got {near.tolist()}"
+            )
+        return np.clip(near[self.free], self.lower, self.upper)
 
     def _checked(
         self,
@@ -203,60 +280,149 @@ class IkSolver:
         refine: bool,
         opts: MethodOptions,
         attempts: int,
-    ) -> tuple[np.ndarray, float, int, int, int]:
-        """Up to ``attempts`` runs, until one ends within ``tol``: (best q, its residual, nfev, iterations, runs)."""
-        best: tuple[np.ndarray, float] | None = None
+        guard: CollisionFree,
+        near: np.ndarray | None,
+    ) -> tuple[np.ndarray, float, bool, int, int, int]:
+        """Up to ``attempts`` runs, until one ends within ``tol`` without collision.
+
+        Returns (best q, its residual, whether it collides, nfev, iterations, runs): the best is a
+        collision-free answer within ``tol`` if any run found one, else the closest answer above
+        ``tol``, else (every run reached the target in collision) the first colliding one.
+        """
+        best: tuple[np.ndarray, float, bool] | None = None
         nfev = iterations = used = 0
         for k in range(attempts):
             attempt_seed = seed if k == 0 else derived_seeds(seed, k + 1)[k]
-            q, r, n_k, it_k = self._attempt(method, target, seed=attempt_seed, tol=tol, refine=refine, opts=opts)
+            penalty = guard.hit is not None  # a run reached the target in collision: the next ones avoid it
+            q, r, n_k, it_k = self._attempt(
+                method,
+                target,
+                seed=attempt_seed,
+                tol=tol,
+                refine=refine,
+                opts=opts,
+                guard=guard,
+                penalty=penalty,
+                start=near if k == 0 else None,
+            )
             nfev, iterations, used = nfev + n_k, iterations + it_k, k + 1
-            if best is None or r < best[1]:
-                best = (q, r)
-            if best[1] <= tol:
+            collides = r <= tol and not guard(q)
+            if best is None or (best[2], best[1]) > (collides, r):
+                best = (q, r, collides)
+            if best[1] <= tol and not best[2]:
                 break
         if best is None:  # attempts >= 1 is checked before
             raise RobotctlError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
-        return best[0], best[1], nfev, iterations, used
+        return best[0], best[1], best[2], nfev, iterations, used
 
     def _attempt(
-        self, method: str, target: np.ndarray, *, seed: int, tol: float, refine: bool, opts: MethodOptions
+        self,
+        method: str,
+        target: np.ndarray,
+        *,
+        seed: int,
+        tol: float,
+        refine: bool,
+        opts: MethodOptions,
+        guard: CollisionFree,
+        penalty: bool,
+        start: np.ndarray | None,
     ) -> tuple[np.ndarray, float, int, int]:
-        """One run of ``method`` (then refinement): (q_free, residual, nfev, iterations)."""
+        """One run of ``method`` (then refinement): (q_free, residual, nfev, iterations).
+
+        dls starts at ``start`` (None: the box centre) and restarts when a descent reaches the
+        target in collision; an optimiser minimises the distance, plus the penetration penalty
+        (:func:`~robotctl.ik.collision.penalised`) with ``penalty``.
+        """
         calls0 = self.fk_calls
         if isinstance(opts, DlsOptions):
-            q, r, iterations = self.dls.solve(target, rng=np.random.default_rng(seed), tol=tol, options=opts)
+            rng = np.random.default_rng(seed)
+            q, r, iterations = self.dls.solve(target, rng=rng, tol=tol, options=opts, start=start, accept=guard)
             nfev = 0
+            if isinstance(opts, AutoOptions) and not (r <= tol and guard(q)):
+                # the closest descent may be creeping along a joint limit: let it go on, then the swarm
+                q2, r2, taken = self.dls.descend(q, target, steps=POLISH_STEPS, tol=tol, mu=1e-6, stall=30)
+                iterations += taken
+                if r2 <= tol and guard(q2):
+                    q, r = q2, r2
+                else:
+                    q, r, nfev, it_k = self._swarm(target, opts, seed=seed, tol=tol, guard=guard)
+                    iterations += it_k
         else:
             # with refinement the optimiser only has to land in the target's basin: it hands over
             # at REFINE_HANDOVER and the damped least-squares steps finish to rounding
             stop = max(tol, REFINE_HANDOVER) if refine else tol
-            result = OPTIMIZERS.get(method).run(
-                self.kinematics.distance_function(target), self.lower, self.upper, opts, seed=seed, tol=stop
-            )
-            q, r, nfev, iterations = np.array(result.x), float(result.fun), int(result.nfev), int(result.iterations)
+            objective = self.kinematics.distance_function(target)
+            if penalty:
+                objective = penalised(objective, self.collisions)
+            result = OPTIMIZERS.get(method).run(objective, self.lower, self.upper, opts, seed=seed, tol=stop)
+            q, nfev, iterations = np.array(result.x), int(result.nfev), int(result.iterations)
+            r = float(np.linalg.norm(self.position(q) - target)) if penalty else float(result.fun)
         if refine:
             q2, r2 = self.refine(q, target)
             if r2 < r:
                 q, r = q2, r2
         return q, r, nfev + self.fk_calls - calls0, iterations
 
-    def _rescue(
-        self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float
-    ) -> tuple[np.ndarray, float, bool, int, int]:
-        """After every run ended above ``tol``: the dls method (set 3) from ``q`` and seeded random starts.
+    def _swarm(
+        self, target: np.ndarray, opts: AutoOptions, *, seed: int, tol: float, guard: CollisionFree
+    ) -> tuple[np.ndarray, float, int, int]:
+        """``auto``'s fallback: a short PSO on the distance (plus the penalty once a pose collided), then a descent.
 
-        Returns (q, r, rescued, nfev, iterations): the dls answer if it is closer (rescued True),
-        else ``q``, ``r`` unchanged; nfev and iterations are the rescue's.
+        Returns (q, residual, swarm nfev, iterations of both).
+        """
+        objective = self.kinematics.distance_function(target)
+        if self.dls.orientation is not None:  # the pose error, row by row (a fallback: speed matters less)
+            objective = self._pose_error(target)
+        if guard.hit is not None:
+            objective = penalised(objective, self.collisions)
+        swarm = OPTIMIZERS.get("pso").run(
+            objective, self.lower, self.upper, opts.swarm(), seed=seed, tol=max(tol, REFINE_HANDOVER)
+        )
+        q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=SWARM_FINISH_STEPS, tol=tol, mu=opts.damping)
+        return q, r, int(swarm.nfev), int(swarm.iterations) + taken
+
+    def _pose_error(self, target: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """(B, m) -> (B,): the residual (:meth:`residual`) of each row, position and orientation together."""
+
+        def objective(Q: np.ndarray) -> np.ndarray:
+            return np.array([self.residual(row, target) for row in Q])
+
+        return objective
+
+    def _rescue(
+        self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float, guard: CollisionFree
+    ) -> tuple[np.ndarray, float, bool, int, int]:
+        """After every run ended above ``tol`` (or in collision): the dls method (set 3) from ``q`` and random starts.
+
+        Returns (q, r, rescued, nfev, iterations): the dls answer if it reaches the target without
+        collision, or misses it by less (rescued True), else ``q``, ``r`` unchanged; nfev and
+        iterations are the rescue's.
         """
         calls0 = self.fk_calls
         q2, r2, iterations = self.dls.solve(
-            target, rng=np.random.default_rng(seed), tol=tol, options=SET3["dls"], start=q
+            target, rng=np.random.default_rng(seed), tol=tol, options=SET3["dls"], start=q, accept=guard
         )
         nfev = self.fk_calls - calls0
-        if r2 < r:
+        if (r2 <= tol and guard(q2)) or (r > tol and r2 < r):
             return q2, r2, True, nfev, iterations
         return q, r, False, nfev, iterations
+
+
+def goal_quaternion(values: Sequence[float] | np.ndarray, method: str) -> np.ndarray:
+    """A goal orientation as a unit quaternion (4,): given as one (w, x, y, z), or as roll, pitch, yaw (rad,
+    extrinsic X-Y-Z, MuJoCo's ``mju_euler2Quat``); only the dls and auto methods solve for one."""
+    if method not in ("dls", "auto"):
+        raise SpecError(f"IK orientation: only the dls and auto methods solve orientation targets, not {method}")
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if v.size not in (3, 4) or not np.isfinite(v).all() or (v.size == 4 and np.linalg.norm(v) == 0):
+        raise SpecError(f"IK orientation: expected a quaternion w x y z or roll pitch yaw (rad), got {v.tolist()}")
+    quat = np.zeros(4)
+    if v.size == 3:
+        mujoco.mju_euler2Quat(quat, v, "XYZ")
+    else:
+        quat[:] = v / np.linalg.norm(v)
+    return quat
 
 
 def solve_ik(
