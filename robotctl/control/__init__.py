@@ -9,8 +9,9 @@ iteration); a gain vector may be ``(n,)`` or ``(B, n)``. Controllers outside the
 by file or module path, or offered by entry points (:mod:`robotctl.control.loading`).
 """
 
-from robotctl.control.base import CONTROLLERS, Controller, build_controller
+from robotctl.control.base import CONTROLLERS, Controller
 from robotctl.control.context import ControlContext
+from robotctl.control.loading import build_controller
 from robotctl.control.pid import PID
 from robotctl.control.regulators import PD, Asinh, Atanh, ShapedPD, Shaping
 from robotctl.control.tracking import ComputedTorque, PDPlus

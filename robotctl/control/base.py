@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -87,18 +86,3 @@ class Controller:
 
 CONTROLLERS: Registry[type[Controller]] = Registry("controller")
 """Controller classes by spec name (``pd``, ``atanh``, ``asinh``, ``pid``, ``computed_torque``, ``pd_plus``)."""
-
-
-def build_controller(
-    kind: str,
-    gains: Mapping[str, np.ndarray],
-    *,
-    gravity_compensation: bool | None = None,
-    base_dir: Path | None = None,
-) -> Controller:
-    """Instantiate the controller ``kind``: a registered name, an entry point's, or ``file.py:Class`` /
-    ``module:Class`` (:mod:`robotctl.control.loading`; a file relative to ``base_dir``)."""
-    from robotctl.control.loading import controller_class
-
-    cls = controller_class(kind, base_dir=base_dir)
-    return cls(gains, gravity_compensation=gravity_compensation)

@@ -21,13 +21,19 @@ import hashlib
 import importlib
 import importlib.util
 import sys
-from importlib.metadata import EntryPoint, entry_points
+from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from robotctl.control.base import CONTROLLERS, Controller
 from robotctl.control.context import ON_REQUEST
 from robotctl.errors import SpecError, UnknownNameError, first_line
+
+if TYPE_CHECKING:
+    from importlib.metadata import EntryPoint
 
 ENTRY_POINT_GROUP = "robotctl.controllers"
 """The entry-point group through which installed packages offer controllers."""
@@ -58,6 +64,8 @@ def absolute_kind(kind: str, base_dir: Path | None) -> str:
 
 def controller_entry_points() -> dict[str, EntryPoint]:
     """The ``robotctl.controllers`` entry points of the installed packages, by name."""
+    from importlib.metadata import entry_points  # 10-15 ms: only when a name is not registered
+
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
@@ -130,3 +138,16 @@ def _checked(cls: object, what: str) -> type[Controller]:
     if unknown:
         raise SpecError(f"{what}: needs {', '.join(unknown)}: unknown; a controller may need {', '.join(ON_REQUEST)}")
     return cls
+
+
+def build_controller(
+    kind: str,
+    gains: Mapping[str, np.ndarray],
+    *,
+    gravity_compensation: bool | None = None,
+    base_dir: Path | None = None,
+) -> Controller:
+    """Instantiate the controller ``kind``: a registered name, an entry point's, or ``file.py:Class`` /
+    ``module:Class`` (see the module docstring; a file relative to ``base_dir``)."""
+    cls = controller_class(kind, base_dir=base_dir)
+    return cls(gains, gravity_compensation=gravity_compensation)
