@@ -155,3 +155,13 @@ def test_the_shipped_studies_plan_what_their_comments_say(config: str, samples: 
     assert plan.size == samples and [p.key for p in plan.parameters] == keys
     assert [c.name for c in plan.spec.controllers] == ["pd", "asinh", "atanh"]
     assert plan.sample_spec(0).task.duration == 5.0
+
+
+def test_a_scale_on_every_controller_multiplies_each_ones_own_gains(tmp_path: Path) -> None:
+    vary = {"controllers.*.gains.kp": {"values": [0.5, 2.0], "scale": True}}
+    plan = plan_sweep(load_spec(sweep_spec(tmp_path, {"vary": vary})))
+    own = {c.name: c.gains["kp"] for c in load_spec(CONFIGS / "compare_setpoint.yaml").controllers}
+    for i, factor in enumerate([0.5, 2.0]):
+        assert plan.values[i] == {"controllers.*.gains.kp": factor}  # the column holds the factor
+        for c in plan.sample_spec(i).controllers:
+            assert c.gains["kp"] == pytest.approx([factor * k for k in own[c.name]], rel=1e-15)

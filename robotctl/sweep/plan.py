@@ -96,7 +96,7 @@ class SweepPlan:
         data = json.loads(json.dumps(self.base))
         for p in self.parameters:
             for loc in p.locations:
-                paths.put(data, loc, self.values[i][p.key])
+                paths.put(data, loc, written(p, self.values[i][p.key], loc, self.base, self.spec.where))
         return data
 
     def sample_spec(self, i: int) -> Spec:
@@ -144,7 +144,7 @@ def plan_sweep(spec: Spec) -> SweepPlan:
             i = c * sweep.count + r
             row = dict(zip(grid_keys, combo, strict=True))
             row.update({k: v[i] for k, v in draws.items()})
-            values.append({p.key: _applied(p, row[p.key], base, where) for p in parameters})
+            values.append({p.key: row[p.key] for p in parameters})
     plan = SweepPlan(spec=spec, parameters=parameters, values=values, units=[], base=base)
     plan.units = _units(plan, where)
     return plan
@@ -172,11 +172,14 @@ def _draws(p: Parameter, rng: np.random.Generator, size: int) -> list[Any]:
     return [float(row[0]) if width == 1 else [float(v) for v in row] for row in x]
 
 
-def _applied(p: Parameter, value: Any, base: dict[str, Any], where: str) -> Any:
-    """The value written into the sample's spec: ``value``, or with ``scale`` the spec's own times it."""
+def written(p: Parameter, value: Any, loc: paths.Location, base: dict[str, Any], where: str) -> Any:
+    """What a sample's spec gets at ``loc``: ``value``, or with ``scale`` the spec's own value there times it.
+
+    ``controllers.*.gains.kp`` with ``scale: true`` multiplies each controller's own gains by the factor.
+    """
     if not p.vary.scale:
         return value
-    own = paths.get(base, p.locations[0])
+    own = paths.get(base, loc)
     if own is None:
         raise SpecError(
             f"{where}: sweep.vary.{p.key}: scale: the spec gives no value to scale; set one "
@@ -222,6 +225,8 @@ def _units(plan: SweepPlan, where: str) -> list[Unit]:
 
 def _validated(data: dict[str, Any], p: Parameter, value: Any) -> Any:
     """A sample's value as its validated spec ``data`` holds it (``1e-3`` read as text by YAML 1.1 -> 0.001)."""
+    if p.vary.scale:
+        return value  # the factor (the spec holds each location's own value times it)
     validated = paths.get(data, p.locations[0])
     if isinstance(validated, list) and len(validated) == 1 and not isinstance(value, list):
         return validated[0]  # one number for every joint, as it was given
