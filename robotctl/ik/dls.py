@@ -137,7 +137,7 @@ class DampedLeastSquares:
             mujoco.mj_jacSite(m, d, self._jacp, None, self.site_id)
             return self._jacp[:, self._dadr]
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.site_id)
-        return np.vstack([self._jacp[:, self._dadr], self._jacr[:, self._dadr]])
+        return np.concatenate((self._jacp[:, self._dadr], self._jacr[:, self._dadr]))
 
     def step(self, J: np.ndarray, e: np.ndarray, q: np.ndarray, mu: float) -> np.ndarray:
         """(m,) the damped least-squares step for error ``e`` (k,), joints pushed out of the box frozen.
@@ -192,7 +192,7 @@ class DampedLeastSquares:
         into a local minimum at the joint limits: a restart does better than the rest of its steps).
         """
         lo, hi = self.lower, self.upper
-        q = np.clip(np.asarray(q, float), lo, hi)
+        q = np.minimum(np.maximum(np.asarray(q, float), lo), hi)  # np.clip, without its Python wrapper
         e = self.error(q, target)
         r = float(np.sqrt(e @ e))
         taken = rejected = 0
@@ -201,7 +201,7 @@ class DampedLeastSquares:
             if creep is not None and taken >= creep and r > CREEP_FLOOR and r > 0.5 * trail[taken - creep]:
                 break
             taken += 1
-            q_new = np.clip(q + self.step(self.jacobian(), e, q, mu), lo, hi)
+            q_new = np.minimum(np.maximum(q + self.step(self.jacobian(), e, q, mu), lo), hi)
             e_new = self.error(q_new, target)
             r_new = float(np.sqrt(e_new @ e_new))
             if r_new < r:
