@@ -7,7 +7,8 @@ controllers = 1260 runs of 5 s, 10 000 physics steps each), in its units of 64 s
    metrics, Lyapunov functions, parquet files, worker start) against ``bare``: the same runs as
    ``mujoco.batch.Batch`` rollouts on the same compiled per-sample models, one ``step(nstep=10000)``
    C call per unit and controller from the task's start under a constant random torque (no Python
-   between steps, no controller, no metrics; building the batches is not timed). On 1 worker against
+   between steps, no controller, no metrics; building the batches is not timed, and each is freed
+   before the next, so that the sweep forks its workers from a process that holds none). On 1 worker against
    a 1-thread batch, and on 2 workers against a 2-thread batch. Target <= 1.3;
 2. **parallel efficiency** 1 -> 2 workers of the sweep, T1 / (2 T2), beside that of the bare batch;
 3. **the whole command**: ``robotctl sweep configs/robustness_payload.yaml`` from the shell with every
@@ -33,40 +34,42 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from robotctl.build import load_robot
 from robotctl.spec import load_spec
 from robotctl.sweep import plan_sweep, sweep
 from robotctl.sweep.execute import group_spec, unit_arms, unit_schedules
-from robotctl.sweep.plan import SweepPlan
+from robotctl.sweep.plan import SweepPlan, Unit
 
 ROOT = Path(__file__).resolve().parents[1]
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 
 
-def bare_batches(plan: SweepPlan, threads: int) -> list[tuple[mjbatch.Batch, np.ndarray, int]]:
-    """Per unit: a batch on its samples' compiled models, its start positions ``(B, n)``, its physics steps."""
-    out = []
-    for unit in plan.units:
-        specs = [plan.sample_spec(i) for i in unit.samples]
-        arms = unit_arms(group_spec(plan, unit), specs)
-        robot = arms.nominal
-        schedules = unit_schedules(specs, group_spec(plan, unit), robot)
-        b = mjbatch.Batch(robot.model, len(specs), max(1, min(threads, len(specs))))
-        if arms.models is not None:
-            b.set_models(arms.models)
-        q0 = np.stack([s.q0 for s in schedules])
-        substeps = round(specs[0].sim.control_dt / robot.model.opt.timestep)
-        out.append((b, q0, int(round(schedules[0].duration / specs[0].sim.control_dt)) * substeps))
-    return out
+def unit_batch(plan: SweepPlan, unit: Unit, threads: int) -> tuple[mjbatch.Batch, np.ndarray, int]:
+    """A batch on the unit's samples' compiled models, its start positions ``(B, n)``, its physics steps."""
+    specs = [plan.sample_spec(i) for i in unit.samples]
+    shared = group_spec(plan, unit)
+    arms = unit_arms(shared, specs)
+    robot = arms.nominal
+    schedules = unit_schedules(specs, shared, robot)
+    b = mjbatch.Batch(robot.model, len(specs), max(1, min(threads, len(specs))))
+    if arms.models is not None:
+        b.set_models(arms.models)
+    q0 = np.stack([s.q0 for s in schedules])
+    substeps = round(specs[0].sim.control_dt / robot.model.opt.timestep)
+    return b, q0, int(round(schedules[0].duration / specs[0].sim.control_dt)) * substeps
 
 
-def bare(plan: SweepPlan, batches: list[tuple[mjbatch.Batch, np.ndarray, int]]) -> float:
-    """Seconds for every unit's rollouts, once per controller, as single ``Batch.step`` calls."""
-    from robotctl.build import load_robot
+def bare(plan: SweepPlan, threads: int) -> float:
+    """Seconds for every unit's rollouts, once per controller, as single ``Batch.step`` calls.
 
+    Each unit's batch is built (untimed), stepped and freed before the next, so the process that
+    forks the sweep's workers afterwards holds no batches.
+    """
     robot = load_robot(plan.spec)
     rng = np.random.default_rng(0)
     total = 0.0
-    for b, q0, steps in batches:
+    for unit in plan.units:
+        b, q0, steps = unit_batch(plan, unit, threads)
         qpos, ctrl = b.bind("qpos"), b.bind("ctrl")
         for _ in plan.spec.controllers:
             b.reset(stage=_NONE)
@@ -75,6 +78,7 @@ def bare(plan: SweepPlan, batches: list[tuple[mjbatch.Batch, np.ndarray, int]]) 
             started = time.perf_counter()
             b.step(None, steps)
             total += time.perf_counter() - started
+        del b, qpos, ctrl
     return total
 
 
@@ -108,11 +112,10 @@ def main() -> None:
 
     plan = plan_sweep(load_spec(args.spec))
     runs = plan.size * len(plan.spec.controllers)
-    batches = {threads: bare_batches(plan, threads) for threads in (1, 2)}
     t: dict[str, list[float]] = {k: [] for k in ("sweep1", "sweep2", "bare1", "bare2", "cli2")}
     for _ in range(args.repeats):
         for workers in (2, 1):
-            t[f"bare{workers}"].append(bare(plan, batches[workers]))
+            t[f"bare{workers}"].append(bare(plan, workers))
             t[f"sweep{workers}"].append(run_sweep(args.spec, workers))
         if not args.no_cli:
             t["cli2"].append(run_cli(args.spec, 2))

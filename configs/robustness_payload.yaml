@@ -26,6 +26,7 @@ controllers:
     gains: {kp: [40.0262, 67.5914, 3.7289], kv: [25.612, 29.84, 3.62]}
 sweep:
   count: 20
+  batch: 53   # 420 samples in 8 units (7 x 53 + 49): an even split over 2 or 4 workers (64 gives 7, one core idle at the end)
   vary:
     robot.payload.mass: {linspace: [0.0, 0.5, 21]}
     robot.scale.damping: {uniform: [[0.5, 0.5, 0.5], [1.5, 1.5, 1.5]]}
