@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+from rich.markup import escape
 from rich.progress import MofNCompleteColumn, ProgressColumn, Task, TimeElapsedColumn
 from rich.table import Table
 from rich.text import Text
@@ -89,8 +90,11 @@ def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
     return key, parsed
 
 
-def sweep_spec(spec: str, vary: list[str], *, count: int | None, seed: int | None) -> Spec:
-    """The spec at ``spec`` (a path or a built-in name) with the command line's sweep settings written in."""
+def sweep_spec(spec: str, vary: dict[str, dict[str, Any]], *, count: int | None, seed: int | None) -> Spec:
+    """The spec at ``spec`` (a path or a built-in name) with the command line's sweep settings written in.
+
+    ``vary``: the ``--vary`` entries (:func:`parse_vary`), which replace the spec's ``sweep.vary``.
+    """
     from robotctl.resources import spec_path
     from robotctl.spec import read_yaml, spec_from_dict
 
@@ -100,7 +104,7 @@ def sweep_spec(spec: str, vary: list[str], *, count: int | None, seed: int | Non
         return spec_from_dict(data, source=path)  # its own error: not a mapping
     settings = dict(data.get("sweep") or {})
     if vary:
-        settings["vary"] = dict(parse_vary(v) for v in vary)
+        settings["vary"] = vary
     if count is not None:
         settings["count"] = count
     if seed is not None:
@@ -162,18 +166,15 @@ def sweep(
     figures, `report.md`, and rerun recordings of each controller's best and worst sample.
     Everything is checked before the first batch runs.
     """
-    from robotctl.sweep.driver import sweep as run_sweep
     from robotctl.sweep.plan import plan_sweep
 
     quiet = quiet or as_json
     try:
         if out is not None and resume is not None:
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
-        loaded = sweep_spec(spec, vary or [], count=count, seed=seed)
-        try:
-            plan = plan_sweep(loaded)
-        except SpecError as exc:
-            raise SpecError(_from_command_line(str(exc), vary or [])) from None
+        given = dict(parse_vary(v) for v in vary or [])
+        loaded = sweep_spec(spec, given, count=count, seed=seed)
+        plan = plan_sweep(loaded, command_line=given.keys())
         if resume is not None and not (resume / "plan.json").is_file():
             raise SpecError(f"--resume {resume}: not a sweep folder (no plan.json)")
         if out is not None:
@@ -181,23 +182,17 @@ def sweep(
         options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
                    "address": address}  # fmt: skip
         command = command_line(spec, options)
-        result = _run(plan, run_sweep, dict(out=out, force=force, resume=resume, backend=backend.value,
-                      workers=workers, address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
+        result = _run(plan, dict(out=out, force=force, resume=resume, backend=backend.value, workers=workers,
+                      address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
     except RobotctlError as exc:
         fail(str(exc))
     _report(result, command=command, as_json=as_json, quiet=quiet)
 
 
-def _from_command_line(message: str, vary: list[str]) -> str:
-    """A planning error about a ``--vary`` key says ``--vary KEY``, not ``sweep.vary.KEY``."""
-    for text in vary:
-        key = text.partition("=")[0].strip()
-        message = message.replace(f"sweep.vary.{key}", f"--vary {key}")
-    return message
+def _run(plan, args: dict, *, quiet: bool) -> SweepResult:  # noqa: ANN001 - a SweepPlan
+    """The sweep under a progress bar of samples done, rate, elapsed time and ETA; ``args``: the driver's."""
+    from robotctl.sweep.driver import sweep as run_sweep
 
-
-def _run(plan, run_sweep, args: dict, *, quiet: bool) -> SweepResult:  # noqa: ANN001 - a SweepPlan, the driver
-    """The sweep under a progress bar of samples done, rate, elapsed time and ETA."""
     columns = (MofNCompleteColumn(), RateColumn(), TimeElapsedColumn())
     with progress_bar(*columns, quiet=quiet) as bar:
         task = bar.add_task(f"{plan.size} samples x {len(plan.spec.controllers)} controllers", total=plan.size)
@@ -235,8 +230,9 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
             done = len(result.rows["sample"].unique()) if len(result.rows) else 0
             err_console.print(
                 f"[yellow]interrupted: {done} of {facts['samples']} samples kept; resume with[/]\n"
-                f"  {shlex.join([*command, '--resume', str(folder)])}",
+                f"  {escape(shlex.join([*command, '--resume', str(folder)]))}",
                 highlight=False,
+                soft_wrap=True,  # one line to copy, however long the paths
             )
         console.print(f"sweep folder: {folder}")
     if result.interrupted:

@@ -76,14 +76,15 @@ def sweep(
     folder = _folder(plan, out=out, force=force, resume=resume)
     done = store.done_units(folder)
     todo = [u for u in plan.units if u.index not in done]
-    finished = sum(len(u.samples) for u in plan.units if u.index in done)
+    finished = already = sum(len(u.samples) for u in plan.units if u.index in done)
     if progress is not None:
         progress(finished, plan.size)
-    started, interrupted = time.perf_counter(), False
+    started, interrupted, ran_now = time.perf_counter(), False, 0
     try:
         for unit, rows in run_units(run_unit, plan, todo, backend=backend, workers=workers, address=address):
             store.write_unit(folder, unit.index, rows)
             finished += len(unit.samples)
+            ran_now += 1
             if progress is not None:
                 progress(finished, plan.size)
     except KeyboardInterrupt:
@@ -92,13 +93,13 @@ def sweep(
         raise UnitsLost(f"{exc}; the finished units are kept in {folder} (--resume it to run the rest)") from None
     wall = time.perf_counter() - started
     rows = store.read_rows(folder)
-    runs = sum(len(u.samples) for u in todo if u.index in store.done_units(folder)) * len(spec.controllers)
+    runs = (finished - already) * len(spec.controllers)
     facts = {
         "samples": plan.size,
         "controllers": len(spec.controllers),
         "runs": plan.size * len(spec.controllers),
         "units": len(plan.units),
-        "units_run_now": len(store.done_units(folder)) - len(done),
+        "units_run_now": ran_now,
         "simulated_time_per_run_s": _duration(plan),
         "wall_time_s": wall,
         "runs_per_s": runs / wall if wall > 0 else float("nan"),

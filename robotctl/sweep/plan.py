@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -65,6 +66,8 @@ class Parameter:
     key: str
     locations: tuple[paths.Location, ...]
     vary: VarySpec
+    field: str
+    """How messages name it: ``sweep.vary.<key>``, or ``--vary <key>`` when it came from the command line."""
 
 
 @dataclass(frozen=True)
@@ -112,8 +115,11 @@ class SweepPlan:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def plan_sweep(spec: Spec) -> SweepPlan:
-    """Check the spec's ``sweep:`` section and plan every sample; :class:`SpecError` naming the field."""
+def plan_sweep(spec: Spec, *, command_line: Collection[str] = ()) -> SweepPlan:
+    """Check the spec's ``sweep:`` section and plan every sample; :class:`SpecError` naming the field.
+
+    ``command_line``: the keys of ``sweep.vary`` given as ``--vary`` options, which messages name so.
+    """
     where = spec.where
     if spec.sweep is None:
         raise SpecError(f"{where}: no sweep: section (or --vary KEY=VALUES on the command line)")
@@ -123,10 +129,11 @@ def plan_sweep(spec: Spec) -> SweepPlan:
         base.pop(loc[0], None)
     parameters = []
     for key, vary in sweep.vary.items():
+        prefix = "--vary " if key in command_line else "sweep.vary."
         try:
-            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary))
+            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary, field=prefix + key))
         except SpecError as exc:
-            raise SpecError(f"{where}: sweep.vary.{exc}") from None
+            raise SpecError(f"{where}: {prefix}{exc}") from None
     randoms = [p for p in parameters if p.vary.random]
     if sweep.count > 1 and not randoms:
         raise SpecError(
@@ -182,13 +189,13 @@ def written(p: Parameter, value: Any, loc: paths.Location, base: dict[str, Any],
     own = paths.get(base, loc)
     if own is None:
         raise SpecError(
-            f"{where}: sweep.vary.{p.key}: scale: the spec gives no value to scale; set one "
+            f"{where}: {p.field}: scale: the spec gives no value to scale; set one "
             "(robot.scale.* scales the model's own masses and friction)"
         )
     try:
         product = np.asarray(own, dtype=float) * np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise SpecError(f"{where}: sweep.vary.{p.key}: scale: {value!r} does not multiply {own!r}") from None
+        raise SpecError(f"{where}: {p.field}: scale: {value!r} does not multiply {own!r}") from None
     return float(product) if product.ndim == 0 else [float(v) for v in product]
 
 
