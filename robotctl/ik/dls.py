@@ -13,8 +13,8 @@ the rotational Jacobian (``mj_jacSite``'s ``jacr``), so position and orientation
 
 A joint at a limit that the step pushes outward is frozen for that step (dq solved again without
 it); a step longer than 1 (rad or m) in any joint is scaled down to 1. A step that lowers the
-residual is accepted and mu falls (x 0.3); otherwise it is rejected and mu rises (x 4). A descent
-stops at ``tol``, after ``steps`` steps, or after ``stall`` rejected steps in a row.
+residual is accepted and mu falls (x 0.3, to :data:`MU_FLOOR` at least); otherwise it is rejected
+and mu rises (x 4). A descent stops at ``tol``, after ``steps`` steps, or after ``stall`` rejected steps in a row.
 :meth:`DampedLeastSquares.solve` is the ``dls`` IK method (a descent from the box centre, then
 seeded random restarts), :meth:`DampedLeastSquares.refine` the polish of ``refine=True``.
 """
@@ -40,7 +40,26 @@ CREEP_FLOOR = 1e-4
 RESTART_CANDIDATES = 32
 """Random points a restart of :meth:`DampedLeastSquares.solve` chooses its start from (the one nearest the target)."""
 
+MU_FLOOR = 1e-10
+"""m^2: the damping never falls below this. Near a joint-limit corner the frozen system is nearly
+singular; without a floor the step would amplify the last bits of the linear solve (and so differ
+with the BLAS kernel); with it, rounding moves a step by about 1e-16 / MU_FLOOR of the error."""
+
 _MU_DOWN, _MU_UP = 0.3, 4.0  # Levenberg-Marquardt damping factor after an accepted / a rejected step
+
+
+def solve_damped(A: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """y (k,) with ``A y = e`` for the damped normal matrix ``A = J J^T + mu I`` (k, k; overwritten),
+    by MuJoCo's Cholesky (``mju_cholFactor``, ``mju_cholSolve``; A is positive definite for mu > 0).
+
+    Which solver it is must not matter to an answer: the damping floor (:data:`MU_FLOOR`) keeps A
+    far enough from singular that solvers agree to rounding, and the choices between solutions
+    (:mod:`robotctl.ik.near`) do not hang on rounding (a test swaps in ``numpy.linalg.solve``).
+    """
+    y = np.empty(e.size)
+    mujoco.mju_cholFactor(A, 0.0)
+    mujoco.mju_cholSolve(y, A, e)
+    return y
 
 
 class DampedLeastSquares:
@@ -142,18 +161,14 @@ class DampedLeastSquares:
     def step(self, J: np.ndarray, e: np.ndarray, q: np.ndarray, mu: float) -> np.ndarray:
         """(m,) the damped least-squares step for error ``e`` (k,), joints pushed out of the box frozen.
 
-        ``(J J^T + mu I) y = e`` is solved by MuJoCo's Cholesky (``mju_cholFactor``, ``mju_cholSolve``;
-        the matrix is positive definite for mu > 0), then ``dq = J^T y``.
+        ``(J J^T + mu I) y = e`` is solved by :func:`solve_damped`, then ``dq = J^T y``.
         """
         lo, hi = self.lower, self.upper
-        y = np.empty(e.size)
         Jf, free = J, None
         while True:
             A = Jf @ Jf.T
             A.flat[:: e.size + 1] += mu
-            mujoco.mju_cholFactor(A, 0.0)
-            mujoco.mju_cholSolve(y, A, e)
-            step = Jf.T @ y
+            step = Jf.T @ solve_damped(A, e)
             if free is None:
                 dq = step
             else:
@@ -206,7 +221,7 @@ class DampedLeastSquares:
             r_new = float(np.sqrt(e_new @ e_new))
             if r_new < r:
                 q, e, r = q_new, e_new, r_new
-                mu = max(mu * _MU_DOWN, 1e-15)
+                mu = max(mu * _MU_DOWN, MU_FLOOR)
                 rejected = 0
             else:
                 self.site(q)  # back to the accepted configuration for the next Jacobian

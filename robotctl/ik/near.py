@@ -5,6 +5,17 @@ optimisers land on any of them (for a target in front of the 5-DOF arm, sometime
 turned round and the arm folded over the top). :func:`nearest` picks, among collision-free poses
 that reach the target, one near a given pose (the ``home`` keyframe by default, the previous
 waypoint in an ``ik_waypoints`` task).
+
+The choice must not hang on the last bits of a linear solve. The preferred pose is often a
+singular one (the home pose of an arm standing straight up): there the distance to a target has a
+saddle, and a descent started exactly on it bends the arm whichever way rounding points. So the
+descents start at the preferred pose or, where its site Jacobian has lost a direction, at fixed
+nudges of it, both ways along each joint (:data:`NEAR_NUDGE`); each solution is slid
+along its family towards the preferred pose, and of those whose distances agree within
+:data:`SAME_DISTANCE` the first found wins (the order of the starts is fixed, the method's own
+answer comes last). Guaranteed: the answer reaches the target within
+``tol``, is collision-free, and is the nearest of the candidates found this way; not guaranteed:
+the nearest solution of all (a family no start leads to is not seen).
 """
 
 from __future__ import annotations
@@ -16,10 +27,30 @@ from robotctl.ik.dls import DampedLeastSquares
 from robotctl.ik.options import SET3
 
 NEAR_DAMPING = (1e-2, 1e-4)
-"""Initial damping (m^2) of the descents from the preferred pose (a stretched arm needs the larger one)."""
+"""Initial damping (m^2) of the descents from each start (a stretched arm needs the larger one)."""
 
-NEAR_STEPS = 20
-"""Null-space steps towards the preferred pose at most."""
+NEAR_NUDGE = 0.05
+"""rad (m for a slide): the offset of the starts from a singular preferred pose, each way along each joint."""
+
+SINGULAR_RTOL = 1e-6
+"""A direction of the site Jacobian whose singular value is below this fraction of the largest is lost
+(a descent's bend along it would be decided by rounding, or by a perturbation of 1e-12)."""
+
+SAME_DISTANCE = 1e-6
+"""rad: candidates whose distances from the preferred pose differ by less are equally near (the first found wins)."""
+
+NEAR_STEPS = 50
+"""Null-space steps towards the preferred pose at most, per candidate."""
+
+SLIDE_RESOLUTION = 1e-10
+"""rad: a null-space step shorter than this ends the slide (the candidate is where its family comes nearest)."""
+
+COARSE_RESOLUTION, COARSE_MARGIN = 1e-3, 1e-2
+"""rad: every candidate is first slid to this resolution; only those within the margin of the nearest,
+and not within the margin of one kept before them, are slid on to :data:`SLIDE_RESOLUTION`."""
+
+RANK_RTOL = 1e-8
+"""Singular values of the site Jacobian below this fraction of the largest count as zero (the null space's)."""
 
 
 def nearest(
@@ -33,28 +64,87 @@ def nearest(
 ) -> np.ndarray:
     """Among collision-free solutions within ``tol`` of ``target``, one near the preferred pose ``near`` (m,).
 
-    Candidates: ``q`` (m,, a solution already) and damped least-squares descents from ``near``
-    (damping :data:`NEAR_DAMPING`, the first of which often lands on the neighbourhood's own
-    solution, so that a target in front of the arm is answered with the arm in front of it, not
-    folded over its base). The nearest is then slid along the solutions towards ``near``: steps in
-    the null space of the site Jacobian, each put back on the target by a descent and kept only
-    while it is closer, within ``tol`` and free (:data:`NEAR_STEPS` at most). Distances are
-    Euclidean over the free joints, rad.
+    Candidates: damped least-squares descents (damping :data:`NEAR_DAMPING`) from ``near`` or
+    from its nudges (:func:`starts`), then ``q`` (m,, a solution already); each is slid towards
+    ``near`` along its family (:func:`slide`, coarse first: :data:`COARSE_RESOLUTION`). The nearest
+    wins; of candidates within :data:`SAME_DISTANCE` of the nearest distance, the first. Distances
+    are Euclidean over the free joints, rad.
     """
+    found = []
+    for start in starts(dls, near):
+        for mu in NEAR_DAMPING:
+            q2, r2, _ = dls.descend(start, target, steps=SET3["dls"].steps, tol=tol, mu=mu)
+            if r2 <= tol and guard(q2):
+                found.append(q2)
+    found.append(q)
+    coarse: list[np.ndarray] = []
+    for k, c in enumerate(found):  # a candidate beside an earlier one, or beside where one slid to, slides there too
+        if all(np.linalg.norm(c - e) > COARSE_RESOLUTION for e in found[:k]) and all(
+            np.linalg.norm(c - e) > COARSE_MARGIN for e in coarse
+        ):
+            coarse.append(slide(dls, c, target, near, tol=tol, guard=guard, resolution=COARSE_RESOLUTION))
+    distances = [float(np.linalg.norm(c - near)) for c in coarse]
+    kept: list[np.ndarray] = []
+    for c, d in zip(coarse, distances, strict=True):
+        if d <= min(distances) + COARSE_MARGIN and all(np.linalg.norm(c - k) > COARSE_MARGIN for k in kept):
+            kept.append(c)
+    fine = [slide(dls, c, target, near, tol=tol, guard=guard, resolution=SLIDE_RESOLUTION) for c in kept]
+    distances = [float(np.linalg.norm(f - near)) for f in fine]
+    return next(f for f, d in zip(fine, distances, strict=True) if d <= min(distances) + SAME_DISTANCE)
+
+
+def starts(dls: DampedLeastSquares, near: np.ndarray) -> list[np.ndarray]:
+    """The descents' starts, (m,) each, in a fixed order: ``near`` itself where its site Jacobian has
+    every direction; where it has lost one (:data:`SINGULAR_RTOL`), ``near`` -+ :data:`NEAR_NUDGE`
+    along each joint in turn (clipped into the box) instead, not ``near``, whose descent rounding
+    would steer. (Along the joints, not along the lost directions: when several are lost, the
+    singular vectors spanning them are themselves decided by rounding.)"""
+    dls.site(near)
+    s = np.linalg.svd(dls.jacobian(), compute_uv=False)
+    if s.size and s[-1] >= SINGULAR_RTOL * s[0]:
+        return [near]
+    out = []
+    for j in range(near.size):
+        for sign in (-1.0, 1.0):
+            nudged = near.copy()
+            nudged[j] += sign * NEAR_NUDGE
+            out.append(np.minimum(np.maximum(nudged, dls.lower), dls.upper))
+    return out
+
+
+def slide(
+    dls: DampedLeastSquares,
+    q: np.ndarray,
+    target: np.ndarray,
+    near: np.ndarray,
+    *,
+    tol: float,
+    guard: CollisionFree,
+    resolution: float,
+) -> np.ndarray:
+    """The solution ``q`` (m,) slid along its family towards ``near``: steps in the null space of the
+    site Jacobian, each put back on the target by a short descent and kept only while it comes no
+    farther (1e-12 rad), stays within ``tol`` and collision-free; until a step is shorter than
+    ``resolution`` (rad; :data:`NEAR_STEPS` at most)."""
     best, best_d = q, float(np.linalg.norm(q - near))
-    for mu in NEAR_DAMPING:
-        q2, r2, _ = dls.descend(near, target, steps=SET3["dls"].steps, tol=tol, mu=mu)
-        d2 = float(np.linalg.norm(q2 - near))
-        if r2 <= tol and d2 < best_d and guard(q2):
-            best, best_d = q2, d2
     for _ in range(NEAR_STEPS):
         dls.site(best)
-        J = dls.jacobian()
         pull = near - best
-        step = pull - np.linalg.pinv(J) @ (J @ pull)  # the part of the pull that keeps the site where it is
-        q2, r2, _ = dls.descend(best + 0.5 * step, target, steps=10, tol=tol, mu=1e-6)
+        step = pull - row_space_part(dls.jacobian(), pull)  # the part of the pull that keeps the site where it is
+        if float(np.linalg.norm(step)) < resolution:
+            break
+        # back on the target to rounding (tol 0), so that where the slide ends does not depend on tol
+        q2, r2, _ = dls.descend(best + step, target, steps=10, tol=0.0, mu=1e-6, stall=2)
         d2 = float(np.linalg.norm(q2 - near))
-        if not (r2 <= tol and d2 < best_d - 1e-9 and guard(q2)):
+        if not (r2 <= tol and d2 <= best_d + 1e-12 and guard(q2)):
             break
         best, best_d = q2, d2
     return best
+
+
+def row_space_part(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The projection of ``v`` (m,) onto the row space of ``J`` (k, m): the joint motion that moves the
+    site. Directions with a singular value below :data:`RANK_RTOL` of the largest count as null."""
+    _, s, vt = np.linalg.svd(J, full_matrices=False)
+    rows = vt[s > RANK_RTOL * s[0]] if s.size and s[0] > 0 else vt[:0]
+    return rows.T @ (rows @ v)
