@@ -51,7 +51,6 @@ def test_ctrl_c_on_a_real_run_writes_the_finished_part_and_exits_130(tmp_path: P
     import signal
     import subprocess
     import sys
-    import time
 
     from .conftest import CONFIGS
 
@@ -61,8 +60,10 @@ def test_ctrl_c_on_a_real_run_writes_the_finished_part_and_exits_130(tmp_path: P
     restore_sigint = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=restore_sigint)
     assert proc.stderr is not None
-    assert proc.stderr.readline().startswith("check:")  # printed once the spec is built, just before the run
-    time.sleep(1.0)  # well inside the first controller's 100 s of simulated time (about 1.2 s of wall time)
+    assert proc.stderr.readline().startswith("check:")
+    # the first progress line (stderr is a pipe: plain lines) comes after the first chunk of ticks of
+    # pd, the first of three controllers of 100 s each: the run is inside its loop
+    assert proc.stderr.readline().startswith("pd: 400/40000")
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err

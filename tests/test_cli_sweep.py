@@ -85,9 +85,33 @@ def test_the_backend_choices_are_the_pools() -> None:
     assert sorted(Backend) == sorted(BACKEND_NAMES)
 
 
+GATE = """
+import os, time
+from pathlib import Path
+
+from robotctl.control.regulators import Asinh
+from robotctl.sweep import store
+
+
+class GatedAsinh(Asinh):
+    \"\"\"The asinh regulator; with GATE_DIR set, a unit that starts once another has finished says so
+    (ready, beside GATE_DIR) and waits for Ctrl-C: the sweep cannot end before the test interrupts it.\"\"\"
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        folder = os.environ.get("GATE_DIR")
+        if folder and store.done_units(Path(folder)):
+            Path(folder).with_name("ready").touch()
+            while True:
+                time.sleep(0.01)
+"""
+
+
 def test_ctrl_c_keeps_the_finished_batches_and_resume_runs_the_rest(tmp_path: Path) -> None:
     spec = short_spec_file(tmp_path, "asinh.yaml", duration=0.1)
+    (tmp_path / "gate.py").write_text(GATE)
     data = yaml.safe_load(spec.read_text())
+    data["controllers"][0]["kind"] = "gate.py:GatedAsinh"
     data["sweep"] = {"count": 80, "batch": 1, "record": False, "vary": {"robot.payload.mass": {"uniform": [0, 0.3]}}}
     spec.write_text(yaml.safe_dump(data))
     out = tmp_path / "cut"
@@ -97,11 +121,14 @@ def test_ctrl_c_keeps_the_finished_batches_and_resume_runs_the_rest(tmp_path: Pa
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        env={**os.environ, "GATE_DIR": str(out)},
         start_new_session=True,  # its own process group, as a terminal's Ctrl-C reaches robotctl and its workers
     )
-    deadline = time.monotonic() + 60
-    while not store.done_units(out) and time.monotonic() < deadline and process.poll() is None:
+    deadline = time.monotonic() + 120  # a bound on a stuck test, not a wait: the event is the ready file
+    ready = tmp_path / "ready"
+    while not ready.exists() and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.01)
+    assert ready.exists(), process.communicate()
     os.killpg(process.pid, signal.SIGINT)
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr

@@ -397,10 +397,11 @@ def test_the_address_is_printed_once_the_web_viewer_answers(recording_file, tmp_
         assert viewer.port != viewer.grpc_port and 9090 not in (viewer.port, viewer.grpc_port)
         assert listeners(viewer.port) == {"127.0.0.1"} and listeners(viewer.grpc_port) == {"127.0.0.1"}
         assert str(recording_file) in viewer.line
-        time.sleep(1.0)  # the browser, if rerun opened one, would have been called by now
-        assert not viewer.browser_log.exists()
-        assert "Welcome to Rerun" not in viewer.stderr() and "analytics" not in viewer.stderr()
-        assert not (viewer.home / ".config" / "rerun").exists()  # the user's rerun config is untouched
+    # after the viewer's whole life (served, asked for its page, then ended): no browser was called,
+    # no banner or notice printed, the user's rerun config untouched
+    assert not viewer.browser_log.exists()
+    assert "Welcome to Rerun" not in viewer.stderr() and "analytics" not in viewer.stderr()
+    assert not (viewer.home / ".config" / "rerun").exists()
 
 
 @linux_only

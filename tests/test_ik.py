@@ -15,7 +15,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -346,8 +345,8 @@ def test_cli_ctrl_c_in_statistics_keeps_the_finished_solves(tmp_path: Path) -> N
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
-        time.sleep(4.0)  # about 1 s of imports, then solves
-        assert proc.poll() is None, proc.communicate()
+        # stderr is a pipe: plain progress lines, the first once a solve has finished
+        assert proc.stderr.readline().startswith("A run 1/200 ga: 1/5400"), proc.communicate()
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=60)
     finally:

@@ -19,6 +19,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
 
+from robotctl.cli.progress import PlainProgress
+
 app = typer.Typer(
     name="robotctl",
     no_args_is_help=True,
@@ -131,11 +133,14 @@ def _worded(option: str, *, file: bool) -> Iterator[None]:
         fail(f"{option} {exc.path}: {exc.reason}{hint}")
 
 
-def progress_bar(*columns: ProgressColumn, quiet: bool) -> Progress:
+def progress_bar(*columns: ProgressColumn, quiet: bool) -> Progress | PlainProgress:
     """A transient progress bar on stderr: the task's description, a bar, ``columns``, the time remaining.
 
-    ``quiet`` hides it. Use as ``with progress_bar(...) as bar:``.
+    ``quiet`` hides it; when stderr is not a terminal, plain lines stand in for it
+    (:class:`~robotctl.cli.progress.PlainProgress`). Use as ``with progress_bar(...) as bar:``.
     """
+    if not quiet and not err_console.is_terminal:
+        return PlainProgress()
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
