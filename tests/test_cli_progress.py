@@ -46,3 +46,12 @@ def test_tasks_are_counted_apart_and_a_finished_task_has_no_time_left() -> None:
 
 def test_durations_read_as_a_person_would_say_them() -> None:
     assert [duration(s) for s in (0.4, 12.4, 200, 7500)] == ["0 s", "12 s", "3 min 20 s", "2 h 5 min"]
+
+
+def test_the_line_pattern_matches_every_line_and_no_table_row() -> None:
+    from robotctl.cli.progress import LINE, line
+
+    for args in (("pd", 400, 40000, None), ("A run 1/200 ga", 1, 5400, 65.8), ("x", 5, 5, 2.0), ("y", 3, 0, None)):
+        assert LINE.match(line(*args)), line(*args)
+    assert not LINE.match("run folder: experiments/compare_setpoint/20261215-180102")
+    assert not LINE.match("check: 6 of 40 conditions fail: pd: first_tick_torque (elbow)")

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pandas as pd
+import pytest
 import yaml
 from typer.testing import CliRunner
 
@@ -47,6 +48,7 @@ def test_list_names_the_registry() -> None:
         assert name in result.output
 
 
+@pytest.mark.processes
 def test_ctrl_c_on_a_real_run_writes_the_finished_part_and_exits_130(tmp_path: Path) -> None:
     import signal
     import subprocess

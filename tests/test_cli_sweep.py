@@ -107,6 +107,7 @@ class GatedAsinh(Asinh):
 """
 
 
+@pytest.mark.processes
 def test_ctrl_c_keeps_the_finished_batches_and_resume_runs_the_rest(tmp_path: Path) -> None:
     spec = short_spec_file(tmp_path, "asinh.yaml", duration=0.1)
     (tmp_path / "gate.py").write_text(GATE)

@@ -31,6 +31,8 @@ from robotctl.cli import app
 ROOT = Path(__file__).resolve().parents[1]
 REAL_RERUN = recording.viewer_executable()
 runner = CliRunner()
+pytestmark = pytest.mark.processes  # a viewer in a subprocess, signals
+
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc; PR_SET_PDEATHSIG")
 
 FAKE_RERUN = """

@@ -331,6 +331,7 @@ def test_cli_statistics_as_json_keep_full_precision() -> None:
     assert 0 < row["mean_residual_m"] < 1e-9 and row["runs"] == 2 and row["kruskal_h"] is None
 
 
+@pytest.mark.processes
 def test_cli_ctrl_c_in_statistics_keeps_the_finished_solves(tmp_path: Path) -> None:
     out = tmp_path / "stats.csv"
     # many more solves (~15 ms each) than finish before the Ctrl-C

@@ -85,6 +85,7 @@ def test_a_row_is_the_metrics_of_its_sample_run_alone(tmp_path: Path) -> None:
     assert result.rows.loc[result.rows["sample"] == 7, "robot.scale.damping.elbow"].nunique() == 1
 
 
+@pytest.mark.processes
 def test_workers_and_resume_give_identical_rows(tmp_path: Path) -> None:
     path = sweep_spec(tmp_path)
     one = sweep(path, out=tmp_path / "one", outputs=False, workers=1).rows
@@ -106,6 +107,7 @@ def killed_on_unit_1(plan, unit):  # noqa: ANN001, ANN201 - a worker that dies t
     return run_unit(plan, unit)
 
 
+@pytest.mark.processes
 def test_a_killed_worker_keeps_the_finished_units_and_resume_runs_the_rest(tmp_path: Path, monkeypatch) -> None:
     from robotctl.sweep import driver
     from robotctl.sweep.pool import UnitsLost
@@ -135,6 +137,7 @@ def test_the_best_and_worst_samples_are_recorded_and_their_metrics_are_their_row
     assert len(pd.read_csv(tmp_path / "s" / "rows.csv")) == len(rows)
 
 
+@pytest.mark.processes
 def test_a_local_ray_gives_the_same_rows(tmp_path: Path) -> None:
     pytest.importorskip("ray")
     path = sweep_spec(tmp_path, duration=0.1)

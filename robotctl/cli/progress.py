@@ -9,6 +9,7 @@ past loading and inside its loop.
 
 from __future__ import annotations
 
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -17,6 +18,9 @@ from typing import Any, TextIO
 
 PLAIN_INTERVAL = 10.0
 """Seconds between two lines of one task at least."""
+
+LINE = re.compile(r"^.+: \d[\d.e+]*/\d[\d.e+]*( \(\d+ %\))?(, [\d.e+]+/s(, .+ left)?)?$")
+"""What a progress line looks like (:func:`line`): for readers of logs that want to tell them apart."""
 
 
 @dataclass
