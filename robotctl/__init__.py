@@ -1,8 +1,9 @@
 """robotctl: a MuJoCo experiment harness for joint-space control of robot arms.
 
->>> import robotctl
->>> result = robotctl.run("configs/asinh.yaml", write=False)
->>> result.metrics[["controller", "l2_deg", "final_error_deg"]]
+Examples:
+    >>> import robotctl
+    >>> result = robotctl.run("configs/asinh.yaml", write=False)
+    >>> result.metrics[["controller", "l2_deg", "final_error_deg"]]
 
 Names resolve on first use: ``import robotctl`` (or ``import robotctl.control``) loads neither
 MuJoCo nor pandas nor pydantic until something needs them.
