@@ -5,17 +5,17 @@ very torques the harness applied (the same motion, so MuJoCo's solver does the s
 is left is the harness's own cost):
 
 1. one run of the first paper's 5 s asinh experiment (configs/asinh.yaml: 2000 control ticks,
-   10 000 physics steps) through ``Engine.run`` (B = 1), target <= 1.25 against ``replay``;
+   10 000 physics steps) through ``Engine.run`` (B = 1), against ``replay``;
 2. a whole ``robotctl.run`` of the same set-point held 40 s, outputs off (``write=False``: the
-   experiment is built from the spec, run, and its metrics computed; nothing is written), target
-   <= 1.3 against the replay of its 16 000 ticks.
+   experiment is built from the spec, run, and its metrics computed; nothing is written), against
+   the replay of its 16 000 ticks.
 
 Baselines (each repeated, interleaved with the harness; the ratio of the fastest runs is the
 figure, since noise on a shared machine only ever adds time; the ratio of medians is printed
 beside it):
 
 - ``replay``:   ``d.ctrl[:] = tau_k; for _ in range(substeps): mj_step(m, d)`` per tick, one
-  ``mj_step`` call per physics step (the baseline the targets are set against);
+  ``mj_step`` call per physics step (the baseline of the figures);
 - ``replay_n``: ``d.ctrl[:] = tau_k; mj_step(m, d, substeps)`` per tick (tighter: one call per tick,
   as the engine itself steps).
 
@@ -71,15 +71,14 @@ def timed(fns: dict[str, object], repeats: int) -> tuple[dict[str, float], dict[
     return {k: min(v) for k, v in times.items()}, {k: statistics.median(v) for k, v in times.items()}
 
 
-def report(best: dict[str, float], med: dict[str, float], harness: str, target: float) -> None:
+def report(best: dict[str, float], med: dict[str, float], harness: str) -> None:
     """Times and the two ratios of ``harness`` against each replay."""
     for name in best:
         print(f"   {name:9s} fastest {best[name] * 1e3:8.2f} ms   median {med[name] * 1e3:8.2f} ms")
     for base in ("replay", "replay_n"):
-        goal = f"   (target <= {target:g})" if base == "replay" else ""
         print(
             f"   ratio {harness} / {base:8s} = {best[harness] / best[base]:.3f} fastest, "
-            f"{med[harness] / med[base]:.3f} median{goal}"
+            f"{med[harness] / med[base]:.3f} median"
         )
 
 
@@ -104,7 +103,7 @@ def main() -> None:
     best, med = timed({"engine": single, "replay": replay, "replay_n": replay_n}, args.repeats)
     ticks = len(torques)
     print(f"1. {Path(args.spec).name}, {label}, B = 1: {ticks} ticks x {substeps} substeps, {args.repeats} runs")
-    report(best, med, "engine", 1.25)
+    report(best, med, "engine")
     print(f"   real-time factor {exp.schedule.duration / best['engine']:.1f}x")
 
     data = spec.model_dump(mode="json")
@@ -118,7 +117,7 @@ def main() -> None:
         {"run": lambda: robotctl.run(long_spec, write=False), "replay": replay, "replay_n": replay_n}, repeats
     )
     print(f"2. robotctl.run, {args.long:g} s set-point, outputs off: {len(long_torques)} ticks, {repeats} runs")
-    report(best, med, "run", 1.3)
+    report(best, med, "run")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 ``robotctl --help`` (and ``python -c "import robotctl"``) against ``python -c "import mujoco,
 numpy, typer"``: the floor of any robotctl command. Each is run ``--repeats`` times as a fresh
 process, interleaved (machine noise hits all alike); medians and fastest runs are printed, and
-the ratios. Target: ``robotctl --help`` / baseline <= 1.
+the ratios.
 
     python benchmarks/startup.py [--repeats 21]
 """

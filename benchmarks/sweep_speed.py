@@ -9,11 +9,11 @@ controllers = 1260 runs of 5 s, 10 000 physics steps each), in its units of 64 s
    C call per unit and controller from the task's start under a constant random torque (no Python
    between steps, no controller, no metrics; building the batches is not timed, and each is freed
    before the next, so that the sweep forks its workers from a process that holds none). On 1 worker against
-   a 1-thread batch, and on 2 workers against a 2-thread batch. Target <= 1.3;
+   a 1-thread batch, and on 2 workers against a 2-thread batch;
 2. **parallel efficiency** 1 -> 2 workers of the sweep, T1 / (2 T2), beside that of the bare batch;
 3. **the whole command**: ``robotctl sweep configs/robustness_payload.yaml`` from the shell with every
    output (rows.csv, summary.csv with its bootstrap intervals, figures, report, the six recordings),
-   2 workers (target: under 60 s on 2 cores).
+   2 workers.
 
 Everything is repeated ``--repeats`` times, interleaved; medians and fastest runs are printed.
 
@@ -134,12 +134,12 @@ def main() -> None:
             print(line(label, t[k]))
     for w in (1, 2):
         ratio, fastest = med[f"sweep{w}"] / med[f"bare{w}"], fast[f"sweep{w}"] / fast[f"bare{w}"]
-        print(f"1. sweep / bare, {w} worker(s) = {ratio:.3f} median, {fastest:.3f} fastest (target <= 1.3)")
+        print(f"1. sweep / bare, {w} worker(s) = {ratio:.3f} median, {fastest:.3f} fastest")
     eff, bare_eff = med["sweep1"] / (2 * med["sweep2"]), med["bare1"] / (2 * med["bare2"])
     print(f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} %; bare batch {100 * bare_eff:.1f} %")
     print(f"   runs per second: {runs / med['sweep2']:.1f} (sweep, 2 workers), {runs / med['bare2']:.1f} (bare)")
     if t["cli2"]:
-        print(f"3. whole command, 2 workers = {med['cli2']:.1f} s median (target < 60 s)")
+        print(f"3. whole command, 2 workers = {med['cli2']:.1f} s median")
 
 
 if __name__ == "__main__":

@@ -7,13 +7,13 @@ figures:
 1. **rollout phase** (the time the optimiser waits for rollouts, ``rollout_wall_time_s`` of
    ``summary.json``) on 2 workers against ``bare``: the same 16 batches on
    ``mujoco.batch.Batch(nsim=25, nthread=2)``, one ``step(nstep=10000)`` C call each from the
-   task's start under a constant random torque (no Python between steps). Target <= 1.2. Also
+   task's start under a constant random torque (no Python between steps). Also
    against ``replay``: the same batches replaying, substep by substep, the very torques the tuning
    applied (``Batch.rollout``: the same motions, so the solver does the same work);
-2. **parallel efficiency** 1 -> 2 workers of the rollout phase, T1 / (2 T2) (target >= 90 %),
+2. **parallel efficiency** 1 -> 2 workers of the rollout phase, T1 / (2 T2),
    beside that of the bare batch (nthread 1 -> 2);
 3. **fixed cost** of the whole command (start-up, checks, worker start, writing the run folder):
-   the CLI's wall time from the shell minus its rollout phase (was 1.3-1.6 s; target: half).
+   the CLI's wall time from the shell minus its rollout phase.
 
 Everything is repeated ``--repeats`` times, interleaved; medians and fastest runs are printed.
 
@@ -151,13 +151,11 @@ def main() -> None:
     ):
         print(line(label, t[k]))
     ratio, fastest = med["roll2"] / med["bare2"], fast["roll2"] / fast["bare2"]
-    print(f"1. rollout phase / bare   = {ratio:.3f} median, {fastest:.3f} fastest (target <= 1.2)")
+    print(f"1. rollout phase / bare   = {ratio:.3f} median, {fastest:.3f} fastest")
     ratio, fastest = med["roll2"] / med["replay2"], fast["roll2"] / fast["replay2"]
     print(f"   rollout phase / replay = {ratio:.3f} median, {fastest:.3f} fastest")
     eff, bare_eff = med["roll1"] / (2 * med["roll2"]), med["bare1"] / (2 * med["bare2"])
-    print(
-        f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} % (target >= 90 %); bare batch {100 * bare_eff:.1f} %"
-    )
+    print(f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} %; bare batch {100 * bare_eff:.1f} %")
     fixed = [c - r for c, r in zip(t["cli2"], t["roll2"], strict=True)]
     fixed_med, fixed_min = statistics.median(fixed), min(fixed)
     print(f"3. fixed cost (whole CLI - rollout phase) = {fixed_med:.2f} s median, {fixed_min:.2f} s fastest")

@@ -5,7 +5,7 @@
 # Table 6 (the gains of configs/pid_arm5.yaml; joint 5 repeats joint 4's, an assumption), each held 3 s.
 # The metrics add the per-joint mean absolute error (Table 7's measure, rad) and the end-effector's distance
 # from each target at the end of its hold. The paper's own joint angles for Table 5 are not used: they do not
-# match its coordinates (DESIGN.md).
+# match its coordinates (mjcf/amiri_5dof/README.md).
 name: ik_targets
 description: 5-DOF arm visits the nine Table 5 points, GSO IK, PID with Table 6 GSO gains
 seed: 0
@@ -33,7 +33,7 @@ controllers:
       kd: [0.2556, 8.4769, 3.3379, 4.1200, 4.1200]           # Nm s/rad
     gravity_compensation: false
   # Not from the paper: a PD with gravity compensation that holds this model, for comparison with Table 6's
-  # PID (whose joint-1 PI loop is unstable on the arm's real yaw inertia; see the README).
+  # PID (whose joint-1 PI loop is unstable on the arm's real yaw inertia; see docs/results.md).
   - kind: pd
     label: pd_gravity
     gains:

@@ -47,7 +47,9 @@ def on_page_markdown(markdown: str, **_: Any) -> str:
     def render(match: re.Match[str]) -> str:
         name = match["name"]
         if name not in RENDERERS:
-            raise KeyError(f"<!-- reference: {name} -->: no such reference; known: {', '.join(RENDERERS)}")
+            from mkdocs.exceptions import PluginError
+
+            raise PluginError(f"<!-- reference: {name} -->: no such reference; known: {', '.join(RENDERERS)}")
         return RENDERERS[name]()
 
     return MARKER.sub(render, markdown)
@@ -64,7 +66,7 @@ def _role_target(match: re.Match[str]) -> str:
 
 
 def plain(text: str) -> str:
-    """Prose for a Markdown page or table cell: roles as code, ``<`` outside code escaped, no ``|`` or newline."""
+    """Docstring prose as Markdown: roles as code, ``<`` and ``>`` outside code escaped, ``|`` escaped."""
     text = ROLE.sub(lambda m: f"`{_role_target(m)}`", text)
     parts = re.split(r"(`+[^`]*`+)", text)  # code spans stay as they are
     parts = [p if p.startswith("`") else p.replace("<", "&lt;").replace(">", "&gt;") for p in parts]
@@ -107,18 +109,16 @@ def _command_section(command: Any, context: Any, *, level: int) -> Iterator[str]
     yield f"```\n{command.get_usage(context).strip()}\n```\n"
     if command.help:
         yield plain(inspect.cleandoc(command.help).split("\f")[0]) + "\n"
-    records = [(p, p.get_help_record(context)) for p in command.get_params(context)]
-    rows = [(p, r) for p, r in records if r is not None]
-    if rows:
+    records = [r for r in (p.get_help_record(context) for p in command.get_params(context)) if r is not None]
+    if records:  # hidden parameters have no record
         yield "| argument or option | what it does |\n|---|---|"
-        for _, (declaration, text) in rows:
-            yield f"| {code(declaration)} | {cell(text)} |"
+        yield from (f"| {code(declaration)} | {cell(text)} |" for declaration, text in records)
         yield ""
     for name in getattr(command, "list_commands", lambda _: [])(context):
         sub = command.get_command(context, name)
-        if sub is None or sub.hidden:
-            continue
-        yield from _command_section(sub, command.context_class(sub, info_name=name, parent=context, **sub.context_settings), level=level + 1)
+        if sub is not None and not sub.hidden:
+            sub_context = command.context_class(sub, info_name=name, parent=context, **sub.context_settings)
+            yield from _command_section(sub, sub_context, level=level + 1)
 
 
 # --- the spec ---------------------------------------------------------------------------------------
@@ -131,11 +131,10 @@ def spec_reference() -> str:
     """Markdown: one section per spec section model, reached from :class:`robotctl.Spec` field by field."""
     from robotctl import Spec
 
-    sections = list(spec_sections(Spec))
-    titles = {model: _title(path, model) for path, model in sections}
+    titles = {model: _title(path, model) for path, model in spec_sections(Spec)}
     out: list[str] = []
-    for path, model in sections:
-        out.append(f"## {titles[model][0]} {{#{titles[model][1]}}}\n")
+    for model, (heading, anchor, _) in titles.items():
+        out.append(f"## {heading} {{#{anchor}}}\n")
         if model.__doc__ and model.__doc__ is not getattr(model.__mro__[1], "__doc__", None):
             out.append(plain(inspect.cleandoc(model.__doc__)) + "\n")
         out.append("| key | type | default | what it is |\n|---|---|---|---|")
@@ -271,8 +270,6 @@ def _default_text(field: Any) -> str:
 HIDDEN_PACKAGES = ("cli",)
 """Subpackages documented elsewhere: the command line has its own reference."""
 
-Directive = Callable[[str, str, int], str]
-
 
 def api_reference() -> str:
     """mkdocstrings directives: the ``robotctl`` package's public names, then each subpackage's.
@@ -310,7 +307,8 @@ def _members(package: types.ModuleType, done: set[int]) -> list[str]:
 
 def _directive(identifier: str, heading: str, level: int, *, members: bool = True) -> str:
     """One mkdocstrings block: ``identifier`` rendered under the heading ``heading`` at ``level``."""
-    options = [f"heading: {heading!r}", f"toc_label: {heading.rsplit('.', 1)[-1]!r}", f"heading_level: {level}"]
+    label = heading if not members else heading.rsplit(".", 1)[-1]  # a package by its full name, a member by its own
+    options = [f"heading: {heading!r}", f"toc_label: {label!r}", f"heading_level: {level}"]
     if not members:
         options.append("members: false")
     return f"::: {identifier}\n    options:\n" + "".join(f"      {o}\n" for o in options)

@@ -206,7 +206,7 @@ class SensorSpec(StrictModel):
 class SetpointTask(StrictModel):
     """Move from ``q0`` to the fixed set-point ``q_d`` and hold it for ``duration`` seconds."""
 
-    kind: Literal["setpoint"] = "setpoint"
+    kind: Literal["setpoint"] = Field("setpoint", description="a step to one set-point")
     q0: Pose = Field(default_factory=lambda: [0.0], description="initial joint positions, rad, or a keyframe name")
     q_d: Pose | None = Field(None, exclude_if=lambda v: v is None, description="set-point, rad, or a keyframe name")
     q_d_offset: Vector | None = Field(
@@ -224,7 +224,9 @@ class SetpointTask(StrictModel):
 class RandomSetpointsTask(StrictModel):
     """``count`` set-points drawn uniformly in ``[low, high]`` per joint, each held ``hold`` seconds."""
 
-    kind: Literal["random_setpoints"] = "random_setpoints"
+    kind: Literal["random_setpoints"] = Field(
+        "random_setpoints", description="a series of random set-points (the first paper's 20 x 5 s)"
+    )
     q0: Pose = Field(default_factory=lambda: [0.0], description="initial joint positions, rad, or a keyframe name")
     count: int = Field(20, ge=1, description="number of set-points")
     hold: Number = Field(5.0, gt=0, description="time each set-point is held, s")
@@ -255,7 +257,7 @@ class IkWaypointsTask(StrictModel):
     skipped.
     """
 
-    kind: Literal["ik_waypoints"] = "ik_waypoints"
+    kind: Literal["ik_waypoints"] = Field("ik_waypoints", description="Cartesian targets, reached through IK")
     q0: Pose = Field(default_factory=lambda: [0.0], description="initial joint positions, rad, or a keyframe name")
     targets: str | dict[str, list[Number]] | list[list[Number]] | None = Field(
         None,
@@ -264,7 +266,7 @@ class IkWaypointsTask(StrictModel):
     )
     hold: Number = Field(3.0, gt=0, description="time each target is held, s")
     transition: Number = Field(0.0, ge=0, description="minimum-jerk move to each target before its hold, s (0 = step)")
-    ik: IkSpec = Field(default_factory=IkSpec)
+    ik: IkSpec = Field(default_factory=IkSpec, description="how each target is solved")
 
 
 class SineSpec(StrictModel):
@@ -302,7 +304,7 @@ class TrajectoryTask(StrictModel):
     waypoints make one segment per move.
     """
 
-    kind: Literal["trajectory"] = "trajectory"
+    kind: Literal["trajectory"] = Field("trajectory", description="a smooth joint reference to track")
     q0: Vector | None = Field(None, description="initial joint positions, rad; unset = the reference at t = 0")
     sine: SineSpec | None = Field(None, description="per-joint sinusoids (give sine or waypoints)")
     duration: Number | None = Field(None, gt=0, description="experiment time T with sine, s")
@@ -521,15 +523,15 @@ class Spec(StrictModel):
         pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$",
         description="experiment name (run folder experiments/<name>/...): letters, digits, _ . + -",
     )
-    description: str = ""
+    description: str = Field("", description="free text, printed above the tables and in report.md")
     seed: int = Field(0, ge=0, description="seed of every random choice in the run")
-    robot: RobotSpec
-    sim: SimSpec = Field(default_factory=SimSpec)
-    sensors: SensorSpec = Field(default_factory=SensorSpec)
-    task: TaskSpec
+    robot: RobotSpec = Field(description="the arm; `robot: NAME` is short for `robot: {model: NAME}`")
+    sim: SimSpec = Field(default_factory=SimSpec, description="timing of the sampled-data loop")
+    sensors: SensorSpec = Field(default_factory=SensorSpec, description="what the controllers measure")
+    task: TaskSpec = Field(description="what the joints are asked to do, by `kind`")
     controllers: list[ControllerSpec] = Field(min_length=1, description="one or more controllers (a comparison)")
-    metrics: MetricsSpec = Field(default_factory=MetricsSpec)
-    outputs: OutputSpec = Field(default_factory=OutputSpec)
+    metrics: MetricsSpec = Field(default_factory=MetricsSpec, description="extra figures and the verdicts' thresholds")
+    outputs: OutputSpec = Field(default_factory=OutputSpec, description="what the run folder holds")
     tune: TuneSpec | None = Field(
         None, exclude_if=lambda v: v is None, description="gain tuning settings for `robotctl tune` (optional)"
     )
