@@ -22,6 +22,9 @@ markdown_extensions:
       toc_depth: 3
   - pymdownx.highlight
   - pymdownx.superfences
+  - pymdownx.snippets:  # the home page shows the README's install commands, not a copy of them
+      base_path: [.]
+      check_paths: true
 
 extra_css:
   - assets/extra.css
