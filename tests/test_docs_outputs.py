@@ -12,9 +12,10 @@ The command runs in a fresh folder that sees the repository's ``configs/``, ``ex
 ``mjcf/`` (so paths read as in a checkout) and its output is compared with the block, line by line
 (trailing spaces ignored). In the block, a line ``$ COMMAND`` first is the command echoed and is
 skipped; a line ``...`` stands for any number of lines; ``<any>`` within a line for any text (a
-time, a timestamp). Progress lines (stderr is not a terminal here) are not part of the output, as
-a terminal's transient progress bar is not. A marker ``<!-- output: COMMAND | exit N -->`` expects
-exit code N (default 0).
+time, a timestamp). ``<tmp>`` in the command is a new folder's path (an ``--out`` that does not
+exist yet), and reads ``<tmp>`` in the output too. Progress lines (stderr is not a terminal here)
+are not part of the output, as a terminal's transient progress bar is not. A marker
+``<!-- output: COMMAND | exit N -->`` expects exit code N (default 0).
 """
 
 from __future__ import annotations
@@ -99,10 +100,12 @@ def test_every_page_with_output_is_read() -> None:
 
 @pytest.mark.parametrize("block", BLOCKS, ids=[b.id for b in BLOCKS])
 def test_the_block_is_what_the_command_prints(block: OutputBlock, checkout_like: Path) -> None:
-    words = shlex.split(block.command)
+    out = str(checkout_like / "out")
+    words = [word.replace("<tmp>", out) for word in shlex.split(block.command)]
     assert words[0] == "robotctl", f"{block.id}: only robotctl commands are run"
     result = CliRunner().invoke(app, words[1:], env={**os.environ, "COLUMNS": "200"})
-    printed = [line for line in result.output.splitlines() if not PROGRESS_LINE.match(line)]
+    output = result.output.replace(out, "<tmp>")
+    printed = [line for line in output.splitlines() if not PROGRESS_LINE.match(line)]
     assert result.exit_code == block.exit_code, f"{block.id}: exit {result.exit_code}\n{result.output}"
     assert matches(block.expected, printed), (
         f"{block.id}: `{block.command}` prints\n"

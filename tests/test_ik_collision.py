@@ -100,7 +100,7 @@ def test_the_optimisers_objective_adds_the_penetration(solver: IkSolver) -> None
 
 
 def test_near_prefers_the_arm_in_front_of_a_target_in_front_of_it() -> None:
-    # the example: without a preference gso answers with the base turned to -146 deg, folded over
+    # without a preference gso answers with the base turned to -146 deg, folded over
     near = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--json"])
     plain = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--near", "none", "--json"])
     assert near.exit_code == plain.exit_code == 0
