@@ -31,8 +31,6 @@ from robotctl.cli import app
 ROOT = Path(__file__).resolve().parents[1]
 REAL_RERUN = recording.viewer_executable()
 runner = CliRunner()
-pytestmark = pytest.mark.processes  # a viewer in a subprocess, signals
-
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc; PR_SET_PDEATHSIG")
 
 FAKE_RERUN = """
@@ -245,6 +243,7 @@ def test_a_web_viewer_that_ends_before_answering_is_one_line(rrd, headless, fake
     assert argv[argv.index("--web-viewer-port") + 1] in line and argv[argv.index("--port") + 1] in line
 
 
+@pytest.mark.processes  # a web viewer in a subprocess
 def test_addresses_in_urls():
     assert recording.url_host("127.0.0.1") == "127.0.0.1"
     assert recording.url_host("::1") == "[::1]"
@@ -383,6 +382,7 @@ def recording_file(tmp_path_factory) -> Path:
 
 
 @linux_only
+@pytest.mark.processes  # a web viewer in a subprocess
 def test_the_address_is_printed_once_the_web_viewer_answers(recording_file, tmp_path):
     """rerun starts 1 s late here: the page must answer at the first try once robotctl prints its address.
 
@@ -408,6 +408,7 @@ def test_the_address_is_printed_once_the_web_viewer_answers(recording_file, tmp_
 
 @linux_only
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.processes  # a web viewer in a subprocess
 def test_the_web_viewer_ends_with_robotctl(recording_file, tmp_path, signum):
     with serving(tmp_path, str(recording_file)) as viewer:
         assert running(viewer.child)
@@ -419,6 +420,7 @@ def test_the_web_viewer_ends_with_robotctl(recording_file, tmp_path, signum):
 
 
 @linux_only
+@pytest.mark.processes  # a web viewer in a subprocess
 def test_the_web_viewer_ends_when_robotctl_is_killed(recording_file, tmp_path):
     with serving(tmp_path, str(recording_file)) as viewer:
         viewer.proc.send_signal(signal.SIGKILL)  # no cleanup runs: the kernel tells the child
@@ -427,6 +429,7 @@ def test_the_web_viewer_ends_when_robotctl_is_killed(recording_file, tmp_path):
 
 
 @linux_only
+@pytest.mark.processes  # a web viewer in a subprocess
 def test_two_web_viewers_side_by_side(recording_file, tmp_path):
     with serving(tmp_path / "a", str(recording_file)) as a, serving(tmp_path / "b", str(recording_file)) as b:
         assert len({a.port, a.grpc_port, b.port, b.grpc_port}) == 4
@@ -436,6 +439,7 @@ def test_two_web_viewers_side_by_side(recording_file, tmp_path):
 
 
 @linux_only
+@pytest.mark.processes  # a web viewer in a subprocess
 def test_quiet_prints_the_address_alone(recording_file, tmp_path):
     with serving(tmp_path, str(recording_file), "-q") as viewer:
         assert viewer.line.startswith("http://127.0.0.1:") and viewer.line.strip() == viewer.line.split()[0]
@@ -443,6 +447,7 @@ def test_quiet_prints_the_address_alone(recording_file, tmp_path):
 
 
 @linux_only
+@pytest.mark.processes  # a web viewer in a subprocess
 def test_given_ports_and_bind_address_are_used(recording_file, tmp_path):
     port, grpc_port = recording.free_ports("0.0.0.0", 2)
     args = [str(recording_file), "--port", str(port), "--grpc-port", str(grpc_port), "--bind", "0.0.0.0"]

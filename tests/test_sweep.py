@@ -85,7 +85,6 @@ def test_a_row_is_the_metrics_of_its_sample_run_alone(tmp_path: Path) -> None:
     assert result.rows.loc[result.rows["sample"] == 7, "robot.scale.damping.elbow"].nunique() == 1
 
 
-@pytest.mark.processes
 def test_workers_and_resume_give_identical_rows(tmp_path: Path) -> None:
     path = sweep_spec(tmp_path)
     one = sweep(path, out=tmp_path / "one", outputs=False, workers=1).rows
@@ -137,7 +136,6 @@ def test_the_best_and_worst_samples_are_recorded_and_their_metrics_are_their_row
     assert len(pd.read_csv(tmp_path / "s" / "rows.csv")) == len(rows)
 
 
-@pytest.mark.processes
 def test_a_local_ray_gives_the_same_rows(tmp_path: Path) -> None:
     pytest.importorskip("ray")
     path = sweep_spec(tmp_path, duration=0.1)

@@ -253,7 +253,6 @@ def test_stop_after_current_iteration_still_writes(tmp_path):
     assert (tmp_path / "tuned.yaml").is_file()
 
 
-@pytest.mark.processes
 def test_ray_backend_gives_the_local_result():
     ray = pytest.importorskip("ray")  # the optional extra: pip install -e ".[ray]"
     from robotctl.tune.study import plan_study, run_study
