@@ -34,7 +34,7 @@ from pydantic import (
 )
 
 from robotctl.errors import SpecError
-from robotctl.numbers import parse_number
+from robotctl.notation import parse_number
 
 
 def _number(value: Any) -> Any:

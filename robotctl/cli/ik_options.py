@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from robotctl.errors import SpecError
-from robotctl.numbers import parse_number
+from robotctl.notation import parse_number
 
 if TYPE_CHECKING:
     import numpy as np

@@ -17,7 +17,7 @@ import numpy as np
 
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.ik.result import IN_COLLISION, LIMITS, NOT_CONVERGED, UNREACHABLE, format_point
-from robotctl.numbers import parse_number
+from robotctl.notation import parse_number
 from robotctl.resources import CONFIGS_DIR
 
 if TYPE_CHECKING:

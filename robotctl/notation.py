@@ -1,4 +1,4 @@
-"""Numbers as users write them in specs and on the command line: arithmetic on ``pi``."""
+"""How users write numbers in specs and on the command line: arithmetic on ``pi`` (``pi/4``, ``-0.5*pi``)."""
 
 from __future__ import annotations
 
