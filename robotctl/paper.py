@@ -111,8 +111,6 @@ RANDOM_SETPOINTS = PaperExperiment(
     ),
 )
 
-EXPERIMENTS = (FIXED_SETPOINT, RANDOM_SETPOINTS)
-
 
 def _all(values: Sequence[float] | str | None, target: float) -> bool:
     if values is None or isinstance(values, str):  # unset, or a keyframe's name

@@ -34,9 +34,6 @@ import numpy as np
 ALPHA = 0.05
 """Significance level of :func:`pairwise_mann_whitney`'s ``significant`` column (after Holm)."""
 
-DESCRIBE_KEYS = ("runs", "mean", "median", "min", "max", "var")
-"""Keys of :func:`describe`, in order."""
-
 PAIRWISE_KEYS = ("a", "b", "n_a", "n_b", "median_a", "median_b", "u", "p", "p_holm", "significant", "p_a_lower")
 """Keys of each row of :func:`pairwise_mann_whitney`, in order."""
 
