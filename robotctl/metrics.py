@@ -42,8 +42,8 @@ import numpy as np
 
 from robotctl.analysis.lyapunov import increases
 from robotctl.analysis.verdicts import segment_verdict, sign_changes, worst
+from robotctl.logs import Trajectory
 from robotctl.tasks import Schedule, Segment
-from robotctl.trajectory import Trajectory
 
 if TYPE_CHECKING:
     import pandas as pd

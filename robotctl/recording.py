@@ -63,9 +63,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from robotctl.errors import RobotctlError
+from robotctl.logs import Trajectory
 from robotctl.plots import controller_rgb
 from robotctl.robot import Robot
-from robotctl.trajectory import Trajectory
 
 TIMELINE = "sim_time"
 """The one timeline of every recording: simulated time, a duration in seconds."""

@@ -19,9 +19,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robotctl.errors import RobotctlError
+from robotctl.logs import Trajectory
 from robotctl.spec import Spec
 from robotctl.tasks import Schedule
-from robotctl.trajectory import Trajectory
 from robotctl.version import __version__
 
 if TYPE_CHECKING:

@@ -21,10 +21,10 @@ from robotctl.analysis.lyapunov import lyapunov
 from robotctl.build import Experiment, build
 from robotctl.interrupts import SigintGuard
 from robotctl.kinematics import ee_position_function
+from robotctl.logs import Status, Trajectory
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
 from robotctl.spec import Spec, load_spec
-from robotctl.trajectory import Status, Trajectory
 
 Progress = Callable[[str, int, int], None]
 """``progress(controller_label, done_ticks, total_ticks)``."""

@@ -6,7 +6,7 @@ encoder reading (whole counts) plus, if asked for, Gaussian noise drawn in advan
 preallocated buffers, with the constants of :meth:`Encoders.quantum` and the drawn noise, and
 rebuilds the measurements of a finished run from its true positions with :meth:`Encoders.measure`
 (bit-identical). The velocity estimate is not the sensor's job: the engine takes the backward
-difference of successive measurements (:func:`robotctl.trajectory.backward_difference`).
+difference of successive measurements (:func:`robotctl.logs.backward_difference`).
 """
 
 from __future__ import annotations

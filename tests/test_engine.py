@@ -17,12 +17,12 @@ from robotctl.build import build
 from robotctl.control import build_controller
 from robotctl.control.base import Controller
 from robotctl.errors import RobotctlError
+from robotctl.logs import Status
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim import Engine, simulate
 from robotctl.spec import load_spec
 from robotctl.tasks import setpoint
-from robotctl.trajectory import Status
 
 from .conftest import short_spec_file, write_arm
 

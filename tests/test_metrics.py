@@ -50,9 +50,9 @@ def test_a_step_no_larger_than_the_band_has_no_step_figures() -> None:
 def _tracking_run(schedule, offset_deg: np.ndarray, dt: float = 0.01):
     """A trajectory that lags its reference by a constant ``offset_deg`` per joint, and its metric settings."""
     from robotctl.control import build_controller
+    from robotctl.logs import Trajectory
     from robotctl.metrics import MetricsSettings
     from robotctl.spec import MetricsSpec
-    from robotctl.trajectory import Trajectory
 
     q_ref = schedule.reference(dt)
     t = np.arange(q_ref.shape[0]) * dt

@@ -23,7 +23,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from robotctl.control import Controller, ShapedPD
-from robotctl.trajectory import Trajectory
+from robotctl.logs import Trajectory
 
 if TYPE_CHECKING:
     from robotctl.robot import Robot

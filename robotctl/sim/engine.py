@@ -47,13 +47,13 @@ import numpy as np
 
 from robotctl.control import ControlContext, Controller
 from robotctl.errors import RobotctlError
+from robotctl.logs import Status, Trajectory
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim.divergence import Divergence, DivergenceCheck
 from robotctl.sim.physics import Dynamics, Gravity, make_physics
 from robotctl.sim.rollouts import Rollouts
 from robotctl.tasks import Schedule
-from robotctl.trajectory import Status, Trajectory
 
 CHUNK_TICKS = 400
 """Ticks between divergence checks and progress updates (1 s of control at 2.5 ms)."""

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robotctl.logs import Status, Trajectory, backward_difference
 from robotctl.sensors import Encoders
-from robotctl.trajectory import Status, Trajectory, backward_difference
 
 
 def applied_torque(tau_cmd: np.ndarray, limits: np.ndarray, delay_ticks: int = 0) -> np.ndarray:

@@ -23,6 +23,7 @@ from robotctl.build import build_encoders, build_one_controller, build_schedule,
 from robotctl.control import ShapedPD
 from robotctl.errors import SpecError
 from robotctl.kinematics import ee_position_function
+from robotctl.logs import Status
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
@@ -31,7 +32,6 @@ from robotctl.spec import Spec, spec_from_dict
 from robotctl.sweep import paths
 from robotctl.sweep.plan import PER_ROLLOUT, PLANT, SweepPlan, Unit
 from robotctl.tasks import Schedule
-from robotctl.trajectory import Status
 from robotctl.variants import ModelVariants
 
 if TYPE_CHECKING:

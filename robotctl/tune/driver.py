@@ -24,6 +24,7 @@ import numpy as np
 from robotctl.build import Experiment, build
 from robotctl.errors import RobotctlError, SpecError, UnknownNameError
 from robotctl.interrupts import SigintGuard
+from robotctl.logs import Status
 from robotctl.optim import (
     OPTIMIZERS,
     IterationRecord,
@@ -37,7 +38,6 @@ from robotctl.prefetch import prefetch
 from robotctl.resources import CONFIGS_DIR
 from robotctl.results import prepare_folder, versions
 from robotctl.spec import Spec, TuneSpec, load_spec
-from robotctl.trajectory import Status
 from robotctl.tune.backends import BACKENDS, Backend
 from robotctl.tune.output import tuned_spec_of, write_tune_dir
 from robotctl.tune.problem import Scores, TuneProblem, make_problem

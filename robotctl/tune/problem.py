@@ -38,12 +38,12 @@ from robotctl.build import Experiment, per_joint
 from robotctl.control import Controller, build_controller
 from robotctl.control.loading import absolute_kind, controller_class
 from robotctl.errors import SpecError
+from robotctl.logs import Status
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim import Engine, Rollouts
 from robotctl.spec import Spec, TuneSpec
 from robotctl.tasks import Schedule
-from robotctl.trajectory import Status
 from robotctl.tune.objectives import OBJECTIVES, Evaluated, ObjectiveSettings
 
 PAPER_BOX = {
