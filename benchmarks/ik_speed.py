@@ -19,7 +19,7 @@ success is the verdict ``reached`` (residual <= tol and no collision). Rows (``-
 
 Usage: ``python benchmarks/ik_speed.py [--robot amiri_5dof|servo_arm_6dof] [--n 1000] [--methods gso,dls,auto]
 [--unreachable 1000] [--orientation] [--seed 0]``; ``--orientation`` asks for each pose's site orientation
-too (dls and auto only). Goals (issue 11): gso median <= 7 ms; auto >= 99.99 % on 30,000
+too (dls and auto only). Goals: gso median <= 7 ms; auto >= 99.99 % on 30,000
 targets, median <= 0.4 ms, p99 <= 3 ms, 0 false reached.
 """
 

@@ -1,4 +1,4 @@
-# Optimiser study (issue 10, section 3): PSO, GA, GSO and CMA-ES tune the asinh regulator of
+# Optimiser study: PSO, GA, GSO and CMA-ES tune the asinh regulator of
 # configs/asinh.yaml (first paper: fixed set-point q_d = (pi/4, pi/4, pi/4) rad, 5 s, Table 2's gains as
 # the start, the paper's PSO box, objective l2, saturating candidates penalised), 10 seeds each, at an
 # equal rollout budget: the paper's 25 candidates x 15 iterations, <= 400 rollouts per run (GA and GSO

@@ -1,4 +1,4 @@
-# Robustness study (issue 10): PD, asinh and atanh with Table 2's gains on the first paper's fixed
+# Robustness study: PD, asinh and atanh with Table 2's gains on the first paper's fixed
 # set-point, when the measured positions carry Gaussian noise (after the encoders' quantisation; the
 # velocity is still their backward difference, so the noise reaches the damping term amplified by
 # sqrt(2) / 2.5 ms = 566 /s) and when every torque is applied one control period late. Six noise levels

@@ -1,4 +1,4 @@
-# Robustness study (issue 10): PD, asinh and atanh with Table 2's gains on the first paper's fixed
+# Robustness study: PD, asinh and atanh with Table 2's gains on the first paper's fixed
 # set-point, carrying a payload of 0 to 0.5 kg at the end-effector that the gravity compensation does
 # not know about (it keeps the nominal arm's g(q)), under 20 random draws of the joints' viscous and
 # dry friction (each joint's factor uniform in [0.5, 1.5]) per payload: 21 x 20 = 420 samples, 1260 runs.

@@ -1,4 +1,4 @@
-# Trajectory tracking (issue 13) on the first paper's arm: every joint follows a sinusoid
+# Trajectory tracking on the first paper's arm: every joint follows a sinusoid
 # q_i(t) = offset_i + A_i sin(2 pi f_i t - pi/2), i.e. offset_i - A_i cos(2 pi f_i t), which starts at rest at
 # offset - A (where the arm starts), for 10 s (five periods of 0.5 Hz). Four laws on the same reference:
 # the first paper's PD and asinh with Table 2's gains (regulators: they see only q~ and qdot), PD+ (Table 2's

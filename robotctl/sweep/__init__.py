@@ -1,4 +1,4 @@
-"""Studies over many variations of one experiment: ``robotctl sweep`` (issue 10).
+"""Studies over many variations of one experiment: ``robotctl sweep``.
 
 A spec's ``sweep:`` section (:class:`robotctl.spec.SweepSpec`) names spec fields and how they vary;
 every sample (a combination of grid values, with random draws) runs every controller of the spec.
