@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from robotctl.errors import RobotctlError, UnknownNameError
-from robotctl.optim import OPTIMIZERS, IterationRecord, Optimizer, OptimResult, get_optimizer
+from robotctl.optim import OPTIMISERS, IterationRecord, Optimiser, OptimResult, get_optimiser
 from robotctl.optim.gso import tvac_schedule
 from robotctl.optim.pso import constriction
 
-METHODS = OPTIMIZERS.names()
+METHODS = OPTIMISERS.names()
 
 # A small budget per method for the contract tests (fast; not about accuracy).
 SMALL = {
@@ -127,14 +127,14 @@ def in_box(objective, lower, upper, seen: list | None = None):
 def test_registry_holds_the_four_methods():
     assert set(METHODS) == {"pso", "ga", "gso", "cmaes"}
     for name in METHODS:
-        record = OPTIMIZERS.get(name)
-        assert isinstance(record, Optimizer) and record.name == name
-        assert get_optimizer(name) is record.function
+        record = OPTIMISERS.get(name)
+        assert isinstance(record, Optimiser) and record.name == name
+        assert get_optimiser(name) is record.function
 
 
 def test_unknown_name_lists_the_known_ones():
     with pytest.raises(UnknownNameError) as info:
-        get_optimizer("simplex")
+        get_optimiser("simplex")
     message = str(info.value)
     assert "simplex" in message and "optimiser" in message
     for name in METHODS:
@@ -166,7 +166,7 @@ def test_finds_the_minimum(method, problem, seed):
     objective, dim, half, x_star, tol_f, budgets = BENCHMARKS[problem]
     assert method in budgets, f"add a {problem} budget for the new optimiser {method!r}"
     lower, upper = -half * np.ones(dim), half * np.ones(dim)
-    res = get_optimizer(method)(objective, lower, upper, seed=seed, **budgets[method])
+    res = get_optimiser(method)(objective, lower, upper, seed=seed, **budgets[method])
     assert res.fun <= tol_f, f"{method} on {problem}, seed {seed}: f = {res.fun:.3g} > {tol_f}"
     assert res.fun == pytest.approx(float(objective(res.x[None])[0]), abs=0.0)
     if problem == "rosenbrock":
@@ -188,7 +188,7 @@ def test_bounds_are_never_left(method):
     kw = {**small(method), "population": 20}
     kw.update({k: 3 * v for k, v in kw.items() if k.endswith("iterations")})
     initial = [[50.0, -50.0, 0.0, 0.0], [-50.0, 50.0, 9.0, -9.0]]  # far outside: clipped in
-    res = get_optimizer(method)(in_box(shifted, lower, upper, seen), lower, upper, seed=3, initial=initial, **kw)
+    res = get_optimiser(method)(in_box(shifted, lower, upper, seen), lower, upper, seed=3, initial=initial, **kw)
     rows = np.concatenate(seen)
     assert rows.shape[0] == res.nfev
     assert np.all(rows >= lower) and np.all(rows <= upper)
@@ -212,7 +212,7 @@ def history_bytes(res: OptimResult) -> bytes:
 
 @pytest.mark.parametrize("method", METHODS)
 def test_same_seed_same_history_different_seed_differs(method):
-    opt = get_optimizer(method)
+    opt = get_optimiser(method)
     kw = small(method)
     lower, upper = -2 * np.ones(3), 2 * np.ones(3)
     a = opt(rastrigin, lower, upper, seed=11, **kw)
@@ -225,7 +225,7 @@ def test_same_seed_same_history_different_seed_differs(method):
 
 @pytest.mark.parametrize("method", METHODS)
 def test_never_worse_than_the_injected_rows(method):
-    opt = get_optimizer(method)
+    opt = get_optimiser(method)
     lower, upper = -5 * np.ones(6), 5 * np.ones(6)
     rng = np.random.default_rng(0)
     for trial in range(3):
@@ -249,14 +249,14 @@ def test_callback_true_stops_after_that_iteration(method):
         return record.iteration == 3
 
     kw = small(method)
-    res = get_optimizer(method)(sphere, [-1, -1], [1, 1], seed=0, callback=stop_at_3, **kw)
+    res = get_optimiser(method)(sphere, [-1, -1], [1, 1], seed=0, callback=stop_at_3, **kw)
     assert res.stopped_early and not res.converged
     assert [r.iteration for r in res.history] == [0, 1, 2, 3]
     assert res.iterations == 3
     assert seen == res.history  # called once per iteration, iteration 0 included, same records
 
     calls: list[int] = []
-    full = get_optimizer(method)(sphere, [-1, -1], [1, 1], seed=0, callback=lambda r: calls.append(r.iteration), **kw)
+    full = get_optimiser(method)(sphere, [-1, -1], [1, 1], seed=0, callback=lambda r: calls.append(r.iteration), **kw)
     n = budget_iterations(method, kw)
     assert not full.stopped_early and full.iterations == n and len(full.history) == n + 1
     assert calls == list(range(n + 1))
@@ -266,12 +266,12 @@ def test_callback_true_stops_after_that_iteration(method):
 def test_tol_stops_with_converged(method):
     kw = {**small(method), "population": 20}
     n = budget_iterations(method, kw)
-    res = get_optimizer(method)(sphere, -np.ones(2), np.ones(2), seed=0, tol=1e-2, **kw)
+    res = get_optimiser(method)(sphere, -np.ones(2), np.ones(2), seed=0, tol=1e-2, **kw)
     assert res.converged and not res.stopped_early
     assert res.fun <= 1e-2
     assert res.iterations < n and len(res.history) == res.iterations + 1
     assert all(r.best > 1e-2 for r in res.history[:-1])
-    never = get_optimizer(method)(sphere, -np.ones(2), np.ones(2), seed=0, tol=-1.0, **kw)
+    never = get_optimiser(method)(sphere, -np.ones(2), np.ones(2), seed=0, tol=-1.0, **kw)
     assert not never.converged and never.iterations == n
 
 
@@ -279,7 +279,7 @@ def test_tol_stops_with_converged(method):
 def test_history_and_counts(method):
     kw = small(method)
     pop = kw["population"]
-    res = get_optimizer(method)(rastrigin, -np.ones(3), np.ones(3), seed=5, **kw)
+    res = get_optimiser(method)(rastrigin, -np.ones(3), np.ones(3), seed=5, **kw)
     assert isinstance(res, OptimResult) and res.method == method
     assert res.x.shape == (3,) and isinstance(res.fun, float)
     bests = [r.best for r in res.history]
@@ -300,7 +300,7 @@ def test_history_and_counts(method):
     elif method == "cmaes":
         assert res.nfev == pop * (kw["iterations"] + 1)
         assert {r.phase for r in res.history} == {"cmaes"}
-    assert res.nfev == OPTIMIZERS.get(method).options(**kw).evaluations  # the budget the options announce
+    assert res.nfev == OPTIMISERS.get(method).options(**kw).evaluations  # the budget the options announce
     row = res.history[-1].as_dict()
     assert list(row) == ["iteration", "phase", "best", "mean", "worst", "x0", "x1", "x2"]
     assert row["x2"] == res.history[-1].best_x[2]
@@ -315,11 +315,11 @@ def test_infeasible_candidates(method):
         f[X[:, 1] < -0.5] = np.nan
         return f
 
-    res = get_optimizer(method)(half_infeasible, -np.ones(2), np.ones(2), seed=1, **small(method))
+    res = get_optimiser(method)(half_infeasible, -np.ones(2), np.ones(2), seed=1, **small(method))
     assert math.isfinite(res.fun) and res.x[0] >= 0.0 and res.x[1] >= -0.5
     assert all(math.isfinite(r.mean) and math.isfinite(r.worst) for r in res.history)
 
-    nothing = get_optimizer(method)(lambda X: np.full(len(X), np.inf), -np.ones(2), np.ones(2), seed=1, **small(method))
+    nothing = get_optimiser(method)(lambda X: np.full(len(X), np.inf), -np.ones(2), np.ones(2), seed=1, **small(method))
     assert nothing.fun == math.inf and nothing.x.shape == (2,)
     assert all(math.isnan(r.mean) and math.isnan(r.worst) for r in nothing.history)
 
@@ -342,13 +342,13 @@ def test_bad_bounds_raise(method, case):
     lower, upper = BAD_BOUNDS[case]
     calls = []
     with pytest.raises(RobotctlError, match="optimiser bounds") as info:
-        get_optimizer(method)(lambda X: calls.append(1) or sphere(X), lower, upper, **small(method))
+        get_optimiser(method)(lambda X: calls.append(1) or sphere(X), lower, upper, **small(method))
     assert "\n" not in str(info.value) and not calls
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_bad_options_raise(method):
-    opt = get_optimizer(method)
+    opt = get_optimiser(method)
     box = (-np.ones(2), np.ones(2))
     with pytest.raises(RobotctlError, match="population"):
         opt(sphere, *box, **{**small(method), "population": 1})
@@ -380,10 +380,10 @@ def test_cmaes_draws_only_from_its_seed_and_writes_no_files(tmp_path, monkeypatc
     monkeypatch.chdir(tmp_path)
     np.random.seed(123)
     before = np.random.get_state()[1].copy()
-    a = get_optimizer("cmaes")(rastrigin, -np.ones(3), np.ones(3), seed=4, **small("cmaes"))
+    a = get_optimiser("cmaes")(rastrigin, -np.ones(3), np.ones(3), seed=4, **small("cmaes"))
     np.testing.assert_array_equal(np.random.get_state()[1], before)
     np.random.seed(999)  # another global state: the same run
-    b = get_optimizer("cmaes")(rastrigin, -np.ones(3), np.ones(3), seed=4, **small("cmaes"))
+    b = get_optimiser("cmaes")(rastrigin, -np.ones(3), np.ones(3), seed=4, **small("cmaes"))
     assert history_bytes(a) == history_bytes(b)
     assert list(tmp_path.iterdir()) == []
 
@@ -397,7 +397,7 @@ def test_cmaes_starts_at_the_best_of_the_initial_population():
     def bowl(X):  # its minimum is the injected start: no random row beats it
         return sphere(X - start)
 
-    get_optimizer("cmaes")(in_box(bowl, -np.ones(3), np.ones(3), seen), -np.ones(3), np.ones(3), initial=start,
+    get_optimiser("cmaes")(in_box(bowl, -np.ones(3), np.ones(3), seen), -np.ones(3), np.ones(3), initial=start,
                            seed=0, **kw)  # fmt: skip
     first = seen[1]  # the first generation: sigma = 0.01 * width = 0.02 around the start
     np.testing.assert_allclose(first.mean(axis=0), start, atol=0.01)

@@ -12,10 +12,10 @@ import pytest
 
 from robotctl.errors import RobotctlError, SpecError
 from robotctl.optim import (
-    OPTIMIZERS,
+    OPTIMISERS,
     GaOptions,
     GsoOptions,
-    Optimizer,
+    Optimiser,
     PsoOptions,
     UnknownOptionError,
     optimiser_options,
@@ -24,7 +24,7 @@ from robotctl.optim import (
 
 from .test_optim import history_bytes, rastrigin, small
 
-METHODS = OPTIMIZERS.names()
+METHODS = OPTIMISERS.names()
 RUN_ARGUMENTS = {"seed", "initial", "callback", "tol"}
 
 # A valid value other than the default for every option of every method.
@@ -53,7 +53,7 @@ NON_DEFAULT = {
 
 @pytest.mark.parametrize("method", METHODS)
 def test_options_are_the_keyword_forms_options_with_the_same_defaults(method: str) -> None:
-    record = OPTIMIZERS.get(method)
+    record = OPTIMISERS.get(method)
     assert record.options.method == method
     params = inspect.signature(record.function).parameters
     keywords = {n: p.default for n, p in params.items() if p.kind == p.KEYWORD_ONLY and n not in RUN_ARGUMENTS}
@@ -65,14 +65,14 @@ def test_options_are_the_keyword_forms_options_with_the_same_defaults(method: st
 
 @pytest.mark.parametrize("method", METHODS)
 def test_the_keyword_form_forwards_every_option(method: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    record = OPTIMIZERS.get(method)
+    record = OPTIMISERS.get(method)
     values = NON_DEFAULT[method]
     assert set(values) == {f.name for f in dataclasses.fields(record.options)}, "add the new option to NON_DEFAULT"
     defaults = record.options()
     assert all(getattr(defaults, k) != v for k, v in values.items())
     seen = []
     monkeypatch.setattr(
-        Optimizer, "run", lambda self, objective, lower, upper, options, **kw: seen.append((options, kw))
+        Optimiser, "run", lambda self, objective, lower, upper, options, **kw: seen.append((options, kw))
     )
     record.function(rastrigin, [-1, -1], [1, 1], seed=7, tol=0.5, **values)
     ((options, kw),) = seen
@@ -82,14 +82,14 @@ def test_the_keyword_form_forwards_every_option(method: str, monkeypatch: pytest
 
 @pytest.mark.parametrize("method", METHODS)
 def test_options_are_frozen(method: str) -> None:
-    options = OPTIMIZERS.get(method).options()
+    options = OPTIMISERS.get(method).options()
     with pytest.raises(dataclasses.FrozenInstanceError):
         options.population = 3  # type: ignore[misc]
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_run_with_options_is_the_keyword_form_bit_for_bit(method: str) -> None:
-    record = OPTIMIZERS.get(method)
+    record = OPTIMISERS.get(method)
     lower, upper = -2 * np.ones(3), 2 * np.ones(3)
     kw = small(method)
     options = record.options(**kw)
@@ -103,7 +103,7 @@ def test_run_with_options_is_the_keyword_form_bit_for_bit(method: str) -> None:
 
 @pytest.mark.parametrize("method", METHODS)
 def test_from_mapping_rejects_an_unknown_option_naming_the_known_ones(method: str) -> None:
-    options_type = OPTIMIZERS.get(method).options
+    options_type = OPTIMISERS.get(method).options
     with pytest.raises(UnknownOptionError) as info:
         options_type.from_mapping({"iterations": 5, "generations": 5})
     error = info.value
@@ -188,7 +188,7 @@ def test_values_are_checked_as_the_keyword_forms_check_them(method: str, mapping
         optimiser_options(method, mapping)
     if not (method == "gso" and "iterations" in mapping):  # the budget of gso is not one of its keywords
         with pytest.raises(RobotctlError, match=re.escape(message)):
-            OPTIMIZERS.get(method).function(rastrigin, [-1, -1], [1, 1], **mapping)
+            OPTIMISERS.get(method).function(rastrigin, [-1, -1], [1, 1], **mapping)
 
 
 def test_values_are_normalised() -> None:

@@ -351,10 +351,10 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
 def test_cli_choices_are_the_registries():
     from robotctl.cli import Backend
     from robotctl.cli.tune import Method
-    from robotctl.optim import OPTIMIZERS
+    from robotctl.optim import OPTIMISERS
     from robotctl.tune import BACKENDS
 
-    assert sorted(Method) == sorted(OPTIMIZERS.names())
+    assert sorted(Method) == sorted(OPTIMISERS.names())
     assert sorted(Backend) == sorted(BACKENDS.names())
     help_text = runner.invoke(app, ["tune", "--help"]).output
     assert "[pso|ga|gso|cmaes]" in help_text.replace("<", "[").replace(">", "]")

@@ -25,7 +25,7 @@ def registry_rows() -> list[dict[str, str]]:
 
     from robotctl.control import CONTROLLERS
     from robotctl.control.loading import controller_class, controller_entry_points
-    from robotctl.optim import OPTIMIZERS
+    from robotctl.optim import OPTIMISERS
     from robotctl.resources import built_in_experiments
     from robotctl.robot import BUILTIN_ROBOTS
 
@@ -45,7 +45,7 @@ def registry_rows() -> list[dict[str, str]]:
                 details = f"entry point {ep.value}: unusable: {exc}"
         rows.append({"kind": "controller", "name": name, "details": details})
     rows += [{"kind": "task", "name": name, "details": details} for name, details in TASKS.items()]
-    for name in OPTIMIZERS.names():
+    for name in OPTIMISERS.names():
         rows.append({"kind": "optimiser", "name": name, "details": "robotctl tune --method / robotctl ik --method"})
     rows.append(
         {"kind": "ik method", "name": "dls", "details": "damped least squares on MuJoCo's site Jacobian (robotctl ik)"}

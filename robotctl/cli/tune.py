@@ -35,7 +35,7 @@ from robotctl.errors import RobotctlError
 
 
 class Method(StrEnum):
-    """The optimisers ``--method`` offers: :data:`robotctl.optim.OPTIMIZERS` by name (a test keeps them equal)."""
+    """The optimisers ``--method`` offers: :data:`robotctl.optim.OPTIMISERS` by name (a test keeps them equal)."""
 
     PSO = "pso"
     GA = "ga"

@@ -25,7 +25,7 @@ from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, res
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
-from robotctl.optim import OPTIMIZERS, MethodOptions, derived_seeds
+from robotctl.optim import OPTIMISERS, MethodOptions, derived_seeds
 from robotctl.robot import END_EFFECTOR_SITES, Robot
 
 DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
@@ -355,7 +355,7 @@ class IkSolver:
             objective = self.kinematics.distance_function(target)
             if penalty:
                 objective = penalised(objective, self.collisions)
-            result = OPTIMIZERS.get(method).run(objective, self.lower, self.upper, opts, seed=seed, tol=stop)
+            result = OPTIMISERS.get(method).run(objective, self.lower, self.upper, opts, seed=seed, tol=stop)
             q, nfev, iterations = np.array(result.x), int(result.nfev), int(result.iterations)
             r = float(np.linalg.norm(self.position(q) - target)) if penalty else float(result.fun)
         if refine:
@@ -376,7 +376,7 @@ class IkSolver:
             objective = self._pose_error(target)
         if guard.hit is not None:
             objective = penalised(objective, self.collisions)
-        swarm = OPTIMIZERS.get("pso").run(
+        swarm = OPTIMISERS.get("pso").run(
             objective, self.lower, self.upper, opts.swarm(), seed=seed, tol=max(tol, REFINE_HANDOVER)
         )
         q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=SWARM_FINISH_STEPS, tol=tol, mu=opts.damping)

@@ -3,7 +3,7 @@
 Using an optimiser (tuning, IK, anything else)
 ----------------------------------------------
 
-Each optimiser is registered by name in :data:`OPTIMIZERS` as an :class:`Optimizer` record:
+Each optimiser is registered by name in :data:`OPTIMISERS` as an :class:`Optimiser` record:
 ``.name``, ``.options`` (its frozen options dataclass: :class:`PsoOptions`, :class:`GaOptions`,
 :class:`GsoOptions`, :class:`CmaesOptions`; every field with its default, unit and check), ``.run(objective, lower,
 upper, options, *, seed, initial=None, callback=None, tol=None) -> OptimResult`` and
@@ -27,7 +27,7 @@ the ``population`` argument. Defaults other than the dataclass's: ``defaults=`` 
 ``from_mapping`` (IK starts from the second paper's set 3).
 
 The keyword forms ``pso(objective, lower, upper, *, population=25, iterations=15, seed=0, ...)``,
-``ga(...)``, ``gso(...)``, ``cmaes(...)`` (and :func:`get_optimizer`, which returns them) build the options from
+``ga(...)``, ``gso(...)``, ``cmaes(...)`` (and :func:`get_optimiser`, which returns them) build the options from
 their keywords and call ``run``: same checks, same numbers.
 
 See :mod:`robotctl.optim.base` for the shared contract (objective shape, iteration numbering,
@@ -41,11 +41,11 @@ from typing import Any
 
 from robotctl.errors import RobotctlError
 from robotctl.optim.base import (
-    OPTIMIZERS,
+    OPTIMISERS,
     Callback,
     IterationRecord,
     Objective,
-    Optimizer,
+    Optimiser,
     OptimResult,
     derived_seeds,
 )
@@ -56,7 +56,7 @@ from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionErr
 from robotctl.optim.pso import PsoOptions, pso
 
 __all__ = [
-    "OPTIMIZERS",
+    "OPTIMISERS",
     "CmaesOptions",
     "GaOptions",
     "GsoOptions",
@@ -64,13 +64,13 @@ __all__ = [
     "MethodOptions",
     "OptimOptions",
     "OptimResult",
-    "Optimizer",
+    "Optimiser",
     "PsoOptions",
     "UnknownOptionError",
     "cmaes",
     "derived_seeds",
     "ga",
-    "get_optimizer",
+    "get_optimiser",
     "gso",
     "optimiser_options",
     "options_within",
@@ -80,9 +80,9 @@ __all__ = [
 ]
 
 
-def get_optimizer(name: str) -> Callable[..., OptimResult]:
+def get_optimiser(name: str) -> Callable[..., OptimResult]:
     """The keyword form of the optimiser ``name`` (e.g. :func:`pso`); UnknownNameError listing the known names."""
-    return OPTIMIZERS.get(name).function
+    return OPTIMISERS.get(name).function
 
 
 def optimiser_options(
@@ -96,7 +96,7 @@ def optimiser_options(
 
     See the module docstring for the budget rule and the errors (``Options.from_mapping``).
     """
-    return OPTIMIZERS.get(method).options.from_mapping(mapping, population=population, iterations=iterations)
+    return OPTIMISERS.get(method).options.from_mapping(mapping, population=population, iterations=iterations)
 
 
 def options_within(
@@ -136,7 +136,7 @@ def run_optimiser(
     callback: Callback | None = None,
     tol: float | None = None,
 ) -> OptimResult:
-    """Minimise ``objective`` over [lower, upper] by ``method`` with ``options`` (:meth:`Optimizer.run`)."""
-    return OPTIMIZERS.get(method).run(
+    """Minimise ``objective`` over [lower, upper] by ``method`` with ``options`` (:meth:`Optimiser.run`)."""
+    return OPTIMISERS.get(method).run(
         objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol
     )

@@ -14,8 +14,8 @@ population, or the previous phase's final one), ``ask`` proposes the next rows t
 ``tell`` takes their fitness, ``population`` hands the current population on. :func:`minimise`
 owns everything else, once: bounds, the random generator, the initial population with injected
 rows, evaluation counting, best-so-far tracking, the history, the callback and the tolerance.
-An optimiser is registered in :data:`OPTIMIZERS` as an :class:`Optimizer`: its options type
-(:mod:`robotctl.optim.options`), its phases, and :meth:`Optimizer.run`, which is this driver.
+An optimiser is registered in :data:`OPTIMISERS` as an :class:`Optimiser`: its options type
+(:mod:`robotctl.optim.options`), its phases, and :meth:`Optimiser.run`, which is this driver.
 
 Iteration numbering: iteration 0 is the evaluation of the initial population; each later
 iteration is one ``ask``/evaluate/``tell`` round of the current phase. ``callback(record)`` is
@@ -310,7 +310,7 @@ PhaseBuilder = Callable[[Box, Any], list[Phase]]
 
 
 @dataclass(frozen=True)
-class Optimizer:
+class Optimiser:
     """A registered optimiser: its name, its options type, how it builds its phases, its keyword form.
 
     Attributes:
@@ -390,12 +390,12 @@ class Optimizer:
         )
 
 
-OPTIMIZERS: Registry[Optimizer] = Registry("optimiser")
-"""Every optimiser by name, as an :class:`Optimizer` record (options type, run, keyword form)."""
+OPTIMISERS: Registry[Optimiser] = Registry("optimiser")
+"""Every optimiser by name, as an :class:`Optimiser` record (options type, run, keyword form)."""
 
 
-def register_optimizer(optimizer: Optimizer) -> Optimizer:
-    """Put ``optimizer`` in :data:`OPTIMIZERS` under its name (names are unique); returns it."""
-    if optimizer.options.method != optimizer.name:
-        raise ValueError(f"optimiser {optimizer.name!r}: its options say method {optimizer.options.method!r}")
-    return OPTIMIZERS.register(optimizer.name)(optimizer)
+def register_optimiser(optimiser: Optimiser) -> Optimiser:
+    """Put ``optimiser`` in :data:`OPTIMISERS` under its name (names are unique); returns it."""
+    if optimiser.options.method != optimiser.name:
+        raise ValueError(f"optimiser {optimiser.name!r}: its options say method {optimiser.options.method!r}")
+    return OPTIMISERS.register(optimiser.name)(optimiser)

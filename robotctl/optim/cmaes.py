@@ -46,10 +46,10 @@ from robotctl.optim.base import (
     Box,
     Callback,
     Objective,
-    Optimizer,
+    Optimiser,
     OptimResult,
     Phase,
-    register_optimizer,
+    register_optimiser,
 )
 from robotctl.optim.checks import check_bool, check_float
 from robotctl.optim.options import WholePopulationOptions
@@ -174,12 +174,12 @@ def cmaes(
 
     The keyword form of ``CMAES.run(objective, lower, upper, CmaesOptions(...), seed=...)``: the
     options are those of :class:`CmaesOptions` (units and defaults there), the other arguments
-    those of :meth:`robotctl.optim.base.Optimizer.run`. The strategy starts at the best of the
+    those of :meth:`robotctl.optim.base.Optimiser.run`. The strategy starts at the best of the
     initial population with step size sigma0 * (upper - lower); candidates are mapped into the box
     by cma's BoundTransform; see the module docstring.
     """
     return CMAES.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
-CMAES = register_optimizer(Optimizer("cmaes", CmaesOptions, cmaes_phases, cmaes, imports=("cma",)))
+CMAES = register_optimiser(Optimiser("cmaes", CmaesOptions, cmaes_phases, cmaes, imports=("cma",)))
 """CMA-ES in the registry."""

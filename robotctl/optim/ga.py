@@ -30,10 +30,10 @@ from robotctl.optim.base import (
     Box,
     Callback,
     Objective,
-    Optimizer,
+    Optimiser,
     OptimResult,
     Phase,
-    register_optimizer,
+    register_optimiser,
 )
 from robotctl.optim.checks import check_float, check_int, check_pair
 from robotctl.optim.options import OptimOptions
@@ -246,11 +246,11 @@ def ga(
 
     The keyword form of ``GA.run(objective, lower, upper, GaOptions(...), seed=...)``: the options
     are those of :class:`GaOptions` (units and defaults there), the other arguments those of
-    :meth:`robotctl.optim.base.Optimizer.run`. Selection is a binary tournament, offspring are
+    :meth:`robotctl.optim.base.Optimiser.run`. Selection is a binary tournament, offspring are
     clipped into the box; see the module docstring.
     """
     return GA.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
-GA = register_optimizer(Optimizer("ga", GaOptions, ga_phases, ga))
+GA = register_optimiser(Optimiser("ga", GaOptions, ga_phases, ga))
 """The real-coded GA in the registry."""

@@ -43,10 +43,10 @@ from robotctl.optim.base import (
     Box,
     Callback,
     Objective,
-    Optimizer,
+    Optimiser,
     OptimResult,
     Phase,
-    register_optimizer,
+    register_optimiser,
 )
 from robotctl.optim.checks import check_float, check_int, check_pair
 from robotctl.optim.ga import GeneticOptions, genetic_phase
@@ -182,11 +182,11 @@ def gso(
 
     The keyword form of ``GSO.run(objective, lower, upper, GsoOptions(...), seed=...)``: the
     options are those of :class:`GsoOptions` (units and defaults there), the other arguments those
-    of :meth:`robotctl.optim.base.Optimizer.run`; the callback sees records of phase "ga", then
+    of :meth:`robotctl.optim.base.Optimiser.run`; the callback sees records of phase "ga", then
     "pso", and ``tol`` stops either phase.
     """
     return GSO.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
-GSO = register_optimizer(Optimizer("gso", GsoOptions, gso_phases, gso))
+GSO = register_optimiser(Optimiser("gso", GsoOptions, gso_phases, gso))
 """GSO (GA then PSO) in the registry."""

@@ -37,10 +37,10 @@ from robotctl.optim.base import (
     Box,
     Callback,
     Objective,
-    Optimizer,
+    Optimiser,
     OptimResult,
     Phase,
-    register_optimizer,
+    register_optimiser,
 )
 from robotctl.optim.checks import check_float
 from robotctl.optim.options import WholePopulationOptions
@@ -229,12 +229,12 @@ def pso(
 
     The keyword form of ``PSO.run(objective, lower, upper, PsoOptions(...), seed=...)``: the
     options are those of :class:`PsoOptions` (units and defaults there), the other arguments those
-    of :meth:`robotctl.optim.base.Optimizer.run`. The initial swarm is uniform in the box (plus
+    of :meth:`robotctl.optim.base.Optimiser.run`. The initial swarm is uniform in the box (plus
     ``initial``), velocities start at zero; a position leaving the box is clipped to the bound and
     that velocity component zeroed; see the module docstring for the update.
     """
     return PSO.call(locals())  # every parameter, forwarded: the options and run's arguments
 
 
-PSO = register_optimizer(Optimizer("pso", PsoOptions, swarm_phases, pso))
+PSO = register_optimiser(Optimiser("pso", PsoOptions, swarm_phases, pso))
 """Constricted PSO in the registry."""

@@ -26,7 +26,7 @@ from robotctl.errors import RobotctlError, SpecError, UnknownNameError
 from robotctl.interrupts import SigintGuard
 from robotctl.logs import Status
 from robotctl.optim import (
-    OPTIMIZERS,
+    OPTIMISERS,
     IterationRecord,
     OptimOptions,
     OptimResult,
@@ -254,11 +254,11 @@ def open_backend(
 ) -> Backend:
     """The backend of ``tp`` with its workers started; then the imports the runs will need, in the background.
 
-    The imports of the optimisers ``tp.method`` and ``methods`` (:attr:`~robotctl.optim.Optimizer.imports`,
+    The imports of the optimisers ``tp.method`` and ``methods`` (:attr:`~robotctl.optim.Optimiser.imports`,
     e.g. ``cma``) and pandas (and with ``write`` matplotlib) load while the first iteration rolls out.
     """
     pool = BACKENDS.get(tp.backend)(tp.problem, workers=workers, address=address)
-    imports = [i for m in dict.fromkeys((tp.method, *methods)) for i in OPTIMIZERS.get(m).imports]
+    imports = [i for m in dict.fromkeys((tp.method, *methods)) for i in OPTIMISERS.get(m).imports]
     figures = ("matplotlib.figure", "matplotlib.backends.backend_agg") if write else ()
     prefetch(*imports, "pandas", *figures)  # after the fork (see robotctl.prefetch)
     return pool

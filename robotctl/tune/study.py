@@ -64,7 +64,7 @@ import numpy as np
 
 from robotctl.errors import RobotctlError, SpecError
 from robotctl.interrupts import SigintGuard
-from robotctl.optim import OPTIMIZERS, OptimOptions, derived_seeds, options_within, split_options
+from robotctl.optim import OPTIMISERS, OptimOptions, derived_seeds, options_within, split_options
 from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_atomic, write_json
 from robotctl.spec import Spec, TuneSpec, load_spec, spec_from_dict
 from robotctl.stats import describe, kruskal_wallis, pairwise_mann_whitney
@@ -259,7 +259,7 @@ def plan_study(
     settings = spec.tune or TuneSpec()
     names = list(methods) if methods is not None else settings.methods
     for m in names:
-        OPTIMIZERS.get(m)  # UnknownNameError lists the optimisers
+        OPTIMISERS.get(m)  # UnknownNameError lists the optimisers
     if not names or len(set(names)) != len(names):
         raise SpecError(f"study methods: expected one or more distinct optimisers, got {names}")
     repeats = repeats if repeats is not None else (settings.repeats or DEFAULT_REPEATS)
@@ -271,7 +271,7 @@ def plan_study(
             f"{spec.where}: tune.options.{fixed[0]}: a study sets every method's budget from tune.population and "
             "tune.iterations (equal rollouts); remove it"
         )
-    known = {m: OPTIMIZERS.get(m).options.names() for m in names}
+    known = {m: OPTIMISERS.get(m).options.names() for m in names}
     parts = split_options(settings.options, known, context=f"{spec.where}: tune.options: option")
     base = plan(
         spec,
