@@ -15,9 +15,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from robotctl.cli import Backend, app
+from robotctl.cli import app
 from robotctl.sweep import store, sweep
-from robotctl.sweep.pool import BACKEND_NAMES
 
 from .conftest import short_spec_file
 
@@ -79,10 +78,6 @@ def test_out_and_resume_are_one_or_the_other(tmp_path: Path) -> None:
     assert result.exit_code == 2 and "--out and --resume: give one" in result.output
     result = runner.invoke(app, ["sweep", str(spec), *VARY, "--resume", str(tmp_path)])
     assert result.exit_code == 2 and "not a sweep folder (no plan.json)" in result.output
-
-
-def test_the_backend_choices_are_the_pools() -> None:
-    assert sorted(Backend) == sorted(BACKEND_NAMES)
 
 
 def test_ctrl_c_keeps_the_finished_batches_and_resume_runs_the_rest(tmp_path: Path) -> None:

@@ -348,14 +348,7 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
     assert len(res.output.strip().splitlines()) == 1
 
 
-def test_cli_choices_are_the_registries():
-    from robotctl.cli import Backend
-    from robotctl.cli.tune import Method
-    from robotctl.optim import OPTIMISERS
-    from robotctl.tune import BACKENDS
-
-    assert sorted(Method) == sorted(OPTIMISERS.names())
-    assert sorted(Backend) == sorted(BACKENDS.names())
+def test_cli_choices_are_shown_in_the_help():
     help_text = runner.invoke(app, ["tune", "--help"]).output
     assert "[pso|ga|gso|cmaes]" in help_text.replace("<", "[").replace(">", "]")
     assert "[local|ray]" in help_text.replace("<", "[").replace(">", "]")

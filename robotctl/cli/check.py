@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.table import Table
 
-from robotctl.cli import app, cell, console, fail
+from robotctl.cli.app import JSON, QUIET, app, cell, console, fail
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -46,9 +46,9 @@ def bounds_table(report: CheckReport) -> Table:
 @app.command()
 def check(
     spec: Annotated[Path, typer.Argument(help="YAML experiment spec", dir_okay=False)],
-    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output (the same numbers)")] = False,
+    as_json: Annotated[bool, JSON] = False,
     strict: Annotated[bool, typer.Option("--strict", help="exit 1 when a condition fails")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="only the summary line")] = False,
+    quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Check a spec's gains against its arm before running: stability conditions, saturation, sampling, L2 bounds.
 

@@ -26,7 +26,18 @@ import typer
 from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, FORCE, QUIET, app, console, err_console, fail, prepare_out, progress_bar
+from robotctl.cli.app import (
+    EXIT_INTERRUPTED,
+    FORCE,
+    JSON,
+    QUIET,
+    app,
+    console,
+    err_console,
+    fail,
+    prepare_out,
+    progress_bar,
+)
 from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
 from robotctl.errors import RobotctlError, SpecError
 
@@ -126,7 +137,7 @@ def ik(
         typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv); statistics mode only"),
     ] = None,
     force: Annotated[bool, FORCE] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output on stdout")] = False,
+    as_json: Annotated[bool, JSON] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Inverse kinematics: joint angles that put the end-effector on a target (eq. 17 minimised).

@@ -19,7 +19,7 @@ DEFAULT_NEAR = "home"
 
 def parse_methods(text: str) -> list[str]:
     """``--method "ga,pso,gso"`` -> the list; an unknown name is an error that lists the known ones."""
-    from robotctl.cli import parse_names
+    from robotctl.cli.app import parse_names
     from robotctl.ik import METHODS
 
     return parse_names(text, option="--method", kind="IK method", known=METHODS)

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from robotctl.cli import JSON, QUIET, app, console, fail, print_json
+from robotctl.cli.app import JSON, QUIET, app, console, fail, print_json
 from robotctl.errors import RobotctlError
 
 TASKS = {

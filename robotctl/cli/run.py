@@ -9,7 +9,7 @@ import typer
 from rich.progress import TextColumn
 from rich.table import Table
 
-from robotctl.cli import (
+from robotctl.cli.app import (
     EXIT_INTERRUPTED,
     FORCE,
     JSON,

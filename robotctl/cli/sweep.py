@@ -18,7 +18,7 @@ from rich.progress import MofNCompleteColumn, ProgressColumn, Task, TimeElapsedC
 from rich.table import Table
 from rich.text import Text
 
-from robotctl.cli import (
+from robotctl.cli.app import (
     EXIT_INTERRUPTED,
     FORCE,
     JSON,

@@ -15,7 +15,7 @@ import typer
 from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robotctl.cli import (
+from robotctl.cli.app import (
     EXIT_INTERRUPTED,
     FORCE,
     JSON,

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from robotctl.cli import QUIET, app, console, fail
+from robotctl.cli.app import QUIET, app, console, fail
 from robotctl.errors import RobotctlError
 
 

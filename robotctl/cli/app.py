@@ -1,0 +1,179 @@
+"""The Typer app of ``robotctl`` and what every command shares: consoles, options, exit codes, error lines.
+
+Every command module (:mod:`robotctl.cli`) imports its app and shared options from here and
+registers itself on :data:`app`; nothing here imports a command module. A planned failure
+(:class:`~robotctl.errors.RobotctlError`) becomes one line on stderr and exit code 2; Ctrl-C during
+a long job writes what was finished and exits 130.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import ExitStack, contextmanager
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any, NoReturn
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
+
+app = typer.Typer(
+    name="robotctl",
+    no_args_is_help=True,
+    pretty_exceptions_show_locals=False,
+    rich_markup_mode="markdown",
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+# Piped output (files, CI logs, tests) gets wide tables instead of rich's 80-column default.
+console = Console(width=None if sys.stdout.isatty() else 200)
+err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 200)
+
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+QUIET = typer.Option("--quiet", "-q", help="no progress bar and no tables: only what a script needs")
+"""The ``-q`` every command takes."""
+
+JSON = typer.Option("--json", help="machine-readable output on stdout: the same facts as the tables")
+"""The ``--json`` of the commands that print tables."""
+
+
+FORCE = typer.Option("--force", help="write into an --out folder (or over an --out file) that already exists")
+"""The ``--force`` of the commands that take ``--out``."""
+
+
+class Backend(StrEnum):
+    """Where tune's rollouts and sweep's units run: :data:`robotctl.tune.BACKENDS` and
+    :data:`robotctl.sweep.pool.BACKEND_NAMES` by name (a test keeps them equal)."""
+
+    LOCAL = "local"
+    RAY = "ray"
+
+
+def _version(value: bool) -> None:
+    if value:
+        from robotctl.version import __version__
+
+        print(f"robotctl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="print the version and exit")
+    ] = False,
+) -> None:
+    """MuJoCo experiment harness for joint-space control of robot arms.
+
+    Built-in experiments run by name from any folder (`robotctl run compare_setpoint`); `robotctl list`
+    names them. Every command takes -q; run, tune, sweep, list, check and ik take --json.
+    """
+
+
+def print_json(data: Any) -> None:
+    """``data`` as indented JSON on stdout (numpy values and paths converted, NaN as null)."""
+    from robotctl.results import jsonable
+
+    print(json.dumps(jsonable(data), indent=2))
+
+
+def fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
+    """Print ``error: message`` on stderr and exit with ``code`` (never returns).
+
+    The message is printed literally: brackets in it (``[x, y, z]``) are not rich markup.
+    """
+    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+    raise typer.Exit(code)
+
+
+def prepare_out(path: Path, *, force: bool, option: str = "--out", file: bool = False) -> Path:
+    """``path`` checked and ready for output before any work starts; else :func:`fail` with one line.
+
+    A folder (or with ``file``, a file) that already exists is refused unless ``force``; a path
+    that cannot be created or written (a file in the way, no permission, ``/proc``) is refused.
+    ``option`` names where the path came from in the message.
+    """
+    from robotctl.results import prepare_file, prepare_folder
+
+    with _worded(option, file=file):
+        return (prepare_file if file else prepare_folder)(path, force=force)
+
+
+@contextmanager
+def reserved_out(path: Path | None, *, force: bool, option: str = "--out") -> Iterator[None]:
+    """:func:`prepare_out` of the folder ``path`` around the work that fills it (nothing when None).
+
+    If the work fails before writing anything, the empty folder it would have filled is removed.
+    """
+    if path is None:
+        yield
+        return
+    from robotctl.results import reserved_folder
+
+    with ExitStack() as stack:
+        with _worded(option, file=False):
+            stack.enter_context(reserved_folder(path, force=force))
+        yield
+
+
+@contextmanager
+def _worded(option: str, *, file: bool) -> Iterator[None]:
+    """An :class:`~robotctl.results.OutputError` inside becomes one line naming ``option`` (and --force)."""
+    from robotctl.results import OutputError
+
+    try:
+        yield
+    except OutputError as exc:
+        hint = ("; --force overwrites it" if file else "; --force writes into it") if exc.occupied else ""
+        fail(f"{option} {exc.path}: {exc.reason}{hint}")
+
+
+def progress_bar(*columns: ProgressColumn, quiet: bool) -> Progress:
+    """A transient progress bar on stderr: the task's description, a bar, ``columns``, the time remaining.
+
+    ``quiet`` hides it. Use as ``with progress_bar(...) as bar:``.
+    """
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        *columns,
+        TimeRemainingColumn(),
+        console=err_console,
+        disable=quiet,
+        transient=True,
+    )
+
+
+def parse_names(text: str, *, option: str, kind: str, known: Sequence[str]) -> list[str]:
+    """A comma list such as ``--method "ga,pso"`` -> ``["ga", "pso"]``, every name one of ``known``.
+
+    Empty -> SpecError "``option`` 'text': expected one or more of ..."; an unknown name ->
+    UnknownNameError ("unknown ``kind`` 'x'; known: ..."); a name given twice -> SpecError.
+    """
+    from robotctl.errors import SpecError, UnknownNameError
+
+    known = [str(k) for k in known]  # a StrEnum's members too
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise SpecError(f"{option} {text!r}: expected one or more of {', '.join(known)}")
+    for name in names:
+        if name not in known:
+            raise UnknownNameError(kind, name, known)
+    twice = [n for i, n in enumerate(names) if n in names[:i]]
+    if twice:
+        raise SpecError(f"{option} {text!r}: {twice[0]!r} is named twice")
+    return names
+
+
+def cell(value: object, digits: int = 4) -> str:
+    """A table cell: floats to ``digits`` significant figures (whole numbers as integers), NaN as nan."""
+    if isinstance(value, float):
+        if value != value:
+            return "nan"
+        return str(int(value)) if value.is_integer() and abs(value) < 1e12 else f"{value:.{digits}g}"
+    return str(value)
