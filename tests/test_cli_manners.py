@@ -42,6 +42,23 @@ def test_h_is_help_and_every_command_takes_q(command: str | None) -> None:
         assert "--quiet" in short.output and "-q" in short.output
 
 
+@pytest.mark.parametrize(
+    ("args", "said"),
+    [
+        (["tune", "--population", "-1"], "'--population'"),
+        (["view", "x.rrd", "--port", "70000"], "'--port'"),
+        (["sweep", "asinh", "--backend", "slurm"], "'slurm'"),
+        (["run"], "Missing argument"),
+        (["nosuch"], "No such command 'nosuch'"),
+    ],
+)
+def test_a_bad_option_is_one_error_line_as_a_bad_spec_is(args: list[str], said: str) -> None:
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and said in lines[0], result.output
+
+
 def test_shell_completion_is_offered() -> None:
     assert "--install-completion" in runner.invoke(app, ["--help"]).output
 

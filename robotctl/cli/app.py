@@ -20,8 +20,46 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
+from typer.core import TyperGroup
+
+try:  # typer vendors click and bases its exceptions on TyperException
+    from typer import TyperException as UsageErrors
+except ImportError:  # pragma: no cover - a typer on the click package
+    from click import ClickException as UsageErrors
+
+
+class OneLineErrors(TyperGroup):
+    """The app's command group: a usage error (an option's bad value, an unknown option or command) is one
+    ``error:`` line on stderr and exit code 2, as a :class:`~robotctl.errors.RobotctlError` is, instead of
+    typer's boxed panel."""
+
+    def main(
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except UsageErrors as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":  # the help was printed when the error was made
+                sys.exit(exc.exit_code)
+            context = getattr(exc, "ctx", None)
+            command = "robotctl" if context is None else context.command_path
+            print_error(f"{exc.format_message()} (`{command} -h` for help)")
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            err_console.print("aborted", highlight=False)
+            sys.exit(1)
+        sys.exit(code if isinstance(code, int) else 0)
+
 
 app = typer.Typer(
+    cls=OneLineErrors,
     name="robotctl",
     no_args_is_help=True,
     pretty_exceptions_show_locals=False,
@@ -82,12 +120,14 @@ def print_json(data: Any) -> None:
     print(json.dumps(jsonable(data), indent=2))
 
 
-def fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
-    """Print ``error: message`` on stderr and exit with ``code`` (never returns).
-
-    The message is printed literally: brackets in it (``[x, y, z]``) are not rich markup.
-    """
+def print_error(message: str) -> None:
+    """Print ``error: message`` on stderr, literally: brackets in it (``[x, y, z]``) are not rich markup."""
     err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+
+
+def fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
+    """Print ``error: message`` on stderr (:func:`print_error`) and exit with ``code`` (never returns)."""
+    print_error(message)
     raise typer.Exit(code)
 
 
