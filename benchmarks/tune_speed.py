@@ -38,7 +38,7 @@ from mujoco import batch as mjbatch
 from robotctl.build import build
 from robotctl.spec import load_spec
 from robotctl.tune import DEFAULT_ITERATIONS, DEFAULT_POPULATION, plan, tune
-from robotctl.tune.backends import LocalBackend
+from robotctl.tune.problem import CandidateRollouts
 
 ROOT = Path(__file__).resolve().parents[1]
 _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
@@ -58,17 +58,17 @@ def run_cli(spec: str, method: str, workers: int) -> tuple[float, dict]:
 def candidates(spec: str, method: str) -> list[np.ndarray]:
     """Every batch of candidates (B, dim) the tuning rolls out, in order (recorded from one run)."""
     batches: list[np.ndarray] = []
-    real = LocalBackend.__call__
+    real = CandidateRollouts.__call__
 
     def recording(self, X):  # noqa: ANN001, ANN202
         batches.append(np.array(X))
         return real(self, X)
 
-    LocalBackend.__call__ = recording
+    CandidateRollouts.__call__ = recording
     try:
         tune(spec, method=method, workers=1, write=False, handle_sigint=False)
     finally:
-        LocalBackend.__call__ = real
+        CandidateRollouts.__call__ = real
     return batches
 
 

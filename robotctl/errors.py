@@ -7,6 +7,8 @@ The CLI turns it into that line on stderr and exit code 2; nothing else is caugh
 
 from __future__ import annotations
 
+import numbers
+
 
 class RobotctlError(Exception):
     """Base class of every error robotctl raises on purpose."""
@@ -14,6 +16,24 @@ class RobotctlError(Exception):
 
 class SpecError(RobotctlError):
     """A YAML spec (or a CLI option standing in for a spec field) is invalid."""
+
+
+class BadValueError(SpecError):
+    """A value of the wrong kind or out of range: ``what`` names it, ``value`` is what was given, ``expected``
+    says what was expected (``"an integer >= 1"``)."""
+
+    def __init__(self, what: str, value: object, expected: str) -> None:
+        self.what, self.value, self.expected = what, value, expected
+        super().__init__(f"{what}: expected {expected}, got {value!r}")
+
+
+def whole_number(value: object, *, what: str, minimum: int = 0) -> int:
+    """``value`` as an ``int`` when it is a whole number (numpy's too, not a bool) >= ``minimum``; else a
+    :class:`BadValueError` naming ``what``. The one check of counts: workers, batch sizes, runs, repeats,
+    iterations, populations, delays."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise BadValueError(what, value, f"an integer >= {minimum}")
+    return int(value)
 
 
 class UnknownNameError(RobotctlError, KeyError):

@@ -96,7 +96,7 @@ def test_workers_and_resume_give_identical_rows(tmp_path: Path) -> None:
     pd.testing.assert_frame_equal(one, resumed.rows)
     (tmp_path / "x").mkdir()
     other = sweep_spec(tmp_path / "x", duration=0.5)
-    with pytest.raises(robotctl.errors.RobotctlError, match="--resume: the folder holds another sweep"):
+    with pytest.raises(robotctl.errors.RobotctlError, match="the folder holds another sweep"):
         sweep(other, resume=tmp_path / "two", outputs=False)
 
 
@@ -108,13 +108,13 @@ def killed_on_unit_1(plan, unit):  # noqa: ANN001, ANN201 - a worker that dies t
 
 def test_a_killed_worker_keeps_the_finished_units_and_resume_runs_the_rest(tmp_path: Path, monkeypatch) -> None:
     from robotctl.sweep import driver
-    from robotctl.sweep.pool import UnitsLost
+    from robotctl.sweep.driver import UnitsLost
 
     path = sweep_spec(tmp_path, duration=0.1)
     whole = sweep(path, out=tmp_path / "whole", outputs=False, workers=1).rows
 
     monkeypatch.setattr(driver, "run_unit", killed_on_unit_1)
-    lost = r"a worker process died; \d+ units did not finish; the finished units are kept in .*--resume"
+    lost = r"a worker process died; \d+ units did not finish; the finished units are kept in .*cut"
     with pytest.raises(UnitsLost, match=lost):
         sweep(path, out=tmp_path / "cut", outputs=False, workers=2)
     assert 1 not in store.done_units(tmp_path / "cut")

@@ -22,6 +22,9 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
 from typer.core import TyperGroup
 
+from robotctl.errors import RobotctlError
+from robotctl.execution import BACKENDS, ForkUnavailableError
+
 try:  # typer vendors click and bases its exceptions on TyperException
     from typer import TyperException as UsageErrors
 except ImportError:  # pragma: no cover - a typer on the click package
@@ -84,12 +87,10 @@ FORCE = typer.Option("--force", help="write into an --out folder (or over an --o
 """The ``--force`` of the commands that take ``--out``."""
 
 
-class Backend(StrEnum):
-    """Where tune's rollouts and sweep's units run: :data:`robotctl.tune.BACKENDS` and
-    :data:`robotctl.sweep.pool.BACKEND_NAMES` by name (a test keeps them equal)."""
-
-    LOCAL = "local"
-    RAY = "ray"
+Backend = StrEnum("Backend", {name.upper(): name for name in BACKENDS.names()})
+Backend.__doc__ = (
+    "The ``--backend`` choices of tune and sweep: the execution layer's :data:`~robotctl.execution.BACKENDS`."
+)
 
 
 def _version(value: bool) -> None:
@@ -129,6 +130,17 @@ def fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
     """Print ``error: message`` on stderr (:func:`print_error`) and exit with ``code`` (never returns)."""
     print_error(message)
     raise typer.Exit(code)
+
+
+def worded(exc: RobotctlError) -> str:
+    """The line the CLI prints for a library error: its message, and the flags that can fix it where there are.
+
+    The library's messages name spec fields and values, never a flag; a command words its own
+    errors (``--vary``, ``--resume``, ``--site``) before it hands the rest here.
+    """
+    if isinstance(exc, ForkUnavailableError):
+        return f"{exc}; use --workers 1 or --backend ray"
+    return str(exc)
 
 
 def prepare_out(path: Path, *, force: bool, option: str = "--out", file: bool = False) -> Path:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.table import Table
 
-from robotctl.cli.app import JSON, QUIET, app, cell, console, fail
+from robotctl.cli.app import JSON, QUIET, app, cell, console, fail, worded
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -61,7 +61,7 @@ def check(
     try:
         report = check_spec(spec)
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(worded(exc))
         return
     if as_json:
         print(json.dumps(report.as_dict(), indent=2))

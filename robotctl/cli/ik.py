@@ -37,6 +37,7 @@ from robotctl.cli.app import (
     fail,
     prepare_out,
     progress_bar,
+    worded,
 )
 from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
 from robotctl.errors import RobotctlError, SpecError
@@ -189,7 +190,7 @@ def ik(
                 points, methods, runs=n_runs, seed=seed, tol=tol, refine=refine, attempts=once, options=options
             )
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(worded(exc))
         return
     if study is None:
         _report_one(result, solver.robot.name, as_json=as_json, quiet=quiet)

@@ -22,6 +22,7 @@ from robotctl.cli.app import (
     print_json,
     progress_bar,
     reserved_out,
+    worded,
 )
 from robotctl.errors import RobotctlError
 
@@ -157,7 +158,7 @@ def run(
         with reserved_out(run_dir_of(loaded, out), force=force, option=option):
             result = _run(loaded, out=out, force=force, spawn=spawn, quiet=quiet)
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(worded(exc))
         return
     except KeyboardInterrupt:  # outside the simulation (loading, writing): files written so far stay
         fail("interrupted while loading or writing; the run folder may be incomplete", EXIT_INTERRUPTED)

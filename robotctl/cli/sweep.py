@@ -32,6 +32,7 @@ from robotctl.cli.app import (
     prepare_out,
     print_json,
     progress_bar,
+    worded,
 )
 from robotctl.errors import RobotctlError, SpecError
 
@@ -169,14 +170,13 @@ def sweep(
     from robotctl.sweep.plan import plan_sweep
 
     quiet = quiet or as_json
+    given: dict[str, dict[str, Any]] = {}
     try:
         if out is not None and resume is not None:
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
         given = dict(parse_vary(v) for v in vary or [])
         loaded = sweep_spec(spec, given, count=count, seed=seed)
-        plan = plan_sweep(loaded, command_line=given.keys())
-        if resume is not None and not (resume / "plan.json").is_file():
-            raise SpecError(f"--resume {resume}: not a sweep folder (no plan.json)")
+        plan = plan_sweep(loaded)
         if out is not None:
             prepare_out(out, force=force)
         options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
@@ -185,8 +185,24 @@ def sweep(
         result = _run(plan, dict(out=out, force=force, resume=resume, backend=backend.value, workers=workers,
                       address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(sweep_words(exc, given))
     _report(result, command=command, as_json=as_json, quiet=quiet)
+
+
+def sweep_words(exc: RobotctlError, given: dict[str, Any]) -> str:
+    """A library error of the sweep in the command line's words: ``--vary`` for its keys, ``--resume`` for folders."""
+    from robotctl.sweep.driver import UnitsLost
+    from robotctl.sweep.plan import NoSweepError, SweepFolderError, VaryError
+
+    if isinstance(exc, VaryError) and exc.key in given:
+        return f"{exc.where}: --vary {exc.key}: {exc.problem}"
+    if isinstance(exc, NoSweepError):
+        return f"{exc} (or --vary KEY=VALUES on the command line)"
+    if isinstance(exc, SweepFolderError):
+        return f"--resume {exc.folder}: {exc.reason}"
+    if isinstance(exc, UnitsLost):
+        return f"{exc} (--resume it to run the rest)"
+    return worded(exc)
 
 
 def _run(plan, args: dict, *, quiet: bool) -> SweepResult:  # noqa: ANN001 - a SweepPlan

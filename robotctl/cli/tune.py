@@ -30,6 +30,7 @@ from robotctl.cli.app import (
     prepare_out,
     print_json,
     progress_bar,
+    worded,
 )
 from robotctl.errors import RobotctlError
 
@@ -147,7 +148,7 @@ def tune(
             _single(loaded, method=None if methods is None else methods[0], args={**common, **run}, quiet=quiet,
                     as_json=as_json)  # fmt: skip
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(worded(exc))
 
 
 def _on_interrupt() -> None:

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from robotctl.cli.app import QUIET, app, console, fail
+from robotctl.cli.app import QUIET, app, console, fail, worded
 from robotctl.errors import RobotctlError
 
 
@@ -64,7 +64,7 @@ def view(
         fail(f"{exc}: use --web to serve the web viewer instead")
         return
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(worded(exc))
         return
     if code:
         fail(f"the rerun viewer exited with code {code}")

@@ -6,10 +6,10 @@ every sample (a combination of grid values, with random draws) runs every contro
 - :mod:`~robotctl.sweep.paths`: field paths of a spec (``robot.payload.mass``, ``controllers.asinh.gains.kp``);
 - :mod:`~robotctl.sweep.plan`: the samples, their specs and the units of work, checked before anything runs;
 - :mod:`~robotctl.sweep.execute`: one unit as one batch of the engine per controller, and its rows;
-- :mod:`~robotctl.sweep.pool`: where units run (worker processes, Ray);
 - :mod:`~robotctl.sweep.store`: the sweep folder on disk, unit by unit (resumable);
 - :mod:`~robotctl.sweep.summary`, :mod:`~robotctl.sweep.figures`, :mod:`~robotctl.sweep.report`: what a person reads;
-- :mod:`~robotctl.sweep.driver`: :func:`sweep`, all of it.
+- :mod:`~robotctl.sweep.driver`: :func:`sweep`, all of it: the units run on the execution layer
+  (:mod:`robotctl.execution`: worker processes, Ray).
 """
 
 from __future__ import annotations

@@ -17,12 +17,12 @@ from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from robotctl.execution import WorkLost, checked_workers, open_backend
 from robotctl.results import EXPERIMENTS_DIR, prepare_folder, write_atomic, write_json
 from robotctl.spec import Spec, load_spec, spec_from_dict
 from robotctl.sweep import store
 from robotctl.sweep.execute import parameter_columns, run_unit
 from robotctl.sweep.plan import SweepPlan, check_resumable, plan_sweep
-from robotctl.sweep.pool import UnitsLost, run_units
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -31,6 +31,20 @@ Progress = Callable[[int, int], None]
 """``progress(samples_done, samples_total)``, after every finished unit."""
 
 RECORDINGS = "recordings"
+
+RAY_RETRIES = 2
+"""Times Ray runs a unit again whose worker process or node died."""
+
+
+class UnitsLost(WorkLost):
+    """Some units of the sweep in ``folder`` could not run (a worker died, a task failed); the finished ones are
+    kept there, so resuming the folder runs the rest."""
+
+    def __init__(self, lost: WorkLost, folder: Path) -> None:
+        self.folder = folder
+        super().__init__(lost.reason, lost=lost.lost)
+        count = "" if lost.lost is None else f"; {lost.lost} units did not finish"
+        self.args = (f"{lost.reason}{count}; the finished units are kept in {folder}",)
 
 
 @dataclass
@@ -65,8 +79,9 @@ def sweep(
     ``resume``: a sweep folder of the same spec; only its missing units run. Ctrl-C keeps the
     finished units on disk: the result is marked interrupted and the summary is not written until
     a resumed run completes (Ctrl-C while the outputs are written: the same). A lost worker
-    raises :class:`~robotctl.sweep.pool.UnitsLost` naming the folder to resume. ``command``: how
-    the report says the sweep was started (default: this call).
+    raises :class:`UnitsLost` naming the folder to resume. The units run on the execution layer
+    (:mod:`robotctl.execution`: ``backend``, ``workers``, ``address``). ``command``: how the report
+    says the sweep was started (default: this call).
     """
     if isinstance(spec, SweepPlan):
         plan, spec = spec, spec.spec
@@ -81,16 +96,17 @@ def sweep(
         progress(finished, plan.size)
     started, interrupted, ran_now = time.perf_counter(), False, 0
     try:
-        for unit, rows in run_units(run_unit, plan, todo, backend=backend, workers=workers, address=address):
-            store.write_unit(folder, unit.index, rows)
-            finished += len(unit.samples)
-            ran_now += 1
-            if progress is not None:
-                progress(finished, plan.size)
+        with _backend(plan, todo, backend=backend, workers=workers, address=address) as pool:
+            for unit, rows in pool.as_completed(run_unit, todo):
+                store.write_unit(folder, unit.index, rows)
+                finished += len(unit.samples)
+                ran_now += 1
+                if progress is not None:
+                    progress(finished, plan.size)
     except KeyboardInterrupt:
         interrupted = True
-    except UnitsLost as exc:
-        raise UnitsLost(f"{exc}; the finished units are kept in {folder} (--resume it to run the rest)") from None
+    except WorkLost as exc:
+        raise UnitsLost(exc, folder) from None
     wall = time.perf_counter() - started
     rows = store.read_rows(folder)
     runs = (finished - already) * len(spec.controllers)
@@ -115,11 +131,18 @@ def sweep(
     return result
 
 
+def _backend(plan: SweepPlan, todo: list, *, backend: str, workers: int | None, address: str | None):  # noqa: ANN202
+    """The execution backend the units run on, holding the plan: locally never more workers than units."""
+    if backend == "local":
+        workers = min(checked_workers(workers), max(1, len(todo)))
+    return open_backend(backend, plan, workers=workers, address=address, retries=RAY_RETRIES)
+
+
 def _folder(plan: SweepPlan, *, out: str | Path | None, force: bool, resume: str | Path | None) -> Path:
     """The sweep folder: a resumed one (checked to be this sweep's), or a new one with the plan written."""
     if resume is not None:
         folder = Path(resume)
-        check_resumable(plan, store.read_plan(folder).get("fingerprint", ""))
+        check_resumable(plan, folder, store.read_plan(folder).get("fingerprint", ""))
         return folder
     if out is None:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -182,7 +205,7 @@ def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Pa
     parameters = [
         SweepParameter(p["key"], tuple(p["columns"]), p["grid"], scale=p["scale"]) for p in info["parameters"]
     ]
-    seed = plan.spec.seed_of(plan.spec.sweep.seed if plan.spec.sweep else None)
+    seed = plan.seed
     files = [write_atomic(folder / "rows.csv", lambda p: rows.to_csv(p, index=False))]
     result.summary = summary = summary_table(rows, parameters, seed=seed)
     files.append(write_summary(folder, summary))

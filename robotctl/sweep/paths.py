@@ -15,6 +15,15 @@ from typing import Any
 
 from robotctl.errors import SpecError
 
+
+class PathError(SpecError):
+    """``path`` does not name a field of the spec (``problem`` says why); the caller names the file and section."""
+
+    def __init__(self, path: str, problem: str) -> None:
+        self.path, self.problem = path, problem
+        super().__init__(f"{path}: {problem}")
+
+
 Location = tuple[str | int, ...]
 """Keys (and list indices) from the top of a spec's mapping to one field."""
 
@@ -28,34 +37,34 @@ def split(path: str) -> list[str]:
         match = _INDEX.match(part)
         parts += [match.group(1), match.group(2)] if match else [part]
     if not path or any(not p for p in parts):
-        raise SpecError(f"{path!r}: not a field path (dot-separated keys, e.g. robot.payload.mass)")
+        raise PathError(path, "not a field path (dot-separated keys, e.g. robot.payload.mass)")
     return parts
 
 
 def locations(path: str, data: dict[str, Any]) -> list[Location]:
     """Where ``path`` points in the spec mapping ``data`` (several for ``controllers.*``).
 
-    :class:`SpecError` (without the file: the caller names it) for a controller that does not
+    :class:`PathError` (without the file: the caller names it) for a controller that does not
     exist, or a ``*`` that matches none.
     """
     parts = split(path)
     if parts[0] != "controllers":
         return [tuple(parts)]
     if len(parts) < 3:
-        raise SpecError(f"{path}: name a field of a controller, e.g. controllers.<label>.gains.kp")
+        raise PathError(path, "name a field of a controller, e.g. controllers.<label>.gains.kp")
     controllers = data.get("controllers") or []
     labels = [c.get("label") or c.get("kind") for c in controllers]
     who, rest = parts[1], parts[2:]
     if who == "*":
         found = [("controllers", i, *rest) for i, c in enumerate(controllers) if _has(c, rest)]
         if not found:
-            raise SpecError(f"{path}: no controller has {'.'.join(rest)}")
+            raise PathError(path, f"no controller has {'.'.join(rest)}")
         return found
     if who.isdigit() and int(who) < len(controllers):
         return [("controllers", int(who), *rest)]
     if who in labels:
         return [("controllers", labels.index(who), *rest)]
-    raise SpecError(f"{path}: no controller {who!r}; the spec's: {', '.join(map(str, labels))}")
+    raise PathError(path, f"no controller {who!r}; the spec's: {', '.join(map(str, labels))}")
 
 
 def _has(section: Any, rest: list[str]) -> bool:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,8 +30,30 @@ from robotctl.errors import RobotctlError, SpecError
 from robotctl.spec import Spec, VarySpec, spec_from_dict
 from robotctl.sweep import paths
 
-SWEEP_STREAM = 0x5EE9
-"""Mixed into the sweep's seed, so that its draws are not the stream of the spec's other random choices."""
+
+class NoSweepError(SpecError):
+    """The spec (``where``) has no ``sweep:`` section: nothing says what varies."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        super().__init__(f"{where}: no sweep: section")
+
+
+class VaryError(SpecError):
+    """Entry ``key`` of the spec's (``where``) ``sweep.vary`` cannot be planned: ``problem`` says why."""
+
+    def __init__(self, where: str, key: str, problem: str) -> None:
+        self.where, self.key, self.problem = where, key, problem
+        super().__init__(f"{where}: sweep.vary.{key}: {problem}")
+
+
+class SweepFolderError(RobotctlError):
+    """``folder`` cannot be continued as this sweep: ``reason`` says why (not a sweep folder, another sweep)."""
+
+    def __init__(self, folder: object, reason: str) -> None:
+        self.folder, self.reason = folder, reason
+        super().__init__(f"{folder}: {reason}")
+
 
 PER_ROLLOUT = (
     ("robot", "damping"),
@@ -55,6 +76,9 @@ PER_ROLLOUT = (
 PLANT = PER_ROLLOUT[:4]
 """The simulated arm's fields: per rollout, unless gravity compensation uses the simulated model."""
 
+SWEEP_STREAM = 0x5EE9
+"""Mixed into the sweep's seed, so that its draws are not the stream of the spec's other random choices."""
+
 NOT_RUN = (("description",), ("outputs",), ("sweep",), ("tune",))
 """Fields that do not change a rollout."""
 
@@ -66,8 +90,6 @@ class Parameter:
     key: str
     locations: tuple[paths.Location, ...]
     vary: VarySpec
-    field: str
-    """How messages name it: ``sweep.vary.<key>``, or ``--vary <key>`` when it came from the command line."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +108,7 @@ class SweepPlan:
     parameters: list[Parameter]
     values: list[dict[str, Any]]  # per sample: parameter key -> the value written into its spec
     units: list[Unit]
+    seed: int  # of the random draws and of the summary's intervals: sweep.seed, else the spec's
     base: dict[str, Any] = field(repr=False)
     _specs: dict[int, Spec] = field(default_factory=dict, repr=False)
 
@@ -115,25 +138,25 @@ class SweepPlan:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def plan_sweep(spec: Spec, *, command_line: Collection[str] = ()) -> SweepPlan:
+def plan_sweep(spec: Spec) -> SweepPlan:
     """Check the spec's ``sweep:`` section and plan every sample; :class:`SpecError` naming the field.
 
-    ``command_line``: the keys of ``sweep.vary`` given as ``--vary`` options, which messages name so.
+    A spec without a sweep is a :class:`NoSweepError`; an entry of ``sweep.vary`` that names no field
+    or cannot scale the spec's value a :class:`VaryError` (its ``key`` says which).
     """
     where = spec.where
     if spec.sweep is None:
-        raise SpecError(f"{where}: no sweep: section (or --vary KEY=VALUES on the command line)")
+        raise NoSweepError(where)
     sweep = spec.sweep
     base = spec.portable()
     for loc in NOT_RUN[2:]:
         base.pop(loc[0], None)
     parameters = []
     for key, vary in sweep.vary.items():
-        prefix = "--vary " if key in command_line else "sweep.vary."
         try:
-            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary, field=prefix + key))
-        except SpecError as exc:
-            raise SpecError(f"{where}: {prefix}{exc}") from None
+            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary))
+        except paths.PathError as exc:
+            raise VaryError(where, key, exc.problem) from None
     randoms = [p for p in parameters if p.vary.random]
     if sweep.count > 1 and not randoms:
         raise SpecError(
@@ -142,7 +165,8 @@ def plan_sweep(spec: Spec, *, command_line: Collection[str] = ()) -> SweepPlan:
     grid = [_grid_values(p, where) for p in parameters if not p.vary.random]
     combos = list(itertools.product(*grid)) if grid else [()]
     size = len(combos) * sweep.count
-    rng = np.random.default_rng([spec.seed_of(sweep.seed), SWEEP_STREAM])
+    seed = spec.seed_of(sweep.seed)
+    rng = np.random.default_rng([seed, SWEEP_STREAM])
     draws = {p.key: _draws(p, rng, size) for p in randoms}
     values: list[dict[str, Any]] = []
     grid_keys = [p.key for p in parameters if not p.vary.random]
@@ -152,7 +176,7 @@ def plan_sweep(spec: Spec, *, command_line: Collection[str] = ()) -> SweepPlan:
             row = dict(zip(grid_keys, combo, strict=True))
             row.update({k: v[i] for k, v in draws.items()})
             values.append({p.key: row[p.key] for p in parameters})
-    plan = SweepPlan(spec=spec, parameters=parameters, values=values, units=[], base=base)
+    plan = SweepPlan(spec=spec, parameters=parameters, values=values, units=[], seed=seed, base=base)
     plan.units = _units(plan, where)
     return plan
 
@@ -188,14 +212,16 @@ def written(p: Parameter, value: Any, loc: paths.Location, base: dict[str, Any],
         return value
     own = paths.get(base, loc)
     if own is None:
-        raise SpecError(
-            f"{where}: {p.field}: scale: the spec gives no value to scale; set one "
-            "(robot.scale.* scales the model's own masses and friction)"
+        raise VaryError(
+            where,
+            p.key,
+            "scale: the spec gives no value to scale; set one "
+            "(robot.scale.* scales the model's own masses and friction)",
         )
     try:
         product = np.asarray(own, dtype=float) * np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise SpecError(f"{where}: {p.field}: scale: {value!r} does not multiply {own!r}") from None
+        raise VaryError(where, p.key, f"scale: {value!r} does not multiply {own!r}") from None
     return float(product) if product.ndim == 0 else [float(v) for v in product]
 
 
@@ -240,10 +266,11 @@ def _validated(data: dict[str, Any], p: Parameter, value: Any) -> Any:
     return value if validated is None else validated
 
 
-def check_resumable(plan: SweepPlan, recorded: str) -> None:
-    """:class:`RobotctlError` unless ``recorded`` (a sweep folder's fingerprint) is this plan's."""
+def check_resumable(plan: SweepPlan, folder: object, recorded: str) -> None:
+    """:class:`SweepFolderError` unless ``recorded`` (the sweep ``folder``'s fingerprint) is this plan's."""
     if recorded != plan.fingerprint():
-        raise RobotctlError(
-            "--resume: the folder holds another sweep (the spec or its samples changed since); "
-            "resume with the spec it was started with, or start a new folder"
+        raise SweepFolderError(
+            folder,
+            "the folder holds another sweep (the spec or its samples changed since); resume with the spec it was "
+            "started with, or start a new folder",
         )

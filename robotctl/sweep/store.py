@@ -14,8 +14,8 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from robotctl.errors import RobotctlError
 from robotctl.results import write_atomic, write_json
+from robotctl.sweep.plan import SweepFolderError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -36,10 +36,10 @@ def write_plan(folder: Path, info: dict[str, Any]) -> None:
 
 
 def read_plan(folder: Path) -> dict[str, Any]:
-    """The folder's ``plan.json``; :class:`RobotctlError` when it is not a sweep folder."""
+    """The folder's ``plan.json``; :class:`~robotctl.sweep.plan.SweepFolderError` when it is not a sweep folder."""
     path = folder / PLAN
     if not path.is_file():
-        raise RobotctlError(f"--resume {folder}: not a sweep folder (no {PLAN})")
+        raise SweepFolderError(folder, f"not a sweep folder (no {PLAN})")
     return json.loads(path.read_text())
 
 

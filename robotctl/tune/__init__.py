@@ -3,9 +3,9 @@
 ``tune(spec, method="pso")`` tunes one controller of a spec (its first, or ``controller=LABEL``)
 on the spec's own robot, task, timing and sensors, and writes a run folder. Modules:
 
-- :mod:`~robotctl.tune.problem`: the search space and box, rollouts -> penalised fitness;
+- :mod:`~robotctl.tune.problem`: the search space and box, rollouts -> penalised fitness, and the rollouts
+  of a batch of candidates on the execution layer (:mod:`robotctl.execution`: ``local`` processes, ``ray``);
 - :mod:`~robotctl.tune.objectives`: what is minimised (``l2``, ``paper``, ``abs_error``), by name;
-- :mod:`~robotctl.tune.backends`: where rollouts run (``local`` processes, ``ray``), by name;
 - :mod:`~robotctl.tune.driver`: the checks, the optimiser run, Ctrl-C, the result;
 - :mod:`~robotctl.tune.output`: the tuned spec and the run folder;
 - :mod:`~robotctl.tune.study`: optimiser studies, several methods over repeated seeds at an equal
@@ -21,7 +21,6 @@ from importlib import import_module
 from typing import Any
 
 _EXPORTS = {
-    "BACKENDS": "backends",
     "DEFAULT_ITERATIONS": "driver",
     "DEFAULT_POPULATION": "driver",
     "DEFAULT_SPEC": "driver",

@@ -23,6 +23,7 @@ import numpy as np
 
 from robotctl.build import Experiment, build
 from robotctl.errors import RobotctlError, SpecError, UnknownNameError
+from robotctl.execution import BACKENDS, checked_workers, open_backend
 from robotctl.interrupts import SigintGuard
 from robotctl.logs import Status
 from robotctl.optim import (
@@ -38,11 +39,9 @@ from robotctl.prefetch import prefetch
 from robotctl.resources import CONFIGS_DIR
 from robotctl.results import prepare_folder, versions
 from robotctl.spec import Spec, TuneSpec, load_spec
-from robotctl.tune.backends import BACKENDS, Backend
 from robotctl.tune.output import tuned_spec_of, write_tune_dir
-from robotctl.tune.problem import Scores, TuneProblem, make_problem
+from robotctl.tune.problem import CandidateRollouts, Scores, TuneProblem, make_problem
 from robotctl.tune.result import TuneResult
-from robotctl.workers import check_workers
 
 DEFAULT_SPEC = CONFIGS_DIR / "asinh.yaml"
 """What ``robotctl tune`` tunes when no spec is given: the first paper's asinh experiment."""
@@ -139,7 +138,7 @@ class Search:
     def __init__(
         self,
         tp: TunePlan,
-        backend: Backend,
+        backend: CandidateRollouts,
         guard: SigintGuard,
         *,
         progress: Progress | None,
@@ -229,7 +228,7 @@ def tune(
     result is then marked ``interrupted`` and still written (``write``; to ``out`` if given, which
     is checked before the first rollout: a folder that already holds files is refused unless ``force``).
     """
-    workers_n = None if workers is None else check_workers(workers)
+    workers_n = None if workers is None else checked_workers(workers)
     tp = plan(
         spec,
         method=method,
@@ -242,22 +241,22 @@ def tune(
     if write and out is not None:
         prepare_folder(out, force=force)
     guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
-    pool = open_backend(tp, workers=workers_n, address=address, write=write)
+    pool = open_rollouts(tp, workers=workers_n, address=address, write=write)
     try:
         return run_plan(tp, pool, guard, progress=progress, stop=stop, write=write, out=out, force=force)
     finally:
         pool.close()
 
 
-def open_backend(
+def open_rollouts(
     tp: TunePlan, *, workers: int | None, address: str | None, write: bool, methods: Sequence[str] = ()
-) -> Backend:
+) -> CandidateRollouts:
     """The backend of ``tp`` with its workers started; then the imports the runs will need, in the background.
 
     The imports of the optimisers ``tp.method`` and ``methods`` (:attr:`~robotctl.optim.Optimiser.imports`,
     e.g. ``cma``) and pandas (and with ``write`` matplotlib) load while the first iteration rolls out.
     """
-    pool = BACKENDS.get(tp.backend)(tp.problem, workers=workers, address=address)
+    pool = CandidateRollouts(open_backend(tp.backend, tp.problem, workers=workers, address=address))
     imports = [i for m in dict.fromkeys((tp.method, *methods)) for i in OPTIMISERS.get(m).imports]
     figures = ("matplotlib.figure", "matplotlib.backends.backend_agg") if write else ()
     prefetch(*imports, "pandas", *figures)  # after the fork (see robotctl.prefetch)
@@ -266,7 +265,7 @@ def open_backend(
 
 def run_plan(
     tp: TunePlan,
-    pool: Backend,
+    pool: CandidateRollouts,
     guard: SigintGuard,
     *,
     progress: Progress | None = None,
@@ -307,7 +306,9 @@ def run_plan(
     return result
 
 
-def _result(tp: TunePlan, search: Search, pool: Backend, optim: OptimResult | None, interrupted: bool) -> TuneResult:
+def _result(
+    tp: TunePlan, search: Search, pool: CandidateRollouts, optim: OptimResult | None, interrupted: bool
+) -> TuneResult:
     import pandas as pd
 
     problem, joint_names = tp.problem, tp.experiment.robot.joint_names

@@ -38,6 +38,7 @@ from robotctl.build import Experiment, per_joint
 from robotctl.control import Controller, build_controller
 from robotctl.control.loading import absolute_kind, controller_class
 from robotctl.errors import SpecError
+from robotctl.execution import Backend
 from robotctl.logs import Status
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
@@ -244,3 +245,45 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
         settings=ObjectiveSettings(float(settings.sigma_kp), float(settings.sigma_kv), float(settings.steady_window)),
         penalty=float(settings.penalty),
     )
+
+
+_ENGINES: dict[tuple[str, int], Engine] = {}
+"""Per process (this one, a local worker, a Ray worker): engines by (problem key, batch size), reused."""
+
+
+def score_chunk(problem: TuneProblem, X: np.ndarray) -> Scores:
+    """Roll out one chunk of candidates ``X`` (B, dim) on this process's one-thread engine of that size.
+
+    The task every worker of the execution layer runs for a tuning (:class:`CandidateRollouts`).
+    """
+    key = (problem.key, X.shape[0])
+    engine = _ENGINES.get(key)
+    if engine is None:
+        if len(_ENGINES) > 16:
+            _ENGINES.clear()
+        engine = _ENGINES[key] = problem.engine(X.shape[0])
+    return problem.evaluate(X, engine)
+
+
+def split(X: np.ndarray, parts: int) -> list[np.ndarray]:
+    """``X`` (B, dim) as up to ``parts`` contiguous, non-empty chunks of near-equal size."""
+    return [np.ascontiguousarray(X[p]) for p in np.array_split(np.arange(X.shape[0]), parts) if p.size]
+
+
+class CandidateRollouts:
+    """Batches of candidates rolled out on an execution backend (:mod:`robotctl.execution`) holding the problem.
+
+    Called with candidates ``X`` (B, dim) it splits them into one contiguous chunk per worker, each
+    rolled out on a one-thread :class:`~robotctl.sim.Engine` in its own process (:func:`score_chunk`),
+    and returns the :class:`Scores` of all B in order; ``workers`` says how many run at once.
+    """
+
+    def __init__(self, backend: Backend) -> None:
+        self.backend, self.workers = backend, backend.workers
+
+    def __call__(self, X: np.ndarray) -> Scores:
+        return Scores.concat(self.backend.map(score_chunk, split(np.asarray(X, dtype=float), self.workers)))
+
+    def close(self) -> None:
+        """Stop the backend's workers."""
+        self.backend.close()

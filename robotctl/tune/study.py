@@ -63,15 +63,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robotctl.errors import RobotctlError, SpecError
+from robotctl.execution import checked_workers
 from robotctl.interrupts import SigintGuard
 from robotctl.optim import OPTIMISERS, OptimOptions, derived_seeds, options_within, split_options
 from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_atomic, write_json
 from robotctl.spec import Spec, TuneSpec, load_spec, spec_from_dict
 from robotctl.stats import describe, kruskal_wallis, pairwise_mann_whitney
-from robotctl.tune.driver import DEFAULT_SPEC, TunePlan, budget, open_backend, plan, run_plan
+from robotctl.tune.driver import DEFAULT_SPEC, TunePlan, budget, open_rollouts, plan, run_plan
 from robotctl.tune.objectives import READINGS
 from robotctl.tune.result import TuneResult
-from robotctl.workers import check_workers
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -348,11 +348,11 @@ def run_study(
     ``stop()`` returning True, or Ctrl-C (with ``handle_sigint``; ``on_interrupt()`` is told), ends
     the run in progress after its current iteration and the study with it; see the module docstring.
     """
-    workers_n = None if workers is None else check_workers(workers)
+    workers_n = None if workers is None else checked_workers(workers)
     folder = study_dir(sp.base.spec, out, force=force) if write else None
     guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
     started = _time.perf_counter()
-    pool = open_backend(sp.base, workers=workers_n, address=address, write=write, methods=sp.methods)
+    pool = open_rollouts(sp.base, workers=workers_n, address=address, write=write, methods=sp.methods)
     done: list[tuple[int, TuneResult]] = []
     partial: TuneResult | None = None
     interrupted = False
