@@ -42,6 +42,36 @@ if TYPE_CHECKING:
     from robotctl.sim import Engine
 
 
+@dataclass(frozen=True)
+class Seeds:
+    """The seed of every random choice of one experiment, by what it draws: the section's own seed where the
+    spec gives one, else the spec's ``seed`` (:func:`section_seeds`, the one rule)."""
+
+    spec: int  # the spec's seed: the random poses of the check's gravity bound
+    task: int  # random_setpoints: the set-points (task.seed)
+    noise: int  # the sensor noise (sensors.noise_seed)
+    ik: int  # ik_waypoints: the IK solves (task.ik.seed)
+    tune: int  # the optimiser of a tuning, and a study's run seeds (tune.seed)
+    sweep: int  # a sweep's random draws and its summary's intervals (sweep.seed)
+
+
+def section_seeds(spec: Spec) -> Seeds:
+    """Every section's seed of ``spec``: its own, else the spec's ``seed``."""
+
+    def own(seed: int | None) -> int:
+        return spec.seed if seed is None else seed
+
+    task = spec.task
+    return Seeds(
+        spec=spec.seed,
+        task=own(task.seed if isinstance(task, RandomSetpointsTask) else None),
+        noise=own(spec.sensors.noise_seed),
+        ik=own(task.ik.seed if isinstance(task, IkWaypointsTask) else None),
+        tune=own(spec.tune.seed if spec.tune is not None else None),
+        sweep=own(spec.sweep.seed if spec.sweep is not None else None),
+    )
+
+
 @dataclass
 class Experiment:
     """A spec made concrete: the robot, the reference schedule, the sensors and the controllers.
@@ -55,6 +85,7 @@ class Experiment:
     schedule: Schedule
     encoders: Encoders
     controllers: dict[str, Controller]  # label -> controller, in spec order
+    seeds: Seeds
     plant_model: mujoco.MjModel | None = None
 
     @property
@@ -209,12 +240,12 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
         high = per_joint(task.high, "task.high", robot, spec)
         if np.any(high < low):
             raise SpecError(f"{spec.where}: task.high must not be below task.low")
-        seed = spec.seed_of(task.seed)
+        seed = section_seeds(spec).task
         sched = random_setpoints(q0, count=task.count, hold=task.hold, low=low, high=high, seed=seed)
     elif isinstance(task, IkWaypointsTask):
         from robotctl.ik import waypoint_schedule  # IK runs here: every target is solved before the run
 
-        sched = waypoint_schedule(spec, robot, q0)
+        sched = waypoint_schedule(spec, robot, q0, seed=section_seeds(spec).ik)
     else:  # pragma: no cover - the spec's discriminated union admits no other kind
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
     _check_on_the_tick_grid(sched, spec)
@@ -280,7 +311,7 @@ def build_encoders(spec: Spec, robot: Robot) -> Encoders:
     else:
         per_rev = per_joint(counts, "sensors.encoder_counts", robot, spec)
     noise = per_joint(sensors.noise_std, "sensors.noise_std", robot, spec)
-    return Encoders(per_rev, noise_std=noise, noise_seed=spec.seed_of(sensors.noise_seed))
+    return Encoders(per_rev, noise_std=noise, noise_seed=section_seeds(spec).noise)
 
 
 def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec) -> Controller:
@@ -309,5 +340,6 @@ def build(spec: Spec) -> Experiment:
         schedule=build_schedule(spec, robot),
         encoders=build_encoders(spec, robot),
         controllers={c.name: build_one_controller(c, i, robot, spec) for i, c in enumerate(spec.controllers)},
+        seeds=section_seeds(spec),
         plant_model=plant,
     )

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from robotctl import paper
+from robotctl.build import section_seeds
 from robotctl.spec import RandomSetpointsTask, SetpointTask, Spec, TrajectoryTask
 
 if TYPE_CHECKING:
@@ -84,7 +85,7 @@ def _task(spec: Spec) -> str:
             q_d, every = _vec(task.q_d, "rad"), " (every joint)" if len(task.q_d) == 1 else ""
         return f"fixed set-point q_d = {q_d}{every} from q0 = {_vec(task.q0, 'rad')}, T = {task.duration:g} s"
     if isinstance(task, RandomSetpointsTask):
-        seed = spec.seed_of(task.seed)
+        seed = section_seeds(spec).task
         return (
             f"{task.count} random set-points, each held {task.hold:g} s ({task.count * task.hold:g} s), drawn "
             f"uniformly in [{_vec(task.low)}, {_vec(task.high)}] rad (seed {seed}), from q0 = {_vec(task.q0, 'rad')}"

@@ -15,8 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-NOISE_STREAM = 0x5E45
-"""Mixed into a seed for the sensor noise, so that it is not the stream of the seed's other draws."""
+from robotctl.seeds import NOISE, generator
 
 
 class Encoders:
@@ -65,14 +64,15 @@ class Encoders:
     def draw_noise(self, rows: int, size: int) -> np.ndarray | None:
         """The noise of a run of ``rows`` samples and ``size`` rollouts, ``(rows, size, n)`` rad; None without noise.
 
-        Rollout ``b`` draws ``standard_normal((rows, n))`` from ``default_rng([seed_b, NOISE_STREAM])``,
+        Rollout ``b`` draws ``standard_normal((rows, n))`` from its seed's noise stream
+        (:func:`robotctl.seeds.generator` with :data:`robotctl.seeds.NOISE`),
         times its standard deviations.
         """
         if self.noise_std is None:
             return None
         seeds = [self.noise_seed] * size if isinstance(self.noise_seed, int) else list(self.noise_seed)
         std = np.broadcast_to(self.noise_std, (size, self.noise_std.shape[-1]))
-        draws = [np.random.default_rng([int(s), NOISE_STREAM]).standard_normal((rows, std.shape[1])) for s in seeds]
+        draws = [generator(int(s), NOISE).standard_normal((rows, std.shape[1])) for s in seeds]
         return np.ascontiguousarray(np.stack(draws, axis=1) * std)
 
     def measure(self, q: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:

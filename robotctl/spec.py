@@ -560,10 +560,6 @@ class Spec(StrictModel):
             raise ValueError(f"controller labels must be unique; repeated: {', '.join(dup)} (set `label:`)")
         return self
 
-    def seed_of(self, section_seed: int | None) -> int:
-        """The seed of a section (task, ik, tune) that may set its own: that one, else the spec's."""
-        return self.seed if section_seed is None else section_seed
-
     @property
     def where(self) -> str:
         """How error messages name this spec: its file, or ``<spec>``."""

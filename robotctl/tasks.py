@@ -23,6 +23,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from robotctl.seeds import generator
+
 
 class Motion(Protocol):
     """A smooth reference over a time interval: position, velocity and acceleration at absolute times.
@@ -239,10 +241,10 @@ def random_setpoints(
     """``count`` set-points ``q_d = low + (high - low) * U(0, 1)`` per joint, each held ``hold`` s.
 
     The first paper's random experiment is ``low = 0``, ``high = pi/4``, 20 set-points of 5 s
-    (section 6.5). The draw uses ``numpy.random.default_rng(seed)`` and nothing else.
+    (section 6.5). The draw uses the seed's plain stream (:func:`robotctl.seeds.generator`) and nothing else.
     """
     low, high = np.asarray(low, float), np.asarray(high, float)
-    u = np.random.default_rng(seed).uniform(size=(count, low.size))
+    u = generator(seed).uniform(size=(count, low.size))
     points = low + (high - low) * u
     segments = tuple(Segment(i * hold, (i + 1) * hold, points[i]) for i in range(count))
     return Schedule(np.asarray(q0, float), segments)

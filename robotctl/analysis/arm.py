@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from robotctl.robot import Robot
+from robotctl.seeds import generator
 from robotctl.tasks import Schedule
 
 GRAVITY_SAMPLES = 4000
@@ -80,7 +81,7 @@ def gravity_bound(robot: Robot, poses: np.ndarray, *, samples: int = GRAVITY_SAM
     """Largest |g_i(q)| (Nm) over ``poses`` and ``samples`` random poses within the joint ranges, ``(n,)``."""
     lo, hi = robot.joint_limits[:, 0].copy(), robot.joint_limits[:, 1].copy()
     lo[~np.isfinite(lo)], hi[~np.isfinite(hi)] = -np.pi, np.pi
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     sampled = lo + (hi - lo) * rng.random((samples, robot.n_joints))
     return np.abs(robot.gravity_torque(np.vstack([poses, sampled]))).max(axis=0)
 

@@ -86,7 +86,7 @@ def check_experiment(exp: Experiment) -> CheckReport:
     from robotctl.paper import reference_l2
 
     spec, robot, schedule = exp.spec, exp.robot, exp.schedule
-    facts = arm_facts(robot, schedule, control_dt=exp.control_dt, seed=spec.seed)
+    facts = arm_facts(robot, schedule, control_dt=exp.control_dt, seed=exp.seeds.spec)
     paper = reference_l2(spec) or {}
     conditions, bounds, unchecked = [], [], []
     steps = all(seg.motion is None for seg in schedule.segments)  # the bound is of steps between set-points

@@ -73,7 +73,7 @@ _EXPORTS = {
     ),
     "collision": ("Collisions", "CollisionFree", "Contact"),
     "options": ("METHODS", "SET3", "DlsOptions", "check_method", "method_options", "resolve_options"),
-    "solver": ("DEFAULT_ATTEMPTS", "DEFAULT_FIXED", "REFINE_HANDOVER", "IkSolver", "derived_seeds", "solve_ik"),
+    "solver": ("DEFAULT_ATTEMPTS", "DEFAULT_FIXED", "REFINE_HANDOVER", "IkSolver", "solve_ik"),
     "dls": ("DampedLeastSquares",),
     "reachability": ("closest_point",),
     "targets": ("TABLE5_TARGETS", "load_targets", "parse_targets", "targets_robot", "waypoint_schedule"),
@@ -109,7 +109,6 @@ __all__ = [
     "IkStatisticsResult",
     "check_method",
     "closest_point",
-    "derived_seeds",
     "load_targets",
     "method_options",
     "options_per_method",
@@ -151,7 +150,7 @@ if TYPE_CHECKING:
         VERDICTS,
         IkResult,
     )
-    from robotctl.ik.solver import DEFAULT_ATTEMPTS, DEFAULT_FIXED, REFINE_HANDOVER, IkSolver, derived_seeds, solve_ik
+    from robotctl.ik.solver import DEFAULT_ATTEMPTS, DEFAULT_FIXED, REFINE_HANDOVER, IkSolver, solve_ik
     from robotctl.ik.statistics import (
         STAT_COLUMNS,
         IkStatistics,

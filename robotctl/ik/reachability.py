@@ -25,6 +25,7 @@ from robotctl.errors import RobotctlError
 from robotctl.ik.collision import CollisionFree, describe_contacts
 from robotctl.ik.dls import DampedLeastSquares
 from robotctl.ik.result import IN_COLLISION, LIMITS, NOT_CONVERGED, REACHED, UNREACHABLE, IkResult, format_point
+from robotctl.seeds import generator
 
 
 class Reach(Protocol):
@@ -105,7 +106,7 @@ def unreachable(solver: Reach, target: np.ndarray, base: dict[str, Any], *, seed
     distance, ...); ``time_s`` is the search's.
     """
     t0 = time.perf_counter()
-    q, r = closest_point(solver.dls, target, rng=np.random.default_rng(seed), restarts=UNREACHABLE_RESTARTS, start=None)
+    q, r = closest_point(solver.dls, target, rng=generator(seed), restarts=UNREACHABLE_RESTARTS, start=None)
     elapsed = time.perf_counter() - t0
     p = solver.position(q)
     message = (
@@ -161,7 +162,7 @@ def judge(
             return _in_collision(solver, guard, q_free, common, closest=None)
         message = f"not reached: {label} residual {r:.3g} m > tol {tol:.3g} m"
         return IkResult(**common, verdict=NOT_CONVERGED, message=message)
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     qc, rc = closest_point(solver.dls, target, rng=rng, restarts=DIAGNOSE_RESTARTS, start=q_free, tol=tol, accept=guard)
     free = guard.free(qc)
     if rc <= tol and free:

@@ -25,8 +25,9 @@ from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, res
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
-from robotctl.optim import OPTIMISERS, MethodOptions, derived_seeds
+from robotctl.optim import OPTIMISERS, MethodOptions
 from robotctl.robot import END_EFFECTOR_SITES, Robot
+from robotctl.seeds import derived_seeds, generator
 
 DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
 """Joints held during IK unless told otherwise, per built-in robot (second paper, eq. 25)."""
@@ -336,7 +337,7 @@ class IkSolver:
         """
         calls0 = self.fk_calls
         if isinstance(opts, DlsOptions):
-            rng = np.random.default_rng(seed)
+            rng = generator(seed)
             q, r, iterations = self.dls.solve(target, rng=rng, tol=tol, options=opts, start=start, accept=guard)
             nfev = 0
             if isinstance(opts, AutoOptions) and not (r <= tol and guard(q)):
@@ -401,7 +402,7 @@ class IkSolver:
         """
         calls0 = self.fk_calls
         q2, r2, iterations = self.dls.solve(
-            target, rng=np.random.default_rng(seed), tol=tol, options=SET3["dls"], start=q, accept=guard
+            target, rng=generator(seed), tol=tol, options=SET3["dls"], start=q, accept=guard
         )
         nfev = self.fk_calls - calls0
         if (r2 <= tol and guard(q2)) or (r > tol and r2 < r):

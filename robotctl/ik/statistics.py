@@ -1,7 +1,8 @@
 """IK statistics over runs (the second paper's Tables 3 and 4): every (target, run, method) solved.
 
 Every method solves every target ``runs`` times, with the same seeds for every method: target k's
-run seeds are ``SeedSequence(seed).spawn(len(targets))[k].generate_state(runs)``. Per target and
+run seeds are ``SeedSequence(seed).spawn(len(targets))[k].generate_state(runs)``
+(:func:`robotctl.seeds.spawned_seeds`). Per target and
 method (and over all targets, when there are several): mean, max and variance (ddof 1) of the
 residual, mean wall time, reached count, and the Kruskal-Wallis H and p across the methods
 (``scipy.stats.kruskal``, through :mod:`robotctl.stats`; nan with one method, a method without runs,
@@ -31,6 +32,7 @@ from robotctl.ik.options import IK_OPTION, check_method, method_options, resolve
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.optim import MethodOptions
 from robotctl.optim.options import split_options
+from robotctl.seeds import spawned_seeds
 from robotctl.stats import describe, kruskal_wallis
 
 if TYPE_CHECKING:
@@ -124,12 +126,12 @@ class IkStatistics:
 
     def run(self, solver: IkSolver, *, progress: Progress | None = None) -> IkStatisticsResult:
         """Solve every (target, run, method) with ``solver``; Ctrl-C keeps the finished solves."""
-        children = np.random.SeedSequence(self.seed).spawn(len(self.points))
+        per_target = spawned_seeds(self.seed, len(self.points), self.runs)
         rows: list[dict[str, Any]] = []
         interrupted = False
         try:
-            for (name, point), child in zip(self.points.items(), children, strict=True):
-                for r, run_seed in enumerate(child.generate_state(self.runs)):
+            for (name, point), run_seeds in zip(self.points.items(), per_target, strict=True):
+                for r, run_seed in enumerate(run_seeds):
                     for m in self.methods:
                         what = f"{name} run {r + 1}/{self.runs} {m}"
                         if progress is not None:

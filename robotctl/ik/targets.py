@@ -79,24 +79,23 @@ def parse_targets(raw: Any, *, where: str) -> dict[str, np.ndarray]:
     return out
 
 
-def waypoint_schedule(spec: Any, robot: Robot, q0: np.ndarray) -> Schedule:
+def waypoint_schedule(spec: Any, robot: Robot, q0: np.ndarray, *, seed: int) -> Schedule:
     """The :class:`~robotctl.tasks.Schedule` of an ``ik_waypoints`` task: every target solved first.
 
-    Each target is solved with the task's ``ik`` settings, seeded from ``ik.seed`` (the spec's seed
-    if unset) through a numpy SeedSequence, one seed per target, preferring the solution nearest
+    Each target is solved with the task's ``ik`` settings, seeded from ``seed`` (the task's IK seed,
+    :class:`robotctl.build.Seeds`) through a numpy SeedSequence, one seed per target, preferring the solution nearest
     the previous waypoint's (``q0`` for the first). A target the arm cannot reach (verdict
     ``unreachable`` or ``limits``) or reaches only in collision (``in_collision``) is left out with
     a warning in ``Schedule.warnings``; one the method fell short of (``not_converged``) is kept
     with its best attempt and a warning.
     """
-    from robotctl.ik.solver import derived_seeds
+    from robotctl.seeds import derived_seeds
     from robotctl.tasks import waypoints
 
     task, where = spec.task, spec.where
     settings = task.ik
     points = _task_points(spec)
     solver = _task_solver(spec, robot)
-    seed = spec.seed_of(settings.seed)
     q_points, targets, infos, warnings, skipped = [], [], [], [], []
     previous = q0
     for (name, point), s in zip(points.items(), derived_seeds(seed, len(points)), strict=True):

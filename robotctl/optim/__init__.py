@@ -47,7 +47,6 @@ from robotctl.optim.base import (
     Objective,
     Optimiser,
     OptimResult,
-    derived_seeds,
 )
 from robotctl.optim.cmaes import CmaesOptions, cmaes
 from robotctl.optim.ga import GaOptions, ga
@@ -68,7 +67,6 @@ __all__ = [
     "PsoOptions",
     "UnknownOptionError",
     "cmaes",
-    "derived_seeds",
     "ga",
     "get_optimiser",
     "gso",

@@ -38,6 +38,7 @@ from robotctl.errors import RobotctlError
 from robotctl.optim.checks import check_float, check_int
 from robotctl.optim.options import OptimOptions
 from robotctl.registry import Registry
+from robotctl.seeds import generator
 
 Objective = Callable[[np.ndarray], np.ndarray]
 """Batched objective: (population, dim) float -> (population,) float, lower is better."""
@@ -180,17 +181,8 @@ class Phase(Protocol):
 
 
 def make_rng(seed: object) -> np.random.Generator:
-    """The one generator of a run: ``np.random.default_rng(seed)`` for an int seed >= 0."""
-    return np.random.default_rng(check_int("seed", seed, 0))
-
-
-def derived_seeds(seed: int, count: int) -> list[int]:
-    """``count`` independent seeds (ints in [0, 2^32)) from one, by numpy's SeedSequence: for repeated runs.
-
-    ``SeedSequence(seed).generate_state(count)``; the first ``k`` of ``count`` seeds are those of
-    ``derived_seeds(seed, k)``, so adding runs keeps the seeds of the runs before.
-    """
-    return [int(s) for s in np.random.SeedSequence(int(seed)).generate_state(count)]
+    """The one generator of a run: the plain stream of an int seed >= 0 (:func:`robotctl.seeds.generator`)."""
+    return generator(check_int("seed", seed, 0))
 
 
 def initial_population(box: Box, rng: np.random.Generator, population: int, initial: object = None) -> np.ndarray:
@@ -347,7 +339,7 @@ class Optimiser:
             objective: batched, (population, dim) -> (population,), lower is better, inf = infeasible.
             lower, upper: (dim,) finite bounds, lower < upper (the units of the objective's inputs).
             options: an instance of :attr:`options` (checked when it was built).
-            seed: seed (int >= 0) of the one ``np.random.default_rng`` every draw comes from.
+            seed: seed (int >= 0) of the one generator every draw comes from (:func:`make_rng`).
             initial: optional (k, dim) rows (k <= population) placed in the initial population, clipped.
             callback: called with each :class:`IterationRecord`; returning True stops after it.
             tol: stop as soon as the best fitness is <= tol (``converged=True``).

@@ -5,7 +5,7 @@ sample's spec) and returns a :class:`SweepPlan`:
 
 - the samples: every combination of the grid parameters (``values``, ``linspace``; the first key
   slowest), each with ``count`` draws of the random ones (``uniform``, ``normal``). The draws come
-  from ``numpy.random.default_rng([seed, SWEEP_STREAM])``, one parameter after the other in the
+  from the seed's sweep stream (:func:`robotctl.seeds.generator`), one parameter after the other in the
   order of the spec, ``(samples, width)`` at a time: a sample's values never depend on batching,
   workers or what ran before;
 - each sample's spec: the spec with the sample's values written in (a ``scale: true`` value
@@ -26,7 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from robotctl.build import section_seeds
 from robotctl.errors import RobotctlError, SpecError
+from robotctl.seeds import SWEEP, generator
 from robotctl.spec import Spec, VarySpec, spec_from_dict
 from robotctl.sweep import paths
 
@@ -75,9 +77,6 @@ PER_ROLLOUT = (
 
 PLANT = PER_ROLLOUT[:4]
 """The simulated arm's fields: per rollout, unless gravity compensation uses the simulated model."""
-
-SWEEP_STREAM = 0x5EE9
-"""Mixed into the sweep's seed, so that its draws are not the stream of the spec's other random choices."""
 
 NOT_RUN = (("description",), ("outputs",), ("sweep",), ("tune",))
 """Fields that do not change a rollout."""
@@ -165,8 +164,8 @@ def plan_sweep(spec: Spec) -> SweepPlan:
     grid = [_grid_values(p, where) for p in parameters if not p.vary.random]
     combos = list(itertools.product(*grid)) if grid else [()]
     size = len(combos) * sweep.count
-    seed = spec.seed_of(sweep.seed)
-    rng = np.random.default_rng([seed, SWEEP_STREAM])
+    seed = section_seeds(spec).sweep
+    rng = generator(seed, SWEEP)
     draws = {p.key: _draws(p, rng, size) for p in randoms}
     values: list[dict[str, Any]] = []
     grid_keys = [p.key for p in parameters if not p.vary.random]

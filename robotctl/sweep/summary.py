@@ -50,7 +50,6 @@ exact and never empty at 0 or 1, where a bootstrap of all-settled runs would cla
 from __future__ import annotations
 
 import numbers
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,6 +59,7 @@ import pandas as pd
 
 from robotctl.analysis.verdicts import SEVERITY
 from robotctl.errors import RobotctlError
+from robotctl.seeds import generator
 
 SUMMARY_FILE = "summary.csv"
 
@@ -264,7 +264,7 @@ def groupings_of(runs: pd.DataFrame, parameters: Sequence[SweepParameter]) -> li
 
 def stream(seed: int, *parts: str) -> np.random.Generator:
     """A generator of its own for one interval: seeded by ``seed`` and a CRC-32 of ``parts``."""
-    return np.random.default_rng([seed, zlib.crc32("\x1f".join(parts).encode())])
+    return generator(seed, "\x1f".join(parts))
 
 
 def mean_interval(values: np.ndarray, *, rng: np.random.Generator) -> tuple[float, float]:

@@ -124,7 +124,7 @@ def plan(
         )
     except UnknownOptionError as exc:
         raise exc.within(f"{spec.where}: tune.options: option") from None
-    seed = seed if seed is not None else spec.seed_of(settings.seed)
+    seed = seed if seed is not None else exp.seeds.tune
     return TunePlan(spec, exp, label, problem, method, checked, seed, backend)
 
 

@@ -65,8 +65,9 @@ import numpy as np
 from robotctl.errors import RobotctlError, SpecError
 from robotctl.execution import checked_workers
 from robotctl.interrupts import SigintGuard
-from robotctl.optim import OPTIMISERS, OptimOptions, derived_seeds, options_within, split_options
+from robotctl.optim import OPTIMISERS, OptimOptions, options_within, split_options
 from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_atomic, write_json
+from robotctl.seeds import derived_seeds
 from robotctl.spec import Spec, TuneSpec, load_spec, spec_from_dict
 from robotctl.stats import describe, kruskal_wallis, pairwise_mann_whitney
 from robotctl.tune.driver import DEFAULT_SPEC, TunePlan, budget, open_rollouts, plan, run_plan
