@@ -35,6 +35,7 @@ from pydantic import (
 
 from robotctl.errors import SpecError
 from robotctl.notation import parse_number
+from robotctl.timing import TimingError, substeps_of
 
 
 def _number(value: Any) -> Any:
@@ -162,18 +163,16 @@ class SimSpec(StrictModel):
 
     @model_validator(mode="after")
     def _integer_ratio(self) -> SimSpec:
-        ratio = self.control_dt / self.physics_dt
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise ValueError(
-                f"control_dt ({self.control_dt:g} s) must be an integer multiple of physics_dt "
-                f"({self.physics_dt:g} s); the ratio is {ratio:g}"
-            )
+        try:
+            substeps_of(self.control_dt, self.physics_dt)
+        except TimingError as exc:
+            raise ValueError(str(exc)) from None
         return self
 
     @property
     def substeps(self) -> int:
-        """Physics steps per control tick."""
-        return round(self.control_dt / self.physics_dt)
+        """Physics steps per control tick (:func:`robotctl.timing.substeps_of`)."""
+        return substeps_of(self.control_dt, self.physics_dt)
 
 
 class SensorSpec(StrictModel):

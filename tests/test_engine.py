@@ -228,7 +228,7 @@ def test_a_clean_run_is_ok(atanh_exp) -> None:
 
 
 def test_a_control_period_that_is_not_a_whole_number_of_physics_steps_is_refused(atanh_exp) -> None:
-    with pytest.raises(RobotctlError, match="integer multiple of the physics step"):
+    with pytest.raises(RobotctlError, match="integer multiple of physics_dt"):
         Engine(atanh_exp.robot, control_dt=0.0026)
 
 
@@ -476,7 +476,7 @@ def test_a_control_delay_applies_the_torque_of_d_ticks_before(tmp_path: Path) ->
         d.ctrl[:3] = later.tau_applied[k]
         mujoco.mj_step(m, d, 5)
     assert_bit_identical(later, run(2, size=3).trajectory(1))  # and in a batch
-    with pytest.raises(RobotctlError, match="delay_ticks: expected a whole number >= 0"):
+    with pytest.raises(RobotctlError, match="delay_ticks: expected an integer >= 0"):
         run(-1)
 
 

@@ -171,10 +171,10 @@ def test_from_mapping_starts_from_given_defaults() -> None:
 @pytest.mark.parametrize(
     ("method", "mapping", "message"),
     [
-        ("pso", {"population": 1}, "optimiser option population: expected an integer >= 2, found 1"),
-        ("ga", {"iterations": -1}, "optimiser option iterations: expected an integer >= 0, found -1"),
-        ("gso", {"iterations": -1}, "optimiser option iterations: expected an integer >= 0, found -1"),
-        ("gso", {"iterations": 2.5}, "optimiser option iterations: expected an integer >= 0, found 2.5"),
+        ("pso", {"population": 1}, "optimiser option population: expected an integer >= 2, got 1"),
+        ("ga", {"iterations": -1}, "optimiser option iterations: expected an integer >= 0, got -1"),
+        ("gso", {"iterations": -1}, "optimiser option iterations: expected an integer >= 0, got -1"),
+        ("gso", {"iterations": 2.5}, "optimiser option iterations: expected an integer >= 0, got 2.5"),
         ("ga", {"crossover": 1.5}, "optimiser option crossover: expected a number in [0.0, 1.0], found 1.5"),
         ("gso", {"elite": 40}, "ga option elite: expected fewer than population=40, found 40"),
         ("gso", {"c1": 3.0}, "optimiser option c1: expected a (start, end) pair, found 3.0"),

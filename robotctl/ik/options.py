@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from robotctl.errors import SpecError, UnknownNameError
+from robotctl.errors import SpecError, UnknownNameError, whole_number
 from robotctl.optim import CmaesOptions, GaOptions, GsoOptions, MethodOptions, PsoOptions, UnknownOptionError
 
 IK_OPTION = "IK option"
@@ -64,9 +64,7 @@ class DlsOptions(MethodOptions):
         self._set(damping=float(damping))
 
     def _int(self, key: str, value: Any, minimum: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-            raise SpecError(f"IK option {key} of {self.method}: expected an integer >= {minimum}, got {value!r}")
-        return int(value)
+        return whole_number(value, what=f"IK option {key} of {self.method}", minimum=minimum)
 
     @property
     def total_iterations(self) -> int:

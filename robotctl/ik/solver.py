@@ -17,7 +17,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from robotctl.errors import ModelError, RobotctlError, SpecError
+from robotctl.errors import ModelError, RobotctlError, SpecError, whole_number
 from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
 from robotctl.ik.near import nearest
@@ -267,8 +267,7 @@ class IkSolver:
             raise SpecError(f"IK target: expected three finite numbers (x, y, z in m), got {target.tolist()}")
         if not (tol >= 0 and math.isfinite(tol)):
             raise SpecError(f"IK tol: expected a finite number >= 0, got {tol!r}")
-        if isinstance(attempts, bool) or not isinstance(attempts, int | np.integer) or attempts < 1:
-            raise SpecError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
+        whole_number(attempts, what="IK attempts", minimum=1)
         return target, int(seed), resolve_options(method, options)
 
     def _attempts(

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from robotctl.errors import SpecError
+from robotctl.errors import SpecError, whole_number
 from robotctl.ik.options import IK_OPTION, check_method, method_options, resolve_options
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.optim import MethodOptions
@@ -115,8 +115,7 @@ class IkStatistics:
             check_method(m)
         if len(set(self.methods)) != len(self.methods) or not self.methods:
             raise SpecError(f"IK statistics: expected distinct methods, got {list(self.methods)}")
-        if isinstance(self.runs, bool) or not isinstance(self.runs, int | np.integer) or self.runs < 1:
-            raise SpecError(f"IK statistics runs: expected an integer >= 1, got {self.runs!r}")
+        whole_number(self.runs, what="IK statistics runs", minimum=1)
         object.__setattr__(self, "per_method", options_per_method(self.options, self.methods))
 
     @property

@@ -6,14 +6,12 @@ import math
 
 import numpy as np
 
-from robotctl.errors import RobotctlError
+from robotctl.errors import RobotctlError, whole_number
 
 
 def check_int(name: str, value: object, minimum: int) -> int:
-    """``value`` as an int >= minimum, else RobotctlError."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise RobotctlError(f"optimiser option {name}: expected an integer >= {minimum}, found {value!r}")
-    return int(value)
+    """``value`` as an int >= minimum (:func:`robotctl.errors.whole_number`, naming the option)."""
+    return whole_number(value, what=f"optimiser option {name}", minimum=minimum)
 
 
 def check_float(name: str, value: object, low: float, high: float = math.inf, *, open_low: bool = False) -> float:

@@ -4,7 +4,7 @@
 :class:`Rollouts`; :func:`simulate` is one rollout as a :class:`~robotctl.logs.Trajectory`.
 """
 
-from robotctl.sim.engine import CHUNK_TICKS, Engine, simulate, substeps_of
+from robotctl.sim.engine import CHUNK_TICKS, Engine, simulate
 from robotctl.sim.rollouts import Rollouts, applied_torque
 
-__all__ = ["CHUNK_TICKS", "Engine", "Rollouts", "applied_torque", "simulate", "substeps_of"]
+__all__ = ["CHUNK_TICKS", "Engine", "Rollouts", "applied_torque", "simulate"]

@@ -46,7 +46,7 @@ import mujoco
 import numpy as np
 
 from robotctl.control import ControlContext, Controller
-from robotctl.errors import RobotctlError
+from robotctl.errors import RobotctlError, whole_number
 from robotctl.logs import Status, Trajectory
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
@@ -54,23 +54,13 @@ from robotctl.sim.divergence import Divergence, DivergenceCheck
 from robotctl.sim.physics import Dynamics, Gravity, make_physics
 from robotctl.sim.rollouts import Rollouts
 from robotctl.tasks import Schedule
+from robotctl.timing import substeps_of
 
 CHUNK_TICKS = 400
 """Ticks between divergence checks and progress updates (1 s of control at 2.5 ms)."""
 
 Progress = Callable[[int, int], None]
 """``progress(done_ticks, total_ticks)``, called after every chunk of ticks."""
-
-
-def substeps_of(control_dt: float, physics_dt: float) -> int:
-    """Physics steps per control tick; :class:`RobotctlError` unless ``control_dt / physics_dt`` is whole."""
-    ratio = control_dt / physics_dt
-    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise RobotctlError(
-            f"control_dt ({control_dt:g} s) must be an integer multiple of the physics step ({physics_dt:g} s); "
-            f"the ratio is {ratio:g}"
-        )
-    return round(ratio)
 
 
 class Engine:
@@ -94,11 +84,8 @@ class Engine:
         models: Sequence[mujoco.MjModel] | None = None,
         delay_ticks: int = 0,
     ) -> None:
-        if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < 1:
-            raise RobotctlError(f"batch size: expected a whole number >= 1, found {size!r}")
-        if isinstance(delay_ticks, bool) or not isinstance(delay_ticks, int | np.integer) or delay_ticks < 0:
-            raise RobotctlError(f"delay_ticks: expected a whole number >= 0, found {delay_ticks!r}")
-        self.delay_ticks = int(delay_ticks)
+        size = whole_number(size, what="batch size", minimum=1)
+        self.delay_ticks = whole_number(delay_ticks, what="delay_ticks")
         if models is not None and len(models) != size:
             raise RobotctlError(f"models: expected one per rollout ({size}), found {len(models)}")
         robot = robot.copy()

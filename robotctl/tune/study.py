@@ -62,7 +62,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robotctl.errors import RobotctlError, SpecError
+from robotctl.errors import RobotctlError, SpecError, whole_number
 from robotctl.execution import checked_workers
 from robotctl.interrupts import SigintGuard
 from robotctl.optim import OPTIMISERS, OptimOptions, options_within, split_options
@@ -264,8 +264,7 @@ def plan_study(
     if not names or len(set(names)) != len(names):
         raise SpecError(f"study methods: expected one or more distinct optimisers, got {names}")
     repeats = repeats if repeats is not None else (settings.repeats or DEFAULT_REPEATS)
-    if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
-        raise SpecError(f"study repeats: expected an integer >= 1, got {repeats!r}")
+    repeats = whole_number(repeats, what="study repeats", minimum=1)
     fixed = [k for k in BUDGET_OPTIONS if k in settings.options]
     if fixed:
         raise SpecError(
