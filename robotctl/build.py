@@ -16,7 +16,7 @@ import numpy as np
 from robotctl.control import Controller
 from robotctl.control.loading import controller_class
 from robotctl.errors import ModelError, SpecError, UnknownNameError
-from robotctl.robot import END_EFFECTOR_SITES, Robot
+from robotctl.robot import NoSiteError, Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (
     ControllerSpec,
@@ -192,21 +192,26 @@ def model_edits(spec: Spec, robot: Robot) -> ModelEdits:
     )
 
 
-def model_variants(spec: Spec, robot: Robot) -> ModelVariants:
-    """The variants of ``robot`` a spec (or a sweep of it) makes: with a payload body if it carries a payload."""
+def payload_site(spec: Spec, robot: Robot) -> str | None:
+    """The site the spec's payload sits at: ``robot.payload.site``, else the end effector's; None without a payload.
+
+    A site the robot lacks (or no end effector to default to) is a :class:`SpecError` naming ``robot.payload.site``.
+    """
     payload = spec.robot.payload
     if payload is None:
-        return ModelVariants(robot)
-    site = payload.site or robot.ee_site_name
-    if site is None:
-        raise SpecError(
-            f"{spec.where}: robot.payload.site: {robot.name} has no end-effector site "
-            f"({' or '.join(END_EFFECTOR_SITES)}); name the site"
-        )
+        return None
     try:
-        return ModelVariants(robot, payload_site=site)
-    except ModelError as exc:
+        if payload.site is None:
+            return robot.required_end_effector().name
+        robot.site(payload.site)
+    except NoSiteError as exc:
         raise SpecError(f"{spec.where}: robot.payload.site: {exc}") from None
+    return payload.site
+
+
+def model_variants(spec: Spec, robot: Robot) -> ModelVariants:
+    """The variants of ``robot`` a spec (or a sweep of it) makes: with a payload body if it carries a payload."""
+    return ModelVariants(robot, payload_site=payload_site(spec, robot))
 
 
 def load_plant(spec: Spec, robot: Robot) -> tuple[Robot, mujoco.MjModel | None]:

@@ -56,7 +56,7 @@ def describe_model(model: str, *, site: str | None = None) -> dict[str, Any]:
         "path": str(robot.path),
         "joints": joints,
         "needs": needs,
-        "end_effector": robot.ee_site_name,
+        "end_effector": None if robot.end_effector is None else robot.end_effector.name,
         "sites": list(robot.site_names),
         "keyframes": keyframes,
         "bodies": int(m.nbody),

@@ -475,7 +475,7 @@ class Recorder:
         m = self.robot.model
         moving = [b for b in self._bodies if m.body_weldid[b] != 0]
         rows = pose_rows(traj.time)
-        site = self.robot.ee_site
+        site = None if self.robot.end_effector is None else self.robot.end_effector.site
         xpos, xquat, ee = body_poses(self.robot, traj.q_true[rows], moving, site=site)
         index = [_times(traj.time[rows])]
         for k, b in enumerate(moving):

@@ -31,11 +31,34 @@ from robotctl.resources import MJCF_DIR
 BUILTIN_ROBOTS = ("reyes_3dof", "amiri_5dof")
 """Built-in robot names: ``mjcf/<name>/scene.xml``."""
 
-END_EFFECTOR_SITE = "end_effector"
-"""Name of the site whose position is the end-effector (IK, Cartesian metrics), when the model has it."""
-
-END_EFFECTOR_SITES = (END_EFFECTOR_SITE, "attachment_site")
+END_EFFECTOR_SITES = ("end_effector", "attachment_site")
 """The end-effector site unless one is named: the first of these the model has (Menagerie arms: ``attachment_site``)."""
+
+
+@dataclass(frozen=True)
+class EndEffector:
+    """The arm's point that IK moves and that the Cartesian metrics and the recording follow: a site of the model."""
+
+    name: str
+    site: int  # MuJoCo site id
+
+
+class NoSiteError(ModelError):
+    """Robot ``robot`` has no site ``name`` (None: none of :data:`END_EFFECTOR_SITES`, for its end effector).
+
+    ``sites``: the model's named sites; ``field`` is the spec field that names a site (``robot.end_effector``,
+    unless the caller says which).
+    """
+
+    def __init__(self, robot: str, sites: Sequence[str], name: str | None = None) -> None:
+        self.robot, self.sites, self.name = robot, tuple(sites), name
+        known = f"its sites: {', '.join(sites)}" if sites else "it has no sites"
+        if name is None:
+            message = f"robot {robot!r} has no end-effector site ({' or '.join(END_EFFECTOR_SITES)}); {known}; name one"
+        else:
+            message = f"robot {robot!r} has no site named {name!r}; {known}"
+        super().__init__(message, field="robot.end_effector")
+
 
 ACTUATOR_MODES = ("as_is", "torque", "kinematic")
 """How :meth:`Robot.load` takes a model's actuators: its torque motors as they are (``robot.actuators: as_is``),
@@ -92,7 +115,7 @@ class Robot:
     dof_adr: np.ndarray  # (n,) int, address of each joint in qvel / qfrc
     joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
-    ee_site: int | None  # site id of the end-effector site (END_EFFECTOR_SITES), None if the model has none
+    end_effector: EndEffector | None  # the end-effector site (END_EFFECTOR_SITES unless named), None if none
     conversions: tuple[Conversion, ...] = ()  # servos turned into torque motors at load (robot.actuators: torque)
     qpos_index: slice | np.ndarray = field(init=False, repr=False)
     """``qpos_adr`` as a slice when contiguous (cheaper to index with), else the array."""
@@ -127,8 +150,8 @@ class Robot:
         message naming the option, and in a model with motors too the servos stay as they are
         (uncontrolled joints). ``torque_limits`` (Nm, one per controlled joint or one for all)
         replace the model's limits. ``end_effector`` names the end-effector site; None takes the
-        first of :data:`END_EFFECTOR_SITES` the model has (none: ``ee_site`` is None), and a name
-        the model lacks is a :class:`ModelError` listing its sites.
+        first of :data:`END_EFFECTOR_SITES` the model has (none: :attr:`end_effector` is None), and
+        a name the model lacks is a :class:`NoSiteError` listing its sites.
         """
         if actuators not in ACTUATOR_MODES:
             raise UnknownNameError("robot.actuators mode", actuators, list(ACTUATOR_MODES))
@@ -181,7 +204,7 @@ class Robot:
             dof_adr=dof,
             joint_limits=jl,
             encoder_counts=_encoder_counts(m, len(joints)),
-            ee_site=_end_effector(m, end_effector, label),
+            end_effector=_end_effector(m, end_effector, label),
             conversions=conversions,
         )
 
@@ -198,10 +221,18 @@ class Robot:
         """Names of the model's named sites, in model order."""
         return _names(self.model, mujoco.mjtObj.mjOBJ_SITE, self.model.nsite)
 
-    @property
-    def ee_site_name(self) -> str | None:
-        """Name of the end-effector site, None when there is none."""
-        return None if self.ee_site is None else mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_SITE, self.ee_site)
+    def site(self, name: str) -> int:
+        """The id of the model's site ``name``; :class:`NoSiteError` listing the sites when there is none."""
+        site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if site < 0:
+            raise NoSiteError(self.name, self.site_names, name)
+        return site
+
+    def required_end_effector(self) -> EndEffector:
+        """The end effector; :class:`NoSiteError` when the model has none of the default sites (name one)."""
+        if self.end_effector is None:
+            raise NoSiteError(self.name, self.site_names)
+        return self.end_effector
 
     @property
     def keyframe_names(self) -> tuple[str, ...]:
@@ -370,23 +401,16 @@ def _given_limits(
     return arr
 
 
-def _end_effector(m: mujoco.MjModel, name: str | None, robot: str) -> int | None:
-    """The end-effector site id: ``name``, else the first of :data:`END_EFFECTOR_SITES` in ``m`` (None if none)."""
+def _end_effector(m: mujoco.MjModel, name: str | None, robot: str) -> EndEffector | None:
+    """The end effector: site ``name``, else the first of :data:`END_EFFECTOR_SITES` in ``m`` (None if none);
+    a name ``m`` lacks is a :class:`NoSiteError`."""
     for candidate in (name,) if name is not None else END_EFFECTOR_SITES:
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, candidate)
         if site >= 0:
-            return site
+            return EndEffector(candidate, site)
     if name is None:
         return None
-    raise ModelError(no_site_message(m, robot, name), field="robot.end_effector")
-
-
-def no_site_message(m: mujoco.MjModel, robot: str, name: str) -> str:
-    """``robot 'x' has no site named 'y'; its sites: a, b`` (or ``it has no sites``)."""
-    known = _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite)
-    return f"robot {robot!r} has no site named {name!r}; " + (
-        f"its sites: {', '.join(known)}" if known else "it has no sites"
-    )
+    raise NoSiteError(robot, _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite), name)
 
 
 def _names(m: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> tuple[str, ...]:

@@ -91,10 +91,8 @@ class ModelVariants:
         return self.spec.body(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.jnt_bodyid[joint_id])))
 
     def _add_payload_body(self, site_name: str) -> mujoco.MjsBody:
+        self.robot.site(site_name)  # NoSiteError listing the sites
         site = self.spec.site(site_name)
-        if site is None:
-            known = ", ".join(s.name for s in self.spec.sites if s.name) or "none"
-            raise ModelError(f"robot {self.robot.name!r} has no site named {site_name!r}; its sites: {known}")
         body = site.parent.add_body(name=PAYLOAD_BODY, pos=site.pos, quat=site.quat)
         body.explicitinertial = True
         body.mass, body.ipos, body.iquat, body.inertia = 0.0, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0]

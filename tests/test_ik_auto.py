@@ -33,8 +33,8 @@ def site_pose(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d.qpos[robot.qpos_adr] = q
     mujoco.mj_kinematics(robot.model, d)
     quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, d.site_xmat[robot.ee_site])
-    return d.site_xpos[robot.ee_site].copy(), quat
+    mujoco.mju_mat2Quat(quat, d.site_xmat[robot.end_effector.site])
+    return d.site_xpos[robot.end_effector.site].copy(), quat
 
 
 @pytest.mark.parametrize("arm", ["amiri_5dof", "servo_arm_6dof"])

@@ -39,7 +39,7 @@ def site(robot: Robot, q: np.ndarray) -> np.ndarray:
     d = mujoco.MjData(robot.model)
     d.qpos[robot.qpos_adr] = q
     mujoco.mj_kinematics(robot.model, d)
-    return d.site_xpos[robot.ee_site].copy()
+    return d.site_xpos[robot.end_effector.site].copy()
 
 
 def test_the_collision_check_is_mujocos_own(solver: IkSolver) -> None:

@@ -67,9 +67,9 @@ def test_fk_equals_mujoco_site_xpos(name: str) -> None:
     robot = Robot.load(name)
     m = robot.model
     joints = [int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids]
-    kin = kinematics_for(m, robot.ee_site, joints)
+    kin = kinematics_for(m, robot.end_effector.site, joints)
     Q = _random_q(robot.joint_limits[:, 0], robot.joint_limits[:, 1], 500, seed=1)
-    expected = _mujoco_site(m, robot.ee_site, robot.qpos_adr, Q)
+    expected = _mujoco_site(m, robot.end_effector.site, robot.qpos_adr, Q)
     np.testing.assert_allclose(kin.position(Q), expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(kin.position(Q[7]), expected[7], rtol=0, atol=1e-12)  # one vector -> (3,)
 
@@ -97,10 +97,10 @@ def test_fixed_joints_and_the_distance_objective() -> None:
     joints = [int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids]
     rng = np.random.default_rng(3)
     for wrist in (1.57, -0.4):
-        kin = kinematics_for(m, robot.ee_site, joints[:4], fixed={joints[4]: wrist})
+        kin = kinematics_for(m, robot.end_effector.site, joints[:4], fixed={joints[4]: wrist})
         Q = _random_q(robot.joint_limits[:4, 0], robot.joint_limits[:4, 1], 200, seed=4)
         full = np.column_stack([Q, np.full(len(Q), wrist)])
-        expected = _mujoco_site(m, robot.ee_site, robot.qpos_adr, full)
+        expected = _mujoco_site(m, robot.end_effector.site, robot.qpos_adr, full)
         target = rng.uniform(-0.5, 0.5, 3)
         np.testing.assert_allclose(kin.position(Q), expected, rtol=0, atol=1e-12)
         distance = kin.distance_function(target)(Q)
@@ -109,11 +109,11 @@ def test_fixed_joints_and_the_distance_objective() -> None:
 
 def test_reach_sphere_of_the_5dof_arm_is_centred_on_the_shoulder() -> None:
     robot = Robot.load("amiri_5dof")
-    centre, reach = reach_sphere(robot.model, robot.ee_site)
+    centre, reach = reach_sphere(robot.model, robot.end_effector.site)
     np.testing.assert_allclose(centre, [0.0, 0.0, 0.30], atol=1e-12)  # on top of the 0.30 m column
     assert reach == pytest.approx(0.19 + 0.14 + 0.15 + 0.04, abs=1e-12)  # Table 1, l2 + l3 + l4 + l5
     m = robot.model
-    kin = kinematics_for(m, robot.ee_site, [int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids])
+    kin = kinematics_for(m, robot.end_effector.site, [int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids])
     Q = _random_q(robot.joint_limits[:, 0], robot.joint_limits[:, 1], 2000, seed=5)
     assert (np.linalg.norm(kin.position(Q) - centre, axis=1) <= reach + 1e-12).all()
     np.testing.assert_allclose(kin.position(np.zeros(5)), [0.52, 0.0, 0.30], atol=1e-12)  # q = 0: stretched
@@ -121,7 +121,7 @@ def test_reach_sphere_of_the_5dof_arm_is_centred_on_the_shoulder() -> None:
 
 def test_reach_sphere_of_the_3dof_arm() -> None:
     robot = Robot.load("reyes_3dof")
-    centre, reach = reach_sphere(robot.model, robot.ee_site)
+    centre, reach = reach_sphere(robot.model, robot.end_effector.site)
     np.testing.assert_allclose(centre, [0.0, 0.0, 1.2], atol=1e-12)
     assert reach == pytest.approx(1.0, abs=1e-12)
 
@@ -129,6 +129,6 @@ def test_reach_sphere_of_the_3dof_arm() -> None:
 def test_wrong_input_width_is_an_error() -> None:
     robot = Robot.load("amiri_5dof")
     m = robot.model
-    kin = kinematics_for(m, robot.ee_site, [int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids])
+    kin = kinematics_for(m, robot.end_effector.site, [int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids])
     with pytest.raises(ValueError, match="length 5"):
         kin.position(np.zeros((3, 4)))

@@ -44,7 +44,7 @@ def test_motors_encoders_and_joints_are_the_papers() -> None:
     assert robot.joint_names == ("base", "shoulder", "elbow")
     np.testing.assert_array_equal(robot.torque_limits, [60, 100, 4])
     np.testing.assert_array_equal(robot.encoder_counts, [1_638_400, 1_015_808, 2_621_440])
-    assert robot.ee_site is not None
+    assert robot.end_effector is not None
     assert (robot.frictionloss > 0).all() and (robot.damping > 0).all()
 
 
@@ -54,5 +54,5 @@ def test_hangs_straight_down_at_zero_and_reaches_one_metre() -> None:
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
     shoulder = d.xpos[m.body("link2").id]
-    tip = d.site_xpos[robot.ee_site]
+    tip = d.site_xpos[robot.end_effector.site]
     np.testing.assert_allclose(tip - shoulder, [0, 0, -1.0], atol=1e-12)

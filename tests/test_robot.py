@@ -37,7 +37,7 @@ def test_a_user_model_is_read_from_its_motors(tmp_path: Path) -> None:
     assert robot.joint_names == ("j2", "j1")  # actuator order
     np.testing.assert_array_equal(robot.torque_limits, [6.0, 5.0])
     assert robot.encoder_counts is None  # none in the MJCF: exact measurement
-    assert robot.ee_site is not None
+    assert robot.end_effector is not None
 
 
 def test_a_model_without_actuators_on_its_joints_is_rejected(tmp_path: Path) -> None:
@@ -106,13 +106,13 @@ def test_the_end_effector_site_default_rule_and_a_named_site(tmp_path: Path) -> 
         ARM.format(actuators='<motor joint="j1" ctrlrange="-1 1"/>').replace("end_effector", "attachment_site")
     )
     robot = Robot.load(str(path))
-    assert robot.ee_site_name == "attachment_site"  # Menagerie's flange, when there is no end_effector
+    assert robot.end_effector.name == "attachment_site"  # Menagerie's flange, when there is no end_effector
     with pytest.raises(ModelError, match="has no site named 'tool'; its sites: attachment_site") as info:
         Robot.load(str(path), end_effector="tool")
     assert info.value.field == "robot.end_effector"
     path.write_text(ARM.format(actuators='<motor joint="j1" ctrlrange="-1 1"/>').replace("end_effector", "tip"))
-    assert Robot.load(str(path)).ee_site is None
-    assert Robot.load(str(path), end_effector="tip").ee_site_name == "tip"
+    assert Robot.load(str(path)).end_effector is None
+    assert Robot.load(str(path), end_effector="tip").end_effector.name == "tip"
 
 
 def test_keyframes_give_the_controlled_joints_positions() -> None:

@@ -33,7 +33,7 @@ def test_a_payload_adds_its_weight_through_the_sites_jacobian() -> None:
     d.qpos[:3] = q
     mujoco.mj_forward(robot.model, d)
     jac = np.zeros((3, robot.model.nv))
-    mujoco.mj_jacSite(robot.model, d, jac, None, robot.ee_site)
+    mujoco.mj_jacSite(robot.model, d, jac, None, robot.end_effector.site)
     weight = -0.4 * robot.model.opt.gravity  # the force that holds the payload up, N
     np.testing.assert_allclose(bias(heavy, q) - bias(robot.model, q), jac.T @ weight, atol=1e-12)
     # the nominal variant carries a massless body: every number as the file's model

@@ -219,17 +219,14 @@ def _targets(
 
 def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
     """The solver of ``robot_name``'s ``--site`` (servos count as joints: IK needs no torque) with ``--fix`` held."""
-    from robotctl.errors import ModelError
     from robotctl.ik import IkSolver
-    from robotctl.robot import Robot
+    from robotctl.robot import NoSiteError, Robot
 
     try:
         arm = Robot.load(robot_name, actuators="kinematic", end_effector=site)
         return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
-    except ModelError as exc:
-        if exc.field == "robot.end_effector":
-            raise ModelError(f"--site: {exc}") from None
-        raise
+    except NoSiteError as exc:
+        raise SpecError(f"--site: {exc}") from None
 
 
 def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -> IkStatistics:

@@ -47,7 +47,7 @@ class DampedLeastSquares:
     """Levenberg-Marquardt for the end-effector site of ``robot``, over the joints ``free``.
 
     Args:
-        robot: the arm; its ``ee_site`` is the point moved.
+        robot: the arm; its ``end_effector`` is the point moved.
         free: (m,) indices (into the robot's controlled joints) of the IK variables.
         lower, upper: (m,) finite box of the free joints (rad, m for slides).
         fixed: held joints by name -> value (rad or m), set once in the private ``MjData``.
@@ -70,7 +70,7 @@ class DampedLeastSquares:
     ) -> None:
         self._positions = positions
         self.model = robot.model
-        self.site_id = robot.ee_site
+        self.site_id = robot.end_effector.site
         self.lower, self.upper = lower, upper
         self._data = mujoco.MjData(self.model)
         for name, value in fixed.items():

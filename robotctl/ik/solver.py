@@ -26,7 +26,7 @@ from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
 from robotctl.optim import OPTIMISERS, MethodOptions
-from robotctl.robot import END_EFFECTOR_SITES, Robot
+from robotctl.robot import Robot
 from robotctl.seeds import derived_seeds, generator
 
 DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
@@ -60,13 +60,7 @@ class IkSolver:
     """
 
     def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
-        if robot.ee_site is None:
-            known = ", ".join(robot.site_names) or "none"
-            raise ModelError(
-                f"robot {robot.name!r} has no end-effector site ({' or '.join(END_EFFECTOR_SITES)}); its sites: "
-                f"{known}; name one (robotctl ik --site, spec robot.end_effector)",
-                field="robot.end_effector",
-            )
+        site = robot.required_end_effector().site  # NoSiteError: the model has none of the default sites
         self.robot = robot
         self.fixed = self._checked_fixed(DEFAULT_FIXED.get(robot.name, {}) if fixed is None else fixed)
         held = {robot.joint_index(n) for n in self.fixed}
@@ -76,8 +70,8 @@ class IkSolver:
         self.lower, self.upper = self._box()
         joint_ids = robot.joint_ids
         fixed_ids = {int(joint_ids[robot.joint_index(n)]): v for n, v in self.fixed.items()}
-        self.kinematics: Kinematics = kinematics_for(robot.model, robot.ee_site, joint_ids[self.free], fixed=fixed_ids)
-        self.centre, self.reach = reach_sphere(robot.model, robot.ee_site, fixed=fixed_ids)
+        self.kinematics: Kinematics = kinematics_for(robot.model, site, joint_ids[self.free], fixed=fixed_ids)
+        self.centre, self.reach = reach_sphere(robot.model, site, fixed=fixed_ids)
         self.dls = DampedLeastSquares(
             robot, self.free, self.lower, self.upper, self.fixed, positions=self.kinematics.position
         )

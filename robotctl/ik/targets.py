@@ -157,4 +157,4 @@ def _task_solver(spec: Any, robot: Robot) -> IkSolver:
     except (SpecError, UnknownNameError) as exc:
         raise SpecError(f"{spec.where}: task.ik.fix: {exc}") from None
     except ModelError as exc:
-        raise SpecError(f"{spec.where}: task: {exc}") from None
+        raise SpecError(f"{spec.where}: {exc.field or 'task'}: {exc}") from None

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from robotctl.analysis.lyapunov import rollout_kinetic_energy, spring_energy
-from robotctl.build import build_encoders, build_one_controller, build_schedule, load_robot, model_edits
+from robotctl.build import build_encoders, build_one_controller, build_schedule, load_robot, model_edits, payload_site
 from robotctl.control import ShapedPD
 from robotctl.errors import SpecError
 from robotctl.kinematics import ee_position_function
@@ -81,12 +81,10 @@ def group_spec(plan: SweepPlan, unit: Unit) -> Spec:
 def unit_arms(shared: Spec, specs: list[Spec]) -> UnitArms:
     """The nominal arm of ``shared`` and each sample's simulated model (variants by ``mujoco.MjSpec``)."""
     robot = load_robot(shared)
-    sites = {(s.robot.payload.site or robot.ee_site_name) for s in specs if s.robot.payload is not None}
+    sites = {payload_site(s, robot) for s in specs} - {None}
     if len(sites) > 1:
         raise SpecError(f"{shared.where}: sweep: robot.payload.site: one site for every sample, found {sorted(sites)}")
     site = next(iter(sites), None)
-    if site is not None and site not in robot.site_names:
-        raise SpecError(f"{shared.where}: robot.payload.site: {robot.name} has no site {site!r}")
     variants = ModelVariants(robot, payload_site=site)
     nominal = variants.nominal()
     compiled: dict[tuple, mujoco.MjModel] = {}
