@@ -1,4 +1,4 @@
-"""Where the built-in robots and experiments live, and built-in experiments by name.
+"""Where the built-in robots and experiments live, and both by name.
 
 In a source checkout (an editable install) they are the repository's top-level ``mjcf/`` and
 ``configs/``; a wheel carries copies as package data in ``robotctl/data/`` (``setup.py``'s build
@@ -23,8 +23,17 @@ def _built_in(name: str) -> Path:
 MJCF_DIR = _built_in("mjcf")
 """Folder of the built-in models, one Menagerie-style folder each."""
 
+MODEL_DEFAULTS_FILE = "robotctl.yaml"
+"""The file beside a model's MJCF that holds robotctl's defaults for it (:func:`robotctl.robot.model_defaults`);
+a folder of :data:`MJCF_DIR` that has one is a built-in robot."""
+
 CONFIGS_DIR = _built_in("configs")
 """The built-in experiment specs and target files."""
+
+
+def built_in_robots() -> tuple[str, ...]:
+    """The built-in robots' names: the folders of :data:`MJCF_DIR` with a :data:`MODEL_DEFAULTS_FILE`, sorted."""
+    return tuple(sorted(p.parent.name for p in MJCF_DIR.glob(f"*/{MODEL_DEFAULTS_FILE}")))
 
 
 def built_in_experiments() -> dict[str, Path]:

@@ -26,10 +26,13 @@ import numpy as np
 
 from robotctl.actuators import Conversion, actuator_kind, actuator_name, convert_servos, is_motor, servos
 from robotctl.errors import ModelError, UnknownNameError, first_line
-from robotctl.resources import MJCF_DIR
+from robotctl.resources import MJCF_DIR, MODEL_DEFAULTS_FILE, built_in_robots
 
-BUILTIN_ROBOTS = ("reyes_3dof", "amiri_5dof")
-"""Built-in robot names: ``mjcf/<name>/scene.xml``."""
+BUILTIN_ROBOTS = built_in_robots()
+"""Built-in robot names: the folders ``mjcf/<name>/`` with robotctl's defaults file; loaded from their ``scene.xml``."""
+
+MODEL_DEFAULTS = ("ik_held_joints",)
+"""Keys of a model's defaults file: ``ik_held_joints`` (joint name -> rad, the joints IK holds unless told)."""
 
 END_EFFECTOR_SITES = ("end_effector", "attachment_site")
 """The end-effector site unless one is named: the first of these the model has (Menagerie arms: ``attachment_site``)."""
@@ -80,6 +83,26 @@ def robot_path(model: str, *, base_dir: Path | None = None) -> Path:
     return path
 
 
+def model_defaults(path: Path) -> dict[str, dict[str, float]]:
+    """robotctl's defaults for the MJCF file ``path``: the :data:`~robotctl.resources.MODEL_DEFAULTS_FILE` beside it
+    (every key of :data:`MODEL_DEFAULTS`, empty where unset or without the file); a bad file is a ModelError."""
+    file = path.parent / MODEL_DEFAULTS_FILE
+    out: dict[str, dict[str, float]] = {key: {} for key in MODEL_DEFAULTS}
+    if not file.is_file():
+        return out
+    import yaml
+
+    data = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
+    unknown = sorted(set(data) - set(MODEL_DEFAULTS)) if isinstance(data, dict) else ["(not a mapping)"]
+    if unknown:
+        raise ModelError(f"{file}: {unknown[0]}: unknown key; known: {', '.join(MODEL_DEFAULTS)}")
+    for key, value in data.items():
+        if not isinstance(value, dict) or not all(isinstance(v, int | float) for v in value.values()):
+            raise ModelError(f"{file}: {key}: expected joint: value (rad) pairs, got {value!r}")
+        out[key] = {str(k): float(v) for k, v in value.items()}
+    return out
+
+
 def _torque_limit(m: mujoco.MjModel, a: int, name: str, *, unlimited: bool = False) -> float:
     """The joint torque (Nm) actuator ``a`` can apply either way: the tightest of its control range
     (times gain and gear), its force range (times gear) and its joint's ``actuatorfrcrange``
@@ -117,6 +140,9 @@ class Robot:
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
     end_effector: EndEffector | None  # the end-effector site (END_EFFECTOR_SITES unless named), None if none
     conversions: tuple[Conversion, ...] = ()  # servos turned into torque motors at load (robot.actuators: torque)
+    ik_held_joints: dict[str, float] = field(default_factory=dict)
+    """Joints IK holds unless told otherwise (name -> rad): the defaults file of the model's folder
+    (:func:`model_defaults`) when the arm is that folder's (loaded by its name or its ``scene.xml``)."""
     qpos_index: slice | np.ndarray = field(init=False, repr=False)
     """``qpos_adr`` as a slice when contiguous (cheaper to index with), else the array."""
     dof_index: slice | np.ndarray = field(init=False, repr=False)
@@ -206,6 +232,7 @@ class Robot:
             encoder_counts=_encoder_counts(m, len(joints)),
             end_effector=_end_effector(m, end_effector, label),
             conversions=conversions,
+            ik_held_joints=model_defaults(path)["ik_held_joints"] if label == path.parent.name else {},
         )
 
     def mjspec(self) -> mujoco.MjSpec:

@@ -35,10 +35,11 @@ def test_fix() -> None:
             parse_fix([bad])
     with pytest.raises(SpecError, match=r"--fix 'joint5=abc': 'abc' is not a number"):
         parse_fix(["joint5=abc"])
-    assert fixed_joints([], "amiri_5dof") is None  # the solver's default
-    assert fixed_joints(["joint3=-1"], "amiri_5dof") == {"joint5": 1.57, "joint3": -1.0}
-    assert fixed_joints(["none", "joint3=-1"], "amiri_5dof") == {"joint3": -1.0}
-    assert fixed_joints(["None"], "reyes_3dof") == {}
+    amiri, reyes = Robot.load("amiri_5dof").ik_held_joints, Robot.load("reyes_3dof").ik_held_joints
+    assert fixed_joints([], amiri) is None  # the solver's default
+    assert fixed_joints(["joint3=-1"], amiri) == {"joint5": 1.57, "joint3": -1.0}
+    assert fixed_joints(["none", "joint3=-1"], amiri) == {"joint3": -1.0}
+    assert fixed_joints(["None"], reyes) == {}
 
 
 def test_options() -> None:

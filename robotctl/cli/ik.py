@@ -224,7 +224,7 @@ def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
 
     try:
         arm = Robot.load(robot_name, actuators="kinematic", end_effector=site)
-        return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
+        return IkSolver(arm, fixed=fixed_joints(fix, arm.ik_held_joints))
     except NoSiteError as exc:
         raise SpecError(f"--site: {exc}") from None
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from robotctl.errors import SpecError
@@ -30,16 +30,15 @@ def parse_fix(items: Sequence[str]) -> dict[str, float]:
     return _key_values(items, "--fix", "joint=value, e.g. joint5=1.57", parse_number, value_required=True)
 
 
-def fixed_joints(items: Sequence[str], robot_name: str) -> dict[str, float] | None:
-    """The held joints of ``--fix`` values: merged onto the robot's default; ``--fix none`` clears it.
+def fixed_joints(items: Sequence[str], default: Mapping[str, float]) -> dict[str, float] | None:
+    """The held joints of ``--fix`` values: merged onto the robot's ``default`` (its ``ik_held_joints``);
+    ``--fix none`` clears it.
 
     None (no ``--fix``): the solver's default.
     """
-    from robotctl.ik import DEFAULT_FIXED
-
     if not items:
         return None
-    base: dict[str, float] = dict(DEFAULT_FIXED.get(robot_name, {}))
+    base: dict[str, float] = dict(default)
     rest = []
     for item in items:
         if item.strip().lower() == "none":

@@ -73,7 +73,7 @@ _EXPORTS = {
     ),
     "collision": ("Collisions", "CollisionFree", "Contact"),
     "options": ("METHODS", "SET3", "DlsOptions", "check_method", "method_options", "resolve_options"),
-    "solver": ("DEFAULT_ATTEMPTS", "DEFAULT_FIXED", "REFINE_HANDOVER", "IkSolver", "solve_ik"),
+    "solver": ("DEFAULT_ATTEMPTS", "REFINE_HANDOVER", "IkSolver", "solve_ik"),
     "dls": ("DampedLeastSquares",),
     "reachability": ("closest_point",),
     "targets": ("TABLE5_TARGETS", "load_targets", "parse_targets", "targets_robot", "waypoint_schedule"),
@@ -85,7 +85,6 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in nam
 
 __all__ = [
     "DEFAULT_ATTEMPTS",
-    "DEFAULT_FIXED",
     "DEFAULT_TOL",
     "IN_COLLISION",
     "LIMITS",
@@ -150,7 +149,7 @@ if TYPE_CHECKING:
         VERDICTS,
         IkResult,
     )
-    from robotctl.ik.solver import DEFAULT_ATTEMPTS, DEFAULT_FIXED, REFINE_HANDOVER, IkSolver, solve_ik
+    from robotctl.ik.solver import DEFAULT_ATTEMPTS, REFINE_HANDOVER, IkSolver, solve_ik
     from robotctl.ik.statistics import (
         STAT_COLUMNS,
         IkStatistics,

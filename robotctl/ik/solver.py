@@ -29,9 +29,6 @@ from robotctl.optim import OPTIMISERS, MethodOptions
 from robotctl.robot import Robot
 from robotctl.seeds import derived_seeds, generator
 
-DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
-"""Joints held during IK unless told otherwise, per built-in robot (second paper, eq. 25)."""
-
 DEFAULT_ATTEMPTS = 3
 """Runs of a method per solve at most: a run that ends above tol is repeated with a fresh seed."""
 
@@ -49,7 +46,8 @@ class IkSolver:
     """IK of one robot's end-effector site with some joints held; reuse it for many targets.
 
     ``fixed`` maps joint names to held values; None means the robot's default
-    (:data:`DEFAULT_FIXED`: joint5 = 1.57 rad for amiri_5dof), ``{}`` holds nothing.
+    (:attr:`Robot.ik_held_joints`, from its model's defaults file: joint5 = 1.57 rad for amiri_5dof),
+    ``{}`` holds nothing.
 
     Attributes:
         free: (m,) indices of the IK variables among the robot's controlled joints.
@@ -62,7 +60,7 @@ class IkSolver:
     def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
         site = robot.required_end_effector().site  # NoSiteError: the model has none of the default sites
         self.robot = robot
-        self.fixed = self._checked_fixed(DEFAULT_FIXED.get(robot.name, {}) if fixed is None else fixed)
+        self.fixed = self._checked_fixed(robot.ik_held_joints if fixed is None else fixed)
         held = {robot.joint_index(n) for n in self.fixed}
         self.free = np.array([j for j in range(robot.n_joints) if j not in held], dtype=int)
         if self.free.size == 0:
