@@ -34,10 +34,10 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from robotctl.build import load_robot
+from robotctl.build import load_robot, simulated_models
 from robotctl.spec import load_spec
 from robotctl.sweep import plan_sweep, sweep
-from robotctl.sweep.execute import group_spec, unit_arms, unit_schedules
+from robotctl.sweep.execute import unit_experiments
 from robotctl.sweep.plan import SweepPlan, Unit
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,17 +46,14 @@ _NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 
 def unit_batch(plan: SweepPlan, unit: Unit, threads: int) -> tuple[mjbatch.Batch, np.ndarray, int]:
     """A batch on the unit's samples' compiled models, its start positions ``(B, n)``, its physics steps."""
-    specs = [plan.sample_spec(i) for i in unit.samples]
-    shared = group_spec(plan, unit)
-    arms = unit_arms(shared, specs)
-    robot = arms.nominal
-    schedules = unit_schedules(specs, shared, robot)
-    b = mjbatch.Batch(robot.model, len(specs), max(1, min(threads, len(specs))))
-    if arms.models is not None:
-        b.set_models(arms.models)
-    q0 = np.stack([s.q0 for s in schedules])
-    substeps = round(specs[0].sim.control_dt / robot.model.opt.timestep)
-    return b, q0, int(round(schedules[0].duration / specs[0].sim.control_dt)) * substeps
+    samples = unit_experiments(plan, unit)
+    robot = samples[0].robot
+    b = mjbatch.Batch(robot.model, len(samples), max(1, min(threads, len(samples))))
+    models = simulated_models(samples)
+    if models is not None:
+        b.set_models(models)
+    q0 = np.stack([s.schedule.q0 for s in samples])
+    return b, q0, int(round(samples[0].schedule.duration / samples[0].control_dt)) * samples[0].substeps
 
 
 def bare(plan: SweepPlan, threads: int) -> float:

@@ -7,14 +7,17 @@ runs; a vector of one value is broadcast to every joint.
 from __future__ import annotations
 
 import dataclasses
+import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
 from robotctl.control import Controller
-from robotctl.control.loading import controller_class
+from robotctl.control.base import GravityOptionError
+from robotctl.control.loading import absolute_kind, build_controller, controller_class
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import NoSiteError, Robot
 from robotctl.sensors import Encoders
@@ -72,19 +75,26 @@ def section_seeds(spec: Spec) -> Seeds:
     )
 
 
-@dataclass
+@dataclass(frozen=True)
 class Experiment:
-    """A spec made concrete: the robot, the reference schedule, the sensors and the controllers.
+    """A spec resolved against its robot, once: everything a run needs, immutable.
 
-    ``robot`` is the arm as the controller knows it (its g(q)); ``plant_model`` the simulated arm
-    when it differs (a payload, scaled masses or friction: :mod:`robotctl.variants`), else None.
+    ``robot`` is the arm as the controller knows it (its g(q), M(q)); ``plant_model`` the simulated
+    arm when it differs (a payload, scaled masses or friction: :mod:`robotctl.variants`), else
+    None; ``schedule`` the reference; ``encoders`` the sensor model with its noise seed;
+    ``controllers`` each law with its gains checked per joint, by label in spec order (``kinds``:
+    each one's kind, a file made absolute, by which it is rebuilt where the experiment is
+    unpickled: a Ray worker); ``seeds`` every section's seed. A tuning's candidates and a sweep's
+    samples are this experiment with fields replaced (:func:`dataclasses.replace`,
+    :meth:`Controller.with_gains <robotctl.control.Controller.with_gains>`).
     """
 
     spec: Spec
     robot: Robot
     schedule: Schedule
     encoders: Encoders
-    controllers: dict[str, Controller]  # label -> controller, in spec order
+    controllers: Mapping[str, Controller]  # label -> controller, in spec order
+    kinds: Mapping[str, str]  # label -> the controller's kind, a file's path absolute
     seeds: Seeds
     plant_model: mujoco.MjModel | None = None
 
@@ -98,6 +108,16 @@ class Experiment:
         """Control period, s."""
         return self.spec.sim.control_dt
 
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick (:func:`robotctl.timing.substeps_of`)."""
+        return self.spec.sim.substeps
+
+    @property
+    def delay_ticks(self) -> int:
+        """Control periods between computing a torque and applying it."""
+        return self.spec.sim.delay_ticks
+
     def resolved_spec(self) -> Spec:
         """The spec as it runs: every default written out, so that its YAML says all that the run used.
 
@@ -109,8 +129,7 @@ class Experiment:
         data = self.spec.portable()
         for entry, (label, controller) in zip(data["controllers"], self.controllers.items(), strict=True):
             entry["label"] = label
-            has_option = type(controller).gravity_compensation_default is not None
-            entry["gravity_compensation"] = controller.gravity_compensation if has_option else None
+            entry["gravity_compensation"] = controller.gravity_option
         if self.spec.robot.actuators == "torque":  # the limits of the converted servos, whatever their source
             data["robot"]["torque_limits"] = self.robot.torque_limits.tolist()
         data["robot"]["damping"] = self.robot.damping.tolist()
@@ -120,18 +139,57 @@ class Experiment:
         return spec_from_dict(data, source=self.spec.source)
 
     def engine(self, size: int = 1, *, threads: int = 1) -> Engine:
-        """The sampled-data engine for ``size`` rollouts of this experiment's robot, timing and sensors."""
-        from robotctl.sim import Engine
+        """The sampled-data engine for ``size`` rollouts of this experiment (:func:`batch_engine`)."""
+        return batch_engine([self] * size, threads=threads)
 
-        return Engine(
-            self.robot,
-            control_dt=self.control_dt,
-            size=size,
-            sensors=self.encoders,
-            threads=threads,
-            delay_ticks=self.spec.sim.delay_ticks,
-            models=None if self.plant_model is None else [self.plant_model] * size,
-        )
+    def __getstate__(self) -> dict[str, Any]:
+        """The experiment as data: each controller as its kind, gains and gravity option, rebuilt on unpickling,
+        so that a law from a file reaches another process (a Ray worker) by its path."""
+        state = dict(self.__dict__)
+        state["controllers"] = {
+            label: (self.kinds[label], c.gains, c.gravity_option) for label, c in self.controllers.items()
+        }
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        recipes = state.pop("controllers")
+        self.__dict__.update(state)
+        controllers = {
+            label: build_controller(kind, gains, gravity_compensation=g) for label, (kind, gains, g) in recipes.items()
+        }
+        object.__setattr__(self, "controllers", controllers)
+
+
+def simulated_models(experiments: Sequence[Experiment]) -> list[mujoco.MjModel] | None:
+    """The model each experiment simulates (its plant, else its robot's), or None when none has a plant of its own."""
+    if all(e.plant_model is None for e in experiments):
+        return None
+    return [e.plant.model for e in experiments]
+
+
+def batch_engine(experiments: Sequence[Experiment], *, threads: int = 1) -> Engine:
+    """One engine for B experiments that share their robot and timing and differ in what a rollout may have of
+    its own (the samples of a sweep's unit, or B copies of one): each one's simulated model and sensors.
+
+    The encoder counts, noise and noise seed of each become a row of one sensor model
+    (:meth:`Encoders.stacked <robotctl.sensors.Encoders.stacked>`); each simulates its plant, or the
+    robot's model when none has one.
+    """
+    from robotctl.sim import Engine
+
+    first = experiments[0]
+    models = simulated_models(experiments)
+    same = all(e.encoders is first.encoders for e in experiments)
+    sensors = first.encoders if same else Encoders.stacked([e.encoders for e in experiments], first.robot.n_joints)
+    return Engine(
+        first.robot,
+        control_dt=first.control_dt,
+        size=len(experiments),
+        sensors=sensors,
+        threads=threads,
+        delay_ticks=first.delay_ticks,
+        models=models,
+    )
 
 
 def per_joint(values: list[float], field: str, robot: Robot, spec: Spec) -> np.ndarray:
@@ -209,21 +267,52 @@ def payload_site(spec: Spec, robot: Robot) -> str | None:
     return payload.site
 
 
-def model_variants(spec: Spec, robot: Robot) -> ModelVariants:
-    """The variants of ``robot`` a spec (or a sweep of it) makes: with a payload body if it carries a payload."""
-    return ModelVariants(robot, payload_site=payload_site(spec, robot))
+class Arm:
+    """The arm of one experiment or of the samples of a sweep's unit: the controller's nominal robot, and the
+    variants of it they simulate.
 
+    ``robot`` is the spec's arm as loaded (:func:`load_robot`); ``payload_site`` where a payload
+    sits (:func:`payload_site`; None: no experiment carries one). The nominal robot is ``robot``,
+    with a massless payload body when payloads are carried (a body without mass changes no
+    number). A spec whose arm is not varied (no payload, no scale other than 1) and whose
+    friction overrides are ``robot``'s simulates the nominal model; any other gets its variant,
+    compiled once per distinct :class:`~robotctl.variants.ModelEdits`. Schedules are built once
+    per distinct task and seed (an ``ik_waypoints`` task solves IK once).
+    """
 
-def load_plant(spec: Spec, robot: Robot) -> tuple[Robot, mujoco.MjModel | None]:
-    """(the arm as the controller knows it, the simulated model or None): the spec's payload and scales."""
-    if not spec.robot.varied:
-        return robot, None
-    variants = model_variants(spec, robot)
-    plant = variants.model(model_edits(spec, robot))
-    nominal = variants.nominal()
-    if spec.robot.gravity_model == "actual":
-        return dataclasses.replace(nominal, model=plant), None
-    return nominal, plant
+    def __init__(self, spec: Spec, robot: Robot, *, payload_site: str | None) -> None:
+        self.spec, self.payload_site = spec, payload_site
+        self._variants = ModelVariants(robot, payload_site=payload_site) if payload_site is not None else None
+        self.nominal = robot if self._variants is None else self._variants.nominal()
+        self._loaded = robot
+        self._compiled: dict[tuple, mujoco.MjModel] = {}
+        self._schedules: dict[str, Schedule] = {}
+
+    @classmethod
+    def of(cls, spec: Spec) -> Arm:
+        """The arm of one spec: its robot, its payload's site."""
+        robot = load_robot(spec)
+        return cls(spec, robot, payload_site=payload_site(spec, robot))
+
+    def plant(self, spec: Spec) -> mujoco.MjModel | None:
+        """The model ``spec`` simulates: None for the nominal one, else its variant (compiled once per edits)."""
+        own = self.spec.robot
+        if not spec.robot.varied and (spec.robot.damping, spec.robot.frictionloss) == (own.damping, own.frictionloss):
+            return None
+        if self._variants is None:
+            self._variants = ModelVariants(self._loaded)
+        edits = model_edits(spec, self.nominal)
+        key = edits.key()
+        if key not in self._compiled:
+            self._compiled[key] = self._variants.model(edits)
+        return self._compiled[key]
+
+    def schedule(self, spec: Spec) -> Schedule:
+        """``spec``'s reference on the nominal robot (:func:`build_schedule`), built once per task and seed."""
+        key = json.dumps([spec.task.model_dump(mode="json"), spec.seed])
+        if key not in self._schedules:
+            self._schedules[key] = build_schedule(spec, self.nominal)
+        return self._schedules[key]
 
 
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
@@ -320,31 +409,43 @@ def build_encoders(spec: Spec, robot: Robot) -> Encoders:
 
 
 def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec) -> Controller:
-    """The controller of ``controllers[index]``: its kind resolved (a file relative to the spec's folder),
-    its gravity option and gains checked against the robot."""
+    """The controller of ``controllers[index]``: its kind resolved (a file relative to the spec's folder), its
+    gains per joint of ``robot``, checked against the law's declared gains, and its gravity option."""
     where = f"{spec.where}: controllers[{index}]"
     try:
         cls = controller_class(c.kind, base_dir=spec.folder)
     except (SpecError, KeyError) as exc:  # KeyError: UnknownNameError
         raise SpecError(f"{where}.kind: {exc}") from None
-    if c.gravity_compensation is not None and cls.gravity_compensation_default is None:
-        raise SpecError(f"{where}.gravity_compensation: {c.kind} has no such option (its law holds g(q)); leave it out")
     gains = {k: per_joint(v, f"controllers[{index}].gains.{k}", robot, spec) for k, v in c.gains.items()}
     try:
         return cls(gains, gravity_compensation=c.gravity_compensation)
+    except GravityOptionError as exc:
+        raise SpecError(f"{where}.gravity_compensation: {exc}") from None
     except SpecError as exc:
         raise SpecError(f"{where}.gains: {exc}") from None
 
 
-def build(spec: Spec) -> Experiment:
-    """Load the robot and check the whole spec against it; nothing has run yet."""
-    robot, plant = load_plant(spec, load_robot(spec))
+def build(spec: Spec, *, arm: Arm | None = None) -> Experiment:
+    """Resolve ``spec`` against its robot into one :class:`Experiment`; nothing has run yet.
+
+    Every check of the spec against the arm happens here, each fact decided once: the robot
+    (:func:`load_robot`), the simulated plant and the payload's site (:class:`Arm`), the reference
+    (:func:`build_schedule`), the sensors (:func:`build_encoders`), the controllers
+    (:func:`build_one_controller`), the seeds (:func:`section_seeds`); the substeps are the spec's
+    (:func:`robotctl.timing.substeps_of`). ``arm``: the arm of a sweep's unit, shared by its
+    samples (default: the spec's own, :meth:`Arm.of`).
+    """
+    arm = Arm.of(spec) if arm is None else arm
+    robot, plant = arm.nominal, arm.plant(spec)
+    if spec.robot.gravity_model == "actual" and plant is not None:  # the controller knows the simulated arm
+        robot, plant = dataclasses.replace(robot, model=plant), None
     return Experiment(
         spec=spec,
         robot=robot,
-        schedule=build_schedule(spec, robot),
+        schedule=arm.schedule(spec),
         encoders=build_encoders(spec, robot),
         controllers={c.name: build_one_controller(c, i, robot, spec) for i, c in enumerate(spec.controllers)},
+        kinds={c.name: absolute_kind(c.kind, spec.folder) for c in spec.controllers},
         seeds=section_seeds(spec),
         plant_model=plant,
     )

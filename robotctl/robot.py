@@ -157,6 +157,16 @@ class Robot:
         self.actuator_index = _as_slice(self.actuator_ids)
         self._gravity = self.gravity_function()
 
+    def __getstate__(self) -> dict[str, object]:
+        """The arm as data (picklable by the standard library): its g(q) evaluator is rebuilt on unpickling."""
+        state = dict(self.__dict__)
+        del state["_gravity"]
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._gravity = self.gravity_function()
+
     @classmethod
     def load(
         cls,

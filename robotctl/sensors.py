@@ -48,6 +48,14 @@ class Encoders:
         self.noise_std = None if std is None or not std.any() else std
         self.noise_seed = noise_seed
 
+    @classmethod
+    def stacked(cls, each: Sequence[Encoders], joints: int) -> Encoders:
+        """One sensor model for B rollouts of ``joints`` joints: rollout ``b`` with ``each[b]``'s counts, noise and
+        noise seed, as rows."""
+        counts = None if each[0].counts is None else np.stack([e.counts for e in each])
+        noise = [np.zeros(joints) if e.noise_std is None else e.noise_std for e in each]
+        return cls(counts, noise_std=np.stack(noise), noise_seed=[int(e.noise_seed) for e in each])
+
     def rollout(self, i: int) -> Encoders:
         """The sensors of rollout ``i`` (themselves, unless something has a row per rollout)."""
         rows = self.counts is not None and self.counts.ndim == 2

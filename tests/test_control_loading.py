@@ -150,3 +150,21 @@ def test_check_applies_the_limits_of_the_gains_a_user_law_declares(tmp_path: Pat
     names = {c.name for c in report.conditions}
     assert names == {"positive_gains", "derivative_sampling"}  # c is declared a damping gain; k is not declared
     assert not report.unchecked
+
+
+def test_a_law_without_a_torque_is_refused_in_one_line(tmp_path: Path) -> None:
+    _law_file(tmp_path, LAW.replace("    def torque(self, ctx):", "    def force(self, ctx):"))
+    with pytest.raises(SpecError, match=r"controllers\[0\].kind: laws.py:Spring: Spring does not implement torque"):
+        build(load_spec(_spec(tmp_path, "laws.py:Spring")))
+
+
+def test_an_experiment_with_a_file_law_travels_by_the_files_path(tmp_path: Path) -> None:
+    _law_file(tmp_path)
+    exp = build(load_spec(_spec(tmp_path, "laws.py:Spring")))
+    copy = pickle.loads(pickle.dumps(exp))
+    mine, theirs = exp.controllers["mine"], copy.controllers["mine"]
+    assert type(theirs) is type(mine) and theirs.gravity_option is False
+    np.testing.assert_array_equal(theirs.gains["k"], mine.gains["k"])
+    a = exp.engine().run(mine, exp.schedule).trajectory(0)
+    b = copy.engine().run(theirs, copy.schedule).trajectory(0)
+    np.testing.assert_array_equal(a.tau_cmd, b.tau_cmd)

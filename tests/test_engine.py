@@ -7,6 +7,7 @@ same gains inside a batch.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -201,8 +202,9 @@ def test_ctrl_c_keeps_the_finished_ticks(atanh_exp) -> None:
     def interrupt(done, total):
         raise KeyboardInterrupt
 
-    exp = atanh_exp
-    exp.schedule = setpoint(exp.schedule.q0, exp.schedule.segments[0].q_d, 2.0)
+    exp = dataclasses.replace(
+        atanh_exp, schedule=setpoint(atanh_exp.schedule.q0, atanh_exp.schedule.segments[0].q_d, 2.0)
+    )
     traj = run_exp(exp, progress=interrupt)
     assert traj.status == Status.INTERRUPTED
     assert len(traj.time) == 400  # one chunk of ticks finished
@@ -357,8 +359,11 @@ def test_a_scattered_arm_runs_like_the_same_arm_in_order(tmp_path: Path) -> None
     order = [plain.robot.joint_names.index(j) for j in scattered.robot.joint_names]
     mine = plain.controllers["asinh"]
     theirs = build_controller("asinh", {k: v[order] for k, v in mine.gains.items()})
-    scattered.schedule = setpoint(plain.schedule.q0[order], plain.schedule.segments[0].q_d[order], 0.6)
-    scattered.encoders = Encoders(plain.encoders.counts[order])
+    scattered = dataclasses.replace(
+        scattered,
+        schedule=setpoint(plain.schedule.q0[order], plain.schedule.segments[0].q_d[order], 0.6),
+        encoders=Encoders(plain.encoders.counts[order]),
+    )
     a = plain.engine().run(mine, plain.schedule).trajectory(0)
     b = scattered.engine().run(theirs, scattered.schedule).trajectory(0)
     np.testing.assert_array_equal(a.q_true[:, order], b.q_true)

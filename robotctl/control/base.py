@@ -1,7 +1,8 @@
-"""The controller interface and its registry."""
+"""The controller interface (an abstract base class, its whole contract here) and its registry."""
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import ClassVar
 
@@ -12,17 +13,37 @@ from robotctl.errors import SpecError
 from robotctl.registry import Registry
 
 
-class Controller:
-    """Base class: per-joint gains, an optional gravity-compensation term, optional state.
+class GainsError(SpecError):
+    """The gains given to law ``law`` are not the ones it declares: ``missing`` and ``unknown`` gain names."""
 
-    Subclasses set :attr:`gain_names` (the gains a spec must give, e.g. ``("kp", "kv")``),
-    :attr:`gravity_compensation_default`, :attr:`needs` (the context fields computed on request)
-    and implement :meth:`torque`. The engine calls
-    :meth:`reset` once before the first tick of every run, with the run's context (its shape
-    ``(B, n)`` and control period ``dt`` are then final), and :meth:`torque` at every tick.
+    def __init__(self, law: str, declared: tuple[str, ...], missing: list[str], unknown: list[str]) -> None:
+        self.law, self.declared, self.missing, self.unknown = law, declared, missing, unknown
+        wrong = f"missing {', '.join(missing)}" if missing else f"unknown {', '.join(unknown)}"
+        super().__init__(f"{law} needs gains {', '.join(declared)}; {wrong}")
+
+
+class GravityOptionError(SpecError):
+    """A gravity-compensation option given to law ``law``, whose own terms hold g(q)."""
+
+    def __init__(self, law: str) -> None:
+        self.law = law
+        super().__init__(f"{law} has no gravity_compensation option (its law holds g(q) itself); leave it out")
+
+
+class Controller(ABC):
+    """A control law: per-joint gains, an optional gravity-compensation term, optional state.
+
+    The contract, whole: a subclass sets :attr:`gain_names` (the gains a spec must give, e.g.
+    ``("kp", "kv")``), :attr:`gravity_compensation_default`, :attr:`needs` (the context fields
+    computed on request), optionally what ``robotctl check`` reads (:attr:`proportional_gain`,
+    :attr:`damping_gain`, :attr:`gains_per_unit_inertia`) and :attr:`clips`, and implements
+    :meth:`torque`. The engine calls :meth:`reset` once before the first tick of every run, with the
+    run's context (its shape ``(B, n)`` and control period ``dt`` are then final), and
+    :meth:`torque` at every tick. The gains are checked against :attr:`gain_names` here, once
+    (:class:`GainsError`); a gravity option for a law without one is a :class:`GravityOptionError`.
 
     Gains are ``(n,)`` (the same for every rollout) or ``(B, n)`` (one row per rollout, e.g. the
-    candidates of a tuning iteration).
+    candidates of a tuning iteration, the samples of a sweep: :meth:`with_gains`).
     """
 
     gain_names: ClassVar[tuple[str, ...]] = ()
@@ -48,16 +69,22 @@ class Controller:
         missing = [g for g in self.gain_names if g not in gains]
         extra = [g for g in gains if g not in self.gain_names]
         if missing or extra:
-            raise SpecError(
-                f"{type(self).__name__} needs gains {', '.join(self.gain_names)}; "
-                + (f"missing {', '.join(missing)}" if missing else f"unknown {', '.join(extra)}")
-            )
+            raise GainsError(type(self).__name__, self.gain_names, missing, extra)
         self.gains = {k: np.asarray(gains[k], dtype=float) for k in self.gain_names}
         if self.gravity_compensation_default is None and gravity_compensation is not None:
-            raise SpecError(f"{type(self).__name__} has no gravity_compensation option (its law holds g(q) itself)")
+            raise GravityOptionError(type(self).__name__)
         self.gravity_compensation = bool(
             self.gravity_compensation_default if gravity_compensation is None else gravity_compensation
         )
+
+    @property
+    def gravity_option(self) -> bool | None:
+        """The gravity option as a spec gives it: None for a law without one, else whether g(q) is added."""
+        return None if self.gravity_compensation_default is None else self.gravity_compensation
+
+    def with_gains(self, gains: Mapping[str, np.ndarray]) -> Controller:
+        """The same law, with the same gravity option, on other gains (each ``(n,)`` or ``(B, n)``)."""
+        return type(self)(gains, gravity_compensation=self.gravity_option)
 
     @property
     def uses_gravity(self) -> bool:
@@ -68,12 +95,12 @@ class Controller:
         """Every gain broadcast to ``shape`` ``(B, n)``, contiguous (same-shape operands are cheapest)."""
         return {k: np.ascontiguousarray(np.broadcast_to(v, shape)) for k, v in self.gains.items()}
 
-    def reset(self, ctx: ControlContext) -> None:
+    def reset(self, ctx: ControlContext) -> None:  # noqa: B027 - an optional hook: a law without state needs none
         """Prepare for a run: clear state, size buffers to ``ctx.shape``; ``ctx.dt`` is the period."""
 
+    @abstractmethod
     def torque(self, ctx: ControlContext) -> np.ndarray:
         """Commanded torque (Nm, ``(B, n)``) at this tick; may be a buffer the next call overwrites."""
-        raise NotImplementedError
 
     def clipped_ticks(self, error: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Per joint, how many ticks had an argument clipped to the controller's domain.

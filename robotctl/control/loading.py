@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
+import inspect
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -134,6 +135,9 @@ def _checked(cls: object, what: str) -> type[Controller]:
     """``cls`` if it is a usable controller class; else a one-line SpecError saying why not."""
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise SpecError(f"{what}: expected a subclass of robotctl.control.Controller, got {cls!r}")
+    if inspect.isabstract(cls):
+        missing = ", ".join(sorted(cls.__abstractmethods__))
+        raise SpecError(f"{what}: {cls.__name__} does not implement {missing} (robotctl.control.Controller)")
     unknown = sorted(set(cls.needs) - set(ON_REQUEST))
     if unknown:
         raise SpecError(f"{what}: needs {', '.join(unknown)}: unknown; a controller may need {', '.join(ON_REQUEST)}")

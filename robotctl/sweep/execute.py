@@ -1,64 +1,40 @@
 """One unit of a sweep: its samples as one batch of the engine per controller, and their metrics rows.
 
-The controller's side is the group's nominal arm (the spec's robot, with a massless payload body
-when some sample carries a payload); each sample brings its own simulated model (compiled once
-per distinct variant), sensors (encoder counts, noise and its seed), reference (its set-points,
-seeds) and gains. A rollout's numbers are those of the same sample run alone by ``robotctl run``
-(the engine is bit-identical whatever the batch), so a sweep row equals the ``metrics.csv`` row of
-that sample's spec.
+Each sample is its spec resolved as any spec is (:func:`robotctl.build.build`), on the unit's
+:class:`~robotctl.build.Arm`: the group's nominal arm (the spec's robot, with a massless payload
+body when some sample carries a payload), each sample's simulated model compiled once per
+distinct variant, each distinct task built once. The samples' experiments then run together
+(:func:`~robotctl.build.batch_engine`: their own models, sensors, noise seeds, references), each
+controller with every sample's gains as one row (:meth:`Controller.with_gains
+<robotctl.control.Controller.with_gains>`). A rollout's numbers are those of the same sample run
+alone by ``robotctl run`` (the engine is bit-identical whatever the batch), so a sweep row equals
+the ``metrics.csv`` row of that sample's spec.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 
 from robotctl.analysis.lyapunov import rollout_kinetic_energy, spring_energy
-from robotctl.build import build_encoders, build_one_controller, build_schedule, load_robot, model_edits, payload_site
+from robotctl.build import Arm, Experiment, batch_engine, build, load_robot, payload_site, simulated_models
 from robotctl.control import ShapedPD
 from robotctl.errors import SpecError
 from robotctl.kinematics import ee_position_function
 from robotctl.logs import Status
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.robot import Robot
-from robotctl.sensors import Encoders
-from robotctl.sim import Engine
 from robotctl.spec import Spec, spec_from_dict
 from robotctl.sweep import paths
 from robotctl.sweep.plan import PER_ROLLOUT, PLANT, SweepPlan, Unit
-from robotctl.tasks import Schedule
-from robotctl.variants import ModelVariants
 
 if TYPE_CHECKING:
     import pandas as pd
 
 SAMPLE, UNIT = "sample", "unit"
 """The columns that name a row's sample and unit (then ``controller``, ``segment``, the parameters, the metrics)."""
-
-
-@dataclass
-class UnitArms:
-    """The arms of one unit: the controller's (nominal), and each sample's simulated model (None: the nominal)."""
-
-    nominal: Robot
-    plants: list[mujoco.MjModel | None]
-
-    @property
-    def models(self) -> list[mujoco.MjModel] | None:
-        """One model per rollout for the engine, or None when every sample runs the nominal arm."""
-        if all(p is None for p in self.plants):
-            return None
-        return [self.nominal.model if p is None else p for p in self.plants]
-
-    def plant(self, b: int) -> Robot:
-        """Sample ``b``'s simulated arm."""
-        model = self.plants[b]
-        return self.nominal if model is None else dataclasses.replace(self.nominal, model=model)
 
 
 def group_spec(plan: SweepPlan, unit: Unit) -> Spec:
@@ -78,54 +54,16 @@ def group_spec(plan: SweepPlan, unit: Unit) -> Spec:
     return spec_from_dict(data, source=plan.spec.source)
 
 
-def unit_arms(shared: Spec, specs: list[Spec]) -> UnitArms:
-    """The nominal arm of ``shared`` and each sample's simulated model (variants by ``mujoco.MjSpec``)."""
+def unit_experiments(plan: SweepPlan, unit: Unit) -> list[Experiment]:
+    """Every sample of ``unit`` resolved (:func:`robotctl.build.build`) on the unit's one :class:`Arm`."""
+    specs = [plan.sample_spec(i) for i in unit.samples]
+    shared = group_spec(plan, unit)
     robot = load_robot(shared)
     sites = {payload_site(s, robot) for s in specs} - {None}
     if len(sites) > 1:
         raise SpecError(f"{shared.where}: sweep: robot.payload.site: one site for every sample, found {sorted(sites)}")
-    site = next(iter(sites), None)
-    variants = ModelVariants(robot, payload_site=site)
-    nominal = variants.nominal()
-    compiled: dict[tuple, mujoco.MjModel] = {}
-    plants: list[mujoco.MjModel | None] = []
-    for spec in specs:
-        same_friction = (
-            spec.robot.damping == shared.robot.damping and spec.robot.frictionloss == shared.robot.frictionloss
-        )
-        if not spec.robot.varied and same_friction:
-            plants.append(None)
-            continue
-        edits = model_edits(spec, nominal)
-        key = edits.key()
-        if key not in compiled:
-            compiled[key] = variants.model(edits)
-        plants.append(compiled[key])
-    if shared.robot.gravity_model == "actual" and plants[0] is not None:  # one plant per unit (the group key)
-        return UnitArms(dataclasses.replace(nominal, model=plants[0]), [None] * len(specs))
-    return UnitArms(nominal, plants)
-
-
-def unit_sensors(specs: list[Spec], robot: Robot) -> Encoders:
-    """One sensor model for the batch: each sample's encoder counts, noise and noise seed as a row."""
-    each = [build_encoders(s, robot) for s in specs]
-    counts = None if each[0].counts is None else np.stack([e.counts for e in each])
-    noise = [np.zeros(robot.n_joints) if e.noise_std is None else e.noise_std for e in each]
-    return Encoders(counts, noise_std=np.stack(noise), noise_seed=[int(e.noise_seed) for e in each])
-
-
-def unit_schedules(specs: list[Spec], shared: Spec, robot: Robot) -> list[Schedule]:
-    """Each sample's reference: the shared one where the sample's task and seed are the spec's, else its own."""
-    built: dict[str, Schedule] = {}
-
-    def schedule(spec: Spec) -> Schedule:
-        key = json.dumps([spec.task.model_dump(mode="json"), spec.seed])
-        if key not in built:
-            built[key] = build_schedule(spec, robot)
-        return built[key]
-
-    schedule(shared)
-    return [schedule(s) for s in specs]
+    arm = Arm(shared, robot, payload_site=next(iter(sites), None))
+    return [build(spec, arm=arm) for spec in specs]
 
 
 def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
@@ -136,48 +74,39 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
     """
     import pandas as pd
 
-    specs = [plan.sample_spec(i) for i in unit.samples]
-    shared = group_spec(plan, unit)
-    arms = unit_arms(shared, specs)
-    robot = arms.nominal
-    schedules = unit_schedules(specs, shared, robot)
-    engine = Engine(
-        robot,
-        control_dt=shared.sim.control_dt,
-        size=len(specs),
-        sensors=unit_sensors(specs, robot),
-        models=arms.models,
-        delay_ticks=shared.sim.delay_ticks,
-    )
+    samples = unit_experiments(plan, unit)
+    robot = samples[0].robot
+    schedules = [s.schedule for s in samples]
+    engine = batch_engine(samples)
+    models = simulated_models(samples)
     ee_position = ee_position_function(robot, schedules)
-    frames, samples = [], []
-    for index, cspec in enumerate(shared.controllers):
-        per_sample = [build_one_controller(s.controllers[index], index, robot, s) for s in specs]
-        gains = {g: np.stack([c.gains[g] for c in per_sample]) for g in per_sample[0].gains}
-        controller = type(per_sample[0])(gains, gravity_compensation=cspec.gravity_compensation)
+    frames, rows_of = [], []
+    for label, first in samples[0].controllers.items():
+        each = [s.controllers[label] for s in samples]
+        controller = first.with_gains({g: np.stack([c.gains[g] for c in each]) for g in first.gains})
         rollouts = engine.run(controller, schedules)
         if (rollouts.status == Status.INTERRUPTED).any():
             raise KeyboardInterrupt  # Ctrl-C reached the engine: this unit is not finished, and not written
         energy = None
         if isinstance(controller, ShapedPD):
-            energy = rollout_kinetic_energy(robot, rollouts.q_true, rollouts.qdot_true, arms.models)
+            energy = rollout_kinetic_energy(robot, rollouts.q_true, rollouts.qdot_true, models)
         limits = engine.torque_limits
-        for b, i in enumerate(unit.samples):
+        for b, (i, sample) in enumerate(zip(unit.samples, samples, strict=True)):
             traj = rollouts.trajectory(b)
             if energy is not None:
                 rows = len(traj.time)
-                traj.lyapunov = energy[:rows, b] + spring_energy(per_sample[b], traj.q_ref - traj.q_true)
+                traj.lyapunov = energy[:rows, b] + spring_energy(each[b], traj.q_ref - traj.q_true)
             ms = MetricsSettings(
-                controller=per_sample[b],
+                controller=each[b],
                 torque_limits=limits if limits.ndim == 1 else limits[b],
                 joint_names=robot.joint_names,
-                settings=specs[b].metrics,
+                settings=sample.spec.metrics,
                 ee_position=ee_position,
             )
-            frame = run_metrics(traj, schedules[b], label=cspec.name, ms=ms)
-            samples.append(np.full(len(frame), i))
+            frame = run_metrics(traj, sample.schedule, label=label, ms=ms)
+            rows_of.append(np.full(len(frame), i))
             frames.append(frame)
-    return _with_parameters(pd.concat(frames, ignore_index=True), np.concatenate(samples), plan, unit, robot)
+    return _with_parameters(pd.concat(frames, ignore_index=True), np.concatenate(rows_of), plan, unit, robot)
 
 
 def _with_parameters(

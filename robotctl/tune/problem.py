@@ -31,17 +31,13 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from robotctl.build import Experiment, per_joint
-from robotctl.control import Controller, build_controller
-from robotctl.control.loading import absolute_kind, controller_class
+from robotctl.control import Controller
 from robotctl.errors import SpecError
 from robotctl.execution import Backend
 from robotctl.logs import Status
-from robotctl.robot import Robot
-from robotctl.sensors import Encoders
 from robotctl.sim import Engine, Rollouts
 from robotctl.spec import Spec, TuneSpec
 from robotctl.tasks import Schedule
@@ -92,18 +88,14 @@ class Scores:
 class TuneProblem:
     """Everything a rollout needs, picklable (it is shipped once to each worker).
 
-    ``free`` lists the search dimensions as (gain, joint index); ``start`` holds every gain's
-    starting (n,) vector; ``fixed`` the values of the dimensions not searched.
+    ``experiment`` is the resolved experiment whose controller ``label`` is tuned: a batch of
+    candidates is that experiment with the controller's gains replaced, one row per candidate
+    (:meth:`controller`). ``free`` lists the search dimensions as (gain, joint index); ``start``
+    holds every gain's starting (n,) vector; ``fixed`` the values of the dimensions not searched.
     """
 
-    robot: Robot
-    schedule: Schedule
-    encoders: Encoders
-    control_dt: float
-    delay_ticks: int
-    plant_model: mujoco.MjModel | None  # the simulated arm when it is not the robot's model
-    kind: str
-    gravity_compensation: bool | None
+    experiment: Experiment
+    label: str
     start: dict[str, np.ndarray]
     free: list[tuple[str, int]]
     lower: np.ndarray
@@ -113,6 +105,16 @@ class TuneProblem:
     settings: ObjectiveSettings = field(default_factory=ObjectiveSettings)
     penalty: float = 1e6
     key: str = field(default_factory=lambda: uuid.uuid4().hex)
+
+    @property
+    def kind(self) -> str:
+        """The tuned controller's kind (a file's path absolute)."""
+        return self.experiment.kinds[self.label]
+
+    @property
+    def schedule(self) -> Schedule:
+        """The task's reference."""
+        return self.experiment.schedule
 
     @property
     def dim(self) -> int:
@@ -137,18 +139,11 @@ class TuneProblem:
 
     def controller(self, X: np.ndarray) -> Controller:
         """The controller with one candidate's gains per rollout, (B, dim) -> gains (B, n)."""
-        return build_controller(self.kind, self.gains(X), gravity_compensation=self.gravity_compensation)
+        return self.experiment.controllers[self.label].with_gains(self.gains(X))
 
     def engine(self, size: int) -> Engine:
-        """A one-thread engine for ``size`` rollouts of this problem's robot, timing and sensors."""
-        return Engine(
-            self.robot,
-            control_dt=self.control_dt,
-            size=size,
-            sensors=self.encoders,
-            delay_ticks=self.delay_ticks,
-            models=None if self.plant_model is None else [self.plant_model] * size,
-        )
+        """A one-thread engine for ``size`` rollouts of the experiment."""
+        return self.experiment.engine(size)
 
     def evaluate(self, X: np.ndarray, engine: Engine) -> Scores:
         """Roll out the candidates X (B, dim) on ``engine`` (size B) and score them."""
@@ -176,14 +171,15 @@ class TuneProblem:
 
 
 def search_box(
-    spec: Spec, robot: Robot, index: int, settings: TuneSpec, start: dict[str, np.ndarray]
+    exp: Experiment, label: str, settings: TuneSpec, start: dict[str, np.ndarray]
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per gain, (lower, upper) ``(n,)`` bounds for controller ``index`` of ``spec`` starting at ``start``.
+    """Per gain, (lower, upper) ``(n,)`` bounds for controller ``label`` of ``exp`` starting at ``start``.
 
     The rules are in the module docstring.
     """
-    cspec = spec.controllers[index]
-    gain_names = controller_class(cspec.kind, base_dir=spec.folder).gain_names
+    spec, robot = exp.spec, exp.robot
+    cspec = spec.controllers[[c.name for c in spec.controllers].index(label)]
+    gain_names = exp.controllers[label].gain_names
     where = f"{spec.where}: tune.bounds"
     if settings.bounds is not None:
         unknown = sorted(set(settings.bounds) - set(gain_names))
@@ -207,11 +203,10 @@ def search_box(
 
 def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) -> TuneProblem:
     """The search box and objective for controller ``label`` of ``spec`` (SpecError if unusable)."""
-    index = [c.name for c in spec.controllers].index(label)
-    cspec, robot = spec.controllers[index], exp.robot
-    gain_names = exp.controllers[label].gain_names
-    start = {g: per_joint(cspec.gains[g], f"controllers[{index}].gains.{g}", robot, spec) for g in gain_names}
-    box = search_box(spec, robot, index, settings, start)
+    robot, controller = exp.robot, exp.controllers[label]
+    gain_names = controller.gain_names
+    start = {g: controller.gains[g].copy() for g in gain_names}  # (n,) each: the spec's, checked per joint
+    box = search_box(exp, label, settings, start)
     free, lower, upper = [], [], []
     fixed = {g: start[g].copy() for g in gain_names}
     for g in gain_names:
@@ -228,14 +223,8 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
             f"{spec.where}: tune.bounds: nothing to tune: every gain is fixed (lower == upper or not in bounds)"
         )
     return TuneProblem(
-        robot=robot,
-        schedule=exp.schedule,
-        encoders=exp.encoders,
-        control_dt=exp.control_dt,
-        delay_ticks=exp.spec.sim.delay_ticks,
-        plant_model=exp.plant_model,
-        kind=absolute_kind(cspec.kind, spec.folder),
-        gravity_compensation=cspec.gravity_compensation,
+        experiment=exp,
+        label=label,
         start=start,
         free=free,
         lower=np.array(lower),
