@@ -139,3 +139,11 @@ def test_a_real_study_on_the_arm() -> None:
     assert result.done == 4 and (result.runs["verdict"].isin(["reached", "not_converged"])).all()
     again = study.run(solver)
     pd.testing.assert_series_equal(result.runs["residual_m"], again.runs["residual_m"], check_exact=True)
+
+
+def test_worker_processes_give_the_solves_of_one_process() -> None:
+    solver = IkSolver(Robot.load("amiri_5dof"))
+    study = IkStatistics(POINTS, ["dls", "pso"], runs=2, options={"iterations": 20})
+    alone, spread = study.run(solver), study.run(solver, workers=2)
+    pd.testing.assert_frame_equal(alone.runs.drop(columns="time_s"), spread.runs.drop(columns="time_s"))
+    pd.testing.assert_frame_equal(alone.table.drop(columns="mean_time_s"), spread.table.drop(columns="mean_time_s"))

@@ -86,6 +86,9 @@ JSON = typer.Option("--json", help="machine-readable output on stdout: the same 
 FORCE = typer.Option("--force", help="write into an --out folder (or over an --out file) that already exists")
 """The ``--force`` of the commands that take ``--out``."""
 
+ADDRESS = typer.Option("--address", help="Ray cluster address (backend ray; default: a local Ray)")
+"""The ``--address`` of the commands that run on the execution layer (tune, sweep, ik statistics)."""
+
 
 Backend = StrEnum("Backend", {name.upper(): name for name in BACKENDS.names()})
 Backend.__doc__ = (

@@ -27,10 +27,12 @@ from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
 from robotctl.cli.app import (
+    ADDRESS,
     EXIT_INTERRUPTED,
     FORCE,
     JSON,
     QUIET,
+    Backend,
     app,
     console,
     err_console,
@@ -133,6 +135,18 @@ def ik(
             ),
         ),
     ] = None,
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            help="statistics: solves at once (default 1, so that each solve's time is its own; local: processes)",
+            min=1,
+        ),
+    ] = 1,
+    backend: Annotated[
+        Backend, typer.Option("--backend", help="statistics: where the solves run: this machine, or a Ray cluster")
+    ] = Backend.LOCAL,
+    address: Annotated[str | None, ADDRESS] = None,
     out: Annotated[
         Path | None,
         typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv); statistics mode only"),
@@ -163,6 +177,8 @@ def ik(
         options = parse_options(option or [])
         points, robot_name = _targets(target, targets, robot)
         single = targets is None and runs is None and len(methods) == 1
+        if single and (workers != 1 or backend != Backend.LOCAL or address is not None):
+            raise SpecError("--workers, --backend, --address: the statistics' solves run there; one solve runs here")
         if orientation is not None and not single:
             raise SpecError("--orientation: for one --target only (statistics are position targets)")
         if out is not None:
@@ -195,7 +211,11 @@ def ik(
     if study is None:
         _report_one(result, solver.robot.name, as_json=as_json, quiet=quiet)
         return
-    stats = _run_statistics(study, solver, quiet=as_json or quiet)
+    try:
+        stats = _run_statistics(study, solver, quiet=as_json or quiet, backend=backend.value, workers=workers,
+                                address=address)  # fmt: skip
+    except RobotctlError as exc:
+        fail(worded(exc))
     _report_statistics(
         stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json, quiet=quiet
     )
@@ -290,11 +310,13 @@ def _print_result(result: IkResult, robot_name: str) -> None:
     console.print(f"[{style}]{_message(result)}[/]", highlight=False, soft_wrap=True)
 
 
-def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool) -> IkStatisticsResult:
-    """Run ``study`` under a progress bar on stderr (none with ``quiet``)."""
+def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool, **where: Any) -> IkStatisticsResult:
+    """Run ``study`` (``where``: backend, workers, address) under a progress bar on stderr (none with ``quiet``)."""
     with progress_bar(MofNCompleteColumn(), quiet=quiet) as bar:
         task = bar.add_task("IK solves", total=study.total)
-        return study.run(solver, progress=lambda what, done: bar.update(task, description=what, completed=done))
+        return study.run(
+            solver, progress=lambda what, done: bar.update(task, description=what, completed=done), **where
+        )
 
 
 def _report_statistics(

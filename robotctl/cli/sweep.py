@@ -19,6 +19,7 @@ from rich.table import Table
 from rich.text import Text
 
 from robotctl.cli.app import (
+    ADDRESS,
     EXIT_INTERRUPTED,
     FORCE,
     JSON,
@@ -143,7 +144,7 @@ def sweep(
     workers: Annotated[
         int | None, typer.Option(help="worker processes (default: every core; ray: the cluster's CPUs)", min=1)
     ] = None,
-    address: Annotated[str | None, typer.Option(help="Ray cluster address (backend ray; default: a local Ray)")] = None,
+    address: Annotated[str | None, ADDRESS] = None,
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="sweep folder (default `experiments/<name>-sweep/<stamp>/`)")
     ] = None,

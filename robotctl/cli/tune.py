@@ -16,6 +16,7 @@ from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from robotctl.cli.app import (
+    ADDRESS,
     EXIT_INTERRUPTED,
     FORCE,
     JSON,
@@ -99,7 +100,7 @@ def tune(
     backend: Annotated[
         Backend, typer.Option(help="where rollouts run: this machine's cores, or a Ray cluster")
     ] = Backend.LOCAL,
-    address: Annotated[str | None, typer.Option(help="Ray cluster address (backend ray; default: a local Ray)")] = None,
+    address: Annotated[str | None, ADDRESS] = None,
     controller: Annotated[
         str | None, typer.Option("--controller", "-c", help="label of the controller to tune (default: the first)")
     ] = None,

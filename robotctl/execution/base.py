@@ -84,8 +84,13 @@ class Backend(ABC):
         """``[task(shared, item) for item in items]``, run on the workers, in the items' order."""
 
     @abstractmethod
-    def as_completed(self, task: Task, items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
-        """``(item, task(shared, item))`` for every item, as each finishes (not in order)."""
+    def as_completed(
+        self, task: Task, items: Sequence[Any], *, submitted: Callable[[Any], None] | None = None
+    ) -> Iterator[tuple[Any, Any]]:
+        """``(item, task(shared, item))`` for every item, as each finishes (not in order).
+
+        ``submitted(item)`` is called as each item is handed to a worker (in this process: just before it runs).
+        """
 
     @abstractmethod
     def close(self) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import multiprocessing
 import signal
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -66,9 +66,13 @@ class LocalBackend(Backend):
         except BrokenProcessPool:
             raise WorkLost("a worker process died", lost=sum(not f.done() for f in futures) + 1) from None
 
-    def as_completed(self, task: Task, items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+    def as_completed(
+        self, task: Task, items: Sequence[Any], *, submitted: Callable[[Any], None] | None = None
+    ) -> Iterator[tuple[Any, Any]]:
         if self._pool is None or len(items) <= 1:
             for item in items:
+                if submitted is not None:
+                    submitted(item)
                 yield item, task(self.shared, item)
             return
         pending: dict[Future, Any] = {}
@@ -77,6 +81,8 @@ class LocalBackend(Backend):
             while todo and len(pending) < IN_FLIGHT * self.workers:
                 item = todo.pop(0)
                 pending[self._pool.submit(_in_worker, task, item)] = item
+                if submitted is not None:
+                    submitted(item)
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in finished:
                 item = pending.pop(future)

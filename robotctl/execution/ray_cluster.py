@@ -10,7 +10,7 @@ optional extra (``pip install -e ".[ray]"``); every failure a user can act on is
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from robotctl.errors import RobotctlError, first_line
@@ -77,7 +77,9 @@ class RayBackend(Backend):
         except self._ray.exceptions.RayError as exc:
             raise self._failed(exc, len(futures)) from None
 
-    def as_completed(self, task: Task, items: Sequence[Any]) -> Iterator[tuple[Any, Any]]:
+    def as_completed(
+        self, task: Task, items: Sequence[Any], *, submitted: Callable[[Any], None] | None = None
+    ) -> Iterator[tuple[Any, Any]]:
         ray, remote = self._ray, self._task(task)
         todo, pending = list(items), {}
         try:
@@ -85,6 +87,8 @@ class RayBackend(Backend):
                 while todo and len(pending) < IN_FLIGHT * self.workers:
                     item = todo.pop(0)
                     pending[remote.remote(self._shared, item)] = item
+                    if submitted is not None:
+                        submitted(item)
                 finished, _ = ray.wait(list(pending), num_returns=1)
                 for ref in finished:
                     item = pending.pop(ref)

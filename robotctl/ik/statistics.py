@@ -7,8 +7,9 @@ method (and over all targets, when there are several): mean, max and variance (d
 residual, mean wall time, reached count, and the Kruskal-Wallis H and p across the methods
 (``scipy.stats.kruskal``, through :mod:`robotctl.stats`; nan with one method, a method without runs,
 or identical residuals).
-Ctrl-C during the solves keeps the finished ones: their statistics are returned, marked
-``interrupted``.
+The solves run on the execution layer (:mod:`robotctl.execution`; by default one after the other in
+this process, so that each one's time is its own). Ctrl-C during the solves keeps the finished
+ones: their statistics are returned, marked ``interrupted``.
 
 Usage::
 
@@ -28,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from robotctl.errors import SpecError, whole_number
+from robotctl.execution import open_backend
 from robotctl.ik.options import IK_OPTION, check_method, method_options, resolve_options
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.optim import MethodOptions
@@ -123,37 +125,82 @@ class IkStatistics:
         """Solves planned: targets x runs x methods."""
         return len(self.points) * self.runs * len(self.methods)
 
-    def run(self, solver: IkSolver, *, progress: Progress | None = None) -> IkStatisticsResult:
-        """Solve every (target, run, method) with ``solver``; Ctrl-C keeps the finished solves."""
+    def solves(self) -> list[Solve]:
+        """Every (target, run, method) to solve, in the order the tables list them."""
         per_target = spawned_seeds(self.seed, len(self.points), self.runs)
-        rows: list[dict[str, Any]] = []
+        out = []
+        for (name, point), run_seeds in zip(self.points.items(), per_target, strict=True):
+            for r, run_seed in enumerate(run_seeds):
+                out += [Solve(len(out) + k, name, point, r, run_seed, m) for k, m in enumerate(self.methods)]
+        return out
+
+    def run(
+        self,
+        solver: IkSolver,
+        *,
+        progress: Progress | None = None,
+        backend: str = "local",
+        workers: int | None = 1,
+        address: str | None = None,
+    ) -> IkStatisticsResult:
+        """Solve every (target, run, method) with ``solver`` on the execution layer; Ctrl-C keeps the finished solves.
+
+        ``backend``, ``workers``, ``address``: where the solves run (:mod:`robotctl.execution`; default one
+        solve after the other in this process, so that each one's time is its own). The tables are in
+        the order of :meth:`solves` whatever order the solves finish in.
+        """
+        todo = self.solves()
+        rows: dict[int, dict[str, Any]] = {}
         interrupted = False
+
+        def submitted(solve: Solve) -> None:
+            if progress is not None:
+                progress(solve.what(self.runs), len(rows))
+
         try:
-            for (name, point), run_seeds in zip(self.points.items(), per_target, strict=True):
-                for r, run_seed in enumerate(run_seeds):
-                    for m in self.methods:
-                        what = f"{name} run {r + 1}/{self.runs} {m}"
-                        if progress is not None:
-                            progress(what, len(rows))
-                        res = solver.solve(
-                            point,
-                            method=m,
-                            seed=int(run_seed),
-                            tol=self.tol,
-                            refine=self.refine,
-                            attempts=self.attempts,
-                            options=self.per_method[m],
-                            diagnose=False,
-                        )
-                        rows.append(_run_row(name, point, r, res))
-                        if progress is not None:
-                            progress(what, len(rows))
+            with open_backend(backend, (self, solver), workers=workers, address=address) as pool:
+                for solve, row in pool.as_completed(solve_one, todo, submitted=submitted):
+                    rows[solve.index] = row
+                    if progress is not None:
+                        progress(solve.what(self.runs), len(rows))
         except KeyboardInterrupt:
             interrupted = True
         if not rows:
             return IkStatisticsResult(None, None, interrupted, self.total)
-        raw = pd.DataFrame(rows)
+        raw = pd.DataFrame([rows[i] for i in sorted(rows)])
         return IkStatisticsResult(statistics_table(raw, methods=self.methods), raw, interrupted, self.total)
+
+
+@dataclass(frozen=True)
+class Solve:
+    """One solve of a statistics plan: its place in the tables, the target, the run and its seed, the method."""
+
+    index: int
+    target: str
+    point: np.ndarray
+    run: int
+    seed: int
+    method: str
+
+    def what(self, runs: int) -> str:
+        """How progress names it: ``A run 1/10 gso``."""
+        return f"{self.target} run {self.run + 1}/{runs} {self.method}"
+
+
+def solve_one(shared: tuple[IkStatistics, IkSolver], solve: Solve) -> dict[str, Any]:
+    """The runs-table row of one solve (the execution layer's task; ``shared`` is the plan and the solver)."""
+    study, solver = shared
+    res = solver.solve(
+        solve.point,
+        method=solve.method,
+        seed=int(solve.seed),
+        tol=study.tol,
+        refine=study.refine,
+        attempts=study.attempts,
+        options=study.per_method[solve.method],
+        diagnose=False,
+    )
+    return _run_row(solve.target, solve.point, solve.run, res)
 
 
 def _run_row(name: str, point: np.ndarray, run: int, res: IkResult) -> dict[str, Any]:
