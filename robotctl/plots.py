@@ -39,7 +39,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pandas as pd
@@ -47,7 +47,16 @@ import pandas as pd
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from robotctl.tune.objectives import Reading
+
+class Reading(Protocol):
+    """How a convergence figure reads an objective's values (:data:`robotctl.tune.objectives.READINGS` are ones)."""
+
+    name: str
+    unit: str
+
+    def of(self, values: np.ndarray) -> np.ndarray:
+        """The values as read (same shape)."""
+
 
 PALETTE = (
     "#1f77b4",
