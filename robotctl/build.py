@@ -1,7 +1,30 @@
-"""Spec -> the concrete objects of one experiment (stage 2 of validation: against the robot).
+"""Spec -> one resolved experiment: every fact a run derives from its spec, decided here, once.
 
-Every per-joint vector in the spec is checked against the loaded robot here, before anything
-runs; a vector of one value is broadcast to every joint.
+:func:`build` checks the whole spec against the loaded robot (stage 2 of validation; stage 1 is
+:func:`robotctl.spec.load_spec`) and returns a frozen :class:`Experiment`. Nothing downstream
+(the engine, the runner, tuning, sweeps, the check, the report, IK) re-checks the spec or looks a
+name up again. Each fact, and the one function that decides it:
+
+- the robot: its MJCF, servos converted, torque limits, end effector, physics step and the
+  spec's friction overrides (:func:`load_robot`; :meth:`robotctl.robot.Robot.load`);
+- the payload's site (:func:`payload_site`) and the simulated plant: the nominal model, or its
+  variant with the payload, the scaled masses and friction (:meth:`Arm.plant`), and which of them
+  the controller's g(q) knows (``gravity_model``, in :func:`build`);
+- per-joint vectors: one value broadcast, any other length refused (:func:`per_joint`), joint
+  positions from keyframes (:func:`pose`);
+- the reference: set-points, draws, IK waypoints, motions, on the tick grid and within the joint
+  limits (:func:`build_schedule`);
+- the sensors: encoder counts, noise and its seed (:func:`build_encoders`);
+- the controllers: the law by kind, the gains per joint checked against the law's declared gains,
+  the gravity option (:func:`build_one_controller`);
+- every seed: a section's own, else the spec's (:func:`section_seeds`);
+- the substeps per control tick (:func:`robotctl.timing.substeps_of`, read as
+  :attr:`Experiment.substeps`) and the control delay.
+
+A tuning's candidates and a sweep's samples are experiments too: the candidates replace a
+controller's gains (:meth:`robotctl.control.Controller.with_gains`), a sweep's samples are
+built on one :class:`Arm` and run together (:func:`batch_engine`), so that a sweep row equals
+that sample's spec run alone by construction.
 """
 
 from __future__ import annotations
