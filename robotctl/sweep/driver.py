@@ -17,6 +17,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from robotctl.build import Arm
 from robotctl.execution import WorkLost, checked_workers, open_backend
 from robotctl.results import EXPERIMENTS_DIR, prepare_folder, write_atomic, write_json
 from robotctl.spec import Spec, load_spec, spec_from_dict
@@ -88,7 +89,8 @@ def sweep(
     else:
         spec = spec if isinstance(spec, Spec) else load_spec(spec)
         plan = plan_sweep(spec)
-    folder = _folder(plan, out=out, force=force, resume=resume)
+    first = Arm.of(plan.sample_spec(0))  # the joints' names (the columns) and the task's length
+    folder = _folder(plan, first.nominal.joint_names, out=out, force=force, resume=resume)
     done = store.done_units(folder)
     todo = [u for u in plan.units if u.index not in done]
     finished = already = sum(len(u.samples) for u in plan.units if u.index in done)
@@ -116,7 +118,7 @@ def sweep(
         "runs": plan.size * len(spec.controllers),
         "units": len(plan.units),
         "units_run_now": ran_now,
-        "simulated_time_per_run_s": _duration(plan),
+        "simulated_time_per_run_s": float(first.schedule(plan.sample_spec(0)).duration),
         "wall_time_s": wall,
         "runs_per_s": runs / wall if wall > 0 else float("nan"),
         "backend": backend,
@@ -138,7 +140,9 @@ def _backend(plan: SweepPlan, todo: list, *, backend: str, workers: int | None, 
     return open_backend(backend, plan, workers=workers, address=address, retries=RAY_RETRIES)
 
 
-def _folder(plan: SweepPlan, *, out: str | Path | None, force: bool, resume: str | Path | None) -> Path:
+def _folder(
+    plan: SweepPlan, joints: tuple[str, ...], *, out: str | Path | None, force: bool, resume: str | Path | None
+) -> Path:
     """The sweep folder: a resumed one (checked to be this sweep's), or a new one with the plan written."""
     if resume is not None:
         folder = Path(resume)
@@ -152,13 +156,12 @@ def _folder(plan: SweepPlan, *, out: str | Path | None, force: bool, resume: str
             out = EXPERIMENTS_DIR / f"{plan.spec.name}-sweep" / f"{stamp}-{i}"
     folder = prepare_folder(out, force=force)
     write_atomic(folder / "spec.yaml", lambda p: p.write_text(plan.spec.to_yaml()))
-    store.write_plan(folder, plan_info(plan))
+    store.write_plan(folder, plan_info(plan, joints))
     return folder
 
 
-def plan_info(plan: SweepPlan) -> dict[str, Any]:
-    """What ``plan.json`` says: the fingerprint, the parameters and their columns, the sizes."""
-    joints = _joint_names(plan)
+def plan_info(plan: SweepPlan, joints: tuple[str, ...]) -> dict[str, Any]:
+    """What ``plan.json`` says: the fingerprint, the parameters and their columns (``joints``: the arm's), the sizes."""
     first = parameter_columns(plan, 0, joints)
     return {
         "fingerprint": plan.fingerprint(),
@@ -176,19 +179,6 @@ def plan_info(plan: SweepPlan) -> dict[str, Any]:
             for p in plan.parameters
         ],
     }
-
-
-def _joint_names(plan: SweepPlan) -> tuple[str, ...]:
-    from robotctl.build import load_robot
-
-    return load_robot(plan.spec).joint_names
-
-
-def _duration(plan: SweepPlan) -> float:
-    from robotctl.build import build_schedule, load_robot
-
-    spec = plan.sample_spec(0)
-    return float(build_schedule(spec, load_robot(spec)).duration)
 
 
 def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Path]:
@@ -229,27 +219,21 @@ def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Pa
     return [*files, report]
 
 
-def extremes(rows: pd.DataFrame) -> dict[str, tuple[int, int]]:
-    """Per controller, the samples of its best and worst run (:func:`robotctl.sweep.report.extremes`)."""
-    from robotctl.sweep.report import extremes as extreme_rows
+def record_extremes(result: SweepResult) -> list[Path]:
+    """Run each controller's best and worst sample (:func:`robotctl.sweep.report.extremes`) again alone, with its
+    rerun recording; their folders."""
+    from robotctl.runner import run
+    from robotctl.sweep.report import extremes
     from robotctl.sweep.summary import controllers_of, final_rows
 
-    runs = final_rows(rows)
-    out = {}
-    for label in controllers_of(runs):
-        pair = extreme_rows(runs, label)
-        if pair is not None:
-            out[label] = (int(runs.loc[pair[0], "sample"]), int(runs.loc[pair[1], "sample"]))
-    return out
-
-
-def record_extremes(result: SweepResult) -> list[Path]:
-    """Run each controller's best and worst sample again alone, with its rerun recording; their folders."""
-    from robotctl.runner import run
-
+    runs = final_rows(result.rows)
     folders = []
-    for label, (best, worst) in extremes(result.rows).items():
-        for which, i in (("best", best), ("worst", worst)):
+    for label in controllers_of(runs):
+        pair = extremes(runs, label)
+        if pair is None:  # no run of this controller has an L2 index
+            continue
+        for which, row in zip(("best", "worst"), pair, strict=True):
+            i = int(runs.loc[row, "sample"])
             data = result.plan.sample_data(i)
             data["controllers"] = [c for c in data["controllers"] if (c.get("label") or c["kind"]) == label]
             data["outputs"] = {"dir": None, "timeseries": False, "rerun": True, "figures": False, "report": False}
