@@ -2,7 +2,10 @@
 
 Every planned failure (bad spec, unknown name, unreachable target, diverged run) raises a
 :class:`RobotctlError` whose message is one line saying what was expected and what was found.
-The CLI turns it into that line on stderr and exit code 2; nothing else is caught there.
+Errors carry their data (the field, the value, what was expected, the known names: see
+:class:`BadValueError`, :class:`UnknownNameError`, :class:`ModelError` and the typed errors of the
+modules that raise them) and never name a command-line flag: the CLI words them, flags included,
+as that one line on stderr and exit code 2; nothing else is caught there.
 """
 
 from __future__ import annotations

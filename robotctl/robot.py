@@ -1,4 +1,4 @@
-"""An MJCF arm as robotctl sees it: controlled joints, torque limits, joint limits, encoders, g(q).
+"""An MJCF arm as robotctl sees it: controlled joints, torque limits, joint limits, encoders, end effector, g(q).
 
 The controlled joints are the hinge joints driven by ``motor`` actuators (fixed gain, no bias, no
 activation dynamics), in actuator order. Each actuator's torque limit is the tighter of
@@ -11,6 +11,11 @@ normalised to unit gain and gear with ``ctrlrange = [-limit, limit]`` (control =
 Nm) and MuJoCo's control clamp is kept on: MuJoCo's own clamp of the control to its range is the
 torque saturation, applied before the torque acts (bit for bit ``min(max(tau, -limit), limit)``).
 The file on disk is never edited.
+
+The end effector (:class:`EndEffector`) is a site, found once at load: the one named, else the
+first of :data:`END_EFFECTOR_SITES` the model has; a missing site is one :class:`NoSiteError`.
+A built-in robot is a folder of ``mjcf/`` with a ``robotctl.yaml`` beside its MJCF, robotctl's
+defaults for that arm (:func:`model_defaults`: the joints IK holds).
 """
 
 from __future__ import annotations
