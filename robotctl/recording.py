@@ -63,9 +63,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from robotctl.errors import RobotctlError
+from robotctl.logs import Trajectory
 from robotctl.plots import controller_rgb
 from robotctl.robot import Robot
-from robotctl.trajectory import Trajectory
 
 TIMELINE = "sim_time"
 """The one timeline of every recording: simulated time, a duration in seconds."""
@@ -475,7 +475,7 @@ class Recorder:
         m = self.robot.model
         moving = [b for b in self._bodies if m.body_weldid[b] != 0]
         rows = pose_rows(traj.time)
-        site = self.robot.ee_site
+        site = None if self.robot.end_effector is None else self.robot.end_effector.site
         xpos, xquat, ee = body_poses(self.robot, traj.q_true[rows], moving, site=site)
         index = [_times(traj.time[rows])]
         for k, b in enumerate(moving):

@@ -1,4 +1,4 @@
-"""An MJCF arm as robotctl sees it: controlled joints, torque limits, joint limits, encoders, g(q).
+"""An MJCF arm as robotctl sees it: controlled joints, torque limits, joint limits, encoders, end effector, g(q).
 
 The controlled joints are the hinge joints driven by ``motor`` actuators (fixed gain, no bias, no
 activation dynamics), in actuator order. Each actuator's torque limit is the tighter of
@@ -11,6 +11,11 @@ normalised to unit gain and gear with ``ctrlrange = [-limit, limit]`` (control =
 Nm) and MuJoCo's control clamp is kept on: MuJoCo's own clamp of the control to its range is the
 torque saturation, applied before the torque acts (bit for bit ``min(max(tau, -limit), limit)``).
 The file on disk is never edited.
+
+The end effector (:class:`EndEffector`) is a site, found once at load: the one named, else the
+first of :data:`END_EFFECTOR_SITES` the model has; a missing site is one :class:`NoSiteError`.
+A built-in robot is a folder of ``mjcf/`` with a ``robotctl.yaml`` beside its MJCF, robotctl's
+defaults for that arm (:func:`model_defaults`: the joints IK holds).
 """
 
 from __future__ import annotations
@@ -26,16 +31,42 @@ import numpy as np
 
 from robotctl.actuators import Conversion, actuator_kind, actuator_name, convert_servos, is_motor, servos
 from robotctl.errors import ModelError, UnknownNameError, first_line
-from robotctl.resources import MJCF_DIR
+from robotctl.resources import MJCF_DIR, MODEL_DEFAULTS_FILE, built_in_robots
 
-BUILTIN_ROBOTS = ("reyes_3dof", "amiri_5dof")
-"""Built-in robot names: ``mjcf/<name>/scene.xml``."""
+BUILTIN_ROBOTS = built_in_robots()
+"""Built-in robot names: the folders ``mjcf/<name>/`` with robotctl's defaults file; loaded from their ``scene.xml``."""
 
-END_EFFECTOR_SITE = "end_effector"
-"""Name of the site whose position is the end-effector (IK, Cartesian metrics), when the model has it."""
+MODEL_DEFAULTS = ("ik_held_joints",)
+"""Keys of a model's defaults file: ``ik_held_joints`` (joint name -> rad, the joints IK holds unless told)."""
 
-END_EFFECTOR_SITES = (END_EFFECTOR_SITE, "attachment_site")
+END_EFFECTOR_SITES = ("end_effector", "attachment_site")
 """The end-effector site unless one is named: the first of these the model has (Menagerie arms: ``attachment_site``)."""
+
+
+@dataclass(frozen=True)
+class EndEffector:
+    """The arm's point that IK moves and that the Cartesian metrics and the recording follow: a site of the model."""
+
+    name: str
+    site: int  # MuJoCo site id
+
+
+class NoSiteError(ModelError):
+    """Robot ``robot`` has no site ``name`` (None: none of :data:`END_EFFECTOR_SITES`, for its end effector).
+
+    ``sites``: the model's named sites; ``field`` is the spec field that names a site (``robot.end_effector``,
+    unless the caller says which).
+    """
+
+    def __init__(self, robot: str, sites: Sequence[str], name: str | None = None) -> None:
+        self.robot, self.sites, self.name = robot, tuple(sites), name
+        known = f"its sites: {', '.join(sites)}" if sites else "it has no sites"
+        if name is None:
+            message = f"robot {robot!r} has no end-effector site ({' or '.join(END_EFFECTOR_SITES)}); {known}; name one"
+        else:
+            message = f"robot {robot!r} has no site named {name!r}; {known}"
+        super().__init__(message, field="robot.end_effector")
+
 
 ACTUATOR_MODES = ("as_is", "torque", "kinematic")
 """How :meth:`Robot.load` takes a model's actuators: its torque motors as they are (``robot.actuators: as_is``),
@@ -55,6 +86,26 @@ def robot_path(model: str, *, base_dir: Path | None = None) -> Path:
     if not path.is_file():
         raise ModelError(f"robot {model!r}: no MJCF file at {path}")
     return path
+
+
+def model_defaults(path: Path) -> dict[str, dict[str, float]]:
+    """robotctl's defaults for the MJCF file ``path``: the :data:`~robotctl.resources.MODEL_DEFAULTS_FILE` beside it
+    (every key of :data:`MODEL_DEFAULTS`, empty where unset or without the file); a bad file is a ModelError."""
+    file = path.parent / MODEL_DEFAULTS_FILE
+    out: dict[str, dict[str, float]] = {key: {} for key in MODEL_DEFAULTS}
+    if not file.is_file():
+        return out
+    import yaml
+
+    data = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
+    unknown = sorted(set(data) - set(MODEL_DEFAULTS)) if isinstance(data, dict) else ["(not a mapping)"]
+    if unknown:
+        raise ModelError(f"{file}: {unknown[0]}: unknown key; known: {', '.join(MODEL_DEFAULTS)}")
+    for key, value in data.items():
+        if not isinstance(value, dict) or not all(isinstance(v, int | float) for v in value.values()):
+            raise ModelError(f"{file}: {key}: expected joint: value (rad) pairs, got {value!r}")
+        out[key] = {str(k): float(v) for k, v in value.items()}
+    return out
 
 
 def _torque_limit(m: mujoco.MjModel, a: int, name: str, *, unlimited: bool = False) -> float:
@@ -92,8 +143,11 @@ class Robot:
     dof_adr: np.ndarray  # (n,) int, address of each joint in qvel / qfrc
     joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
-    ee_site: int | None  # site id of the end-effector site (END_EFFECTOR_SITES), None if the model has none
+    end_effector: EndEffector | None  # the end-effector site (END_EFFECTOR_SITES unless named), None if none
     conversions: tuple[Conversion, ...] = ()  # servos turned into torque motors at load (robot.actuators: torque)
+    ik_held_joints: dict[str, float] = field(default_factory=dict)
+    """Joints IK holds unless told otherwise (name -> rad): the defaults file of the model's folder
+    (:func:`model_defaults`) when the arm is that folder's (loaded by its name or its ``scene.xml``)."""
     qpos_index: slice | np.ndarray = field(init=False, repr=False)
     """``qpos_adr`` as a slice when contiguous (cheaper to index with), else the array."""
     dof_index: slice | np.ndarray = field(init=False, repr=False)
@@ -106,6 +160,16 @@ class Robot:
         self.qpos_index = _as_slice(self.qpos_adr)
         self.dof_index = _as_slice(self.dof_adr)
         self.actuator_index = _as_slice(self.actuator_ids)
+        self._gravity = self.gravity_function()
+
+    def __getstate__(self) -> dict[str, object]:
+        """The arm as data (picklable by the standard library): its g(q) evaluator is rebuilt on unpickling."""
+        state = dict(self.__dict__)
+        del state["_gravity"]
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
         self._gravity = self.gravity_function()
 
     @classmethod
@@ -127,8 +191,8 @@ class Robot:
         message naming the option, and in a model with motors too the servos stay as they are
         (uncontrolled joints). ``torque_limits`` (Nm, one per controlled joint or one for all)
         replace the model's limits. ``end_effector`` names the end-effector site; None takes the
-        first of :data:`END_EFFECTOR_SITES` the model has (none: ``ee_site`` is None), and a name
-        the model lacks is a :class:`ModelError` listing its sites.
+        first of :data:`END_EFFECTOR_SITES` the model has (none: :attr:`end_effector` is None), and
+        a name the model lacks is a :class:`NoSiteError` listing its sites.
         """
         if actuators not in ACTUATOR_MODES:
             raise UnknownNameError("robot.actuators mode", actuators, list(ACTUATOR_MODES))
@@ -181,8 +245,9 @@ class Robot:
             dof_adr=dof,
             joint_limits=jl,
             encoder_counts=_encoder_counts(m, len(joints)),
-            ee_site=_end_effector(m, end_effector, label),
+            end_effector=_end_effector(m, end_effector, label),
             conversions=conversions,
+            ik_held_joints=model_defaults(path)["ik_held_joints"] if label == path.parent.name else {},
         )
 
     def mjspec(self) -> mujoco.MjSpec:
@@ -198,10 +263,18 @@ class Robot:
         """Names of the model's named sites, in model order."""
         return _names(self.model, mujoco.mjtObj.mjOBJ_SITE, self.model.nsite)
 
-    @property
-    def ee_site_name(self) -> str | None:
-        """Name of the end-effector site, None when there is none."""
-        return None if self.ee_site is None else mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_SITE, self.ee_site)
+    def site(self, name: str) -> int:
+        """The id of the model's site ``name``; :class:`NoSiteError` listing the sites when there is none."""
+        site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if site < 0:
+            raise NoSiteError(self.name, self.site_names, name)
+        return site
+
+    def required_end_effector(self) -> EndEffector:
+        """The end effector; :class:`NoSiteError` when the model has none of the default sites (name one)."""
+        if self.end_effector is None:
+            raise NoSiteError(self.name, self.site_names)
+        return self.end_effector
 
     @property
     def keyframe_names(self) -> tuple[str, ...]:
@@ -370,23 +443,16 @@ def _given_limits(
     return arr
 
 
-def _end_effector(m: mujoco.MjModel, name: str | None, robot: str) -> int | None:
-    """The end-effector site id: ``name``, else the first of :data:`END_EFFECTOR_SITES` in ``m`` (None if none)."""
+def _end_effector(m: mujoco.MjModel, name: str | None, robot: str) -> EndEffector | None:
+    """The end effector: site ``name``, else the first of :data:`END_EFFECTOR_SITES` in ``m`` (None if none);
+    a name ``m`` lacks is a :class:`NoSiteError`."""
     for candidate in (name,) if name is not None else END_EFFECTOR_SITES:
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, candidate)
         if site >= 0:
-            return site
+            return EndEffector(candidate, site)
     if name is None:
         return None
-    raise ModelError(no_site_message(m, robot, name), field="robot.end_effector")
-
-
-def no_site_message(m: mujoco.MjModel, robot: str, name: str) -> str:
-    """``robot 'x' has no site named 'y'; its sites: a, b`` (or ``it has no sites``)."""
-    known = _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite)
-    return f"robot {robot!r} has no site named {name!r}; " + (
-        f"its sites: {', '.join(known)}" if known else "it has no sites"
-    )
+    raise NoSiteError(robot, _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite), name)
 
 
 def _names(m: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> tuple[str, ...]:

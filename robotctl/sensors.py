@@ -6,7 +6,7 @@ encoder reading (whole counts) plus, if asked for, Gaussian noise drawn in advan
 preallocated buffers, with the constants of :meth:`Encoders.quantum` and the drawn noise, and
 rebuilds the measurements of a finished run from its true positions with :meth:`Encoders.measure`
 (bit-identical). The velocity estimate is not the sensor's job: the engine takes the backward
-difference of successive measurements (:func:`robotctl.trajectory.backward_difference`).
+difference of successive measurements (:func:`robotctl.logs.backward_difference`).
 """
 
 from __future__ import annotations
@@ -15,8 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-NOISE_STREAM = 0x5E45
-"""Mixed into a seed for the sensor noise, so that it is not the stream of the seed's other draws."""
+from robotctl.seeds import NOISE, generator
 
 
 class Encoders:
@@ -49,6 +48,14 @@ class Encoders:
         self.noise_std = None if std is None or not std.any() else std
         self.noise_seed = noise_seed
 
+    @classmethod
+    def stacked(cls, each: Sequence[Encoders], joints: int) -> Encoders:
+        """One sensor model for B rollouts of ``joints`` joints: rollout ``b`` with ``each[b]``'s counts, noise and
+        noise seed, as rows."""
+        counts = None if each[0].counts is None else np.stack([e.counts for e in each])
+        noise = [np.zeros(joints) if e.noise_std is None else e.noise_std for e in each]
+        return cls(counts, noise_std=np.stack(noise), noise_seed=[int(e.noise_seed) for e in each])
+
     def rollout(self, i: int) -> Encoders:
         """The sensors of rollout ``i`` (themselves, unless something has a row per rollout)."""
         rows = self.counts is not None and self.counts.ndim == 2
@@ -65,14 +72,15 @@ class Encoders:
     def draw_noise(self, rows: int, size: int) -> np.ndarray | None:
         """The noise of a run of ``rows`` samples and ``size`` rollouts, ``(rows, size, n)`` rad; None without noise.
 
-        Rollout ``b`` draws ``standard_normal((rows, n))`` from ``default_rng([seed_b, NOISE_STREAM])``,
+        Rollout ``b`` draws ``standard_normal((rows, n))`` from its seed's noise stream
+        (:func:`robotctl.seeds.generator` with :data:`robotctl.seeds.NOISE`),
         times its standard deviations.
         """
         if self.noise_std is None:
             return None
         seeds = [self.noise_seed] * size if isinstance(self.noise_seed, int) else list(self.noise_seed)
         std = np.broadcast_to(self.noise_std, (size, self.noise_std.shape[-1]))
-        draws = [np.random.default_rng([int(s), NOISE_STREAM]).standard_normal((rows, std.shape[1])) for s in seeds]
+        draws = [generator(int(s), NOISE).standard_normal((rows, std.shape[1])) for s in seeds]
         return np.ascontiguousarray(np.stack(draws, axis=1) * std)
 
     def measure(self, q: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:

@@ -7,6 +7,7 @@ same gains inside a batch.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -17,12 +18,12 @@ from robotctl.build import build
 from robotctl.control import build_controller
 from robotctl.control.base import Controller
 from robotctl.errors import RobotctlError
+from robotctl.logs import Status
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim import Engine, simulate
 from robotctl.spec import load_spec
 from robotctl.tasks import setpoint
-from robotctl.trajectory import Status
 
 from .conftest import short_spec_file, write_arm
 
@@ -201,8 +202,9 @@ def test_ctrl_c_keeps_the_finished_ticks(atanh_exp) -> None:
     def interrupt(done, total):
         raise KeyboardInterrupt
 
-    exp = atanh_exp
-    exp.schedule = setpoint(exp.schedule.q0, exp.schedule.segments[0].q_d, 2.0)
+    exp = dataclasses.replace(
+        atanh_exp, schedule=setpoint(atanh_exp.schedule.q0, atanh_exp.schedule.segments[0].q_d, 2.0)
+    )
     traj = run_exp(exp, progress=interrupt)
     assert traj.status == Status.INTERRUPTED
     assert len(traj.time) == 400  # one chunk of ticks finished
@@ -228,7 +230,7 @@ def test_a_clean_run_is_ok(atanh_exp) -> None:
 
 
 def test_a_control_period_that_is_not_a_whole_number_of_physics_steps_is_refused(atanh_exp) -> None:
-    with pytest.raises(RobotctlError, match="integer multiple of the physics step"):
+    with pytest.raises(RobotctlError, match="integer multiple of physics_dt"):
         Engine(atanh_exp.robot, control_dt=0.0026)
 
 
@@ -357,8 +359,11 @@ def test_a_scattered_arm_runs_like_the_same_arm_in_order(tmp_path: Path) -> None
     order = [plain.robot.joint_names.index(j) for j in scattered.robot.joint_names]
     mine = plain.controllers["asinh"]
     theirs = build_controller("asinh", {k: v[order] for k, v in mine.gains.items()})
-    scattered.schedule = setpoint(plain.schedule.q0[order], plain.schedule.segments[0].q_d[order], 0.6)
-    scattered.encoders = Encoders(plain.encoders.counts[order])
+    scattered = dataclasses.replace(
+        scattered,
+        schedule=setpoint(plain.schedule.q0[order], plain.schedule.segments[0].q_d[order], 0.6),
+        encoders=Encoders(plain.encoders.counts[order]),
+    )
     a = plain.engine().run(mine, plain.schedule).trajectory(0)
     b = scattered.engine().run(theirs, scattered.schedule).trajectory(0)
     np.testing.assert_array_equal(a.q_true[:, order], b.q_true)
@@ -476,7 +481,7 @@ def test_a_control_delay_applies_the_torque_of_d_ticks_before(tmp_path: Path) ->
         d.ctrl[:3] = later.tau_applied[k]
         mujoco.mj_step(m, d, 5)
     assert_bit_identical(later, run(2, size=3).trajectory(1))  # and in a batch
-    with pytest.raises(RobotctlError, match="delay_ticks: expected a whole number >= 0"):
+    with pytest.raises(RobotctlError, match="delay_ticks: expected an integer >= 0"):
         run(-1)
 
 

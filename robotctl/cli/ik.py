@@ -26,7 +26,21 @@ import typer
 from rich.progress import MofNCompleteColumn
 from rich.table import Table
 
-from robotctl.cli import EXIT_INTERRUPTED, FORCE, QUIET, app, console, err_console, fail, prepare_out, progress_bar
+from robotctl.cli.app import (
+    ADDRESS,
+    EXIT_INTERRUPTED,
+    FORCE,
+    JSON,
+    QUIET,
+    Backend,
+    app,
+    console,
+    err_console,
+    fail,
+    prepare_out,
+    progress_bar,
+    worded,
+)
 from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
 from robotctl.errors import RobotctlError, SpecError
 
@@ -121,12 +135,24 @@ def ik(
             ),
         ),
     ] = None,
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            help="statistics: solves at once (default 1, so that each solve's time is its own; local: processes)",
+            min=1,
+        ),
+    ] = 1,
+    backend: Annotated[
+        Backend, typer.Option("--backend", help="statistics: where the solves run: this machine, or a Ray cluster")
+    ] = Backend.LOCAL,
+    address: Annotated[str | None, ADDRESS] = None,
     out: Annotated[
         Path | None,
         typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv); statistics mode only"),
     ] = None,
     force: Annotated[bool, FORCE] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="machine-readable output on stdout")] = False,
+    as_json: Annotated[bool, JSON] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Inverse kinematics: joint angles that put the end-effector on a target (eq. 17 minimised).
@@ -151,6 +177,8 @@ def ik(
         options = parse_options(option or [])
         points, robot_name = _targets(target, targets, robot)
         single = targets is None and runs is None and len(methods) == 1
+        if single and (workers != 1 or backend != Backend.LOCAL or address is not None):
+            raise SpecError("--workers, --backend, --address: the statistics' solves run there; one solve runs here")
         if orientation is not None and not single:
             raise SpecError("--orientation: for one --target only (statistics are position targets)")
         if out is not None:
@@ -178,12 +206,16 @@ def ik(
                 points, methods, runs=n_runs, seed=seed, tol=tol, refine=refine, attempts=once, options=options
             )
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(worded(exc))
         return
     if study is None:
         _report_one(result, solver.robot.name, as_json=as_json, quiet=quiet)
         return
-    stats = _run_statistics(study, solver, quiet=as_json or quiet)
+    try:
+        stats = _run_statistics(study, solver, quiet=as_json or quiet, backend=backend.value, workers=workers,
+                                address=address)  # fmt: skip
+    except RobotctlError as exc:
+        fail(worded(exc))
     _report_statistics(
         stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json, quiet=quiet
     )
@@ -207,17 +239,14 @@ def _targets(
 
 def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
     """The solver of ``robot_name``'s ``--site`` (servos count as joints: IK needs no torque) with ``--fix`` held."""
-    from robotctl.errors import ModelError
     from robotctl.ik import IkSolver
-    from robotctl.robot import Robot
+    from robotctl.robot import NoSiteError, Robot
 
     try:
         arm = Robot.load(robot_name, actuators="kinematic", end_effector=site)
-        return IkSolver(arm, fixed=fixed_joints(fix, arm.name))
-    except ModelError as exc:
-        if exc.field == "robot.end_effector":
-            raise ModelError(f"--site: {exc}") from None
-        raise
+        return IkSolver(arm, fixed=fixed_joints(fix, arm.ik_held_joints))
+    except NoSiteError as exc:
+        raise SpecError(f"--site: {exc}") from None
 
 
 def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -> IkStatistics:
@@ -281,11 +310,13 @@ def _print_result(result: IkResult, robot_name: str) -> None:
     console.print(f"[{style}]{_message(result)}[/]", highlight=False, soft_wrap=True)
 
 
-def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool) -> IkStatisticsResult:
-    """Run ``study`` under a progress bar on stderr (none with ``quiet``)."""
+def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool, **where: Any) -> IkStatisticsResult:
+    """Run ``study`` (``where``: backend, workers, address) under a progress bar on stderr (none with ``quiet``)."""
     with progress_bar(MofNCompleteColumn(), quiet=quiet) as bar:
         task = bar.add_task("IK solves", total=study.total)
-        return study.run(solver, progress=lambda what, done: bar.update(task, description=what, completed=done))
+        return study.run(
+            solver, progress=lambda what, done: bar.update(task, description=what, completed=done), **where
+        )
 
 
 def _report_statistics(

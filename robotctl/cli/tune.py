@@ -15,7 +15,8 @@ import typer
 from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robotctl.cli import (
+from robotctl.cli.app import (
+    ADDRESS,
     EXIT_INTERRUPTED,
     FORCE,
     JSON,
@@ -30,12 +31,13 @@ from robotctl.cli import (
     prepare_out,
     print_json,
     progress_bar,
+    worded,
 )
 from robotctl.errors import RobotctlError
 
 
 class Method(StrEnum):
-    """The optimisers ``--method`` offers: :data:`robotctl.optim.OPTIMIZERS` by name (a test keeps them equal)."""
+    """The optimisers ``--method`` offers: :data:`robotctl.optim.OPTIMISERS` by name (a test keeps them equal)."""
 
     PSO = "pso"
     GA = "ga"
@@ -98,7 +100,7 @@ def tune(
     backend: Annotated[
         Backend, typer.Option(help="where rollouts run: this machine's cores, or a Ray cluster")
     ] = Backend.LOCAL,
-    address: Annotated[str | None, typer.Option(help="Ray cluster address (backend ray; default: a local Ray)")] = None,
+    address: Annotated[str | None, ADDRESS] = None,
     controller: Annotated[
         str | None, typer.Option("--controller", "-c", help="label of the controller to tune (default: the first)")
     ] = None,
@@ -147,7 +149,7 @@ def tune(
             _single(loaded, method=None if methods is None else methods[0], args={**common, **run}, quiet=quiet,
                     as_json=as_json)  # fmt: skip
     except RobotctlError as exc:
-        fail(str(exc))
+        fail(worded(exc))
 
 
 def _on_interrupt() -> None:

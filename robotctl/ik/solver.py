@@ -17,7 +17,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from robotctl.errors import ModelError, RobotctlError, SpecError
+from robotctl.errors import ModelError, RobotctlError, SpecError, whole_number
 from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
 from robotctl.ik.near import nearest
@@ -25,11 +25,9 @@ from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, res
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
-from robotctl.optim import OPTIMIZERS, MethodOptions, derived_seeds
-from robotctl.robot import END_EFFECTOR_SITES, Robot
-
-DEFAULT_FIXED: dict[str, dict[str, float]] = {"amiri_5dof": {"joint5": 1.57}}
-"""Joints held during IK unless told otherwise, per built-in robot (second paper, eq. 25)."""
+from robotctl.optim import OPTIMISERS, MethodOptions
+from robotctl.robot import Robot
+from robotctl.seeds import derived_seeds, generator
 
 DEFAULT_ATTEMPTS = 3
 """Runs of a method per solve at most: a run that ends above tol is repeated with a fresh seed."""
@@ -48,7 +46,8 @@ class IkSolver:
     """IK of one robot's end-effector site with some joints held; reuse it for many targets.
 
     ``fixed`` maps joint names to held values; None means the robot's default
-    (:data:`DEFAULT_FIXED`: joint5 = 1.57 rad for amiri_5dof), ``{}`` holds nothing.
+    (:attr:`Robot.ik_held_joints`, from its model's defaults file: joint5 = 1.57 rad for amiri_5dof),
+    ``{}`` holds nothing.
 
     Attributes:
         free: (m,) indices of the IK variables among the robot's controlled joints.
@@ -59,15 +58,9 @@ class IkSolver:
     """
 
     def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
-        if robot.ee_site is None:
-            known = ", ".join(robot.site_names) or "none"
-            raise ModelError(
-                f"robot {robot.name!r} has no end-effector site ({' or '.join(END_EFFECTOR_SITES)}); its sites: "
-                f"{known}; name one (robotctl ik --site, spec robot.end_effector)",
-                field="robot.end_effector",
-            )
+        site = robot.required_end_effector().site  # NoSiteError: the model has none of the default sites
         self.robot = robot
-        self.fixed = self._checked_fixed(DEFAULT_FIXED.get(robot.name, {}) if fixed is None else fixed)
+        self.fixed = self._checked_fixed(robot.ik_held_joints if fixed is None else fixed)
         held = {robot.joint_index(n) for n in self.fixed}
         self.free = np.array([j for j in range(robot.n_joints) if j not in held], dtype=int)
         if self.free.size == 0:
@@ -75,8 +68,8 @@ class IkSolver:
         self.lower, self.upper = self._box()
         joint_ids = robot.joint_ids
         fixed_ids = {int(joint_ids[robot.joint_index(n)]): v for n, v in self.fixed.items()}
-        self.kinematics: Kinematics = kinematics_for(robot.model, robot.ee_site, joint_ids[self.free], fixed=fixed_ids)
-        self.centre, self.reach = reach_sphere(robot.model, robot.ee_site, fixed=fixed_ids)
+        self.kinematics: Kinematics = kinematics_for(robot.model, site, joint_ids[self.free], fixed=fixed_ids)
+        self.centre, self.reach = reach_sphere(robot.model, site, fixed=fixed_ids)
         self.dls = DampedLeastSquares(
             robot, self.free, self.lower, self.upper, self.fixed, positions=self.kinematics.position
         )
@@ -266,8 +259,7 @@ class IkSolver:
             raise SpecError(f"IK target: expected three finite numbers (x, y, z in m), got {target.tolist()}")
         if not (tol >= 0 and math.isfinite(tol)):
             raise SpecError(f"IK tol: expected a finite number >= 0, got {tol!r}")
-        if isinstance(attempts, bool) or not isinstance(attempts, int | np.integer) or attempts < 1:
-            raise SpecError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
+        whole_number(attempts, what="IK attempts", minimum=1)
         return target, int(seed), resolve_options(method, options)
 
     def _attempts(
@@ -336,7 +328,7 @@ class IkSolver:
         """
         calls0 = self.fk_calls
         if isinstance(opts, DlsOptions):
-            rng = np.random.default_rng(seed)
+            rng = generator(seed)
             q, r, iterations = self.dls.solve(target, rng=rng, tol=tol, options=opts, start=start, accept=guard)
             nfev = 0
             if isinstance(opts, AutoOptions) and not (r <= tol and guard(q)):
@@ -355,7 +347,7 @@ class IkSolver:
             objective = self.kinematics.distance_function(target)
             if penalty:
                 objective = penalised(objective, self.collisions)
-            result = OPTIMIZERS.get(method).run(objective, self.lower, self.upper, opts, seed=seed, tol=stop)
+            result = OPTIMISERS.get(method).run(objective, self.lower, self.upper, opts, seed=seed, tol=stop)
             q, nfev, iterations = np.array(result.x), int(result.nfev), int(result.iterations)
             r = float(np.linalg.norm(self.position(q) - target)) if penalty else float(result.fun)
         if refine:
@@ -376,7 +368,7 @@ class IkSolver:
             objective = self._pose_error(target)
         if guard.hit is not None:
             objective = penalised(objective, self.collisions)
-        swarm = OPTIMIZERS.get("pso").run(
+        swarm = OPTIMISERS.get("pso").run(
             objective, self.lower, self.upper, opts.swarm(), seed=seed, tol=max(tol, REFINE_HANDOVER)
         )
         q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=SWARM_FINISH_STEPS, tol=tol, mu=opts.damping)
@@ -401,7 +393,7 @@ class IkSolver:
         """
         calls0 = self.fk_calls
         q2, r2, iterations = self.dls.solve(
-            target, rng=np.random.default_rng(seed), tol=tol, options=SET3["dls"], start=q, accept=guard
+            target, rng=generator(seed), tol=tol, options=SET3["dls"], start=q, accept=guard
         )
         nfev = self.fk_calls - calls0
         if (r2 <= tol and guard(q2)) or (r > tol and r2 < r):

@@ -14,8 +14,8 @@ population, or the previous phase's final one), ``ask`` proposes the next rows t
 ``tell`` takes their fitness, ``population`` hands the current population on. :func:`minimise`
 owns everything else, once: bounds, the random generator, the initial population with injected
 rows, evaluation counting, best-so-far tracking, the history, the callback and the tolerance.
-An optimiser is registered in :data:`OPTIMIZERS` as an :class:`Optimizer`: its options type
-(:mod:`robotctl.optim.options`), its phases, and :meth:`Optimizer.run`, which is this driver.
+An optimiser is registered in :data:`OPTIMISERS` as an :class:`Optimiser`: its options type
+(:mod:`robotctl.optim.options`), its phases, and :meth:`Optimiser.run`, which is this driver.
 
 Iteration numbering: iteration 0 is the evaluation of the initial population; each later
 iteration is one ``ask``/evaluate/``tell`` round of the current phase. ``callback(record)`` is
@@ -38,6 +38,7 @@ from robotctl.errors import RobotctlError
 from robotctl.optim.checks import check_float, check_int
 from robotctl.optim.options import OptimOptions
 from robotctl.registry import Registry
+from robotctl.seeds import generator
 
 Objective = Callable[[np.ndarray], np.ndarray]
 """Batched objective: (population, dim) float -> (population,) float, lower is better."""
@@ -180,17 +181,8 @@ class Phase(Protocol):
 
 
 def make_rng(seed: object) -> np.random.Generator:
-    """The one generator of a run: ``np.random.default_rng(seed)`` for an int seed >= 0."""
-    return np.random.default_rng(check_int("seed", seed, 0))
-
-
-def derived_seeds(seed: int, count: int) -> list[int]:
-    """``count`` independent seeds (ints in [0, 2^32)) from one, by numpy's SeedSequence: for repeated runs.
-
-    ``SeedSequence(seed).generate_state(count)``; the first ``k`` of ``count`` seeds are those of
-    ``derived_seeds(seed, k)``, so adding runs keeps the seeds of the runs before.
-    """
-    return [int(s) for s in np.random.SeedSequence(int(seed)).generate_state(count)]
+    """The one generator of a run: the plain stream of an int seed >= 0 (:func:`robotctl.seeds.generator`)."""
+    return generator(check_int("seed", seed, 0))
 
 
 def initial_population(box: Box, rng: np.random.Generator, population: int, initial: object = None) -> np.ndarray:
@@ -310,7 +302,7 @@ PhaseBuilder = Callable[[Box, Any], list[Phase]]
 
 
 @dataclass(frozen=True)
-class Optimizer:
+class Optimiser:
     """A registered optimiser: its name, its options type, how it builds its phases, its keyword form.
 
     Attributes:
@@ -347,7 +339,7 @@ class Optimizer:
             objective: batched, (population, dim) -> (population,), lower is better, inf = infeasible.
             lower, upper: (dim,) finite bounds, lower < upper (the units of the objective's inputs).
             options: an instance of :attr:`options` (checked when it was built).
-            seed: seed (int >= 0) of the one ``np.random.default_rng`` every draw comes from.
+            seed: seed (int >= 0) of the one generator every draw comes from (:func:`make_rng`).
             initial: optional (k, dim) rows (k <= population) placed in the initial population, clipped.
             callback: called with each :class:`IterationRecord`; returning True stops after it.
             tol: stop as soon as the best fitness is <= tol (``converged=True``).
@@ -390,12 +382,12 @@ class Optimizer:
         )
 
 
-OPTIMIZERS: Registry[Optimizer] = Registry("optimiser")
-"""Every optimiser by name, as an :class:`Optimizer` record (options type, run, keyword form)."""
+OPTIMISERS: Registry[Optimiser] = Registry("optimiser")
+"""Every optimiser by name, as an :class:`Optimiser` record (options type, run, keyword form)."""
 
 
-def register_optimizer(optimizer: Optimizer) -> Optimizer:
-    """Put ``optimizer`` in :data:`OPTIMIZERS` under its name (names are unique); returns it."""
-    if optimizer.options.method != optimizer.name:
-        raise ValueError(f"optimiser {optimizer.name!r}: its options say method {optimizer.options.method!r}")
-    return OPTIMIZERS.register(optimizer.name)(optimizer)
+def register_optimiser(optimiser: Optimiser) -> Optimiser:
+    """Put ``optimiser`` in :data:`OPTIMISERS` under its name (names are unique); returns it."""
+    if optimiser.options.method != optimiser.name:
+        raise ValueError(f"optimiser {optimiser.name!r}: its options say method {optimiser.options.method!r}")
+    return OPTIMISERS.register(optimiser.name)(optimiser)

@@ -17,12 +17,13 @@ from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from robotctl.build import Arm
+from robotctl.execution import WorkLost, checked_workers, open_backend
 from robotctl.results import EXPERIMENTS_DIR, prepare_folder, write_atomic, write_json
 from robotctl.spec import Spec, load_spec, spec_from_dict
 from robotctl.sweep import store
 from robotctl.sweep.execute import parameter_columns, run_unit
 from robotctl.sweep.plan import SweepPlan, check_resumable, plan_sweep
-from robotctl.sweep.pool import UnitsLost, run_units
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -31,6 +32,20 @@ Progress = Callable[[int, int], None]
 """``progress(samples_done, samples_total)``, after every finished unit."""
 
 RECORDINGS = "recordings"
+
+RAY_RETRIES = 2
+"""Times Ray runs a unit again whose worker process or node died."""
+
+
+class UnitsLost(WorkLost):
+    """Some units of the sweep in ``folder`` could not run (a worker died, a task failed); the finished ones are
+    kept there, so resuming the folder runs the rest."""
+
+    def __init__(self, lost: WorkLost, folder: Path) -> None:
+        self.folder = folder
+        super().__init__(lost.reason, lost=lost.lost)
+        count = "" if lost.lost is None else f"; {lost.lost} units did not finish"
+        self.args = (f"{lost.reason}{count}; the finished units are kept in {folder}",)
 
 
 @dataclass
@@ -65,15 +80,17 @@ def sweep(
     ``resume``: a sweep folder of the same spec; only its missing units run. Ctrl-C keeps the
     finished units on disk: the result is marked interrupted and the summary is not written until
     a resumed run completes (Ctrl-C while the outputs are written: the same). A lost worker
-    raises :class:`~robotctl.sweep.pool.UnitsLost` naming the folder to resume. ``command``: how
-    the report says the sweep was started (default: this call).
+    raises :class:`UnitsLost` naming the folder to resume. The units run on the execution layer
+    (:mod:`robotctl.execution`: ``backend``, ``workers``, ``address``). ``command``: how the report
+    says the sweep was started (default: this call).
     """
     if isinstance(spec, SweepPlan):
         plan, spec = spec, spec.spec
     else:
         spec = spec if isinstance(spec, Spec) else load_spec(spec)
         plan = plan_sweep(spec)
-    folder = _folder(plan, out=out, force=force, resume=resume)
+    first = Arm.of(plan.sample_spec(0))  # the joints' names (the columns) and the task's length
+    folder = _folder(plan, first.nominal.joint_names, out=out, force=force, resume=resume)
     done = store.done_units(folder)
     todo = [u for u in plan.units if u.index not in done]
     finished = already = sum(len(u.samples) for u in plan.units if u.index in done)
@@ -81,16 +98,17 @@ def sweep(
         progress(finished, plan.size)
     started, interrupted, ran_now = time.perf_counter(), False, 0
     try:
-        for unit, rows in run_units(run_unit, plan, todo, backend=backend, workers=workers, address=address):
-            store.write_unit(folder, unit.index, rows)
-            finished += len(unit.samples)
-            ran_now += 1
-            if progress is not None:
-                progress(finished, plan.size)
+        with _backend(plan, todo, backend=backend, workers=workers, address=address) as pool:
+            for unit, rows in pool.as_completed(run_unit, todo):
+                store.write_unit(folder, unit.index, rows)
+                finished += len(unit.samples)
+                ran_now += 1
+                if progress is not None:
+                    progress(finished, plan.size)
     except KeyboardInterrupt:
         interrupted = True
-    except UnitsLost as exc:
-        raise UnitsLost(f"{exc}; the finished units are kept in {folder} (--resume it to run the rest)") from None
+    except WorkLost as exc:
+        raise UnitsLost(exc, folder) from None
     wall = time.perf_counter() - started
     rows = store.read_rows(folder)
     runs = (finished - already) * len(spec.controllers)
@@ -100,7 +118,7 @@ def sweep(
         "runs": plan.size * len(spec.controllers),
         "units": len(plan.units),
         "units_run_now": ran_now,
-        "simulated_time_per_run_s": _duration(plan),
+        "simulated_time_per_run_s": float(first.schedule(plan.sample_spec(0)).duration),
         "wall_time_s": wall,
         "runs_per_s": runs / wall if wall > 0 else float("nan"),
         "backend": backend,
@@ -115,11 +133,20 @@ def sweep(
     return result
 
 
-def _folder(plan: SweepPlan, *, out: str | Path | None, force: bool, resume: str | Path | None) -> Path:
+def _backend(plan: SweepPlan, todo: list, *, backend: str, workers: int | None, address: str | None):  # noqa: ANN202
+    """The execution backend the units run on, holding the plan: locally never more workers than units."""
+    if backend == "local":
+        workers = min(checked_workers(workers), max(1, len(todo)))
+    return open_backend(backend, plan, workers=workers, address=address, retries=RAY_RETRIES)
+
+
+def _folder(
+    plan: SweepPlan, joints: tuple[str, ...], *, out: str | Path | None, force: bool, resume: str | Path | None
+) -> Path:
     """The sweep folder: a resumed one (checked to be this sweep's), or a new one with the plan written."""
     if resume is not None:
         folder = Path(resume)
-        check_resumable(plan, store.read_plan(folder).get("fingerprint", ""))
+        check_resumable(plan, folder, store.read_plan(folder).get("fingerprint", ""))
         return folder
     if out is None:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -129,13 +156,12 @@ def _folder(plan: SweepPlan, *, out: str | Path | None, force: bool, resume: str
             out = EXPERIMENTS_DIR / f"{plan.spec.name}-sweep" / f"{stamp}-{i}"
     folder = prepare_folder(out, force=force)
     write_atomic(folder / "spec.yaml", lambda p: p.write_text(plan.spec.to_yaml()))
-    store.write_plan(folder, plan_info(plan))
+    store.write_plan(folder, plan_info(plan, joints))
     return folder
 
 
-def plan_info(plan: SweepPlan) -> dict[str, Any]:
-    """What ``plan.json`` says: the fingerprint, the parameters and their columns, the sizes."""
-    joints = _joint_names(plan)
+def plan_info(plan: SweepPlan, joints: tuple[str, ...]) -> dict[str, Any]:
+    """What ``plan.json`` says: the fingerprint, the parameters and their columns (``joints``: the arm's), the sizes."""
     first = parameter_columns(plan, 0, joints)
     return {
         "fingerprint": plan.fingerprint(),
@@ -155,19 +181,6 @@ def plan_info(plan: SweepPlan) -> dict[str, Any]:
     }
 
 
-def _joint_names(plan: SweepPlan) -> tuple[str, ...]:
-    from robotctl.build import load_robot
-
-    return load_robot(plan.spec).joint_names
-
-
-def _duration(plan: SweepPlan) -> float:
-    from robotctl.build import build_schedule, load_robot
-
-    spec = plan.sample_spec(0)
-    return float(build_schedule(spec, load_robot(spec)).duration)
-
-
 def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Path]:
     """``rows.csv``, ``summary.csv``, the figures, ``summary.json``, ``report.md`` and the best / worst recordings.
 
@@ -182,7 +195,7 @@ def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Pa
     parameters = [
         SweepParameter(p["key"], tuple(p["columns"]), p["grid"], scale=p["scale"]) for p in info["parameters"]
     ]
-    seed = plan.spec.seed_of(plan.spec.sweep.seed if plan.spec.sweep else None)
+    seed = plan.seed
     files = [write_atomic(folder / "rows.csv", lambda p: rows.to_csv(p, index=False))]
     result.summary = summary = summary_table(rows, parameters, seed=seed)
     files.append(write_summary(folder, summary))
@@ -206,27 +219,21 @@ def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Pa
     return [*files, report]
 
 
-def extremes(rows: pd.DataFrame) -> dict[str, tuple[int, int]]:
-    """Per controller, the samples of its best and worst run (:func:`robotctl.sweep.report.extremes`)."""
-    from robotctl.sweep.report import extremes as extreme_rows
+def record_extremes(result: SweepResult) -> list[Path]:
+    """Run each controller's best and worst sample (:func:`robotctl.sweep.report.extremes`) again alone, with its
+    rerun recording; their folders."""
+    from robotctl.runner import run
+    from robotctl.sweep.report import extremes
     from robotctl.sweep.summary import controllers_of, final_rows
 
-    runs = final_rows(rows)
-    out = {}
-    for label in controllers_of(runs):
-        pair = extreme_rows(runs, label)
-        if pair is not None:
-            out[label] = (int(runs.loc[pair[0], "sample"]), int(runs.loc[pair[1], "sample"]))
-    return out
-
-
-def record_extremes(result: SweepResult) -> list[Path]:
-    """Run each controller's best and worst sample again alone, with its rerun recording; their folders."""
-    from robotctl.runner import run
-
+    runs = final_rows(result.rows)
     folders = []
-    for label, (best, worst) in extremes(result.rows).items():
-        for which, i in (("best", best), ("worst", worst)):
+    for label in controllers_of(runs):
+        pair = extremes(runs, label)
+        if pair is None:  # no run of this controller has an L2 index
+            continue
+        for which, row in zip(("best", "worst"), pair, strict=True):
+            i = int(runs.loc[row, "sample"])
             data = result.plan.sample_data(i)
             data["controllers"] = [c for c in data["controllers"] if (c.get("label") or c["kind"]) == label]
             data["outputs"] = {"dir": None, "timeseries": False, "rerun": True, "figures": False, "report": False}

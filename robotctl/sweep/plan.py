@@ -5,7 +5,7 @@ sample's spec) and returns a :class:`SweepPlan`:
 
 - the samples: every combination of the grid parameters (``values``, ``linspace``; the first key
   slowest), each with ``count`` draws of the random ones (``uniform``, ``normal``). The draws come
-  from ``numpy.random.default_rng([seed, SWEEP_STREAM])``, one parameter after the other in the
+  from the seed's sweep stream (:func:`robotctl.seeds.generator`), one parameter after the other in the
   order of the spec, ``(samples, width)`` at a time: a sample's values never depend on batching,
   workers or what ran before;
 - each sample's spec: the spec with the sample's values written in (a ``scale: true`` value
@@ -21,18 +21,41 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from robotctl.build import section_seeds
 from robotctl.errors import RobotctlError, SpecError
+from robotctl.seeds import SWEEP, generator
 from robotctl.spec import Spec, VarySpec, spec_from_dict
 from robotctl.sweep import paths
 
-SWEEP_STREAM = 0x5EE9
-"""Mixed into the sweep's seed, so that its draws are not the stream of the spec's other random choices."""
+
+class NoSweepError(SpecError):
+    """The spec (``where``) has no ``sweep:`` section: nothing says what varies."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        super().__init__(f"{where}: no sweep: section")
+
+
+class VaryError(SpecError):
+    """Entry ``key`` of the spec's (``where``) ``sweep.vary`` cannot be planned: ``problem`` says why."""
+
+    def __init__(self, where: str, key: str, problem: str) -> None:
+        self.where, self.key, self.problem = where, key, problem
+        super().__init__(f"{where}: sweep.vary.{key}: {problem}")
+
+
+class SweepFolderError(RobotctlError):
+    """``folder`` cannot be continued as this sweep: ``reason`` says why (not a sweep folder, another sweep)."""
+
+    def __init__(self, folder: object, reason: str) -> None:
+        self.folder, self.reason = folder, reason
+        super().__init__(f"{folder}: {reason}")
+
 
 PER_ROLLOUT = (
     ("robot", "damping"),
@@ -66,8 +89,6 @@ class Parameter:
     key: str
     locations: tuple[paths.Location, ...]
     vary: VarySpec
-    field: str
-    """How messages name it: ``sweep.vary.<key>``, or ``--vary <key>`` when it came from the command line."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +107,7 @@ class SweepPlan:
     parameters: list[Parameter]
     values: list[dict[str, Any]]  # per sample: parameter key -> the value written into its spec
     units: list[Unit]
+    seed: int  # of the random draws and of the summary's intervals: sweep.seed, else the spec's
     base: dict[str, Any] = field(repr=False)
     _specs: dict[int, Spec] = field(default_factory=dict, repr=False)
 
@@ -115,25 +137,25 @@ class SweepPlan:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def plan_sweep(spec: Spec, *, command_line: Collection[str] = ()) -> SweepPlan:
+def plan_sweep(spec: Spec) -> SweepPlan:
     """Check the spec's ``sweep:`` section and plan every sample; :class:`SpecError` naming the field.
 
-    ``command_line``: the keys of ``sweep.vary`` given as ``--vary`` options, which messages name so.
+    A spec without a sweep is a :class:`NoSweepError`; an entry of ``sweep.vary`` that names no field
+    or cannot scale the spec's value a :class:`VaryError` (its ``key`` says which).
     """
     where = spec.where
     if spec.sweep is None:
-        raise SpecError(f"{where}: no sweep: section (or --vary KEY=VALUES on the command line)")
+        raise NoSweepError(where)
     sweep = spec.sweep
     base = spec.portable()
     for loc in NOT_RUN[2:]:
         base.pop(loc[0], None)
     parameters = []
     for key, vary in sweep.vary.items():
-        prefix = "--vary " if key in command_line else "sweep.vary."
         try:
-            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary, field=prefix + key))
-        except SpecError as exc:
-            raise SpecError(f"{where}: {prefix}{exc}") from None
+            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary))
+        except paths.PathError as exc:
+            raise VaryError(where, key, exc.problem) from None
     randoms = [p for p in parameters if p.vary.random]
     if sweep.count > 1 and not randoms:
         raise SpecError(
@@ -142,7 +164,8 @@ def plan_sweep(spec: Spec, *, command_line: Collection[str] = ()) -> SweepPlan:
     grid = [_grid_values(p, where) for p in parameters if not p.vary.random]
     combos = list(itertools.product(*grid)) if grid else [()]
     size = len(combos) * sweep.count
-    rng = np.random.default_rng([spec.seed_of(sweep.seed), SWEEP_STREAM])
+    seed = section_seeds(spec).sweep
+    rng = generator(seed, SWEEP)
     draws = {p.key: _draws(p, rng, size) for p in randoms}
     values: list[dict[str, Any]] = []
     grid_keys = [p.key for p in parameters if not p.vary.random]
@@ -152,7 +175,7 @@ def plan_sweep(spec: Spec, *, command_line: Collection[str] = ()) -> SweepPlan:
             row = dict(zip(grid_keys, combo, strict=True))
             row.update({k: v[i] for k, v in draws.items()})
             values.append({p.key: row[p.key] for p in parameters})
-    plan = SweepPlan(spec=spec, parameters=parameters, values=values, units=[], base=base)
+    plan = SweepPlan(spec=spec, parameters=parameters, values=values, units=[], seed=seed, base=base)
     plan.units = _units(plan, where)
     return plan
 
@@ -188,14 +211,16 @@ def written(p: Parameter, value: Any, loc: paths.Location, base: dict[str, Any],
         return value
     own = paths.get(base, loc)
     if own is None:
-        raise SpecError(
-            f"{where}: {p.field}: scale: the spec gives no value to scale; set one "
-            "(robot.scale.* scales the model's own masses and friction)"
+        raise VaryError(
+            where,
+            p.key,
+            "scale: the spec gives no value to scale; set one "
+            "(robot.scale.* scales the model's own masses and friction)",
         )
     try:
         product = np.asarray(own, dtype=float) * np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise SpecError(f"{where}: {p.field}: scale: {value!r} does not multiply {own!r}") from None
+        raise VaryError(where, p.key, f"scale: {value!r} does not multiply {own!r}") from None
     return float(product) if product.ndim == 0 else [float(v) for v in product]
 
 
@@ -240,10 +265,11 @@ def _validated(data: dict[str, Any], p: Parameter, value: Any) -> Any:
     return value if validated is None else validated
 
 
-def check_resumable(plan: SweepPlan, recorded: str) -> None:
-    """:class:`RobotctlError` unless ``recorded`` (a sweep folder's fingerprint) is this plan's."""
+def check_resumable(plan: SweepPlan, folder: object, recorded: str) -> None:
+    """:class:`SweepFolderError` unless ``recorded`` (the sweep ``folder``'s fingerprint) is this plan's."""
     if recorded != plan.fingerprint():
-        raise RobotctlError(
-            "--resume: the folder holds another sweep (the spec or its samples changed since); "
-            "resume with the spec it was started with, or start a new folder"
+        raise SweepFolderError(
+            folder,
+            "the folder holds another sweep (the spec or its samples changed since); resume with the spec it was "
+            "started with, or start a new folder",
         )

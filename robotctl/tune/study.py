@@ -62,16 +62,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robotctl.errors import RobotctlError, SpecError
+from robotctl.errors import RobotctlError, SpecError, whole_number
+from robotctl.execution import checked_workers
 from robotctl.interrupts import SigintGuard
-from robotctl.optim import OPTIMIZERS, OptimOptions, derived_seeds, options_within, split_options
+from robotctl.optim import OPTIMISERS, OptimOptions, options_within, split_options
 from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_atomic, write_json
+from robotctl.seeds import derived_seeds
 from robotctl.spec import Spec, TuneSpec, load_spec, spec_from_dict
 from robotctl.stats import describe, kruskal_wallis, pairwise_mann_whitney
-from robotctl.tune.driver import DEFAULT_SPEC, TunePlan, budget, open_backend, plan, run_plan
+from robotctl.tune.driver import DEFAULT_SPEC, TunePlan, budget, open_rollouts, plan, run_plan
 from robotctl.tune.objectives import READINGS
 from robotctl.tune.result import TuneResult
-from robotctl.workers import check_workers
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -259,19 +260,18 @@ def plan_study(
     settings = spec.tune or TuneSpec()
     names = list(methods) if methods is not None else settings.methods
     for m in names:
-        OPTIMIZERS.get(m)  # UnknownNameError lists the optimisers
+        OPTIMISERS.get(m)  # UnknownNameError lists the optimisers
     if not names or len(set(names)) != len(names):
         raise SpecError(f"study methods: expected one or more distinct optimisers, got {names}")
     repeats = repeats if repeats is not None else (settings.repeats or DEFAULT_REPEATS)
-    if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
-        raise SpecError(f"study repeats: expected an integer >= 1, got {repeats!r}")
+    repeats = whole_number(repeats, what="study repeats", minimum=1)
     fixed = [k for k in BUDGET_OPTIONS if k in settings.options]
     if fixed:
         raise SpecError(
             f"{spec.where}: tune.options.{fixed[0]}: a study sets every method's budget from tune.population and "
             "tune.iterations (equal rollouts); remove it"
         )
-    known = {m: OPTIMIZERS.get(m).options.names() for m in names}
+    known = {m: OPTIMISERS.get(m).options.names() for m in names}
     parts = split_options(settings.options, known, context=f"{spec.where}: tune.options: option")
     base = plan(
         spec,
@@ -348,11 +348,11 @@ def run_study(
     ``stop()`` returning True, or Ctrl-C (with ``handle_sigint``; ``on_interrupt()`` is told), ends
     the run in progress after its current iteration and the study with it; see the module docstring.
     """
-    workers_n = None if workers is None else check_workers(workers)
+    workers_n = None if workers is None else checked_workers(workers)
     folder = study_dir(sp.base.spec, out, force=force) if write else None
     guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
     started = _time.perf_counter()
-    pool = open_backend(sp.base, workers=workers_n, address=address, write=write, methods=sp.methods)
+    pool = open_rollouts(sp.base, workers=workers_n, address=address, write=write, methods=sp.methods)
     done: list[tuple[int, TuneResult]] = []
     partial: TuneResult | None = None
     interrupted = False
