@@ -42,7 +42,8 @@ from robotctl.control import Controller
 from robotctl.control.base import GravityOptionError
 from robotctl.control.loading import absolute_kind, build_controller, controller_class
 from robotctl.errors import ModelError, SpecError, UnknownNameError
-from robotctl.robot import NoSiteError, Robot
+from robotctl.end_effector import EndEffectorChoice, NoFrameError
+from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (
     ControllerSpec,
@@ -238,6 +239,16 @@ def pose(values: list[float] | str, field: str, robot: Robot, spec: Spec) -> np.
         raise SpecError(f"{spec.where}: {field}: {exc}") from None
 
 
+def end_effector_choice(spec: Spec) -> EndEffectorChoice | None:
+    """The spec's ``robot.end_effector`` as an :class:`EndEffectorChoice` (None: the default rule)."""
+    ee = spec.robot.end_effector
+    if ee is None:
+        return None
+    if isinstance(ee, str):
+        return EndEffectorChoice(site=ee)
+    return EndEffectorChoice(site=ee.site, body=ee.body, offset=tuple(ee.offset))
+
+
 def load_robot(spec: Spec) -> Robot:
     """The spec's robot with its friction overrides and physics step applied."""
     base_dir = spec.folder
@@ -249,7 +260,7 @@ def load_robot(spec: Spec) -> Robot:
             physics_dt=spec.sim.physics_dt,
             actuators=r.actuators,
             torque_limits=r.torque_limits,
-            end_effector=r.end_effector,
+            end_effector=end_effector_choice(spec),
         )
     except (ModelError, UnknownNameError) as exc:
         raise SpecError(f"{spec.where}: {getattr(exc, 'field', None) or 'robot.model'}: {exc}") from None
@@ -276,16 +287,17 @@ def model_edits(spec: Spec, robot: Robot) -> ModelEdits:
 def payload_site(spec: Spec, robot: Robot) -> str | None:
     """The site the spec's payload sits at: ``robot.payload.site``, else the end effector's; None without a payload.
 
-    A site the robot lacks (or no end effector to default to) is a :class:`SpecError` naming ``robot.payload.site``.
+    For a body end effector that is the site robotctl added to it. A site the robot lacks is a
+    :class:`SpecError` naming ``robot.payload.site``.
     """
     payload = spec.robot.payload
     if payload is None:
         return None
+    if payload.site is None:
+        return mujoco.mj_id2name(robot.model, mujoco.mjtObj.mjOBJ_SITE, robot.end_effector.site)
     try:
-        if payload.site is None:
-            return robot.required_end_effector().name
-        robot.site(payload.site)
-    except NoSiteError as exc:
+        robot.site(payload.site, field="robot.payload.site")
+    except NoFrameError as exc:
         raise SpecError(f"{spec.where}: robot.payload.site: {exc}") from None
     return payload.site
 

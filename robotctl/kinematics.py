@@ -511,7 +511,7 @@ def reach_sphere(
 
 def ee_position_function(robot: Robot, schedules: Sequence[Schedule]) -> Callable[[np.ndarray], np.ndarray] | None:
     """End-effector position (m, world) of a joint vector, for the Cartesian metrics; None when no segment of
-    ``schedules`` has a Cartesian target or the robot has no end-effector site."""
-    if robot.end_effector is None or all(seg.target is None for s in schedules for seg in s.segments):
+    ``schedules`` has a Cartesian target."""
+    if all(seg.target is None for s in schedules for seg in s.segments):
         return None
     return kinematics_for(robot.model, robot.end_effector.site, robot.joint_ids).position

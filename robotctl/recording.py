@@ -21,7 +21,7 @@ Entity paths (``<c>`` = controller label, ``<j>`` = joint name, ``<b>`` = body, 
   ``mujoco.mj_kinematics`` at q_true, at most :data:`POSE_RATE_HZ` (always the last sample too);
 - ``/<c>/arm/<b>/<g>``: each visible MJCF geom (box, capsule, cylinder, sphere, ellipsoid, mesh) as
   a static shape with its pose in the body, tinted with the controller's colour;
-- ``/<c>/arm/end_effector_path``: the end-effector site's path (static line strip), if the arm has one;
+- ``/<c>/arm/end_effector_path``: the end effector's path (static line strip);
 - ``/targets``: Cartesian target points (:func:`log_targets`, e.g. IK targets); ``/spec``: the spec.
 
 Why this split: a row costs ~14 bytes of row id and time on top of its value, so the 100 s, three
@@ -188,27 +188,26 @@ def drawn_bodies(m: mujoco.MjModel) -> list[int]:
 
 
 def body_poses(
-    robot: Robot, q: np.ndarray, bodies: Sequence[int], *, site: int | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    robot: Robot, q: np.ndarray, bodies: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World poses of ``bodies`` at each row of ``q`` (controlled joints, rad, ``(K, n)``).
 
-    Returns ``xpos (K, B, 3)``, ``xquat (K, B, 4)`` (w, x, y, z) and, if ``site`` is given, the
-    site's position ``(K, 3)``. Uses one MjData and ``mj_kinematics``; other joints stay at qpos0.
+    Returns ``xpos (K, B, 3)``, ``xquat (K, B, 4)`` (w, x, y, z) and the end effector's position
+    ``(K, 3)``. Uses one MjData and ``mj_kinematics``; other joints stay at qpos0.
     """
     m = robot.model
     d = mujoco.MjData(m)
     idx = np.asarray(bodies, dtype=int)
     k = len(q)
     xpos, xquat = np.empty((k, idx.size, 3)), np.empty((k, idx.size, 4))
-    site_pos = np.empty((k, 3)) if site is not None else None
+    site, site_pos = robot.end_effector.site, np.empty((k, 3))
     qi = robot.qpos_index
     for row in range(k):
         d.qpos[qi] = q[row]
         mujoco.mj_kinematics(m, d)
         xpos[row] = d.xpos[idx]
         xquat[row] = d.xquat[idx]
-        if site_pos is not None:
-            site_pos[row] = d.site_xpos[site]
+        site_pos[row] = d.site_xpos[site]
     return xpos, xquat, site_pos
 
 
@@ -475,8 +474,7 @@ class Recorder:
         m = self.robot.model
         moving = [b for b in self._bodies if m.body_weldid[b] != 0]
         rows = pose_rows(traj.time)
-        site = None if self.robot.end_effector is None else self.robot.end_effector.site
-        xpos, xquat, ee = body_poses(self.robot, traj.q_true[rows], moving, site=site)
+        xpos, xquat, ee = body_poses(self.robot, traj.q_true[rows], moving)
         index = [_times(traj.time[rows])]
         for k, b in enumerate(moving):
             self.rec.send_columns(
@@ -484,12 +482,9 @@ class Recorder:
                 indexes=index,
                 columns=rr.Transform3D.columns(translation=xpos[:, k], quaternion=_xyzw(xquat[:, k])),
             )
-        if ee is not None:
-            self.rec.log(
-                _path(label, "arm", "end_effector_path"),
-                rr.LineStrips3D([ee], colors=[rgb], radii=0.002),
-                static=True,
-            )
+        self.rec.log(
+            _path(label, "arm", "end_effector_path"), rr.LineStrips3D([ee], colors=[rgb], radii=0.002), static=True
+        )
 
     def close(self) -> None:
         """Flush everything and close the file (writing its footer) and the viewer connection."""

@@ -12,8 +12,10 @@ Nm) and MuJoCo's control clamp is kept on: MuJoCo's own clamp of the control to 
 torque saturation, applied before the torque acts (bit for bit ``min(max(tau, -limit), limit)``).
 The file on disk is never edited.
 
-The end effector (:class:`EndEffector`) is a site, found once at load: the one named, else the
-first of :data:`END_EFFECTOR_SITES` the model has; a missing site is one :class:`NoSiteError`.
+The end effector (:class:`~robotctl.end_effector.EndEffector`) is resolved once at load
+(:mod:`robotctl.end_effector`): a site, or a body with an offset, named or by the default rule; a
+body's becomes a site robotctl adds to the compiled model. A site or body the model lacks is one
+:class:`~robotctl.end_effector.NoFrameError`.
 A built-in robot is a folder of ``mjcf/`` with a ``robotctl.yaml`` beside its MJCF, robotctl's
 defaults for that arm (:func:`model_defaults`: the joints IK holds).
 """
@@ -25,48 +27,22 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from robotctl.actuators import Conversion, actuator_kind, actuator_name, convert_servos, is_motor, servos
+from robotctl.end_effector import EndEffector, EndEffectorChoice, NoFrameError, add_site, compiled, names, resolve
 from robotctl.errors import ModelError, UnknownNameError, first_line
 from robotctl.resources import MJCF_DIR, MODEL_DEFAULTS_FILE, built_in_robots
 
 BUILTIN_ROBOTS = built_in_robots()
 """Built-in robot names: the folders ``mjcf/<name>/`` with robotctl's defaults file; loaded from their ``scene.xml``."""
 
-MODEL_DEFAULTS = ("ik_held_joints",)
-"""Keys of a model's defaults file: ``ik_held_joints`` (joint name -> rad, the joints IK holds unless told)."""
-
-END_EFFECTOR_SITES = ("end_effector", "attachment_site")
-"""The end-effector site unless one is named: the first of these the model has (Menagerie arms: ``attachment_site``)."""
-
-
-@dataclass(frozen=True)
-class EndEffector:
-    """The arm's point that IK moves and that the Cartesian metrics and the recording follow: a site of the model."""
-
-    name: str
-    site: int  # MuJoCo site id
-
-
-class NoSiteError(ModelError):
-    """Robot ``robot`` has no site ``name`` (None: none of :data:`END_EFFECTOR_SITES`, for its end effector).
-
-    ``sites``: the model's named sites; ``field`` is the spec field that names a site (``robot.end_effector``,
-    unless the caller says which).
-    """
-
-    def __init__(self, robot: str, sites: Sequence[str], name: str | None = None) -> None:
-        self.robot, self.sites, self.name = robot, tuple(sites), name
-        known = f"its sites: {', '.join(sites)}" if sites else "it has no sites"
-        if name is None:
-            message = f"robot {robot!r} has no end-effector site ({' or '.join(END_EFFECTOR_SITES)}); {known}; name one"
-        else:
-            message = f"robot {robot!r} has no site named {name!r}; {known}"
-        super().__init__(message, field="robot.end_effector")
-
+MODEL_DEFAULTS = ("description", "ik_held_joints")
+"""Keys of a model's defaults file: ``description`` (one line, what ``robotctl list`` says of the arm) and
+``ik_held_joints`` (joint name -> rad, the joints IK holds unless told)."""
 
 ACTUATOR_MODES = ("as_is", "torque", "kinematic")
 """How :meth:`Robot.load` takes a model's actuators: its torque motors as they are (``robot.actuators: as_is``),
@@ -88,11 +64,12 @@ def robot_path(model: str, *, base_dir: Path | None = None) -> Path:
     return path
 
 
-def model_defaults(path: Path) -> dict[str, dict[str, float]]:
+def model_defaults(path: Path) -> dict[str, Any]:
     """robotctl's defaults for the MJCF file ``path``: the :data:`~robotctl.resources.MODEL_DEFAULTS_FILE` beside it
-    (every key of :data:`MODEL_DEFAULTS`, empty where unset or without the file); a bad file is a ModelError."""
+    (every key of :data:`MODEL_DEFAULTS`: ``description`` text, ``""`` unset; ``ik_held_joints`` joint -> rad,
+    empty unset or without the file); a bad file is a ModelError."""
     file = path.parent / MODEL_DEFAULTS_FILE
-    out: dict[str, dict[str, float]] = {key: {} for key in MODEL_DEFAULTS}
+    out: dict[str, Any] = {"description": "", "ik_held_joints": {}}
     if not file.is_file():
         return out
     import yaml
@@ -101,11 +78,12 @@ def model_defaults(path: Path) -> dict[str, dict[str, float]]:
     unknown = sorted(set(data) - set(MODEL_DEFAULTS)) if isinstance(data, dict) else ["(not a mapping)"]
     if unknown:
         raise ModelError(f"{file}: {unknown[0]}: unknown key; known: {', '.join(MODEL_DEFAULTS)}")
-    for key, value in data.items():
-        if not isinstance(value, dict) or not all(isinstance(v, int | float) for v in value.values()):
-            raise ModelError(f"{file}: {key}: expected joint: value (rad) pairs, got {value!r}")
-        out[key] = {str(k): float(v) for k, v in value.items()}
-    return out
+    description, held = data.get("description", ""), data.get("ik_held_joints", {})
+    if not isinstance(description, str):
+        raise ModelError(f"{file}: description: expected one line of text, got {description!r}")
+    if not isinstance(held, dict) or not all(isinstance(v, int | float) for v in held.values()):
+        raise ModelError(f"{file}: ik_held_joints: expected joint: value (rad) pairs, got {held!r}")
+    return {"description": description, "ik_held_joints": {str(k): float(v) for k, v in held.items()}}
 
 
 def _torque_limit(m: mujoco.MjModel, a: int, name: str, *, unlimited: bool = False) -> float:
@@ -143,7 +121,7 @@ class Robot:
     dof_adr: np.ndarray  # (n,) int, address of each joint in qvel / qfrc
     joint_limits: np.ndarray  # (n, 2) rad, (-inf, inf) where the joint is unlimited
     encoder_counts: np.ndarray | None  # (n,) counts per revolution, None = exact
-    end_effector: EndEffector | None  # the end-effector site (END_EFFECTOR_SITES unless named), None if none
+    end_effector: EndEffector  # the point IK moves and the Cartesian metrics follow (robotctl.end_effector)
     conversions: tuple[Conversion, ...] = ()  # servos turned into torque motors at load (robot.actuators: torque)
     ik_held_joints: dict[str, float] = field(default_factory=dict)
     """Joints IK holds unless told otherwise (name -> rad): the defaults file of the model's folder
@@ -181,7 +159,7 @@ class Robot:
         physics_dt: float | None = None,
         actuators: str = "as_is",
         torque_limits: Sequence[float] | np.ndarray | None = None,
-        end_effector: str | None = None,
+        end_effector: str | EndEffectorChoice | None = None,
     ) -> Robot:
         """Load a built-in robot or an MJCF file (relative paths against ``base_dir``).
 
@@ -190,9 +168,10 @@ class Robot:
         model whose hinge joints are driven by servos only (no torque motor) is rejected with a
         message naming the option, and in a model with motors too the servos stay as they are
         (uncontrolled joints). ``torque_limits`` (Nm, one per controlled joint or one for all)
-        replace the model's limits. ``end_effector`` names the end-effector site; None takes the
-        first of :data:`END_EFFECTOR_SITES` the model has (none: :attr:`end_effector` is None), and
-        a name the model lacks is a :class:`NoSiteError` listing its sites.
+        replace the model's limits. ``end_effector``: a site's name, or an
+        :class:`~robotctl.end_effector.EndEffectorChoice` (a site, or a body with an offset); None:
+        the default rule (:func:`robotctl.end_effector.resolve`). A name the model lacks is a
+        :class:`~robotctl.end_effector.NoFrameError` listing the model's sites (or bodies).
         """
         if actuators not in ACTUATOR_MODES:
             raise UnknownNameError("robot.actuators mode", actuators, list(ACTUATOR_MODES))
@@ -202,18 +181,25 @@ class Robot:
         convert = actuators != "as_is"
         controlled = [a for a in range(m.nu) if is_motor(m, a) or (convert and a in servos(m))]
         joints = [int(m.actuator_trnid[a, 0]) for a in controlled]
-        names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in joints)
-        given = _given_limits(torque_limits, label, names)
+        joint_names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in joints)
+        given = _given_limits(torque_limits, label, joint_names)
+        choice = EndEffectorChoice(site=end_effector) if isinstance(end_effector, str) else end_effector
+        ee = resolve(m, choice or EndEffectorChoice(), joints, label) if controlled else None
         conversions: tuple[Conversion, ...] = ()
+        mjspec = None
         if convert and servos(m):
             mjspec = mujoco.MjSpec.from_file(str(path))
-            limits = None if given is None else dict(zip(names, given, strict=True))
+            limits = None if given is None else dict(zip(joint_names, given, strict=True))
             unlimited = actuators == "kinematic"
             conversions = convert_servos(mjspec, m, limits=limits, where=f"robot {label!r}", unlimited=unlimited)
-            m = _compile(lambda _: mjspec.compile(), str(path), model, path)
         elif not controlled:
             _reject_servos(m, model, path)
-        if not controlled:
+        if ee is not None and ee.kind == "body":
+            mjspec = mujoco.MjSpec.from_file(str(path)) if mjspec is None else mjspec
+            add_site(mjspec, ee)
+        if mjspec is not None:
+            m = _compile(lambda _: mjspec.compile(), str(path), model, path)
+        if not controlled or ee is None:
             raise ModelError(
                 f"robot {model!r} ({path}) has no torque actuators: robotctl drives hinge joints with "
                 "<motor> actuators (fixed gain, no bias), or servos with robot.actuators: torque"
@@ -238,48 +224,46 @@ class Robot:
             name=label,
             path=path,
             model=m,
-            joint_names=names,
+            joint_names=joint_names,
             actuator_ids=np.array(controlled, dtype=int),
             joint_ids=np.array(joints, dtype=int),
             qpos_adr=m.jnt_qposadr[joints].astype(int),
             dof_adr=dof,
             joint_limits=jl,
             encoder_counts=_encoder_counts(m, len(joints)),
-            end_effector=_end_effector(m, end_effector, label),
+            end_effector=compiled(m, ee),
             conversions=conversions,
             ik_held_joints=model_defaults(path)["ik_held_joints"] if label == path.parent.name else {},
         )
 
     def mjspec(self) -> mujoco.MjSpec:
-        """The model's ``MjSpec`` with the edits made at load (servos converted), for variants of this arm."""
+        """The model's ``MjSpec`` with the edits made at load (servos converted, a body end effector's site),
+        for variants of this arm."""
         spec = mujoco.MjSpec.from_file(str(self.path))
         if self.conversions:
             m = spec.compile()
             convert_servos(spec, m, limits={c.joint: c.limit for c in self.conversions})
+        if self.end_effector.kind == "body":
+            add_site(spec, self.end_effector)
         return spec
 
     @property
     def site_names(self) -> tuple[str, ...]:
-        """Names of the model's named sites, in model order."""
-        return _names(self.model, mujoco.mjtObj.mjOBJ_SITE, self.model.nsite)
+        """Names of the model's named sites, in model order (not the one robotctl adds for a body end effector)."""
+        return names(self.model, mujoco.mjtObj.mjOBJ_SITE, self.model.nsite)
 
-    def site(self, name: str) -> int:
-        """The id of the model's site ``name``; :class:`NoSiteError` listing the sites when there is none."""
+    def site(self, name: str, *, field: str = "robot.end_effector") -> int:
+        """The id of the model's site ``name``; :class:`~robotctl.end_effector.NoFrameError` (naming ``field``)
+        listing the sites when there is none."""
         site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
         if site < 0:
-            raise NoSiteError(self.name, self.site_names, name)
+            raise NoFrameError(self.name, "site", name, self.site_names, field=field)
         return site
-
-    def required_end_effector(self) -> EndEffector:
-        """The end effector; :class:`NoSiteError` when the model has none of the default sites (name one)."""
-        if self.end_effector is None:
-            raise NoSiteError(self.name, self.site_names)
-        return self.end_effector
 
     @property
     def keyframe_names(self) -> tuple[str, ...]:
         """Names of the model's named keyframes, in model order."""
-        return _names(self.model, mujoco.mjtObj.mjOBJ_KEY, self.model.nkey)
+        return names(self.model, mujoco.mjtObj.mjOBJ_KEY, self.model.nkey)
 
     def keyframe(self, name: str) -> np.ndarray:
         """The controlled joints' positions (rad, ``(n,)``) in keyframe ``name``; an unknown name lists them."""
@@ -441,22 +425,6 @@ def _given_limits(
     if not (np.isfinite(arr).all() and (arr > 0).all()):
         raise ModelError(f"expected finite numbers > 0 (Nm), got {arr.tolist()}", field="robot.torque_limits")
     return arr
-
-
-def _end_effector(m: mujoco.MjModel, name: str | None, robot: str) -> EndEffector | None:
-    """The end effector: site ``name``, else the first of :data:`END_EFFECTOR_SITES` in ``m`` (None if none);
-    a name ``m`` lacks is a :class:`NoSiteError`."""
-    for candidate in (name,) if name is not None else END_EFFECTOR_SITES:
-        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, candidate)
-        if site >= 0:
-            return EndEffector(candidate, site)
-    if name is None:
-        return None
-    raise NoSiteError(robot, _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite), name)
-
-
-def _names(m: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> tuple[str, ...]:
-    return tuple(n for n in (mujoco.mj_id2name(m, obj, i) for i in range(count)) if n)
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:

@@ -84,6 +84,24 @@ class PayloadSpec(StrictModel):
     site: str | None = Field(None, description="the site it is held at; default: the end-effector site")
 
 
+class EndEffectorSpec(StrictModel):
+    """The end effector named in a spec: a site, or a body with an offset (``{body: link7, offset: [0, 0, 0.1]}``)."""
+
+    site: str | None = Field(None, exclude_if=lambda v: v is None, description="a site of the model")
+    body: str | None = Field(None, exclude_if=lambda v: v is None, description="a body of the model")
+    offset: Annotated[list[Number], Field(min_length=3, max_length=3)] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="where on the body, m, in the body's frame"
+    )
+
+    @model_validator(mode="after")
+    def _site_or_body(self) -> EndEffectorSpec:
+        if (self.site is None) == (self.body is None):
+            raise ValueError("give exactly one of site, body")
+        if self.site is not None and any(self.offset):
+            raise ValueError("offset: for a body only (a site is a point already)")
+        return self
+
+
 class ScaleSpec(StrictModel):
     """Model error: factors on the nominal model's values, per controlled joint (one value: every joint)."""
 
@@ -128,8 +146,11 @@ class RobotSpec(StrictModel):
     torque_limits: Vector | None = Field(
         None, exclude_if=lambda v: v is None, description="torque limit per joint, Nm (default: the MJCF's)"
     )
-    end_effector: str | None = Field(
-        None, exclude_if=lambda v: v is None, description="end-effector site (default: end_effector, attachment_site)"
+    end_effector: str | EndEffectorSpec | None = Field(
+        None,
+        exclude_if=lambda v: v is None,
+        description="end-effector site, or {body: NAME, offset: [x, y, z]} (default: the site end_effector, else "
+        "attachment_site, else the last body of the controlled chain)",
     )
 
     @field_validator("damping", "frictionloss")

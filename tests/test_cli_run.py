@@ -81,11 +81,12 @@ def test_list_robot_prints_joints_limits_sites_and_keyframes() -> None:
     table = runner.invoke(app, ["list", "--robot", arm])
     assert table.exit_code == 0, table.output
     assert "joint2 (position)" in table.output and "[-0.5, 2.6]" in table.output and "80 (forcerange)" in table.output
-    assert "attachment_site (end-effector)" in table.output and "keyframe home: joint1 0, joint2 0.8" in table.output
+    assert "end effector: site attachment_site (default; no end_effector site)" in table.output
+    assert "keyframe home: joint1 0, joint2 0.8" in table.output
     assert "robot: {actuators: torque}" in table.output
     data = json.loads(runner.invoke(app, ["list", "--robot", arm, "--json"]).output)
     assert [j["name"] for j in data["joints"]] == [f"joint{i}" for i in range(1, 7)]
-    assert data["keyframes"]["home"]["joint3"] == -1.6 and data["end_effector"] == "attachment_site"
+    assert data["keyframes"]["home"]["joint3"] == -1.6 and data["end_effector"]["name"] == "attachment_site"
     names = runner.invoke(app, ["list", "--robot", "amiri_5dof", "-q"]).output.splitlines()
     assert "site\tend_effector" in names and "keyframe\thome" in names and names[0] == "joint\tjoint1"
     missing = runner.invoke(app, ["list", "--robot", "nope.xml"])

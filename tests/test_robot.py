@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
+from robotctl.end_effector import EndEffectorChoice
 from robotctl.errors import ModelError, UnknownNameError
 from robotctl.robot import Robot
 
@@ -100,19 +102,55 @@ def test_a_servo_without_a_force_range_needs_torque_limits(tmp_path: Path) -> No
         Robot.load(str(path), actuators="torque", torque_limits=[1.0, 2.0, 3.0])
 
 
-def test_the_end_effector_site_default_rule_and_a_named_site(tmp_path: Path) -> None:
+def test_the_end_effector_default_rule_and_a_named_site(tmp_path: Path) -> None:
     path = tmp_path / "arm.xml"
-    path.write_text(
-        ARM.format(actuators='<motor joint="j1" ctrlrange="-1 1"/>').replace("end_effector", "attachment_site")
-    )
+    motors = '<motor joint="j1" ctrlrange="-1 1"/><motor joint="j2" ctrlrange="-1 1"/>'
+    path.write_text(ARM.format(actuators=motors).replace("end_effector", "attachment_site"))
     robot = Robot.load(str(path))
     assert robot.end_effector.name == "attachment_site"  # Menagerie's flange, when there is no end_effector
+    assert robot.end_effector.rule == "default; no end_effector site"
     with pytest.raises(ModelError, match="has no site named 'tool'; its sites: attachment_site") as info:
         Robot.load(str(path), end_effector="tool")
     assert info.value.field == "robot.end_effector"
-    path.write_text(ARM.format(actuators='<motor joint="j1" ctrlrange="-1 1"/>').replace("end_effector", "tip"))
-    assert Robot.load(str(path)).end_effector is None
-    assert Robot.load(str(path), end_effector="tip").end_effector.name == "tip"
+    path.write_text(ARM.format(actuators=motors).replace("end_effector", "tip"))
+    ee = Robot.load(str(path)).end_effector  # no default site: the last body of the chain, at its origin
+    assert (ee.kind, ee.name, ee.offset) == ("body", "b", (0.0, 0.0, 0.0)) and ee.rule.startswith("default: no")
+    named = Robot.load(str(path), end_effector="tip").end_effector
+    assert (named.kind, named.name, named.rule) == ("site", "tip", None)
+
+
+HAND = ARM.replace(
+    '<site name="end_effector" pos="0.2 0 0"/>',
+    '<body name="hand" pos="0.2 0 0"><geom type="box" size="0.01 0.01 0.01" mass="0.1"/>'
+    '<body name="camera"><joint name="lens" type="slide" axis="1 0 0"/><geom type="sphere" size="0.01" mass="0.01"/>'
+    "</body></body>",
+)
+"""The arm with a hand fixed to its last link (no site at all), and a camera on a slide joint no motor drives."""
+
+
+def test_a_body_end_effector_is_a_point_on_that_body_and_changes_no_simulated_number(tmp_path: Path) -> None:
+    path = tmp_path / "hand.xml"
+    path.write_text(HAND.format(actuators='<motor joint="j1" ctrlrange="-1 1"/><motor joint="j2" ctrlrange="-1 1"/>'))
+    default = Robot.load(str(path)).end_effector
+    assert (default.kind, default.name) == ("body", "hand")  # fixed to the last link; the camera moves: not it
+    robot = Robot.load(str(path), end_effector=EndEffectorChoice(body="b", offset=(0.1, 0.0, 0.02)))
+    assert robot.site_names == ()  # the site robotctl adds is its own
+    m, d = robot.model, mujoco.MjData(robot.model)
+    d.qpos[robot.qpos_adr] = [0.3, -0.7]
+    mujoco.mj_kinematics(m, d)
+    b = m.body("b").id
+    np.testing.assert_allclose(d.site_xpos[robot.end_effector.site], d.xpos[b] + d.xmat[b].reshape(3, 3) @ [0.1, 0, 0.02])
+    plain = mujoco.MjModel.from_xml_path(str(path))  # the file as it is: the same arm, step for step
+    runs = []
+    for model in (plain, robot.model):
+        data = mujoco.MjData(model)
+        data.ctrl[:] = [0.5, -0.5]
+        for _ in range(200):
+            mujoco.mj_step(model, data)
+        runs.append(data.qpos.copy())
+    np.testing.assert_array_equal(runs[0], runs[1])
+    with pytest.raises(ModelError, match="has no body named 'palm'; its bodies: a, b, hand, camera"):
+        Robot.load(str(path), end_effector=EndEffectorChoice(body="palm"))
 
 
 def test_keyframes_give_the_controlled_joints_positions() -> None:

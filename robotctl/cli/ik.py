@@ -41,13 +41,21 @@ from robotctl.cli.app import (
     progress_bar,
     worded,
 )
-from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
+from robotctl.cli.ik_options import (
+    end_effector_choice,
+    fixed_joints,
+    near_pose,
+    parse_methods,
+    parse_options,
+    parse_orientation,
+)
 from robotctl.errors import RobotctlError, SpecError
 
 if TYPE_CHECKING:
     import numpy as np
     import pandas as pd
 
+    from robotctl.end_effector import EndEffectorChoice
     from robotctl.ik import IkResult, IkSolver, IkStatistics, IkStatisticsResult
 
 EXIT_NOT_REACHED = 1
@@ -77,7 +85,18 @@ def ik(
     ] = None,
     site: Annotated[
         str | None,
-        typer.Option("--site", help="end-effector site (default: end_effector, else attachment_site)"),
+        typer.Option(
+            "--site",
+            help="end-effector site (default: end_effector, else attachment_site, else the last body of the "
+            "controlled chain)",
+        ),
+    ] = None,
+    body: Annotated[
+        str | None, typer.Option("--body", help="end-effector body instead of a site (its origin, or --offset)")
+    ] = None,
+    offset: Annotated[
+        tuple[float, float, float] | None,
+        typer.Option("--offset", help="with --body: the end effector's point x y z, m, in the body's frame"),
     ] = None,
     orientation: Annotated[
         str | None,
@@ -186,7 +205,7 @@ def ik(
                 raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
             prepare_out(out, force=force, file=True)
             prepare_out(runs_file(out), force=force, file=True)
-        solver = _solver(robot_name, fix or [], site)
+        solver = _solver(robot_name, fix or [], end_effector_choice(site, body, offset))
         if single:
             result = solver.solve(
                 points["target"],
@@ -237,16 +256,17 @@ def _targets(
     return parse_targets({"target": list(target or ())}, where="--target"), robot or "amiri_5dof"
 
 
-def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
-    """The solver of ``robot_name``'s ``--site`` (servos count as joints: IK needs no torque) with ``--fix`` held."""
+def _solver(robot_name: str, fix: list[str], end_effector: EndEffectorChoice | None) -> IkSolver:
+    """The solver of ``robot_name``'s end effector (servos count as joints: IK needs no torque) with ``--fix`` held."""
+    from robotctl.end_effector import NoFrameError
     from robotctl.ik import IkSolver
-    from robotctl.robot import NoSiteError, Robot
+    from robotctl.robot import Robot
 
     try:
-        arm = Robot.load(robot_name, actuators="kinematic", end_effector=site)
-        return IkSolver(arm, fixed=fixed_joints(fix, arm.ik_held_joints))
-    except NoSiteError as exc:
-        raise SpecError(f"--site: {exc}") from None
+        arm = Robot.load(robot_name, actuators="kinematic", end_effector=end_effector)
+    except NoFrameError as exc:
+        raise SpecError(f"--{exc.kind}: {exc}") from None
+    return IkSolver(arm, fixed=fixed_joints(fix, arm.ik_held_joints))
 
 
 def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -> IkStatistics:
@@ -282,8 +302,9 @@ def _report_one(result: IkResult, robot_name: str, *, as_json: bool, quiet: bool
 def _print_result(result: IkResult, robot_name: str) -> None:
     """The angles table, the end-effector position, residual and time, and the verdict's message."""
     t = result.target
+    ee = "" if result.end_effector is None else f", end effector {result.end_effector.describe()}"
     console.print(
-        f"target ({t[0]:.6g}, {t[1]:.6g}, {t[2]:.6g}) m on {robot_name}: {result.method}"
+        f"target ({t[0]:.6g}, {t[1]:.6g}, {t[2]:.6g}) m on {robot_name}{ee}: {result.method}"
         f"{' + refine' if result.refined else ''}, seed {result.seed}",
         highlight=False,
     )

@@ -11,6 +11,7 @@ from robotctl.notation import parse_number
 if TYPE_CHECKING:
     import numpy as np
 
+    from robotctl.end_effector import EndEffectorChoice
     from robotctl.robot import Robot
 
 DEFAULT_NEAR = "home"
@@ -104,6 +105,21 @@ def near_pose(text: str, robot: Robot) -> np.ndarray | None:
         return robot.keyframe(text)
     except RobotctlError as exc:
         raise SpecError(f"--near: {exc}") from None
+
+
+def end_effector_choice(
+    site: str | None, body: str | None, offset: tuple[float, float, float] | None
+) -> EndEffectorChoice | None:
+    """``--site``, ``--body`` and ``--offset`` as the end effector to load (None: the default rule)."""
+    from robotctl.end_effector import EndEffectorChoice
+
+    if site is not None and body is not None:
+        raise SpecError("--site, --body: give one of them (a site, or a body with an optional --offset)")
+    if offset is not None and body is None:
+        raise SpecError("--offset: for a --body end effector (a site is a point already)")
+    if site is None and body is None:
+        return None
+    return EndEffectorChoice(site=site, body=body, offset=offset or (0.0, 0.0, 0.0))
 
 
 def parse_orientation(text: str) -> list[float]:

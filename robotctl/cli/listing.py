@@ -27,9 +27,14 @@ def registry_rows() -> list[dict[str, str]]:
     from robotctl.control.loading import controller_class, controller_entry_points
     from robotctl.optim import OPTIMISERS
     from robotctl.resources import built_in_experiments
-    from robotctl.robot import BUILTIN_ROBOTS
+    from robotctl.robot import BUILTIN_ROBOTS, model_defaults, robot_path
 
-    rows = [{"kind": "robot", "name": n, "details": f"mjcf/{n}/scene.xml"} for n in BUILTIN_ROBOTS]
+    rows = []
+    for n in BUILTIN_ROBOTS:
+        description = model_defaults(robot_path(n))["description"]
+        rows.append(
+            {"kind": "robot", "name": n, "details": f"mjcf/{n}/scene.xml" + (f": {description}" * bool(description))}
+        )
     for name, path in built_in_experiments().items():
         description = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("description", "")
         rows.append({"kind": "experiment", "name": name, "details": f"configs/{path.name}: {description}"})
@@ -115,11 +120,13 @@ def _describe(model: str, *, as_json: bool, quiet: bool) -> None:
         print_json(info)
         return
     if quiet:
-        for kind, names in (("joint", [j["name"] for j in info["joints"]]), ("site", info["sites"])):
+        other = [j["name"] for j in info["other_joints"]]
+        lines = [("joint", [j["name"] for j in info["joints"]]), ("other_joint", other), ("site", info["sites"])]
+        lines += [("end_effector", [f"{info['end_effector']['kind']} {info['end_effector']['name']}"])]
+        lines += [("keyframe", list(info["keyframes"]))]
+        for kind, names in lines:
             for name in names:
                 print(f"{kind}\t{name}")
-        for name in info["keyframes"]:
-            print(f"keyframe\t{name}")
         return
     table = Table(title=f"{info['robot']} ({info['path']}): controlled joints")
     for column in ("joint", "actuator", "range (rad)", "torque limit (Nm)"):
@@ -130,9 +137,14 @@ def _describe(model: str, *, as_json: bool, quiet: bool) -> None:
         limit = "none" if j["torque_limit_nm"] is None else f"{j['torque_limit_nm']:.6g} ({j['torque_limit_from']})"
         table.add_row(j["name"], f"{j['actuator']} ({j['kind']})", span, limit)
     console.print(table, highlight=False, markup=False)
-    ee = info["end_effector"]
-    sites = ", ".join(f"{s} (end-effector)" if s == ee else s for s in info["sites"]) or "none"
-    console.print(f"sites: {sites}", highlight=False, markup=False, soft_wrap=True)
+    console.print(f"end effector: {info['end_effector']['description']}", highlight=False, markup=False)
+    console.print(f"sites: {', '.join(info['sites']) or 'none'}", highlight=False, markup=False, soft_wrap=True)
+    if info["other_joints"]:
+        other = ", ".join(
+            f"{j['name']} ({j['type']}, {'passive' if j['held_by'] is None else 'held by ' + j['held_by']})"
+            for j in info["other_joints"]
+        )
+        console.print(f"other joints: {other}", highlight=False, markup=False, soft_wrap=True)
     for name, q in info["keyframes"].items():
         pose = ", ".join(f"{k} {v:.6g}" for k, v in q.items())
         console.print(f"keyframe {name}: {pose}", highlight=False, markup=False, soft_wrap=True)

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from robotctl.end_effector import EndEffector
 
 REACHED, UNREACHABLE, LIMITS, NOT_CONVERGED = "reached", "unreachable", "limits", "not_converged"
 IN_COLLISION = "in_collision"
@@ -49,6 +52,7 @@ class IkResult:
     near_distance: float | None = None  # rad: from the preferred pose (near=) over the joints IK moves
     orientation: np.ndarray | None = None  # (4,) goal orientation of the site (w, x, y, z), if one was given
     orientation_error: float | None = None  # rad: angle between the site's orientation and the goal
+    end_effector: EndEffector | None = None  # the point moved (site, or body and offset), and the rule that chose it
 
     @property
     def reached(self) -> bool:
@@ -84,6 +88,7 @@ class IkResult:
             "near_distance_rad": self.near_distance,
             "orientation": None if self.orientation is None else self.orientation.tolist(),
             "orientation_error_rad": self.orientation_error,
+            "end_effector": None if self.end_effector is None else self.end_effector.as_dict(),
         }
 
 

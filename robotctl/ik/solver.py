@@ -58,7 +58,7 @@ class IkSolver:
     """
 
     def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
-        site = robot.required_end_effector().site  # NoSiteError: the model has none of the default sites
+        site = robot.end_effector.site
         self.robot = robot
         self.fixed = self._checked_fixed(robot.ik_held_joints if fixed is None else fixed)
         held = {robot.joint_index(n) for n in self.fixed}
@@ -197,6 +197,7 @@ class IkSolver:
             "reach": self.reach,
             "centre": self.centre.copy(),
             "fixed": dict(self.fixed),
+            "end_effector": self.robot.end_effector,
         }
         if beyond_reach(self, distance, tol):
             return unreachable(self, target, base, seed=seed)
