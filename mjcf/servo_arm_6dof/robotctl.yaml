@@ -1,0 +1,4 @@
+# What robotctl assumes of this arm where a spec or a command line says nothing; its presence makes the folder
+# a built-in robot (robotctl list), loaded from scene.xml.
+description: "test arm: 6 DOF, position servos (a spec needs robot: {actuators: torque}), attachment_site"
+ik_held_joints: {}   # IK moves every controlled joint
