@@ -41,8 +41,8 @@ import numpy as np
 from robotctl.control import Controller
 from robotctl.control.base import GravityOptionError
 from robotctl.control.loading import absolute_kind, build_controller, controller_class
-from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.end_effector import EndEffectorChoice, NoFrameError
+from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (

@@ -9,7 +9,6 @@ import pytest
 from typer.testing import CliRunner
 
 from robotctl.cli import app
-from robotctl.cli.ik import NOT_CONVERGED_ADVICE
 from robotctl.cli.ik_options import fixed_joints, parse_fix, parse_methods, parse_options
 from robotctl.errors import SpecError, UnknownNameError
 from robotctl.ik import IkSolver
@@ -54,15 +53,15 @@ def test_options() -> None:
 
 def test_the_library_speaks_of_values_the_cli_of_flags() -> None:
     solver = IkSolver(Robot.load("amiri_5dof"))
-    res = solver.solve((0.15, 0.10, 0.30), method="gso", attempts=1, options={"iterations": 10})
-    assert res.verdict == "not_converged" and "--" not in res.message
-    result = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--attempts", "1", "-O", "iterations=10"])
-    assert result.exit_code == 1
-    assert NOT_CONVERGED_ADVICE.strip("; ") in " ".join(result.output.split())
+    res = solver.solve((0.15, 0.10, 0.30), method="gso", attempts=1, options={"iterations": 10}, diagnose=False)
+    assert res.verdict == "not_converged" and "--" not in res.message  # what the method alone reached
     result = runner.invoke(
         app, ["ik", "--target", "0.15", "0.10", "0.30", "--attempts", "1", "-O", "iterations=10", "--json"]
     )
-    assert json.loads(result.output)["message"] == res.message + NOT_CONVERGED_ADVICE
+    answer = json.loads(result.output)  # one solve keeps what its search found after the method fell short
+    assert result.exit_code == 0 and answer["verdict"] == "reached"
+    assert answer["found_by"] == "a damped least-squares search after every run of gso ended above tol"
+    assert "--" not in answer["message"]
     result = runner.invoke(app, ["ik", "--target", "0.1", "0.1", "0.1", "--runs", "1", "-O", "restarts=1"])
     assert result.exit_code == 2
     assert "--option 'restarts' is an option of none of gso; known: c1, c2" in " ".join(result.output.split())

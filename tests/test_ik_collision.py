@@ -66,11 +66,16 @@ def test_a_target_only_colliding_poses_reach_is_in_collision_with_the_pairs_name
     answer = json.loads(result.output)
     assert answer["verdict"] == "in_collision" and not answer["reached"]
     assert answer["message"].startswith("in collision: every pose found that reaches the target collides")
-    assert any(pair.startswith("link1_column - ") for pair in answer["collisions"])
     robot = Robot.load("amiri_5dof")
     q = np.array(list(answer["q"].values()))
     np.testing.assert_allclose(site(robot, q), [0.0, 0.0, 0.05], atol=1e-8)  # the pose reaches the target ...
-    assert ("link1_column", "link5_jaw_b") in mujoco_penetrations(robot, q)  # ... inside the column
+    pairs = [(c["geom1"], c["geom2"]) for c in answer["contacts"]]
+    assert ("link1_column", "link5_jaw_b") in pairs  # ... inside the column, as MuJoCo finds it
+    assert sorted(pairs) == sorted(set(mujoco_penetrations(robot, q)))
+    free = np.array(list(answer["closest_q"].values()))  # and the closest collision-free point, with its pose
+    assert mujoco_penetrations(robot, free) == []
+    np.testing.assert_allclose(site(robot, free), answer["closest_point"], atol=1e-12)
+    assert answer["closest_distance_m"] == pytest.approx(np.linalg.norm(site(robot, free) - [0, 0, 0.05]))
     table = runner.invoke(app, ["ik", "--target", "0", "0", "0.05"])
     assert table.exit_code == 1 and "in collision" in table.output and "reached:" not in table.output
 

@@ -63,9 +63,6 @@ EXIT_NOT_REACHED = 1
 DEFAULT_RUNS = 10
 """Solves per target and method in statistics mode unless ``--runs`` says otherwise."""
 
-NOT_CONVERGED_ADVICE = "; raise the budget or use --refine"
-"""Appended to a single solve's ``not_converged`` message (the target is reachable, the method fell short)."""
-
 
 @app.command()
 def ik(
@@ -280,17 +277,10 @@ def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -
         raise exc.within("--option") from None
 
 
-def _message(result: IkResult) -> str:
-    """The result's message, with what to do about a method that fell short of a reachable target."""
-    from robotctl.ik import NOT_CONVERGED
-
-    return result.message + (NOT_CONVERGED_ADVICE if result.verdict == NOT_CONVERGED else "")
-
-
 def _report_one(result: IkResult, robot_name: str, *, as_json: bool, quiet: bool) -> None:
     """Print one solve (JSON, the angles alone with ``quiet``, or a table); exit 1 when the target was not reached."""
     if as_json:
-        print(json.dumps({"robot": robot_name, **result.as_dict(), "message": _message(result)}))
+        print(json.dumps({"robot": robot_name, **result.as_dict()}))
     elif quiet:
         print(" ".join(repr(float(v)) for v in result.q))
     else:
@@ -328,7 +318,7 @@ def _print_result(result: IkResult, robot_name: str) -> None:
         highlight=False,
     )
     style = "green" if result.reached else "yellow"
-    console.print(f"[{style}]{_message(result)}[/]", highlight=False, soft_wrap=True)
+    console.print(f"[{style}]{result.message}[/]", highlight=False, soft_wrap=True)
 
 
 def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool, **where: Any) -> IkStatisticsResult:

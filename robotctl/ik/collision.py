@@ -6,7 +6,9 @@ with the model's own rules (``contype`` / ``conaffinity``, ``<exclude>`` pairs, 
 ``<pair>``\\ s, parent-child filtering), self-collision and the scene (a floor) included. A pose
 *collides* when some contact has ``dist < 0`` (penetration; contacts inside a geom's margin with
 ``dist >= 0`` are not collisions). Its *depth* is the sum of the penetrations, m: the penalty the
-optimisers add to the distance to the target.
+optimisers add to the distance to the target. Its *contacts* (:meth:`Collisions.contacts`) name
+each penetrating pair by its bodies and geoms, deepest first: what every IK answer reports of the
+pose it returns.
 """
 
 from __future__ import annotations
@@ -17,20 +19,34 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from robotctl.ik.choice import first_nearest
 from robotctl.robot import Robot
 
 
 @dataclass(frozen=True)
 class Contact:
-    """Two geoms that penetrate each other at a pose, by ``depth`` m (MuJoCo's ``-dist``)."""
+    """Two geoms that penetrate each other at a pose, by ``depth`` m (MuJoCo's ``-dist``, the deepest point
+    of the pair): each side's body, and its geom's name (None for an unnamed geom)."""
 
-    geom1: str
-    geom2: str
+    body1: str
+    geom1: str | None
+    body2: str
+    geom2: str | None
     depth: float
+
+    @property
+    def pair(self) -> str:
+        """``link1_column - link5_jaw_a``: each side's geom name, or its body's for an unnamed geom."""
+        return f"{self.geom1 or self.body1} - {self.geom2 or self.body2}"
 
     def describe(self) -> str:
         """``link1_column - link5_jaw_a (4.1 mm)``."""
-        return f"{self.geom1} - {self.geom2} ({1e3 * self.depth:.2g} mm)"
+        return f"{self.pair} ({1e3 * self.depth:.2g} mm)"
+
+    def as_dict(self) -> dict[str, str | float | None]:
+        """Plain-JSON form: both bodies and geoms, the depth in m."""
+        return {"body1": self.body1, "geom1": self.geom1, "body2": self.body2, "geom2": self.geom2,
+                "depth_m": self.depth}  # fmt: skip
 
 
 class Collisions:
@@ -79,26 +95,28 @@ class Collisions:
         return out
 
     def contacts(self, q_free: np.ndarray) -> list[Contact]:
-        """The penetrating geom pairs at the pose ``q_free`` (m,), deepest first."""
+        """The penetrating geom pairs at the pose ``q_free`` (m,), deepest first (a pair with several contact
+        points once, at its deepest; equally deep pairs in MuJoCo's order)."""
         if not self.possible:
             return []
         d = self._collide(q_free)
+        deepest: dict[tuple[int, int], float] = {}
+        for c in d.contact[: d.ncon]:
+            if c.dist < 0:
+                key = (int(c.geom[0]), int(c.geom[1]))
+                deepest[key] = max(deepest.get(key, 0.0), float(-c.dist))
+        found = [self._contact(g1, g2, depth) for (g1, g2), depth in deepest.items()]
+        return sorted(found, key=lambda c: -c.depth)
+
+    def _contact(self, g1: int, g2: int, depth: float) -> Contact:
         m = self.model
-        found = [
-            Contact(_geom(m, int(c.geom[0])), _geom(m, int(c.geom[1])), float(-c.dist))
-            for c in d.contact[: d.ncon]
-            if c.dist < 0
-        ]
-        merged: dict[tuple[str, str], Contact] = {}
-        for c in found:  # several contact points of one pair: the deepest
-            key = (c.geom1, c.geom2)
-            if key not in merged or c.depth > merged[key].depth:
-                merged[key] = c
-        return sorted(merged.values(), key=lambda c: -c.depth)
+        body1, body2 = (_name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g]), "body") for g in (g1, g2))
+        geom1, geom2 = (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or None for g in (g1, g2))
+        return Contact(body1, geom1, body2, geom2, depth)
 
 
-def _geom(m: mujoco.MjModel, g: int) -> str:
-    return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int, kind: str) -> str:
+    return mujoco.mj_id2name(m, obj, i) or f"{kind}{i}"
 
 
 def describe_contacts(contacts: list[Contact], *, most: int = 4) -> str:
@@ -107,25 +125,40 @@ def describe_contacts(contacts: list[Contact], *, most: int = 4) -> str:
     return text + (f" and {len(contacts) - most} more" if len(contacts) > most else "")
 
 
+SAME_DEPTH = 1e-6
+"""m: colliding poses whose depths differ by less are equally deep (the one nearest the preferred pose is kept)."""
+
+
 class CollisionFree:
-    """``accept(q_free) -> bool``: the pose does not collide. Remembers the first colliding pose it turned down.
+    """``accept(q_free) -> bool``: the pose does not collide. Remembers the colliding poses it turned down.
 
     Handed to the damped least-squares searches (a descent that reaches the target in collision is
-    a failed start: they restart) and used on the optimisers' answers. ``hit``: (m,) the first
-    rejected pose, None while every pose was free.
+    a failed start: they restart) and used on the optimisers' answers. ``hits``: the rejected poses
+    (m,) and their depths (m), in the order found; :meth:`least_penetrating` chooses among them.
     """
 
     def __init__(self, collisions: Collisions) -> None:
         self.collisions = collisions
-        self.hit: np.ndarray | None = None
+        self.hits: list[tuple[np.ndarray, float]] = []
 
     def __call__(self, q_free: np.ndarray) -> bool:
         """Whether the pose ``q_free`` (m,), which reaches the target, is free; a colliding one is remembered."""
-        if self.free(q_free):
+        depth = self.collisions.depth(q_free)
+        if depth == 0.0:
             return True
-        if self.hit is None:
-            self.hit = np.array(q_free, dtype=float)
+        self.hits.append((np.array(q_free, dtype=float), depth))
         return False
+
+    @property
+    def hit(self) -> np.ndarray | None:
+        """The first colliding pose turned down (m,); None while every pose was free."""
+        return self.hits[0][0] if self.hits else None
+
+    def least_penetrating(self, near: np.ndarray | None) -> np.ndarray:
+        """Of the :attr:`hits` (at least one), the least deep; of those within :data:`SAME_DEPTH` of it, the one
+        nearest ``near`` (rad; None: the first found), by :func:`~robotctl.ik.choice.first_nearest`."""
+        least = min(depth for _, depth in self.hits)
+        return first_nearest([q for q, depth in self.hits if depth <= least + SAME_DEPTH], near)
 
     def free(self, q_free: np.ndarray) -> bool:
         """Whether the pose ``q_free`` (m,) is collision-free (nothing remembered)."""

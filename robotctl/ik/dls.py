@@ -15,21 +15,26 @@ A joint at a limit that the step pushes outward is frozen for that step (dq solv
 it); a step longer than 1 (rad or m) in any joint is scaled down to 1. A step that lowers the
 residual is accepted and mu falls (x 0.3, to :data:`MU_FLOOR` at least); otherwise it is rejected
 and mu rises (x 4). A descent stops at ``tol``, after ``steps`` steps, or after ``stall`` rejected steps in a row.
-:meth:`DampedLeastSquares.solve` is the ``dls`` IK method (a descent from the box centre, then
-seeded random restarts), :meth:`DampedLeastSquares.refine` the polish of ``refine=True``.
+:meth:`DampedLeastSquares.best_descent` is the one loop over several starts (the best descent of
+all); :meth:`DampedLeastSquares.solve` is the ``dls`` IK method on it (a descent from the box
+centre, then seeded random restarts), :meth:`DampedLeastSquares.refine` the polish of ``refine=True``.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from robotctl.errors import RobotctlError
+from robotctl.ik.choice import first_nearest
 from robotctl.ik.options import DlsOptions
 from robotctl.robot import Robot
+
+if TYPE_CHECKING:
+    from robotctl.ik.collision import CollisionFree
 
 REFINE_STEPS = 30
 """Damped least-squares steps of a refinement at most."""
@@ -196,6 +201,7 @@ class DampedLeastSquares:
         mu: float,
         stall: int = 10,
         creep: int | None = None,
+        admissible: Callable[[np.ndarray], bool] | None = None,
     ) -> tuple[np.ndarray, float, int]:
         """Levenberg-Marquardt from ``q`` (m,) within the box; returns (q, residual, steps taken).
 
@@ -205,6 +211,8 @@ class DampedLeastSquares:
         ``mu`` is the initial damping (m^2). With ``creep`` = k it also gives up when the residual,
         still above :data:`CREEP_FLOOR`, has not halved in the last k steps (a descent creeping
         into a local minimum at the joint limits: a restart does better than the rest of its steps).
+        With ``admissible`` (e.g. collision-free), a step to a pose it turns down is rejected like
+        one that does not lower the residual: the descent stays where ``admissible`` holds.
         """
         lo, hi = self.lower, self.upper
         q = np.minimum(np.maximum(np.asarray(q, float), lo), hi)  # np.clip, without its Python wrapper
@@ -219,7 +227,7 @@ class DampedLeastSquares:
             q_new = np.minimum(np.maximum(q + self.step(self.jacobian(), e, q, mu), lo), hi)
             e_new = self.error(q_new, target)
             r_new = float(np.sqrt(e_new @ e_new))
-            if r_new < r:
+            if r_new < r and (admissible is None or admissible(q_new)):
                 q, e, r = q_new, e_new, r_new
                 mu = max(mu * _MU_DOWN, MU_FLOOR)
                 rejected = 0
@@ -230,6 +238,50 @@ class DampedLeastSquares:
             trail.append(r)
         return q, r, taken
 
+    def best_descent(
+        self,
+        target: np.ndarray,
+        starts: Iterable[np.ndarray],
+        *,
+        tol: float,
+        steps: int,
+        mu: float,
+        stall: int = 10,
+        creep: int | None = None,
+        total: int | None = None,
+        accept: CollisionFree | None = None,
+        margin: float = 0.0,
+        near: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, float, int]:
+        """Descents from each of ``starts`` in turn (drawn lazily), the best of them: (q, residual, steps taken).
+
+        Each descent takes ``steps`` steps at most (:meth:`descend` with ``mu``, ``stall``,
+        ``creep``), all together ``total`` (None: no bound; the first descent always runs). It
+        stops at the first descent within ``tol`` that ``accept`` accepts (no collision); one it
+        turns down is a failed start, never the answer while another start is free. Else the best
+        is the closest end, collision-free ones before colliding ones; of ends within ``margin``
+        (m) of the closest, the one nearest ``near`` (:func:`robotctl.ik.choice.first_nearest`; None:
+        the first found), so that the choice does not hang on the last bits of the distances.
+        """
+        ends: list[tuple[bool, float, np.ndarray]] = []
+        taken = 0
+        for q0 in starts:
+            budget = steps if total is None else min(steps, total - taken)
+            if ends and budget <= 0:
+                break
+            q, r, k = self.descend(q0, target, steps=max(budget, 0), tol=tol, mu=mu, stall=stall, creep=creep)
+            taken += k
+            collides = accept is not None and not (accept(q) if r <= tol else accept.free(q))
+            if r <= tol and not collides:
+                return q, r, taken
+            ends.append((collides, r, q))
+        if not ends:  # no start at all: a caller's bug
+            raise RobotctlError("damped least squares: no start point")
+        colliding, closest = min((c, r) for c, r, _ in ends)
+        pool = [(r, q) for c, r, q in ends if c == colliding and r <= closest + margin]
+        q = first_nearest([q for _, q in pool], near) if margin > 0 else pool[0][1]
+        return q, next(r for r, p in pool if p is q), taken
+
     def solve(
         self,
         target: np.ndarray,
@@ -238,39 +290,24 @@ class DampedLeastSquares:
         tol: float,
         options: DlsOptions,
         start: np.ndarray | None = None,
-        accept: Callable[[np.ndarray], bool] | None = None,
+        accept: CollisionFree | None = None,
     ) -> tuple[np.ndarray, float, int]:
         """The ``dls`` method: descents with restarts; returns (best q, its residual in m, steps taken in all).
 
         The first descent starts at ``start`` (None: the box centre), the ``options.restarts``
-        others at random points; each takes ``options.steps`` steps at most, all together
-        ``options.iterations`` (None: no bound). Stops at the first descent within ``tol`` that
-        ``accept`` (e.g. :class:`~robotctl.ik.collision.CollisionFree`) accepts; one it turns down
-        is a failed start, never the answer.
+        others at restart points (:meth:`restart_start`); each takes ``options.steps`` steps at
+        most, all together ``options.iterations`` (None: no bound), by :meth:`best_descent`.
         """
-        best_q, best_r = None, math.inf
-        total = 0
-        first = self.centre() if start is None else start
-        for k in range(options.restarts + 1):
-            budget = options.steps if options.iterations is None else min(options.steps, options.iterations - total)
-            if k > 0 and budget <= 0:
-                break
-            q0 = first if k == 0 else self.restart_start(rng, target)
-            q, r, taken = self.descend(
-                q0, target, steps=max(budget, 0), tol=tol, mu=options.damping, creep=options.creep
-            )
-            total += taken
-            if r <= tol and accept is not None and not accept(q):
-                continue  # reached, but in collision: restart
-            if best_q is None or r < best_r:
-                best_q, best_r = q, r
-            if best_r <= tol:
-                break
-        if best_q is None and accept is not None:  # every descent reached the target in collision
-            best_q, best_r = q, r
-        if best_q is None:  # restarts < 0: DlsOptions forbids it, so this is a caller's bug
-            raise RobotctlError(f"damped least squares: expected restarts >= 0, got {options.restarts!r}")
-        return best_q, best_r, total
+
+        def starts() -> Iterator[np.ndarray]:
+            yield self.centre() if start is None else start
+            for _ in range(options.restarts):
+                yield self.restart_start(rng, target)
+
+        return self.best_descent(
+            target, starts(), tol=tol, steps=options.steps, mu=options.damping, creep=options.creep,
+            total=options.iterations, accept=accept,
+        )  # fmt: skip
 
     def refine(self, q_free: np.ndarray, target: np.ndarray, *, steps: int = REFINE_STEPS) -> tuple[np.ndarray, float]:
         """A few damped least-squares steps from ``q_free``, down to rounding or until they stall: (q, residual)."""

@@ -6,28 +6,41 @@ turned round and the arm folded over the top). :func:`nearest` picks, among coll
 that reach the target, one near a given pose (the ``home`` keyframe by default, the previous
 waypoint in an ``ik_waypoints`` task).
 
+The search looks among the solution families it finds: descents from the preferred pose, and
+from :data:`NEAR_RESTARTS` seeded restart points spread over the box (each the nearest to the
+target of 32 random points), find solutions in several families (the base turned one way or the
+other, the elbow up or down); each is slid along its family towards the preferred pose (steps in
+the null space of the site Jacobian: for a redundant arm, and for position targets on any arm with
+more than three joints, a solution is a point of a continuum), and the nearest wins.
+
 The choice must not hang on the last bits of a linear solve. The preferred pose is often a
 singular one (the home pose of an arm standing straight up): there the distance to a target has a
 saddle, and a descent started exactly on it bends the arm whichever way rounding points. So the
 descents start at the preferred pose or, where its site Jacobian has lost a direction, at fixed
-nudges of it, both ways along each joint (:data:`NEAR_NUDGE`); each solution is slid
-along its family towards the preferred pose, and of those whose distances agree within
-:data:`SAME_DISTANCE` the first found wins (the order of the starts is fixed, the method's own
-answer comes last). Guaranteed: the answer reaches the target within
-``tol``, is collision-free, and is the nearest of the candidates found this way; not guaranteed:
-the nearest solution of all (a family no start leads to is not seen).
+nudges of it, both ways along each joint (:data:`NEAR_NUDGE`); of the slid solutions whose
+distances agree within :data:`~robotctl.ik.choice.SAME_DISTANCE` the first found wins (the order of
+the starts is fixed, the method's own answer comes last). Guaranteed: the answer reaches the
+target within ``tol``, is collision-free, and is the nearest of the candidates found this way; not
+guaranteed: the nearest solution of all (a family no start leads to is not seen).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
+from robotctl.ik.choice import first_nearest
 from robotctl.ik.collision import CollisionFree
 from robotctl.ik.dls import DampedLeastSquares
 from robotctl.ik.options import SET3
+from robotctl.seeds import generator
 
 NEAR_DAMPING = (1e-2, 1e-4)
 """Initial damping (m^2) of the descents from each start (a stretched arm needs the larger one)."""
+
+NEAR_RESTARTS = 16
+"""Descents from restart points (:meth:`DampedLeastSquares.restart_start`), after those from the preferred pose."""
 
 NEAR_NUDGE = 0.05
 """rad (m for a slide): the offset of the starts from a singular preferred pose, each way along each joint."""
@@ -36,11 +49,11 @@ SINGULAR_RTOL = 1e-6
 """A direction of the site Jacobian whose singular value is below this fraction of the largest is lost
 (a descent's bend along it would be decided by rounding, or by a perturbation of 1e-12)."""
 
-SAME_DISTANCE = 1e-6
-"""rad: candidates whose distances from the preferred pose differ by less are equally near (the first found wins)."""
-
 NEAR_STEPS = 50
 """Null-space steps towards the preferred pose at most, per candidate."""
+
+SLIDE_HALVINGS = 6
+"""A slide's steps turned down (farther, off the target, colliding) at most, each halving the next step."""
 
 SLIDE_RESOLUTION = 1e-10
 """rad: a null-space step shorter than this ends the slide (the candidate is where its family comes nearest)."""
@@ -61,36 +74,45 @@ def nearest(
     *,
     tol: float,
     guard: CollisionFree,
+    seed: int = 0,
 ) -> np.ndarray:
     """Among collision-free solutions within ``tol`` of ``target``, one near the preferred pose ``near`` (m,).
 
     Candidates: damped least-squares descents (damping :data:`NEAR_DAMPING`) from ``near`` or
-    from its nudges (:func:`starts`), then ``q`` (m,, a solution already); each is slid towards
-    ``near`` along its family (:func:`slide`, coarse first: :data:`COARSE_RESOLUTION`). The nearest
-    wins; of candidates within :data:`SAME_DISTANCE` of the nearest distance, the first. Distances
-    are Euclidean over the free joints, rad.
+    from its nudges (:func:`starts`), descents from :data:`NEAR_RESTARTS` restart points (drawn
+    from ``seed``), then ``q`` (m,, a solution already); each is slid towards ``near`` along its
+    family (:func:`slide`, coarse first: :data:`COARSE_RESOLUTION`). The nearest wins; of
+    candidates within :data:`~robotctl.ik.choice.SAME_DISTANCE` of the nearest distance, the first.
+    Distances are Euclidean over the free joints, rad.
     """
     found = []
+    steps = SET3["dls"].steps
     for start in starts(dls, near):
         for mu in NEAR_DAMPING:
-            q2, r2, _ = dls.descend(start, target, steps=SET3["dls"].steps, tol=tol, mu=mu)
-            if r2 <= tol and guard(q2):
+            q2, r2, _ = dls.descend(start, target, steps=steps, tol=tol, mu=mu)
+            if r2 <= tol and guard.free(q2):
                 found.append(q2)
+    rng = generator(seed)
+    for _ in range(NEAR_RESTARTS):
+        q2, r2, _ = dls.descend(dls.restart_start(rng, target), target, steps=steps, tol=tol, mu=NEAR_DAMPING[-1])
+        if r2 <= tol and guard.free(q2):
+            found.append(q2)
     found.append(q)
     coarse: list[np.ndarray] = []
     for k, c in enumerate(found):  # a candidate beside an earlier one, or beside where one slid to, slides there too
         if all(np.linalg.norm(c - e) > COARSE_RESOLUTION for e in found[:k]) and all(
             np.linalg.norm(c - e) > COARSE_MARGIN for e in coarse
         ):
-            coarse.append(slide(dls, c, target, near, tol=tol, guard=guard, resolution=COARSE_RESOLUTION))
+            slid = slide(dls, c, target, near, tol=tol, guard=guard, resolution=COARSE_RESOLUTION, joins=coarse)
+            if slid is not None:
+                coarse.append(slid)
     distances = [float(np.linalg.norm(c - near)) for c in coarse]
     kept: list[np.ndarray] = []
     for c, d in zip(coarse, distances, strict=True):
         if d <= min(distances) + COARSE_MARGIN and all(np.linalg.norm(c - k) > COARSE_MARGIN for k in kept):
             kept.append(c)
     fine = [slide(dls, c, target, near, tol=tol, guard=guard, resolution=SLIDE_RESOLUTION) for c in kept]
-    distances = [float(np.linalg.norm(f - near)) for f in fine]
-    return next(f for f, d in zip(fine, distances, strict=True) if d <= min(distances) + SAME_DISTANCE)
+    return first_nearest(fine, near)
 
 
 def starts(dls: DampedLeastSquares, near: np.ndarray) -> list[np.ndarray]:
@@ -121,25 +143,50 @@ def slide(
     tol: float,
     guard: CollisionFree,
     resolution: float,
-) -> np.ndarray:
+    joins: Sequence[np.ndarray] = (),
+) -> np.ndarray | None:
     """The solution ``q`` (m,) slid along its family towards ``near``: steps in the null space of the
-    site Jacobian, each put back on the target by a short descent and kept only while it comes no
-    farther (1e-12 rad), stays within ``tol`` and collision-free; until a step is shorter than
-    ``resolution`` (rad; :data:`NEAR_STEPS` at most)."""
+    site Jacobian (joints at a limit that the step would push out of the box held), each put back on
+    the target by a short descent and kept only while it comes no farther (1e-12 rad), stays within
+    ``tol`` and collision-free; a step turned down is halved (:data:`SLIDE_HALVINGS` times at most),
+    one kept lets the next grow back. Until a step is shorter than ``resolution`` (rad;
+    :data:`NEAR_STEPS` at most). None when the slide comes within :data:`COARSE_MARGIN` of one of
+    ``joins`` (candidates slid before it): it has joined that one's family."""
     best, best_d = q, float(np.linalg.norm(q - near))
+    scale, halvings = 1.0, 0
     for _ in range(NEAR_STEPS):
+        if any(np.linalg.norm(best - j) <= COARSE_MARGIN for j in joins):
+            return None
         dls.site(best)
-        pull = near - best
-        step = pull - row_space_part(dls.jacobian(), pull)  # the part of the pull that keeps the site where it is
+        step = null_step(dls.jacobian(), near - best, best, dls.lower, dls.upper)
         if float(np.linalg.norm(step)) < resolution:
             break
         # back on the target to rounding (tol 0), so that where the slide ends does not depend on tol
-        q2, r2, _ = dls.descend(best + step, target, steps=10, tol=0.0, mu=1e-6, stall=2)
+        q2, r2, _ = dls.descend(best + scale * step, target, steps=10, tol=0.0, mu=1e-6, stall=2)
         d2 = float(np.linalg.norm(q2 - near))
-        if not (r2 <= tol and d2 <= best_d + 1e-12 and guard(q2)):
+        if r2 <= tol and d2 <= best_d + 1e-12 and guard.free(q2):
+            best, best_d, scale = q2, d2, min(1.0, 2.0 * scale)
+            continue
+        halvings += 1
+        if halvings > SLIDE_HALVINGS:
             break
-        best, best_d = q2, d2
+        scale *= 0.5
     return best
+
+
+def null_step(J: np.ndarray, pull: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(m,) the part of ``pull`` that keeps the site where it is (the null space of ``J``, (k, m)), with the
+    joints at a limit of the box that it would push outward held (solved again without them)."""
+    free = np.ones(q.size, dtype=bool)
+    while True:
+        step = np.zeros_like(q)
+        step[free] = pull[free] - row_space_part(J[:, free], pull[free])
+        pushing = free & (((q <= lower) & (step < 0)) | ((q >= upper) & (step > 0)))
+        if not pushing.any():
+            return step
+        free &= ~pushing
+        if not free.any():
+            return np.zeros_like(q)
 
 
 def row_space_part(J: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from robotctl.end_effector import EndEffector
+    from robotctl.ik.collision import Contact
 
 REACHED, UNREACHABLE, LIMITS, NOT_CONVERGED = "reached", "unreachable", "limits", "not_converged"
 IN_COLLISION = "in_collision"
@@ -33,7 +34,7 @@ class IkResult:
     refined: bool
     seed: int
     tol: float
-    time_s: float  # the method (and refinement) only, not the verdict search
+    time_s: float  # the solve up to its answer (the method's runs, rescue, search, near choice); not the verdict's
     nfev: int  # objective rows (optimisers) or forward-kinematics evaluations (dls, refine)
     iterations: int
     verdict: str
@@ -44,11 +45,11 @@ class IkResult:
     attempts: int = 1  # runs of the method (a run above tol is repeated with a fresh seed)
     rescued: bool = False  # refine: the method's runs all ended above tol, dls restarts finished
     fixed: dict[str, float] = field(default_factory=dict)
-    closest: np.ndarray | None = (
-        None  # closest (collision-free) reachable point found (unreachable / limits / in_collision)
-    )
+    closest: np.ndarray | None = None  # the closest (collision-free) point found: unreachable, limits, in_collision
     closest_distance: float | None = None
-    collisions: list[str] = field(default_factory=list)  # in_collision: the colliding geom pairs, deepest first
+    closest_q: np.ndarray | None = None  # in_collision: the pose (n,) of the closest collision-free point
+    contacts: list[Contact] = field(default_factory=list)  # the penetrating pairs at q, deepest first (none: free)
+    found_by: str | None = None  # reached: the stage of the solve that found q (the method, a later run, a search)
     near_distance: float | None = None  # rad: from the preferred pose (near=) over the joints IK moves
     orientation: np.ndarray | None = None  # (4,) goal orientation of the site (w, x, y, z), if one was given
     orientation_error: float | None = None  # rad: angle between the site's orientation and the goal
@@ -84,7 +85,11 @@ class IkResult:
             "reach_centre": self.centre.tolist(),
             "closest_point": None if self.closest is None else self.closest.tolist(),
             "closest_distance_m": self.closest_distance,
-            "collisions": self.collisions,
+            "closest_q": None
+            if self.closest_q is None
+            else dict(zip(self.joint_names, self.closest_q.tolist(), strict=True)),  # fmt: skip
+            "contacts": [c.as_dict() for c in self.contacts],
+            "found_by": self.found_by,
             "near_distance_rad": self.near_distance,
             "orientation": None if self.orientation is None else self.orientation.tolist(),
             "orientation_error_rad": self.orientation_error,

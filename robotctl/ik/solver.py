@@ -22,7 +22,7 @@ from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
 from robotctl.ik.near import nearest
 from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, resolve_options
-from robotctl.ik.reachability import beyond_reach, judge, unreachable
+from robotctl.ik.reachability import beyond_reach, judge, search, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
 from robotctl.optim import OPTIMISERS, MethodOptions
@@ -199,39 +199,42 @@ class IkSolver:
             "fixed": dict(self.fixed),
             "end_effector": self.robot.end_effector,
         }
-        if beyond_reach(self, distance, tol):
-            return unreachable(self, target, base, seed=seed)
-        t0 = time.perf_counter()
         guard = CollisionFree(self.collisions)
-        q, r, collided, nfev, iterations, used = self._attempts(
+        if beyond_reach(self, distance, tol):
+            return unreachable(self, target, base, seed=seed, guard=guard, near=near_free)
+        t0 = time.perf_counter()
+        label = f"{method}{' + refine' if refine else ''}"
+        q, r, collided, nfev, iterations, used, run = self._attempts(
             method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts, guard=guard, near=near_free
         )
+        found_by = label if run == 1 else f"{label}, run {run} of {used}"
         rescued = False
         if refine and (r > tol or collided) and method not in ("dls", "auto"):
             q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol, guard=guard)
             collided = collided and not rescued
             nfev, iterations = nfev + n_k, iterations + it_k
+            found_by = f"damped least squares from random starts, after the runs of {label} ended above tol"
+        searched = None
+        if diagnose and (r > tol or collided):  # keep what the search finds: a free pose within tol is the answer
+            why = "reached the target in collision" if collided else "ended above tol"
+            calls0 = self.fk_calls
+            searched = search(self, target, q, seed=seed, tol=tol, guard=guard, near=near_free)
+            nfev += self.fk_calls - calls0
+            if searched[1] <= tol and guard.free(searched[0]):
+                q, r, collided = searched[0], searched[1], False
+                found_by = f"a damped least-squares search after every run of {label} {why}"
         if near_free is not None and r <= tol and not collided:
-            q = nearest(self.dls, q, target, near_free, tol=tol, guard=guard)
+            q = nearest(self.dls, q, target, near_free, tol=tol, guard=guard, seed=seed)
             if refine:  # the nearer solution is within tol; refinement polishes it to rounding as it did the first
                 q2, r2 = self.refine(q, target)
                 q = q2 if r2 <= tol and guard.free(q2) else q
         elapsed = time.perf_counter() - t0
-        p = self.position(q)
-        r = self.residual(q, target)
-        common = {**base, "q": self.full(q), "position": p, "residual": r, "time_s": elapsed, "nfev": nfev}
-        common.update(iterations=iterations, attempts=used, rescued=rescued)
-        goal = self.dls.orientation
-        if goal is not None:
-            common.update(
-                orientation=goal.copy(), orientation_error=float(np.linalg.norm(self.dls.error(q, target)[3:]))
-            )
-        if near_free is not None:
-            common["near_distance"] = float(np.linalg.norm(q - near_free))
-        label = f"{method}{' + refine' if refine else ''}"
+        common = {**base, "residual": self.residual(q, target), "time_s": elapsed, "nfev": nfev}
+        common.update(iterations=iterations, attempts=used, rescued=rescued, found_by=found_by)
         return judge(
-            self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label, guard=guard, collided=collided
-        )
+            self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label, guard=guard,
+            collided=collided, searched=searched, near=near_free,
+        )  # fmt: skip
 
     def _checked_near(self, near: np.ndarray) -> np.ndarray:
         """The free joints (m,) of a preferred pose of every controlled joint (n,), clipped into the box."""
@@ -275,14 +278,14 @@ class IkSolver:
         attempts: int,
         guard: CollisionFree,
         near: np.ndarray | None,
-    ) -> tuple[np.ndarray, float, bool, int, int, int]:
+    ) -> tuple[np.ndarray, float, bool, int, int, int, int]:
         """Up to ``attempts`` runs, until one ends within ``tol`` without collision.
 
-        Returns (best q, its residual, whether it collides, nfev, iterations, runs): the best is a
-        collision-free answer within ``tol`` if any run found one, else the closest answer above
-        ``tol``, else (every run reached the target in collision) the first colliding one.
+        Returns (best q, its residual, whether it collides, nfev, iterations, runs, the best one's run
+        (1-based)): the best is a collision-free answer within ``tol`` if any run found one, else the
+        closest answer above ``tol``, else (every run reached the target in collision) the first colliding one.
         """
-        best: tuple[np.ndarray, float, bool] | None = None
+        best: tuple[np.ndarray, float, bool, int] | None = None
         nfev = iterations = used = 0
         for k in range(attempts):
             attempt_seed = seed if k == 0 else derived_seeds(seed, k + 1)[k]
@@ -301,12 +304,12 @@ class IkSolver:
             nfev, iterations, used = nfev + n_k, iterations + it_k, k + 1
             collides = r <= tol and not guard(q)
             if best is None or (best[2], best[1]) > (collides, r):
-                best = (q, r, collides)
+                best = (q, r, collides, k + 1)
             if best[1] <= tol and not best[2]:
                 break
         if best is None:  # attempts >= 1 is checked before
             raise RobotctlError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
-        return best[0], best[1], best[2], nfev, iterations, used
+        return best[0], best[1], best[2], nfev, iterations, used, best[3]
 
     def _attempt(
         self,
