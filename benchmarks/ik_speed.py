@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from robotctl.ik import IkSolver
-from robotctl.resources import MJCF_DIR
+from robotctl.ik.sampling import beyond_reach_targets, free_poses
 from robotctl.robot import Robot
 
 ROWS = {
@@ -47,19 +47,15 @@ ROWS = {
 
 ARMS = {
     "amiri_5dof": lambda: Robot.load("amiri_5dof"),
-    "servo_arm_6dof": lambda: Robot.load(str(MJCF_DIR / "servo_arm_6dof" / "scene.xml"), actuators="torque"),
+    "servo_arm_6dof": lambda: Robot.load("servo_arm_6dof", actuators="torque"),
 }
 
 
 def reachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Of n uniform random collision-free poses within the limits: the site positions (n, 3) m and
     orientations (n, 4) (unit quaternions, w x y z, world frame)."""
-    poses: list[np.ndarray] = []
-    while len(poses) < n:
-        q = solver.lower + (solver.upper - solver.lower) * rng.random((n, solver.n_free))
-        poses += [row for row in q if solver.collisions.depth(row) == 0.0]
     points, quats = [], []
-    for row in poses[:n]:
+    for row in free_poses(solver, n, rng):
         points.append(solver.dls.site(row))
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, solver.dls._data.site_xmat[solver.dls.site_id])
@@ -75,7 +71,7 @@ def unreachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> n
         v = rng.standard_normal(3)
         return v / np.linalg.norm(v)
 
-    out = [solver.centre + solver.reach * rng.uniform(1.02, 1.5) * direction() for _ in range(n // 2)]
+    out = list(beyond_reach_targets(solver, n // 2, rng))
     while len(out) < n:
         p = solver.centre + solver.reach * rng.random() ** (1 / 3) * direction()
         _, r = closest_point(solver.dls, p, rng=rng, restarts=48, start=None, tol=1e-3)

@@ -139,7 +139,9 @@ def test_a_body_end_effector_is_a_point_on_that_body_and_changes_no_simulated_nu
     d.qpos[robot.qpos_adr] = [0.3, -0.7]
     mujoco.mj_kinematics(m, d)
     b = m.body("b").id
-    np.testing.assert_allclose(d.site_xpos[robot.end_effector.site], d.xpos[b] + d.xmat[b].reshape(3, 3) @ [0.1, 0, 0.02])
+    np.testing.assert_allclose(
+        d.site_xpos[robot.end_effector.site], d.xpos[b] + d.xmat[b].reshape(3, 3) @ [0.1, 0, 0.02]
+    )
     plain = mujoco.MjModel.from_xml_path(str(path))  # the file as it is: the same arm, step for step
     runs = []
     for model in (plain, robot.model):
