@@ -46,19 +46,6 @@ def spec_file(tmp_path: Path, **changes: object) -> Path:
     return path
 
 
-def test_the_model_steps_with_random_servo_commands_without_warnings() -> None:
-    m = mujoco.MjModel.from_xml_path(str(ARM))
-    d = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
-    rng = np.random.default_rng(0)
-    lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
-    for _ in range(2000):
-        d.ctrl[:] = lo + (hi - lo) * rng.random(m.nu)
-        mujoco.mj_step(m, d)
-    assert np.isfinite(d.qpos).all()
-    assert all(w.number == 0 for w in d.warning)
-
-
 def test_home_is_collision_free_and_the_wrist_is_spherical() -> None:
     robot = Robot.load(str(ARM), actuators="torque")
     m, d = robot.model, mujoco.MjData(robot.model)

@@ -1,5 +1,5 @@
-"""The test arms that look like published ones (mjcf/redundant_arm_7dof, mjcf/gripper_arm_6dof): what their
-READMEs say of them holds, and they step with random commands without a MuJoCo warning."""
+"""The test arms that look like published ones (mjcf/servo_arm_6dof, redundant_arm_7dof, gripper_arm_6dof): what
+their READMEs say of them holds, and they step with random commands without a MuJoCo warning."""
 
 from __future__ import annotations
 
@@ -11,7 +11,9 @@ import pytest
 
 from .conftest import ROOT
 
-ARMS = {name: ROOT / "mjcf" / name / "scene.xml" for name in ("redundant_arm_7dof", "gripper_arm_6dof")}
+ARMS = {
+    name: ROOT / "mjcf" / name / "scene.xml" for name in ("servo_arm_6dof", "redundant_arm_7dof", "gripper_arm_6dof")
+}
 
 
 def at_home(name: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
