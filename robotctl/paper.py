@@ -18,6 +18,11 @@ still recognised, a spec named ``asinh`` that does something else is not):
 ``configs/pd.yaml``, ``asinh.yaml``, ``atanh.yaml`` and ``compare_setpoint.yaml`` are the fixed
 set-point experiment, ``configs/random_setpoints.yaml`` the random one; ``pid_arm5.yaml`` is not.
 
+The first paper's claim that no experiment saturated is :data:`SATURATED_TICKS` (section 6.5).
+The second paper's (Soleimani Amiri & Ramli 2021) figures robotctl compares with are at the end:
+Table 3's IK residuals of parameter set 3 (:data:`IK_TABLE3`) and Table 7's joint errors
+(:data:`TABLE7_MEAN_ABS_ERROR_RAD`); Table 4's solve times are wall-clock figures, compared with none.
+
 "Mean error norm" of the random experiment is read as the mean over set-points of the error norm at
 the end of each 5 s hold (``final_error_deg`` of the ``mean`` row): the paper only says "the average
 of the error norms", and the end of a hold is where its fixed set-point numbers are steady state.
@@ -234,3 +239,71 @@ def reference_l2(spec: Spec) -> dict[str, float] | None:
             if n.column == "l2_deg":
                 out[c.name] = n.value
     return out or None
+
+
+SATURATED_TICKS = 0
+"""Saturated joint-ticks the first paper reports for its experiments: none ("The control objective is
+achieved avoiding input saturation in all experiments", section 6.5; gains tuned "without saturating the
+servomotors", abstract)."""
+
+
+# The second paper: M. Soleimani Amiri, R. Ramli, Sensors 21(9):3171, 2021.
+
+
+@dataclass(frozen=True)
+class IkRuns:
+    """One column of the second paper's Table 3: ten IK runs of one method at one parameter set.
+
+    ``residuals`` is f_obj (eq. 17, the end-effector's distance from the target, m) of each run as
+    printed; ``mean``, ``max`` and ``variance`` are the table's own summary rows (m, m, m^2), and
+    ``h`` is the Kruskal-Wallis H the paper gives across the method's three parameter sets.
+    """
+
+    method: str
+    parameter_set: str
+    residuals: tuple[float, ...]
+    mean: float
+    max: float
+    variance: float
+    h: float
+
+
+IK_TABLE3: dict[str, IkRuns] = {
+    "ga": IkRuns(
+        "ga",
+        "set 3: crossover 0.7, mutation 0.3, population 40, 400 generations",
+        (6.12e-7, 1.6e-5, 5.23e-8, 2.96e-7, 1.76e-5, 3.6e-5, 7.5e-5, 6.65e-5, 1.75e-6, 6.96e-5),
+        mean=2.83e-5,
+        max=7.5e-5,
+        variance=9.69e-10,
+        h=0.03,
+    ),
+    "pso": IkRuns(
+        "pso",
+        "set 3: 40 particles, 400 generations",
+        (6.20e-17, 9.41e-14, 6.79e-17, 1.99e-14, 6.2e-17, 6.2e-17, 1.0e-16, 5.66e-13, 6.2e-17, 6.2e-17),
+        mean=6.8e-14,
+        max=5.66e-13,
+        variance=3.14e-26,
+        h=16.07,
+    ),
+    "gso": IkRuns(
+        "gso",
+        "set 3: crossover 0.7, mutation 0.3, population 40, 300 GA generations then 300 PSO iterations",
+        (6.2e-17, 2.37e-16, 1.54e-15, 6.2e-17, 2.02e-16, 6.2e-17, 2.02e-16, 5.49e-17, 2.67e-14, 4.99e-14),
+        mean=7.9e-15,
+        max=4.99e-14,
+        variance=2.86e-28,
+        h=15.84,
+    ),
+}
+"""Table 3, the set-3 column of each method (the set ``robotctl ik`` runs): ten runs per method, one target."""
+
+TABLE7_MEAN_ABS_ERROR_RAD: dict[str, tuple[float, float, float, float]] = {
+    "ga": (0.0561, 0.0348, 0.0728, 0.0621),
+    "pso": (0.05871, 0.0313, 0.0794, 0.0605),
+    "gso": (0.5407, 0.0304, 0.0675, 0.0488),
+}
+"""Table 7: the average error of joints 1-4 (rad) while the end-effector visits the Table 5 points, with the
+PID tuned by each method (Table 6's gains). The GSO joint-1 figure is printed as 0.5407, ten times the
+others; kept as printed."""
