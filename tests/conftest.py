@@ -9,6 +9,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+"""The pages a user reads: the README and the documentation site's sources."""
 
 TABLE5 = {
     "A": (0.11, 0.25, 0.14),

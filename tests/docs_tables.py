@@ -42,9 +42,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ROOT / "configs"
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+from .conftest import CONFIGS, PAGES, ROOT
+
 MARKER = re.compile(r"^<!-- table: (?P<name>[\w-]+) -->$")
 
 REACHED_M = 1e-9

@@ -32,10 +32,9 @@ from typer.testing import CliRunner
 from robotctl.cli import app
 from robotctl.cli.progress import LINE as PROGRESS_LINE
 
-from .conftest import ROOT
+from .conftest import PAGES, ROOT
 
 MARKER = re.compile(r"^<!-- output: (?P<command>.+?)(?: \| exit (?P<exit>\d+))? -->$")
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 
 
 @dataclass(frozen=True)
