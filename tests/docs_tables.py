@@ -381,16 +381,16 @@ def ik_targets() -> list[str]:
     result = _run("ik_targets")
     rows = _headline(result.metrics)
     header = ["controller", "end-effector error at the end of each hold (m), mean / max"]
-    header += ["mean abs. joint error (rad), joints 1-4", "mean L2 (deg)", "saturated joint-ticks"]
+    header += ["mean abs. joint error (rad), joints 1-4", "mean L2 (deg)", "saturated joint-ticks", "worst verdict"]
     table = [
-        [f"Table 7 (paper, {method.upper()}-tuned PID)", "-", ", ".join(printed(v) for v in errors), "-", "-"]
+        [f"Table 7 (paper, {method.upper()}-tuned PID)", "-", ", ".join(printed(v) for v in errors), "-", "-", "-"]
         for method, errors in paper.TABLE7_MEAN_ABS_ERROR_RAD.items()
     ]
     for label, r in rows.items():
         joints = [c for c in r.index if c.startswith("mean_abs_error_rad.")][:4]
         line = [label, f"{num(r['cartesian_error_m'])} / {num(r['max_cartesian_error_m'])}"]
         line += [", ".join(num(r[c]) for c in joints), num(r["l2_deg"]), num(int(r["saturated_ticks"]))]
-        table.append(line)
+        table.append([*line, str(r["verdict"])])
     return markdown_table(header, table)
 
 
