@@ -342,18 +342,10 @@ def pid_arm5() -> list[str]:
     header += [f"saturated share {' / '.join(joints)}", "verdict"]
     table = []
     for label, r in rows.items():
-        shares = " / ".join(num(100 * float(r[f"saturated_fraction.{j}"])) for j in joints) + " %"
-        ticks = int(r["saturated_ticks"])
-        share = ticks / (len(joints) * round(float(r["t_end"] - r["t_start"]) / result.spec.sim.control_dt))
-        line = [
-            label,
-            num(r["l2_deg"]),
-            num(r["final_error_deg"]),
-            f"{ticks} ({pct(share)})",
-            shares,
-            str(r["verdict"]),
-        ]
-        table.append(line)
+        fractions = [float(r[f"saturated_fraction.{j}"]) for j in joints]  # of the same ticks each
+        ticks = f"{int(r['saturated_ticks'])} ({pct(np.mean(fractions))})"
+        shares = " / ".join(num(100 * f) for f in fractions) + " %"
+        table.append([label, num(r["l2_deg"]), num(r["final_error_deg"]), ticks, shares, str(r["verdict"])])
     return markdown_table(header, table)
 
 
@@ -425,7 +417,8 @@ def ik_statistics() -> list[str]:
     every = stats[stats["target"] == "all"].set_index("method")
     methods = list(every.index)
     solves = int(every["runs"].iloc[0])
-    header = [f"residual (m); paper: 10 runs, here: {solves} solves"]
+    theirs_n = len(next(iter(paper.IK_TABLE3.values())).residuals)
+    header = [f"residual (m); paper: {theirs_n} runs, here: {solves} solves"]
     header += [f"{m}: {who}" for m in methods for who in ("paper", "here")]
     table: list[list[str]] = [
         ["mean"],
