@@ -46,6 +46,7 @@ from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (
+    AutoGains,
     ControllerSpec,
     IkWaypointsTask,
     RandomSetpointsTask,
@@ -121,6 +122,9 @@ class Experiment:
     kinds: Mapping[str, str]  # label -> the controller's kind, a file's path absolute
     seeds: Seeds
     plant_model: mujoco.MjModel | None = None
+    designs: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
+    """The gains designed for the controllers whose spec said ``gains: auto``, by label: what the design found
+    (:meth:`robotctl.analysis.design.GainDesign.as_dict`); empty when no gains were designed."""
 
     @property
     def plant(self) -> Robot:
@@ -451,6 +455,11 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         cls = controller_class(c.kind, base_dir=spec.folder)
     except (SpecError, KeyError) as exc:  # KeyError: UnknownNameError
         raise SpecError(f"{where}.kind: {exc}") from None
+    if isinstance(c.gains, AutoGains):
+        raise SpecError(
+            f"{where}.gains: auto: designed gains are made before the experiment is built "
+            "(robotctl.analysis.design.designed_spec; robotctl run, check, tune and sweep do it)"
+        )
     gains = {k: per_joint(v, f"controllers[{index}].gains.{k}", robot, spec) for k, v in c.gains.items()}
     try:
         return cls(gains, gravity_compensation=c.gravity_compensation)

@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from robotctl.analysis.design import build_designed
 from robotctl.analysis.lyapunov import lyapunov
-from robotctl.build import Experiment, build
+from robotctl.build import Experiment
 from robotctl.interrupts import SigintGuard
 from robotctl.kinematics import ee_position_function
 from robotctl.logs import Status, Trajectory
@@ -80,8 +81,8 @@ def run(
     if isinstance(spec, Experiment):
         exp, spec = spec, spec.spec
     else:
-        spec = spec if isinstance(spec, Spec) else load_spec(spec)
-        exp = build(spec)  # every check happens here, before anything runs
+        exp = build_designed(spec if isinstance(spec, Spec) else load_spec(spec))  # every check, before anything runs
+        spec = exp.spec
     if spawn:
         from robotctl.recording import require_display
 
@@ -154,6 +155,8 @@ def _finish(
         "verdict": _verdicts(metrics),
         "messages": {k: t.message for k, t in trajectories.items() if t.message},
     }
+    if exp.designs:  # gains: auto: what the design found (the gains themselves are in spec.yaml)
+        summary["designed_gains"] = {label: dict(d) for label, d in exp.designs.items()}
     if exp.robot.conversions:  # robot.actuators: torque: the servos turned into torque motors at load
         summary["model_edits"] = [c.describe() for c in exp.robot.conversions]
     if exp.schedule.warnings:  # e.g. ik_waypoints targets that were skipped as unreachable

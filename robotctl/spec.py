@@ -26,8 +26,10 @@ from pydantic import (
     BaseModel,
     BeforeValidator,
     ConfigDict,
+    Discriminator,
     Field,
     FiniteFloat,
+    Tag,
     ValidationError,
     field_validator,
     model_validator,
@@ -352,23 +354,66 @@ TASK_KINDS: dict[str, type[StrictModel]] = {
 """The task sections by their ``kind``."""
 
 
+class AutoGainsOptions(StrictModel):
+    """How ``gains: auto`` designs a controller's gains (:mod:`robotctl.analysis.design`)."""
+
+    bandwidth_hz: Number | None = Field(
+        None, gt=0, description="closed-loop bandwidth of every joint, Hz (unset: as fast as the arm allows)"
+    )
+    damping_ratio: Number = Field(1.0, gt=0, description="damping ratio of each joint's closed loop")
+
+
+class AutoGains(StrictModel):
+    """``gains: auto`` (designed from the model), or ``gains: {auto: {bandwidth_hz: ..., damping_ratio: ...}}``."""
+
+    auto: AutoGainsOptions = Field(default_factory=AutoGainsOptions, description="the design's options")
+
+
+def _gains_kind(value: Any) -> str:
+    """The union tag of a ``gains`` value: designed (``auto``) or given (gain vectors)."""
+    auto = value == "auto" or isinstance(value, AutoGains) or (isinstance(value, dict) and set(value) == {"auto"})
+    return "gains_auto" if auto else "gains_given"
+
+
+def _auto_word(value: Any) -> Any:
+    return {"auto": {}} if value == "auto" else value
+
+
+Gains = Annotated[
+    Annotated[dict[str, Vector], Tag("gains_given")] | Annotated[AutoGains, Tag("gains_auto")],
+    Discriminator(_gains_kind),
+    BeforeValidator(_auto_word),
+]
+"""Per-joint gain vectors by name, or ``auto``: designed from the model."""
+
+UNION_TAGS = ("gains_given", "gains_auto")
+"""Tags of the spec's unions that are not fields the user wrote (left out of error locations)."""
+
+
 class ControllerSpec(StrictModel):
-    """One controller: its registered kind, a label for tables, and its per-joint gains."""
+    """One controller: its registered kind, a label for tables, and its per-joint gains (or ``auto``)."""
 
     kind: str = Field(
         description="controller name (see `robotctl list`), or file.py:Class (relative to the spec) or module:Class"
     )
     label: str | None = Field(None, description="name in tables and plots; defaults to the kind")
-    gains: dict[str, Vector] = Field(description="per-joint gain vectors, e.g. kp, kv")
+    gains: Gains = Field(
+        description="per-joint gain vectors, e.g. kp, kv; or auto: designed from the model (robotctl check --design)"
+    )
     gravity_compensation: bool | None = Field(None, description="add g(q) at the measured q; kind's default if unset")
 
     @field_validator("gains")
     @classmethod
-    def _non_negative(cls, gains: dict[str, list[float]]) -> dict[str, list[float]]:
-        for name, values in gains.items():
+    def _non_negative(cls, gains: dict[str, list[float]] | AutoGains) -> dict[str, list[float]] | AutoGains:
+        for name, values in ({} if isinstance(gains, AutoGains) else gains).items():
             if any(not math.isfinite(x) or x < 0 for x in values):
                 raise ValueError(f"gain {name} must be finite and non-negative, got {values}")
         return gains
+
+    @property
+    def designed(self) -> bool:
+        """Whether the gains are ``auto``: designed from the model before the experiment is built."""
+        return isinstance(self.gains, AutoGains)
 
     @property
     def name(self) -> str:
@@ -635,7 +680,7 @@ def _format_loc(loc: tuple[Any, ...]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in TASK_KINDS or part in ("function-after", "function-before"):
+        elif part in TASK_KINDS or part in UNION_TAGS or part in ("function-after", "function-before"):
             continue  # pydantic's union tags and validator names are not fields the user wrote
         else:
             out += f".{part}" if out else str(part)

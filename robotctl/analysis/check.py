@@ -15,7 +15,7 @@ from pathlib import Path
 from robotctl.analysis.arm import ArmFacts, arm_facts
 from robotctl.analysis.bounds import task_l2_lower_bound
 from robotctl.analysis.conditions import Condition, conditions_of
-from robotctl.build import Experiment, build
+from robotctl.build import Experiment
 from robotctl.control import ShapedPD
 from robotctl.spec import Spec, load_spec
 
@@ -103,5 +103,8 @@ def check_experiment(exp: Experiment) -> CheckReport:
 
 
 def check(spec: Spec | str | Path) -> CheckReport:
-    """Check a spec (a :class:`Spec` or a YAML path): load the robot, build the task, run nothing."""
-    return check_experiment(build(spec if isinstance(spec, Spec) else load_spec(spec)))
+    """Check a spec (a :class:`Spec` or a YAML path): load the robot, build the task, design ``gains: auto``
+    (:func:`robotctl.analysis.design.build_designed`), run nothing."""
+    from robotctl.analysis.design import build_designed
+
+    return check_experiment(build_designed(spec if isinstance(spec, Spec) else load_spec(spec)))

@@ -14,6 +14,7 @@ from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
     from robotctl.analysis.check import CheckReport
+    from robotctl.analysis.design import GainDesign
 
 EXIT_FAILED = 1
 
@@ -43,21 +44,69 @@ def bounds_table(report: CheckReport) -> Table:
     return table
 
 
+def design_table(design: GainDesign) -> Table:
+    """One controller's designed gains: per joint its bandwidth and what set it, the gains, and what the model says."""
+    table = Table(title=f"{design.label} ({design.kind}): gains designed from the model")
+    headers = ["joint", "bandwidth (Hz)", "set by", *design.gains, "clips (ms)", "rest band (deg)", "band (deg)"]
+    for header in headers:
+        table.add_column(header, justify="left" if header in ("joint", "set by") else "right")
+    for j, joint in enumerate(design.joints):
+        gains = [cell(values[j]) for values in design.gains.values()]
+        table.add_row(joint.joint, cell(joint.bandwidth_hz), joint.limited_by, *gains, cell(joint.saturation_ms),
+                      cell(joint.rest_band_deg), cell(joint.band_deg))  # fmt: skip
+    return table
+
+
+def _print_designs(spec: Path, *, as_json: bool, quiet: bool) -> None:
+    """``--design``: the designed gains of every ``gains: auto`` controller; nothing runs."""
+    from robotctl.analysis.design import GAIN_MARGIN, designed_spec
+    from robotctl.spec import load_spec
+
+    try:
+        _, designs = designed_spec(load_spec(spec))
+    except RobotctlError as exc:
+        fail(worded(exc))
+        return
+    if as_json:
+        print(json.dumps([d.as_dict() for d in designs.values()], indent=2))
+        return
+    if not designs:
+        console.print("no controller of the spec says gains: auto; nothing to design", highlight=False)
+        return
+    for design in designs.values():
+        if not quiet:
+            console.print(design_table(design))
+        stable = "stable" if design.stability < 1.0 else "NOT stable"
+        console.print(
+            f"{design.label}: the loop with every gain times {GAIN_MARGIN:g} is {stable} (measure "
+            f"{design.stability:.3g} < 1)", highlight=False,
+        )  # fmt: skip
+        for note in design.notes:
+            console.print(f"[yellow]{design.label}: {note}[/]", highlight=False, soft_wrap=True)
+
+
 @app.command()
 def check(
     spec: Annotated[Path, typer.Argument(help="YAML experiment spec", dir_okay=False)],
     as_json: Annotated[bool, JSON] = False,
     strict: Annotated[bool, typer.Option("--strict", help="exit 1 when a condition fails")] = False,
     quiet: Annotated[bool, QUIET] = False,
+    design: Annotated[
+        bool, typer.Option("--design", help="print the gains designed for each 'gains: auto' controller, and stop")
+    ] = False,
 ) -> None:
     """Check a spec's gains against its arm before running: stability conditions, saturation, sampling, L2 bounds.
 
     Computed from the loaded MuJoCo model (mass matrix over the poses the task visits, friction,
     armature, torque limits, gravity over the joint ranges). Exit 0 with the failed conditions
-    shown, 1 with --strict when one fails, 2 when the spec is bad.
+    shown, 1 with --strict when one fails, 2 when the spec is bad. The gains of a controller that says
+    gains: auto are designed first (--design prints them, and why, without the check).
     """
     from robotctl.analysis.check import check as check_spec
 
+    if design:
+        _print_designs(spec, as_json=as_json, quiet=quiet)
+        return
     try:
         report = check_spec(spec)
     except RobotctlError as exc:

@@ -93,13 +93,16 @@ def metrics_table(frame: pd.DataFrame, *, title: str, clipping: bool = True) -> 
 
 def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool) -> RunResult:
     """Build ``spec``, print its check line (unless ``quiet``), run it under a progress bar."""
-    from robotctl.build import build
+    from robotctl.analysis.design import build_designed
     from robotctl.runner import run as run_spec
 
-    experiment = build(spec)
+    experiment = build_designed(spec)
     if not quiet:
         from robotctl.analysis.check import check_experiment
+        from robotctl.analysis.design import summary_line
 
+        for design in experiment.designs.values():
+            err_console.print(summary_line(design), highlight=False, markup=False, soft_wrap=True)
         err_console.print(check_experiment(experiment).summary_line(), highlight=False, markup=False, soft_wrap=True)
     with progress_bar(TextColumn("{task.percentage:>3.0f}%"), quiet=quiet) as bar:
         tasks: dict[str, int] = {}

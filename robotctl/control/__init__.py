@@ -9,7 +9,7 @@ iteration); a gain vector may be ``(n,)`` or ``(B, n)``. Controllers outside the
 by file or module path, or offered by entry points (:mod:`robotctl.control.loading`).
 """
 
-from robotctl.control.base import CONTROLLERS, Controller
+from robotctl.control.base import CONTROLLERS, Controller, DesignTarget, GainDesignError
 from robotctl.control.context import ControlContext
 from robotctl.control.loading import build_controller
 from robotctl.control.pid import PID
@@ -26,6 +26,8 @@ __all__ = [
     "ComputedTorque",
     "ControlContext",
     "Controller",
+    "DesignTarget",
+    "GainDesignError",
     "ShapedPD",
     "Shaping",
     "build_controller",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -30,6 +31,32 @@ class GravityOptionError(SpecError):
         super().__init__(f"{law} has no gravity_compensation option (its law holds g(q) itself); leave it out")
 
 
+@dataclass(frozen=True)
+class DesignTarget:
+    """What a law's gains are designed for (``gains: auto``), per controlled joint, ``(n,)`` each.
+
+    ``omega``: the closed-loop bandwidth wanted, rad/s; ``damping_ratio``: of the closed loop's
+    dominant pair; ``inertia``: the joint's inertia the design assumes, kg m^2 (the largest diagonal
+    entry of M(q) over the task, armature included); ``control_dt``: the control period, s.
+    """
+
+    omega: np.ndarray
+    damping_ratio: float
+    inertia: np.ndarray
+    control_dt: float
+
+
+class GainDesignError(SpecError):
+    """Law ``law`` does not say how its gains are designed (no :meth:`Controller.design_gains`)."""
+
+    def __init__(self, law: str) -> None:
+        self.law = law
+        super().__init__(
+            f"{law} does not say how to design its gains: give them, or define the classmethod "
+            "design_gains(target) on the class (robotctl.control.DesignTarget -> gains per joint)"
+        )
+
+
 class Controller(ABC):
     """A control law: per-joint gains, an optional gravity-compensation term, optional state.
 
@@ -37,10 +64,11 @@ class Controller(ABC):
     ``("kp", "kv")``), :attr:`gravity_compensation_default`, :attr:`needs` (the context fields
     computed on request), optionally what ``robotctl check`` reads (:attr:`proportional_gain`,
     :attr:`damping_gain`, :attr:`gains_per_unit_inertia`) and :attr:`clips`, and implements
-    :meth:`torque`. The engine calls :meth:`reset` once before the first tick of every run, with the
-    run's context (its shape ``(B, n)`` and control period ``dt`` are then final), and
-    :meth:`torque` at every tick. The gains are checked against :attr:`gain_names` here, once
-    (:class:`GainsError`); a gravity option for a law without one is a :class:`GravityOptionError`.
+    :meth:`torque`; a law whose gains ``gains: auto`` may design implements :meth:`design_gains`.
+    The engine calls :meth:`reset` once before the first tick of every run, with the run's context
+    (its shape ``(B, n)`` and control period ``dt`` are then final), and :meth:`torque` at every tick.
+    The gains are checked against :attr:`gain_names` here, once (:class:`GainsError`); a gravity
+    option for a law without one is a :class:`GravityOptionError`.
 
     Gains are ``(n,)`` (the same for every rollout) or ``(B, n)`` (one row per rollout, e.g. the
     candidates of a tuning iteration, the samples of a sweep: :meth:`with_gains`).
@@ -101,6 +129,19 @@ class Controller(ABC):
     @abstractmethod
     def torque(self, ctx: ControlContext) -> np.ndarray:
         """Commanded torque (Nm, ``(B, n)``) at this tick; may be a buffer the next call overwrites."""
+
+    @classmethod
+    def design_gains(cls, target: DesignTarget) -> dict[str, np.ndarray]:
+        """The law's gains, ``(n,)`` each by :attr:`gain_names`, that give each joint of inertia
+        ``target.inertia`` the closed-loop bandwidth ``target.omega`` with ``target.damping_ratio``
+        (linearised at rest on the goal). A law that does not implement it cannot have ``gains: auto``
+        (:class:`GainDesignError`)."""
+        raise GainDesignError(cls.__name__)
+
+    @classmethod
+    def designable(cls) -> bool:
+        """Whether the law implements :meth:`design_gains`."""
+        return cls.design_gains.__func__ is not Controller.design_gains.__func__  # type: ignore[attr-defined]
 
     def clipped_ticks(self, error: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Per joint, how many ticks had an argument clipped to the controller's domain.

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robotctl.control.base import CONTROLLERS, Controller
+from robotctl.control.base import CONTROLLERS, Controller, DesignTarget
 from robotctl.control.context import ControlContext
 
 
@@ -24,6 +24,13 @@ class PID(Controller):
     damping_gain = "kd"
     gravity_compensation_default = False
     description = "tau = Kp e + Ki int(e) - Kd qdot [+ g(q)]   (eq. 40; derivative on measurement)"
+
+    @classmethod
+    def design_gains(cls, target: DesignTarget) -> dict[str, np.ndarray]:
+        """The closed loop m s^3 + Kd s^2 + Kp s + Ki = m (s^2 + 2 zeta omega s + omega^2)(s + omega):
+        Kd = (2 zeta + 1) m omega, Kp = (2 zeta + 1) m omega^2, Ki = m omega^3."""
+        m, w, c = target.inertia, target.omega, 2.0 * target.damping_ratio + 1.0
+        return {"kp": c * m * w**2, "ki": m * w**3, "kd": c * m * w}
 
     def reset(self, ctx: ControlContext) -> None:
         """Zero the integrator, shape ``(B, n)``; the integration step is the engine's ``dt``."""

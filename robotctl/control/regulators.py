@@ -21,7 +21,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from robotctl.control.base import CONTROLLERS, Controller
+from robotctl.control.base import CONTROLLERS, Controller, DesignTarget
 from robotctl.control.context import ControlContext
 
 ATANH_LIMIT = 1.0 - 1e-9
@@ -87,6 +87,15 @@ class ShapedPD(Controller):
     proportional_gain = "kp"
     damping_gain = "kv"
     shaping: ClassVar[Shaping] = IDENTITY
+
+    @classmethod
+    def design_gains(cls, target: DesignTarget) -> dict[str, np.ndarray]:
+        """Kp = m omega^2 / f'(0), Kv = 2 zeta m omega / f'(0): near the goal f(x) ~ f'(0) x, so each joint's
+        error obeys m e'' + Kv f'(0) e' + Kp f'(0) e = 0, whose poles are omega's with damping ratio zeta."""
+        h = 1e-6
+        slope = float((cls.shaping.f(np.array(h)) - cls.shaping.f(np.array(-h))) / (2 * h))
+        m, w = target.inertia, target.omega
+        return {"kp": m * w**2 / slope, "kv": 2.0 * target.damping_ratio * m * w / slope}
 
     def reset(self, ctx: ControlContext) -> None:
         rows = self.gain_rows(ctx.shape)

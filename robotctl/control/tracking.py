@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robotctl.control.base import CONTROLLERS, Controller
+from robotctl.control.base import CONTROLLERS, Controller, DesignTarget
 from robotctl.control.context import ControlContext
 
 
@@ -57,6 +57,12 @@ class ComputedTorque(_ModelBased):
     damping_gain = "kv"
     gains_per_unit_inertia = True
 
+    @classmethod
+    def design_gains(cls, target: DesignTarget) -> dict[str, np.ndarray]:
+        """Per unit inertia: Kp = omega^2, Kv = 2 zeta omega (each joint's error obeys e'' + Kv e' + Kp e = 0)."""
+        w = np.asarray(target.omega, dtype=float)
+        return {"kp": w**2, "kv": 2.0 * target.damping_ratio * w}
+
     def torque(self, ctx: ControlContext) -> np.ndarray:
         self._feedback(ctx)
         a = self._a
@@ -73,6 +79,12 @@ class PDPlus(_ModelBased):
     description = "tau = Kp e + Kv edot + M(q) qddot_ref + b(q, qdot)   (PD + feedforward)"
     proportional_gain = "kp"
     damping_gain = "kv"
+
+    @classmethod
+    def design_gains(cls, target: DesignTarget) -> dict[str, np.ndarray]:
+        """A PD's: Kp = m omega^2, Kv = 2 zeta m omega (the feedforward cancels the model's dynamics)."""
+        m, w = target.inertia, target.omega
+        return {"kp": m * w**2, "kv": 2.0 * target.damping_ratio * m * w}
 
     def torque(self, ctx: ControlContext) -> np.ndarray:
         self._feedback(ctx)

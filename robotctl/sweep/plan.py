@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from robotctl.analysis.design import designed_spec
 from robotctl.build import section_seeds
 from robotctl.errors import RobotctlError, SpecError
 from robotctl.seeds import SWEEP, generator
@@ -146,6 +147,7 @@ def plan_sweep(spec: Spec) -> SweepPlan:
     where = spec.where
     if spec.sweep is None:
         raise NoSweepError(where)
+    spec = designed_spec(spec)[0]  # gains: auto designed once, on the nominal arm: every sample runs them
     sweep = spec.sweep
     base = spec.portable()
     for loc in NOT_RUN[2:]:

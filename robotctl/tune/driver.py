@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from robotctl.analysis.design import designed_spec
 from robotctl.build import Experiment, build
 from robotctl.errors import RobotctlError, SpecError, UnknownNameError
 from robotctl.execution import BACKENDS, checked_workers, open_backend
@@ -100,6 +101,7 @@ def plan(
     ``method``.
     """
     spec = spec if isinstance(spec, Spec) else load_spec(DEFAULT_SPEC if spec is None else spec)
+    spec = designed_spec(spec)[0]  # gains: auto: the tuning starts from the designed gains, its box around them
     settings = spec.tune or TuneSpec()
     if method is None:
         if len(settings.methods) > 1:

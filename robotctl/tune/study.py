@@ -62,6 +62,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robotctl.analysis.design import designed_spec
 from robotctl.errors import RobotctlError, SpecError, whole_number
 from robotctl.execution import checked_workers
 from robotctl.interrupts import SigintGuard
@@ -257,6 +258,7 @@ def plan_study(
     repeats, a repeated method or a budget field in ``tune.options`` a one-line SpecError.
     """
     spec = spec if isinstance(spec, Spec) else load_spec(DEFAULT_SPEC if spec is None else spec)
+    spec = designed_spec(spec)[0]  # gains: auto: every run starts from the designed gains, its box around them
     settings = spec.tune or TuneSpec()
     names = list(methods) if methods is not None else settings.methods
     for m in names:
