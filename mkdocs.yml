@@ -69,6 +69,7 @@ nav:
       - Specs: guide/specs.md
       - Tasks: guide/tasks.md
       - Controllers: guide/controllers.md
+      - Designed gains: guide/gains-auto.md
       - Check and verdicts: guide/check-and-verdicts.md
       - Conditions and verdict rules: check.md
       - Tuning: guide/tuning.md

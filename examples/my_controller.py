@@ -12,14 +12,15 @@ it by file and class, relative to the spec's folder:
 
 robotctl validates the gains by :attr:`gain_names` (one value per joint, or one for all), tunes
 any of them (``robotctl tune``), checks the conditions its declared proportional and damping
-gains allow (``robotctl check``) and sweeps it (``robotctl sweep``), with no edit to robotctl.
+gains allow (``robotctl check``), sweeps it (``robotctl sweep``) and, since it says how
+(:meth:`SaturatedPD.design_gains`), designs them (``gains: auto``), with no edit to robotctl.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from robotctl.control import ControlContext, Controller
+from robotctl.control import ControlContext, Controller, DesignTarget
 
 
 class SaturatedPD(Controller):
@@ -29,6 +30,13 @@ class SaturatedPD(Controller):
     proportional_gain = "kp"  # robotctl check: the proportional sampling limit applies to kp (slope at 0)
     damping_gain = "kv"  # and the derivative sampling limit to kv
     description = "tau = s tanh(Kp q~ / s) - Kv qdot + g(q)   (examples/my_controller.py)"
+
+    @classmethod
+    def design_gains(cls, target: DesignTarget) -> dict[str, np.ndarray]:
+        """A PD's near the goal (Kp = m omega^2, Kv = 2 zeta m omega); the spring's torque at most what the
+        actuator has left beside gravity (s = the budget)."""
+        m, w = target.inertia, target.omega
+        return {"kp": m * w**2, "kv": 2.0 * target.damping_ratio * m * w, "s": np.asarray(target.budget, float)}
 
     def reset(self, ctx: ControlContext) -> None:
         """Bind the gains at the run's shape (B, n) once; nothing is allocated per tick."""

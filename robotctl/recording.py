@@ -187,9 +187,7 @@ def drawn_bodies(m: mujoco.MjModel) -> list[int]:
     return sorted({int(m.geom_bodyid[g]) for g in visible_geoms(m)})
 
 
-def body_poses(
-    robot: Robot, q: np.ndarray, bodies: Sequence[int]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def body_poses(robot: Robot, q: np.ndarray, bodies: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World poses of ``bodies`` at each row of ``q`` (controlled joints, rad, ``(K, n)``).
 
     Returns ``xpos (K, B, 3)``, ``xquat (K, B, 4)`` (w, x, y, z) and the end effector's position

@@ -92,3 +92,17 @@ def write_arm(tmp_path: Path, *, name: str = "arm3", order=("j1", "j2", "j3"), p
     path = tmp_path / f"{name}.xml"
     path.write_text(ARM_XML.format(name=name, passive=hinge, actuators="\n    ".join(motors)))
     return path
+
+
+def arm_spec(name: str, kind: str = "pd", gains: object = "auto", *, duration: float = 2.0) -> dict:
+    """A set-point step from the home keyframe on a test arm."""
+    offsets = {
+        "servo_arm_6dof": [0.3, -0.2, 0.3, 0.5, -0.3, 0.5],
+        "redundant_arm_7dof": [0.3, -0.2, 0.3, -0.3, 0.5, -0.3, 0.5],
+        "gripper_arm_6dof": [0.3, 0.2, -0.3, 0.3, 0.5, -0.5],
+    }
+    robot = {"model": name} if name == "gripper_arm_6dof" else {"model": name, "actuators": "torque"}
+    return {"name": f"{name}_{kind}", "robot": robot,
+            "task": {"kind": "setpoint", "q0": "home", "q_d_offset": offsets[name], "duration": duration},
+            "controllers": [{"kind": kind, "gains": gains}],
+            "outputs": {"rerun": False, "figures": False, "report": False}}  # fmt: skip

@@ -3,13 +3,14 @@ their READMEs say of them holds, and they step with random commands without a Mu
 
 from __future__ import annotations
 
+import json
 import math
 
 import mujoco
 import numpy as np
 import pytest
 
-from .conftest import ROOT
+from .conftest import ROOT, arm_spec
 
 ARMS = {
     name: ROOT / "mjcf" / name / "scene.xml" for name in ("servo_arm_6dof", "redundant_arm_7dof", "gripper_arm_6dof")
@@ -76,3 +77,62 @@ def test_the_gripper_arm_reads_degrees_has_continuous_joints_and_coupled_fingers
         mujoco.mj_step(m, d)
     left, right = (d.qpos[m.jnt_qposadr[m.joint(f).id]] for f in ("finger_left", "finger_right"))
     assert left == pytest.approx(0.035, abs=2e-3) and right == pytest.approx(left, abs=1e-3)
+
+
+TEST_ARMS = ("servo_arm_6dof", "redundant_arm_7dof", "gripper_arm_6dof")
+"""Every test arm, by its built-in name."""
+
+
+@pytest.mark.parametrize("name", TEST_ARMS)
+def test_list_robot_names_the_joints_the_end_effector_and_what_holds_the_rest(name: str) -> None:
+    from typer.testing import CliRunner
+
+    from robotctl.cli import app
+
+    result = CliRunner().invoke(app, ["list", "--robot", name, "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.output)
+    ee = info["end_effector"]
+    expected = {"servo_arm_6dof": ("site", "attachment_site"), "redundant_arm_7dof": ("body", "hand"),
+                "gripper_arm_6dof": ("body", "gripper")}[name]  # fmt: skip
+    assert (ee["kind"], ee["name"]) == expected and ee["rule"].startswith("default")
+    other = {j["name"]: j["held_by"] for j in info["other_joints"]}
+    if name == "gripper_arm_6dof":  # the fingers: one held by its servo, the other by the equality
+        assert other == {"finger_left": "gripper (position servo)", "finger_right": "an equality with finger_left"}
+    else:
+        assert other == {}
+
+
+def assert_settles_or_the_design_says_why(name: str, kind: str, *, duration: float) -> None:
+    """The run with designed gains settles with no clipping after 100 ms; a joint left outside the band is one
+    the design named (its dry friction against what the torque limits allow)."""
+    import robotctl
+    from robotctl.spec import spec_from_dict
+
+    result = robotctl.run(spec_from_dict(arm_spec(name, kind, duration=duration)), write=False)
+    traj = next(iter(result.trajectories.values()))
+    late = traj.time > 0.1
+    names = result.experiment.robot.joint_names
+    clips = (traj.tau_cmd[late] != traj.tau_applied[late]).any(axis=0)
+    clipped = [j for j, c in zip(names, clips, strict=True) if c]
+    assert clipped == [], f"{kind} on {name} clips after 100 ms: {clipped}"
+    verdict = result.metrics.iloc[0]["verdict"]
+    if verdict == "settled":
+        return
+    design = result.experiment.designs[kind]
+    band = math.radians(result.spec.metrics.settling_band_deg)
+    outside = [j for j, e in zip(names, np.abs(traj.error[-1]), strict=True) if e > band]
+    named = " ".join(design["notes"])
+    assert outside and all(f"{j}: dry friction" in named for j in outside), (verdict, outside, design["notes"])
+
+
+@pytest.mark.parametrize("name", TEST_ARMS)
+def test_a_pd_with_designed_gains_settles_on_every_test_arm(name: str) -> None:
+    assert_settles_or_the_design_says_why(name, "pd", duration=1.5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["pd", "asinh", "atanh", "pid", "pd_plus", "computed_torque"])
+@pytest.mark.parametrize("name", TEST_ARMS)
+def test_every_law_with_designed_gains_settles_or_the_design_says_why(name: str, kind: str) -> None:
+    assert_settles_or_the_design_says_why(name, kind, duration=3.0)

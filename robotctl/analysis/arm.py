@@ -63,18 +63,23 @@ def task_poses(schedule: Schedule, control_dt: float) -> np.ndarray:
     return np.vstack([schedule.q0[None], schedule.q_d_matrix(), ref[::POSE_STRIDE]])
 
 
-def joint_inertia(robot: Robot, poses: np.ndarray) -> np.ndarray:
-    """Diagonal of the mass matrix (armature included) at each pose, ``(P, n)`` kg m^2."""
-    m = robot.model
-    d = mujoco.MjData(m)
+def mass_matrices(robot: Robot, poses: np.ndarray) -> np.ndarray:
+    """M(q) of the controlled joints (armature included) at each pose, ``(P, n, n)`` kg m^2."""
+    m, d = robot.model, mujoco.MjData(robot.model)
     dense = np.zeros((m.nv, m.nv))
-    out = np.empty(poses.shape)
+    out = np.empty((len(poses), robot.n_joints, robot.n_joints))
+    dof = np.asarray(robot.dof_adr)
     for i, q in enumerate(poses):
         d.qpos[robot.qpos_adr] = q
         mujoco.mj_fwdPosition(m, d)
         mujoco.mj_fullM(m, d, dense)
-        out[i] = dense[robot.dof_adr, robot.dof_adr]
+        out[i] = dense[np.ix_(dof, dof)]
     return out
+
+
+def joint_inertia(robot: Robot, poses: np.ndarray) -> np.ndarray:
+    """Diagonal of the mass matrix (armature included) at each pose, ``(P, n)`` kg m^2."""
+    return np.diagonal(mass_matrices(robot, poses), axis1=1, axis2=2).copy()
 
 
 def gravity_bound(robot: Robot, poses: np.ndarray, *, samples: int = GRAVITY_SAMPLES, seed: int = 0) -> np.ndarray:

@@ -44,15 +44,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 
-from robotctl.analysis.arm import task_poses
+from robotctl.analysis.arm import joint_inertia, mass_matrices, task_poses
 from robotctl.build import Experiment, build
 from robotctl.control import ControlContext, Controller, DesignTarget, GainDesignError
 from robotctl.control.loading import controller_class
 from robotctl.errors import SpecError
-from robotctl.robot import Robot
 from robotctl.spec import AutoGains, AutoGainsOptions, Spec, spec_from_dict
 
 Stability = Callable[[Experiment, str], float]
@@ -162,8 +160,7 @@ def arm_over_task(exp: Experiment) -> ArmOverTask:
     """The simulated arm of ``exp`` over its task."""
     plant, schedule = exp.plant, exp.schedule
     poses = task_poses(schedule, exp.control_dt)
-    inertia = mass_matrices(plant, poses)
-    diagonal = np.array([np.diag(M) for M in inertia]).max(axis=0)
+    diagonal = joint_inertia(plant, poses).max(axis=0)
     limits = plant.torque_limits
     gravity = np.abs(plant.gravity_torque(poses)).max(axis=0)
     steps, start = np.zeros(plant.n_joints), schedule.q0
@@ -180,20 +177,6 @@ def arm_over_task(exp: Experiment) -> ArmOverTask:
         band=math.radians(exp.spec.metrics.settling_band_deg),
         holds=limits > gravity,
     )
-
-
-def mass_matrices(robot: Robot, poses: np.ndarray) -> np.ndarray:
-    """M(q) of the controlled joints (armature included) at each pose, ``(P, n, n)`` kg m^2."""
-    m, d = robot.model, mujoco.MjData(robot.model)
-    dense = np.zeros((m.nv, m.nv))
-    out = np.empty((len(poses), robot.n_joints, robot.n_joints))
-    dof = np.asarray(robot.dof_adr)
-    for i, q in enumerate(poses):
-        d.qpos[robot.qpos_adr] = q
-        mujoco.mj_fwdPosition(m, d)
-        mujoco.mj_fullM(m, d, dense)
-        out[i] = dense[np.ix_(dof, dof)]
-    return out
 
 
 def _context(controller: Controller, inertia: np.ndarray, dt: float) -> ControlContext:
@@ -334,7 +317,8 @@ class _Designer:
         self.arm = arm_over_task(exp)
 
     def controller(self, omega: np.ndarray, scale: float = 1.0) -> Controller:
-        target = DesignTarget(omega, float(self.options.damping_ratio), self.arm.inertia, self.exp.control_dt)
+        arm = self.arm
+        target = DesignTarget(omega, float(self.options.damping_ratio), arm.inertia, arm.budget, self.exp.control_dt)
         gains = self.cls.design_gains(target)
         return self.cls({k: scale * np.asarray(v, dtype=float) for k, v in gains.items()},
                         gravity_compensation=self.gravity)  # fmt: skip

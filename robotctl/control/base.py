@@ -37,12 +37,15 @@ class DesignTarget:
 
     ``omega``: the closed-loop bandwidth wanted, rad/s; ``damping_ratio``: of the closed loop's
     dominant pair; ``inertia``: the joint's inertia the design assumes, kg m^2 (the largest diagonal
-    entry of M(q) over the task, armature included); ``control_dt``: the control period, s.
+    entry of M(q) over the task, armature included); ``budget``: the torque left for control, Nm (the
+    limit minus the largest |g| over the task), for a law with a torque parameter of its own;
+    ``control_dt``: the control period, s.
     """
 
     omega: np.ndarray
     damping_ratio: float
     inertia: np.ndarray
+    budget: np.ndarray
     control_dt: float
 
 
