@@ -4,9 +4,9 @@ Each arm is loaded as ``robotctl ik --robot NAME`` loads it (servos taken as joi
 end effector, nothing held but the model's defaults (amiri_5dof: joint 5 at 1.57 rad), the home
 keyframe preferred (``--near``'s default). Targets (:mod:`robotctl.ik.sampling`, seeded):
 
-- reachable: the end-effector positions of uniform random collision-free poses (``--n``);
-- unreachable: 1.02-1.5 reaches from the reach centre (``--unreachable``);
-- below the floor: 3-8 cm under it, within the reach sphere (``--below``): every pose that
+- reachable: the end-effector positions of uniform random collision-free poses (``--n``, seed 0);
+- unreachable: 1.02-1.5 reaches from the reach centre (``--unreachable``, seed 1);
+- below the floor: 3-8 cm under it, within the reach sphere (``--below``, seed 2): every pose that
   reaches one collides, or none reaches it.
 
 Each target is solved once with the default method (``--method``, gso: up to 3 runs, then the
@@ -80,10 +80,10 @@ def main() -> None:
             stages[stage(r.found_by, args.method)] += r.reached
             times.append(1e3 * r.time_s)
         others = []
-        for label, draw, n in (("beyond", beyond_reach_targets, args.unreachable), ("below", below_floor_targets,
-                                                                                    args.below)):  # fmt: skip
+        kinds = (("beyond", beyond_reach_targets, args.unreachable, 1), ("below", below_floor_targets, args.below, 2))
+        for label, draw, n, seed in kinds:
             t0, verdicts = time.perf_counter(), collections.Counter()
-            for i, target in enumerate(draw(solver, n, generator(1))):
+            for i, target in enumerate(draw(solver, n, generator(seed))):
                 verdicts[solver.solve(target, method=args.method, seed=i, near=home).verdict] += 1
             per = (time.perf_counter() - t0) / max(n, 1)
             others.append(f"{label}: {dict(verdicts)} {per:.2f} s")

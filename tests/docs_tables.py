@@ -543,6 +543,85 @@ def noise_delay() -> list[str]:
     return markdown_table(header, table)
 
 
+# --- any arm -------------------------------------------------------------------------------------------------
+
+IK_ARMS = ("servo_arm_6dof", "redundant_arm_7dof", "gripper_arm_6dof", "amiri_5dof")
+"""The arms of the IK table: the test arms and the paper arm whose geoms collide."""
+
+
+@generator("ik_any_arm", source="ik_any_arm", slow=True)
+def ik_any_arm() -> list[str]:
+    """One ``robotctl ik`` solve (gso, the home pose preferred) of 200 random reachable targets per arm (seed 0),
+    50 beyond the reach (seed 1) and 50 below the floor (seed 2): verdicts, and which stage found each answer."""
+    import collections
+
+    from robotctl.ik import IkSolver
+    from robotctl.ik.sampling import below_floor_targets as floor
+    from robotctl.ik.sampling import beyond_reach_targets as far
+    from robotctl.ik.sampling import reachable_targets
+    from robotctl.robot import Robot
+    from robotctl.seeds import generator as seeded
+
+    header = [
+        "arm (end effector)",
+        "reachable: reached, collision-free",
+        "by gso's first run / a later run / the search",
+    ]
+    header += ["beyond the reach: unreachable", "below the floor: in_collision / limits"]
+    table = []
+    for name in IK_ARMS:
+        robot = Robot.load(name, actuators="kinematic")
+        solver, home = IkSolver(robot), robot.keyframe("home")
+        _, targets = reachable_targets(solver, 200, seeded(0))
+        results = [solver.solve(t, seed=i, near=home) for i, t in enumerate(targets)]
+        free = sum(r.reached and not r.contacts for r in results)
+        stages = collections.Counter(
+            "first" if r.found_by == "gso" else "later" if (r.found_by or "").startswith("gso, run") else "search"
+            for r in results if r.reached
+        )  # fmt: skip
+        beyond = [solver.solve(t, seed=i, near=home).verdict for i, t in enumerate(far(solver, 50, seeded(1)))]
+        below = [solver.solve(t, seed=i, near=home).verdict for i, t in enumerate(floor(solver, 50, seeded(2)))]
+        table.append([
+            f"{name} ({robot.end_effector.kind} {robot.end_effector.name})", f"{free} of 200",
+            f"{stages['first']} / {stages['later']} / {stages['search']}", f"{beyond.count('unreachable')} of 50",
+            f"{below.count('in_collision')} / {below.count('limits')}",
+        ])  # fmt: skip
+    return markdown_table(header, table)
+
+
+GAINS_AUTO_LAWS = ("pd", "asinh", "atanh", "pid", "pd_plus", "computed_torque")
+
+
+@generator("gains_auto", source="gains_auto", slow=True)
+def gains_auto() -> list[str]:
+    """Every built-in law with ``gains: auto`` on each test arm's step from home (tests.conftest.arm_spec, 3 s)."""
+    import math
+
+    import robotctl
+    from robotctl.spec import spec_from_dict
+
+    from .conftest import arm_spec
+
+    header = ["arm", "law", "bandwidths (Hz)", "verdict", "largest final error (deg)", "clips after 100 ms"]
+    header += ["joints the design names (dry friction)"]
+    table = []
+    for name in ("servo_arm_6dof", "redundant_arm_7dof", "gripper_arm_6dof"):
+        for law in GAINS_AUTO_LAWS:
+            result = robotctl.run(spec_from_dict(arm_spec(name, law, duration=3.0)), write=False)
+            traj, design = next(iter(result.trajectories.values())), result.experiment.designs[law]
+            late = traj.time > 0.1
+            clipping = (traj.tau_cmd[late] != traj.tau_applied[late]).any(axis=0)
+            clips = [j for j, c in zip(result.experiment.robot.joint_names, clipping, strict=True) if c]
+            hz = [j["bandwidth_hz"] for j in design["joints"]]
+            named = [n.split(":")[0] for n in design["notes"] if "dry friction" in n]
+            table.append([
+                name, law, f"{num(min(hz))} to {num(max(hz))}", str(result.metrics.iloc[0]["verdict"]),
+                num(math.degrees(float(np.abs(traj.error[-1]).max()))), ", ".join(clips) or "none",
+                ", ".join(named) or "none",
+            ])  # fmt: skip
+    return markdown_table(header, table)
+
+
 # --- the pages -----------------------------------------------------------------------------------------------
 
 

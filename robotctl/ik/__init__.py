@@ -1,4 +1,4 @@
-"""Inverse kinematics of an arm's end-effector site as minimisation, and a reachability verdict.
+"""Inverse kinematics of an arm's end effector as minimisation, and a reachability verdict.
 
 IK is the second paper's minimisation (eq. 17): find joint angles within the joint limits
 (eq. 21-24) that minimise the Euclidean distance from the end-effector site to a target point
@@ -28,16 +28,23 @@ Methods:
 Collisions (:mod:`robotctl.ik.collision`): an answer counts only if MuJoCo's own collision
 detection (``mj_collision`` at the pose, the model's contact rules) finds no penetration. A run
 that reaches the target in collision is a failed run: dls restarts, and the optimisers' later
-runs minimise the distance plus a penalty on the penetration depth. ``near=`` (a pose) prefers,
-among the collision-free solutions found, one near it (:mod:`robotctl.ik.near`); the joint-space
+runs minimise the distance plus a penalty on the penetration depth. Every pose a result returns
+carries its contacts (:attr:`IkResult.contacts`). ``near=`` (a pose) prefers, among the
+collision-free solutions found, the nearest to it (:mod:`robotctl.ik.near`); the joint-space
 distance is reported.
+
+A solve keeps what it finds: with ``diagnose`` (one solve, as ``robotctl ik`` runs it), when every
+run of the method ends above ``tol`` or in collision, a multi-start damped least-squares search
+follows, and a collision-free pose within ``tol`` from any stage is the answer (``reached``,
+:attr:`IkResult.found_by` names the stage). Statistics runs (``diagnose=False``) keep what the
+method alone reached.
 
 Verdict (:attr:`IkResult.verdict`, :mod:`robotctl.ik.reachability`): ``reached`` (distance <=
 ``tol``, no collision), ``unreachable`` (beyond the reach sphere, said at once with the closest
-point found), ``limits`` (inside the sphere, but the joint limits or the held joints forbid it: a
-multi-start search does no better than ``tol`` either), ``in_collision`` (every pose found that
-reaches the target collides; the colliding geom pairs are named), ``not_converged`` (the method
-fell short, the arm does not).
+point found), ``limits`` (inside the sphere, but the joint limits or the held joints forbid it:
+the search does no better than ``tol`` either), ``in_collision`` (every pose found that reaches
+the target collides; the least penetrating is the answer, the closest collision-free point is
+given beside it), ``not_converged`` (above ``tol`` without the search: statistics runs).
 
 Modules, one job each:
 
@@ -46,10 +53,12 @@ Modules, one job each:
   optimisers' from :mod:`robotctl.optim`), IK's defaults :data:`SET3`, :data:`METHODS`;
 - :mod:`~robotctl.ik.solver`: :class:`IkSolver` (variables, box, method runs, attempts, rescue);
 - :mod:`~robotctl.ik.dls`: damped least squares on ``mj_jacSite``, restarts, refinement;
-- :mod:`~robotctl.ik.collision`: collision checks by ``mj_collision``, the optimisers' penalty;
-- :mod:`~robotctl.ik.near`: the solution near a preferred pose (``--near``);
-- :mod:`~robotctl.ik.reachability`: the closest-reachable-point search and the verdicts;
+- :mod:`~robotctl.ik.collision`: collision checks and contacts by ``mj_collision``, the optimisers' penalty;
+- :mod:`~robotctl.ik.choice`: choices between equally good candidates that do not hang on rounding;
+- :mod:`~robotctl.ik.near`: the solution nearest a preferred pose (``--near``);
+- :mod:`~robotctl.ik.reachability`: the search that keeps what it finds, closest points and the verdicts;
 - :mod:`~robotctl.ik.targets`: targets files, Table 5, the ``ik_waypoints`` schedule;
+- :mod:`~robotctl.ik.sampling`: random targets of an arm for studies (reachable, beyond the reach, below the floor);
 - :mod:`~robotctl.ik.statistics`: statistics over runs (Tables 3 and 4), Kruskal-Wallis.
 
 The names below are imported lazily: ``import robotctl.ik`` loads none of mujoco, scipy or pandas.

@@ -4,7 +4,8 @@
 the batched forward kinematics the optimisers minimise, the reach sphere, the damped
 least-squares engine); :meth:`IkSolver.solve` solves one target: the early exit for a target
 beyond the reach, up to ``attempts`` runs of the method (each optionally refined), the dls
-rescue of ``refine=True``, then the verdict (:mod:`robotctl.ik.reachability`).
+rescue of ``refine=True``, the search that keeps what it finds (``diagnose``), the ``near``
+choice, then the verdict (:mod:`robotctl.ik.reachability`).
 """
 
 from __future__ import annotations
@@ -154,10 +155,13 @@ class IkSolver:
         (derived from ``seed``) up to this many runs in all (the optimisers' runs after one that
         collided minimise the distance plus a penetration penalty); the best is kept, time and nfev
         count every run. ``options`` override the method's :data:`~robotctl.ik.options.SET3`
-        defaults (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result
-        above ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells
-        the limits from the method (statistics runs). ``near`` (every controlled joint, rad, ``(n,)``):
-        prefer, among the collision-free solutions found, one near this pose (:func:`~robotctl.ik.near.nearest`).
+        defaults (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose`` (one solve) a
+        method that falls short is followed by a multi-start damped least-squares search whose
+        collision-free pose within ``tol`` is the answer (:attr:`IkResult.found_by`), and which
+        tells the limits from a collision; with ``diagnose=False`` a result above ``tol`` gets the
+        verdict ``not_converged`` without it (statistics runs: what the method alone reached).
+        ``near`` (every controlled joint, rad, ``(n,)``): prefer, among the collision-free solutions
+        found, the nearest to this pose (:func:`~robotctl.ik.near.nearest`).
         ``orientation``: the site's goal orientation too, a unit quaternion (w, x, y, z) or roll, pitch,
         yaw (rad, extrinsic X-Y-Z), world frame (dls and auto only); the residual is then
         ``sqrt(position error^2 + angle error^2)`` (m and rad) and both errors are reported.
