@@ -117,3 +117,25 @@ def test_near_prefers_the_arm_in_front_of_a_target_in_front_of_it() -> None:
     assert json.loads(home.output)["q"] == a["q"]  # home is q = 0
     bad = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--near", "0,1"])
     assert bad.exit_code == 2 and "--near '0,1': expected 5 angles" in bad.output
+
+
+def test_the_in_collision_answer_does_not_hang_on_the_last_bits(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On the column's axis every yaw is as good: which pose and which closest point come back must not flip when
+    the target and the preferred pose move by 1e-12, nor with numpy's linear solver in place of MuJoCo's."""
+    from robotctl.ik import dls as dls_module
+
+    solver = IkSolver(Robot.load("amiri_5dof"))
+    home, target = solver.robot.keyframe("home"), np.array([0.0, 0.0, 0.05])
+    rng = np.random.default_rng(3)
+    answers = [solver.solve(target, near=home)]
+    for _ in range(2):
+        answers.append(
+            solver.solve(target + 1e-12 * rng.standard_normal(3), near=home + 1e-12 * rng.standard_normal(5))
+        )
+    monkeypatch.setattr(dls_module, "solve_damped", lambda A, e: np.linalg.solve(A, e))
+    answers.append(solver.solve(target, near=home))
+    first = answers[0]
+    assert first.verdict == "in_collision" and first.closest_q is not None
+    for other in answers[1:]:
+        assert other.verdict == "in_collision"
+        assert np.linalg.norm(other.q - first.q) < 1e-6 and np.linalg.norm(other.closest_q - first.closest_q) < 1e-6

@@ -127,6 +127,21 @@ def assert_settles_or_the_design_says_why(name: str, kind: str, *, duration: flo
 
 
 @pytest.mark.parametrize("name", TEST_ARMS)
+def test_check_designs_and_checks_each_test_arm_with_gains_auto(name: str, tmp_path) -> None:
+    import yaml
+    from typer.testing import CliRunner
+
+    from robotctl.cli import app
+
+    path = tmp_path / "auto.yaml"
+    path.write_text(yaml.safe_dump(arm_spec(name, "pd", duration=1.0)))
+    result = CliRunner().invoke(app, ["check", str(path), "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    assert report["robot"] == name and report["conditions"]  # the designed gains, checked against this arm
+
+
+@pytest.mark.parametrize("name", TEST_ARMS)
 def test_a_pd_with_designed_gains_settles_on_every_test_arm(name: str) -> None:
     assert_settles_or_the_design_says_why(name, "pd", duration=1.5)
 

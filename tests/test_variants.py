@@ -85,3 +85,28 @@ def test_a_payload_at_a_site_the_arm_lacks_names_the_field(tmp_path: Path) -> No
     spec = short_spec_file(tmp_path, "asinh.yaml", robot={"model": "reyes_3dof", "payload": {"mass": 1, "site": "x"}})
     with pytest.raises(SpecError, match=r"robot.payload.site: robot 'reyes_3dof' has no site named 'x'; its sites: "):
         build(load_spec(spec))
+
+
+def test_a_payload_sits_at_a_body_end_effector_and_the_run_follows_its_point() -> None:
+    """The 7-DOF test arm has no site: its end effector is its hand, and a payload's default place is there."""
+    from robotctl.spec import spec_from_dict
+
+    data = {"name": "hand", "robot": {"model": "redundant_arm_7dof", "actuators": "torque",
+                                      "end_effector": {"body": "hand", "offset": [0, 0, 0.05]},
+                                      "payload": {"mass": 0.5}},
+            "task": {"kind": "setpoint", "q0": "home", "q_d": "home", "duration": 0.01},
+            "controllers": [{"kind": "pd", "gains": {"kp": 1.0, "kv": 1.0}}]}  # fmt: skip
+    exp = build(spec_from_dict(data))
+    robot, plant = exp.robot, exp.plant
+    q = robot.keyframe("home")
+    d = mujoco.MjData(robot.model)
+    d.qpos[robot.qpos_adr] = q
+    mujoco.mj_forward(robot.model, d)
+    hand = robot.model.body("hand").id
+    point = d.xpos[hand] + d.xmat[hand].reshape(3, 3) @ [0, 0, 0.05]
+    np.testing.assert_allclose(d.site_xpos[robot.end_effector.site], point, atol=1e-15)
+    jac = np.zeros((3, robot.model.nv))
+    mujoco.mj_jac(robot.model, d, jac, None, point, hand)
+    weight = -0.5 * robot.model.opt.gravity
+    extra = plant.gravity_torque(q) - robot.gravity_torque(q)  # the controller's model knows no payload
+    np.testing.assert_allclose(extra, (jac.T @ weight)[robot.dof_adr], atol=1e-12)
