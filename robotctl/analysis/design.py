@@ -20,10 +20,12 @@ the gains come from the resolved experiment, before it runs:
    experiment's loop is stable) must hold with every gain doubled (:data:`GAIN_MARGIN`); if not,
    every joint's bandwidth is capped at the largest common value for which it does.
 5. **The task on the simulated arm.** The experiment runs with the gains (the engine, MuJoCo):
-   a joint whose torque clips later than :data:`SATURATION_S` after a segment's start (the joints
-   drive each other: the model of step 2 leaves that out) has its bandwidth lowered by
-   :data:`BACKOFF`, and the task runs again, :data:`REFINEMENTS` times at most; a run that diverges
-   lowers every joint's. Skipped when ``bandwidth_hz`` is given.
+   for a joint whose torque clips later than :data:`SATURATION_S` after a segment's start, the
+   joint that drives it most (the joints drive each other: the model of step 2 leaves that out)
+   has its bandwidth lowered by :data:`BACKOFF`; while none clips that long, the joints step 2 set
+   are raised by 1 / BACKOFF while the loop stays stable with margin; the task runs again,
+   :data:`REFINEMENTS` times at most; a run that diverges lowers every joint's. Skipped when
+   ``bandwidth_hz`` is given.
 6. **What friction leaves.** Where dry friction F_s lets each joint stop (the error at which the
    law's steady torque equals F_s): a joint whose rest band exceeds half the settling band is
    named, with what limited its gains (the torque limit, the sampled loop, the given bandwidth).
@@ -148,6 +150,7 @@ class ArmOverTask:
     """What the design reads of the simulated arm over the task, per controlled joint ``(n,)``."""
 
     inertia: np.ndarray  # kg m^2, the largest diagonal entry of M(q) over the task's poses
+    coupling: np.ndarray  # (n, n) kg m^2, the largest |M_ij(q)| over those poses
     budget: np.ndarray  # Nm, the torque limit minus the largest |g| over those poses (at least 1 % of the limit)
     steps: np.ndarray  # rad, the largest step between set-points
     frictionloss: np.ndarray  # Nm
@@ -160,6 +163,7 @@ def arm_over_task(exp: Experiment) -> ArmOverTask:
     """The simulated arm of ``exp`` over its task."""
     plant, schedule = exp.plant, exp.schedule
     poses = task_poses(schedule, exp.control_dt)
+    coupling = np.abs(mass_matrices(plant, poses)).max(axis=0)
     diagonal = joint_inertia(plant, poses).max(axis=0)
     limits = plant.torque_limits
     gravity = np.abs(plant.gravity_torque(poses)).max(axis=0)
@@ -170,6 +174,7 @@ def arm_over_task(exp: Experiment) -> ArmOverTask:
         start = seg.q_d
     return ArmOverTask(
         inertia=diagonal,
+        coupling=coupling,
         budget=np.maximum(limits - gravity, 0.01 * limits),
         steps=steps,
         frictionloss=plant.frictionloss,
@@ -378,9 +383,11 @@ class _Designer:
     def refined(
         self, omega: np.ndarray, *, raisable: np.ndarray, ceiling: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """Step 5 on the run of the task: a joint that clips too long is lowered by :data:`BACKOFF` (and stays
-        at most there); while none does, the ``raisable`` ones (set by the joint-alone model's torque limit)
-        are raised by 1 / BACKOFF up to ``ceiling`` (rad/s), as long as :meth:`measure` keeps the loop stable.
+        """Step 5 on the run of the task: for a joint that clips too long, the joint that drives it most is
+        lowered by :data:`BACKOFF` (and stays at most there): of its own step and the others' moves, the largest
+        |M_ij| omega_j^2 step_j (inertia times the acceleration a step asks of joint j); while none clips too
+        long, the ``raisable`` ones (set by the joint-alone model's torque limit) are raised by 1 / BACKOFF up
+        to ``ceiling`` (rad/s), as long as :meth:`measure` keeps the loop stable.
         Returns (omega, how long each joint clips in the run of it, s, which joints the run held down, the
         measure of omega)."""
         held = np.zeros(omega.size, dtype=bool)
@@ -389,7 +396,10 @@ class _Designer:
         for _ in range(REFINEMENTS):
             over = late > SATURATION_S + 1e-12 if np.isfinite(late).all() else np.ones(omega.size, dtype=bool)
             if over.any():
-                omega, held = np.where(over, BACKOFF * omega, omega), held | over
+                drive = self.arm.coupling * (omega**2 * np.maximum(self.arm.steps, 0.0))[None, :]
+                lower = np.zeros(omega.size, dtype=bool)
+                lower[[int(np.argmax(drive[i])) if drive[i].max() > 0 else i for i in np.flatnonzero(over)]] = True
+                omega, held = np.where(lower, BACKOFF * omega, omega), held | lower
             else:
                 up = raisable & ~held & (omega / BACKOFF <= ceiling)
                 if not up.any():
