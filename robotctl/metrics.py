@@ -9,6 +9,10 @@ Units: errors in degrees, torques in Nm, times in s (the papers' units).
   peak applied torque, final error, fraction of saturated ticks;
 - ``saturated_ticks``: ticks where some commanded torque exceeded its limit and was clipped
   (counted per joint, summed); ``atanh_clipped_ticks``: the same for atanh's argument clipping.
+- ``verdict`` (:mod:`robotctl.analysis.verdicts`), read over the segment's final window, and what it read:
+  ``verdict_window_s``, ``window_saturated_fraction`` and per joint ``window_max_error_deg``,
+  ``window_band_deg`` (the settling band, or a moving reference's tracking band), ``swing_hz``,
+  ``chatter_share``.
 
 A multi-segment task (random set-points) gets one row per segment and a ``mean`` row: the mean of
 every figure over the segments (tick counts are summed), which is how the first paper reports its
@@ -41,7 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robotctl.analysis.lyapunov import increases
-from robotctl.analysis.verdicts import segment_verdict, sign_changes, worst
+from robotctl.analysis.verdicts import VerdictRules, WindowFigures, segment_verdict, window_figures, worst
 from robotctl.tasks import Schedule, Segment
 from robotctl.trajectory import Trajectory
 
@@ -117,9 +121,10 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
     complete = rows.size > 0 and traj.time[rows[-1]] >= segment.end - 1e-9
     out: dict[str, float | int | str] = {"t_start": segment.start, "t_end": segment.end}
     status = traj.status if not complete or segment.end >= traj.time[-1] - 1e-9 else "ok"
+    rules = verdict_rules(ms.settings)
     if rows.size < 2:
         out.update(l2_deg=float("nan"), final_error_deg=float("nan"), saturated_ticks=0, atanh_clipped_ticks=0)
-        out.update(status=traj.status, verdict=segment_verdict_of(traj.status, None, 0.0, None, ms))
+        out.update(status=traj.status, verdict=segment_verdict(traj.status, None, rules))
         return out
     t = traj.time[rows] - segment.start
     q = traj.q_true[rows]
@@ -137,8 +142,12 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
     clipped = ms.controller.clipped_ticks(traj.error_meas[applied], traj.qdot_est[applied])
     out["atanh_clipped_ticks"] = int(clipped.sum())
     out["status"] = status
-    out["verdict"] = segment_verdict_of(status, error, float(saturated.mean()), t, ms)
+    reference = segment_reference(segment, traj.q_ref[rows], t)
+    figures = window_figures(t, error, reference, traj.tau_applied[applied], saturated, ms.torque_limits, rules,
+                             period=reference_period(segment))  # fmt: skip
+    out["verdict"] = segment_verdict(status, figures, rules)
     out.update(_joint_figures(traj, segment, t, error, applied, saturated, ms))
+    out.update(_window_columns(figures, ms.joint_names))
     out.update(_lyapunov_figures(traj, rows, ms))
     out.update(_readings(t, err_deg, ms))
     if segment.target is not None:
@@ -148,25 +157,50 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
     return out
 
 
-def segment_verdict_of(
-    status: str, error: np.ndarray | None, saturated_fraction: float, t: np.ndarray | None, ms: MetricsSettings
-) -> str:
-    """The verdict of a segment (:mod:`robotctl.analysis.verdicts`) from its error ``(K, n)`` rad and times ``(K,)``."""
-    s = ms.settings
-    band = np.radians(s.settling_band_deg)
-    if error is None or t is None:
-        return segment_verdict(status=status, final_error=np.zeros(0), band=band, saturated_fraction=0.0,
-                               saturation_limit=1.0, changes=np.zeros(0), max_changes=0)  # fmt: skip
-    window = t >= t[-1] * (1.0 - s.oscillation_window) - 1e-12
-    return segment_verdict(
-        status=status,
-        final_error=error[-1],
-        band=band,
-        saturated_fraction=saturated_fraction,
-        saturation_limit=s.saturated_fraction,
-        changes=sign_changes(error[window], band),
-        max_changes=s.oscillation_sign_changes,
+def segment_reference(segment: Segment, q_ref: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The reference at a segment's samples (``q_ref`` ``(K, n)`` rad, ``t`` s from its start) as the segment
+    defines it: its motion, or its transition and then its set-point (the closing sample, which the next
+    segment's reference already holds, included)."""
+    if segment.motion is not None:
+        return q_ref
+    out = q_ref.copy()
+    out[t >= segment.transition - 1e-12] = segment.q_d
+    return out
+
+
+def reference_period(segment: Segment) -> float:
+    """The period (s) of a segment's sinusoidal reference (its slowest joint's; 0 for any other)."""
+    frequency = getattr(segment.motion, "frequency", None)
+    if frequency is None:
+        return 0.0
+    moving = np.asarray(frequency, dtype=float)[np.asarray(segment.motion.amplitude) != 0]
+    moving = moving[moving > 0]
+    return float(1.0 / moving.min()) if moving.size else 0.0
+
+
+def verdict_rules(settings: MetricsSpec) -> VerdictRules:
+    """The verdict rules of a spec's ``metrics:`` (angles in rad)."""
+    return VerdictRules(
+        band=float(np.radians(settings.settling_band_deg)),
+        window=settings.verdict_window,
+        window_min_s=settings.verdict_window_min_s,
+        oscillation_min_hz=settings.oscillation_min_hz,
+        chatter_share=settings.chatter_share,
+        chatter_step=settings.chatter_step,
+        saturated_fraction=settings.saturated_fraction,
+        tracking_fraction=settings.tracking_fraction,
     )
+
+
+def _window_columns(figures: WindowFigures, joint_names: tuple[str, ...]) -> dict[str, float]:
+    """The numbers the verdict read over the segment's final window (see :mod:`robotctl.analysis.verdicts`)."""
+    out: dict[str, float] = {"verdict_window_s": figures.length, "window_saturated_fraction": figures.saturated}
+    for j, name in enumerate(joint_names):
+        out[f"window_max_error_deg.{name}"] = float(np.degrees(figures.max_error[j]))
+        out[f"window_band_deg.{name}"] = float(np.degrees(figures.limit[j]))
+        out[f"swing_hz.{name}"] = float(figures.swing_hz[j])
+        out[f"chatter_share.{name}"] = float(figures.chatter[j])
+    return out
 
 
 def _joint_figures(

@@ -361,14 +361,32 @@ class MetricsSpec(StrictModel):
         default_factory=list, description="times (s from segment start) at which ||q~|| is reported"
     )
     settling_band_deg: Number = Field(0.5, gt=0, description="settling band around the set-point, deg")
+    verdict_window: Number = Field(
+        0.1,
+        gt=0,
+        le=1,
+        description="verdicts: the final fraction of each segment they read (at least verdict_window_min_s)",
+    )
+    verdict_window_min_s: Number = Field(0.5, gt=0, description="verdicts: the shortest final window, s")
     saturated_fraction: Number = Field(
-        0.1, ge=0, le=1, description="verdict saturated: more than this fraction of a segment's joint-ticks clipped"
+        0.1, ge=0, le=1, description="verdict saturated: more than this fraction of the window's joint-ticks clipped"
     )
-    oscillation_window: Number = Field(
-        0.2, gt=0, le=1, description="verdict oscillating: the final fraction of each segment examined"
+    oscillation_min_hz: Number = Field(
+        1.0,
+        gt=0,
+        description="verdict oscillating: a joint's error swings about its window mean at this rate or more, Hz",
     )
-    oscillation_sign_changes: int = Field(
-        4, ge=0, description="verdict oscillating: more sign changes of a joint's error (outside the band) than this"
+    chatter_share: Number = Field(
+        0.25,
+        ge=0,
+        le=1,
+        description="verdict chattering: a joint's torque flips on more than this share of the window's ticks",
+    )
+    chatter_step: Number = Field(
+        0.1, ge=0, description="verdict chattering: a torque step counts when larger than this fraction of the limit"
+    )
+    tracking_fraction: Number = Field(
+        0.1, gt=0, description="verdicts tracking / lost: a joint's band is this fraction of its reference's range"
     )
     lyapunov_tolerance: Number = Field(
         1e-6, ge=0, description="a tick's rise of V counts when above this fraction of V at the segment's start"

@@ -48,9 +48,12 @@ HEADLINE = {
 
 VERDICT_STYLE = {
     "settled": "green",
+    "tracking": "green",
     "not_settled": "yellow",
+    "lost": "yellow",
     "oscillating": "yellow",
     "saturated": "red",
+    "chattering": "red",
     "interrupted": "yellow",
     "diverged": "bold red",
 }
@@ -133,7 +136,7 @@ def run(
 ) -> None:
     """Run an experiment spec: every controller on the same task; write metrics and time series.
 
-    Before running, prints one line with the conditions of `robotctl check` that fail (not with --quiet
+    Before running, prints one line with what `robotctl check` predicts of each controller (not with --quiet
     or --json). The run folder is checked before anything runs: one that already holds files is
     refused unless --force. --json prints the table's rows (every metric column), the statuses and
     verdicts and the run folder as JSON on stdout.

@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from robotctl.analysis.verdicts import SUCCESS
 from robotctl.report import REPORT_FILE, fmt, markdown_table
 from robotctl.sweep.summary import (
     ALL,
-    SUCCESS,
     SUMMARY_FILE,
     SweepParameter,
     controllers_of,
@@ -72,7 +72,7 @@ def wide(rows: pd.DataFrame, controllers: Sequence[str]) -> pd.DataFrame:
 def all_samples_table(summary: pd.DataFrame, controllers: Sequence[str]) -> str:
     """Per controller over every sample: runs, L2 and final error (mean [CI], median), success and verdicts (%)."""
     rows = summary[summary["parameter"] == ALL].set_index(["controller", "metric"])
-    verdicts = [c for c in summary.columns if c.startswith("verdict_") and c != f"verdict_{SUCCESS}"]
+    verdicts = [c for c in summary.columns if c.startswith("verdict_") and c.removeprefix("verdict_") not in SUCCESS]
     verdicts = [c for c in verdicts if (summary[c] > 0).any()]
     headers = ["controller", "runs", "no L2", "L2 mean [95 % CI] (deg)", "L2 median (deg)"]
     headers += ["final error mean [95 % CI] (deg)", "settled (%) [95 % CI]"]

@@ -32,10 +32,12 @@ metric == "l2_deg"``:
 - ``runs``: the group's runs; ``n``: those with a finite value of the metric, over which ``mean``,
   ``median``, ``ci_low`` and ``ci_high`` (95 % interval of the mean) are taken, in the metric's unit;
   ``missing`` = ``runs - n`` (a diverged run has no L2);
-- ``success_rate``: the fraction of the group's runs (all of them) whose verdict is ``settled``, with
-  ``success_ci_low``, ``success_ci_high`` (95 %); the same on both metrics' rows of a group;
+- ``success_rate``: the fraction of the group's runs (all of them) whose verdict is ``settled`` (on a
+  moving reference ``tracking``: :data:`robotctl.analysis.verdicts.SUCCESS`), with ``success_ci_low``,
+  ``success_ci_high`` (95 %); the same on both metrics' rows of a group;
 - ``verdict_<v>`` for each verdict of :data:`robotctl.analysis.verdicts.SEVERITY`: the fraction of
-  the group's runs with that verdict (``verdict_settled`` is ``success_rate``; they sum to 1).
+  the group's runs with that verdict (``verdict_settled`` plus ``verdict_tracking`` is ``success_rate``;
+  they sum to 1).
 
 **Intervals.** Mean: the bias-corrected and accelerated (BCa) bootstrap of
 :func:`scipy.stats.bootstrap`, :data:`N_RESAMPLES` resamples. Each interval draws from its own
@@ -58,16 +60,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from robotctl.analysis.verdicts import SEVERITY
+from robotctl.analysis.verdicts import SEVERITY, SUCCESS
 from robotctl.errors import RobotctlError
 
 SUMMARY_FILE = "summary.csv"
 
 METRICS = ("l2_deg", "final_error_deg")
 """The metrics summarised, deg."""
-
-SUCCESS = "settled"
-"""The verdict that counts as a success."""
 
 CONFIDENCE = 0.95
 """Level of every interval."""
@@ -295,7 +294,7 @@ def outcome(verdicts: pd.Series) -> dict[str, float]:
     """Success rate with its interval and the fraction of each verdict, over the runs ``verdicts``."""
     counts = verdicts.value_counts()
     runs = len(verdicts)
-    settled = int(counts.get(SUCCESS, 0))
+    settled = int(sum(counts.get(v, 0) for v in SUCCESS))
     low, high = success_interval(settled, runs)
     out = {"success_rate": settled / runs, "success_ci_low": low, "success_ci_high": high}
     return out | {f"verdict_{v}": counts.get(v, 0) / runs for v in SEVERITY}
