@@ -26,8 +26,6 @@ class SaturatedPD(Controller):
     """tau = s tanh(Kp q~ / s) - Kv qdot + g(q); gains kp (Nm/rad), kv (Nm s/rad), s (Nm)."""
 
     gain_names = ("kp", "kv", "s")
-    proportional_gain = "kp"  # robotctl check: the proportional sampling limit applies to kp (slope at 0)
-    damping_gain = "kv"  # and the derivative sampling limit to kv
     description = "tau = s tanh(Kp q~ / s) - Kv qdot + g(q)   (examples/my_controller.py)"
 
     def reset(self, ctx: ControlContext) -> None:

@@ -248,17 +248,20 @@ def paper_section(
 
 
 def check_section(report: CheckReport) -> str:
-    """What ``robotctl check`` says of the spec: the conditions that fail, and the L2 lower bounds."""
+    """What ``robotctl check`` predicted of each controller and why, and the massless L2 figures."""
     lines = ["## Before running: `robotctl check`", ""]
+    lines.append(f"{report.summary_line().removeprefix('check: ').split('; `robotctl check')[0]}.")
+    for p in report.predictions.values():
+        lines += [f"- {p.controller}: {reason}" for reason in p.reasons]
     failed = report.failed
-    lines.append(f"{len(failed)} of {len(report.conditions)} conditions fail" + (":" if failed else "."))
     if failed:
-        lines.append("")
+        lines += ["", "Conditions of the prediction that fail:", ""]
         lines += [f"- {c.text}" for c in failed]
-    if report.bounds:
-        rows = [(b.controller, b.l2_deg, "" if b.paper_l2_deg is None else b.paper_l2_deg) for b in report.bounds]
-        lines += ["", "L2 index no arm can beat with these gains (the massless, frictionless limit):", ""]
-        lines.append(markdown_table(rows, ["controller", "lower bound (deg)", "paper (deg)"], align="lrr"))
+    if report.massless:
+        rows = [(b.controller, b.l2_deg, "" if b.paper_l2_deg is None else b.paper_l2_deg) for b in report.massless]
+        title = "Massless L2 figure (each joint alone, massless and frictionless; not a bound for a coupled arm):"
+        lines += ["", title, ""]
+        lines.append(markdown_table(rows, ["controller", "massless L2 (deg)", "paper (deg)"], align="lrr"))
     return "\n".join(lines)
 
 

@@ -1,4 +1,4 @@
-"""L2 lower bounds (robotctl.analysis.bounds): closed form, numerical integration, the paper's gains."""
+"""The massless L2 figure (robotctl.analysis.massless): closed form, numerical integration, the paper's gains."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from robotctl.analysis.bounds import l2_lower_bound, squared_error_integral, task_l2_lower_bound
+from robotctl.analysis.massless import massless_l2, squared_error_integral, task_massless_l2
 from robotctl.control.regulators import ASINH, ATANH, IDENTITY, Shaping
 from robotctl.tasks import random_setpoints, setpoint
 
@@ -19,9 +19,9 @@ TABLE2 = {
 
 
 @pytest.mark.parametrize(("kind", "expected"), [("pd", 18.84), ("asinh", 12.43), ("atanh", 21.77)])
-def test_table2_gains_cannot_beat_these_l2_indices_over_5_s(kind: str, expected: float) -> None:
+def test_the_massless_l2_of_table2_gains_over_5_s(kind: str, expected: float) -> None:
     shaping, kp, kv = TABLE2[kind]
-    assert l2_lower_bound(shaping, np.array(kp), np.array(kv), E0, 5.0) == pytest.approx(expected, rel=5e-3)
+    assert massless_l2(shaping, np.array(kp), np.array(kv), E0, 5.0) == pytest.approx(expected, rel=5e-3)
 
 
 def test_the_pd_closed_form_is_the_integration_of_the_massless_limit() -> None:
@@ -44,23 +44,23 @@ def test_the_integration_agrees_with_an_independent_quadrature(shaping: Shaping)
     assert integrated == pytest.approx(by_quad, rel=1e-6)
 
 
-def test_more_gain_or_a_shorter_step_lowers_the_bound() -> None:
+def test_more_gain_or_a_shorter_step_lowers_the_figure() -> None:
     shaping, kp, kv = TABLE2["asinh"]
     kp, kv = np.array(kp), np.array(kv)
-    base = l2_lower_bound(shaping, kp, kv, E0, 5.0)
-    assert l2_lower_bound(shaping, 2 * kp, kv, E0, 5.0) < base
-    assert l2_lower_bound(shaping, kp, kv, E0 / 2, 5.0) < base
-    assert l2_lower_bound(shaping, kp, 2 * kv, E0, 5.0) > base
+    base = massless_l2(shaping, kp, kv, E0, 5.0)
+    assert massless_l2(shaping, 2 * kp, kv, E0, 5.0) < base
+    assert massless_l2(shaping, kp, kv, E0 / 2, 5.0) < base
+    assert massless_l2(shaping, kp, 2 * kv, E0, 5.0) > base
 
 
-def test_a_task_bound_is_the_mean_over_segments_from_the_previous_set_point() -> None:
+def test_a_tasks_figure_is_the_mean_over_segments_from_the_previous_set_point() -> None:
     shaping, kp, kv = TABLE2["pd"]
     kp, kv = np.array(kp), np.array(kv)
     sched = random_setpoints(np.zeros(3), count=3, hold=2.0, low=np.zeros(3), high=np.full(3, 0.8), seed=4)
     starts = [sched.q0, *[s.q_d for s in sched.segments[:-1]]]
     by_hand = np.mean(
-        [l2_lower_bound(shaping, kp, kv, s.q_d - a, 2.0) for s, a in zip(sched.segments, starts, strict=True)]
+        [massless_l2(shaping, kp, kv, s.q_d - a, 2.0) for s, a in zip(sched.segments, starts, strict=True)]
     )
-    assert task_l2_lower_bound(shaping, kp, kv, sched) == pytest.approx(by_hand)
+    assert task_massless_l2(shaping, kp, kv, sched) == pytest.approx(by_hand)
     single = setpoint(np.zeros(3), E0, 5.0)
-    assert task_l2_lower_bound(shaping, kp, kv, single) == pytest.approx(18.84, rel=5e-3)
+    assert task_massless_l2(shaping, kp, kv, single) == pytest.approx(18.84, rel=5e-3)

@@ -27,7 +27,6 @@ class Spring(Controller):
 
     gain_names = ("k", "c")
     gravity_compensation_default = False
-    damping_gain = "c"
     description = "tau = k q~ - c qdot"
 
     def torque(self, ctx):
@@ -137,16 +136,20 @@ def test_a_user_laws_gains_are_checked_like_a_built_ins(tmp_path: Path) -> None:
 
 
 def test_a_law_asking_for_an_unknown_context_field_is_refused(tmp_path: Path) -> None:
-    _law_file(tmp_path, LAW.replace('damping_gain = "c"', 'needs = frozenset({"jacobian"})'))
+    _law_file(tmp_path, LAW.replace('description = "', 'needs = frozenset({"jacobian"})\n    description = "'))
     with pytest.raises(SpecError, match="needs jacobian: unknown; a controller may need mass_matrix, bias"):
         build(load_spec(_spec(tmp_path, "laws.py:Spring")))
 
 
-def test_check_applies_the_limits_of_the_gains_a_user_law_declares(tmp_path: Path) -> None:
+def test_check_linearises_a_user_law_through_its_own_code(tmp_path: Path) -> None:
+    """The law declares nothing about its gains: check differences its torque (stiffness k, damping c)."""
     from robotctl.analysis.check import check
 
     _law_file(tmp_path)
     report = check(_spec(tmp_path, "laws.py:Spring"))
+    assert report.predictions["mine"].outcome in ("can_settle", "will_not_settle", "unstable")
+    goal = next(p for p in report.predictions["mine"].poses if p.pose.goal)
+    np.testing.assert_allclose(np.diag(goal.law.stiffness), [30, 40, 4], rtol=1e-7)
+    np.testing.assert_allclose(np.diag(goal.law.damping), [2, 2, 2], rtol=1e-7)
     names = {c.name for c in report.conditions}
-    assert names == {"positive_gains", "derivative_sampling"}  # c is declared a damping gain; k is not declared
-    assert not report.unchecked
+    assert {"loop_radius", "positive_gains", "derivative_sampling", "proportional_sampling"} <= names

@@ -57,7 +57,10 @@ def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outsi
     checked = runner.invoke(app, ["check", str(outside), "--json"])
     assert checked.exit_code == 0, checked.output
     conditions = [c for c in json.loads(checked.stdout)["conditions"] if c["controller"] == "saturated_pd"]
-    assert {c["name"] for c in conditions} == {"positive_gains", "derivative_sampling", "proportional_sampling"}
+    assert {"loop_radius", "settles", "positive_gains", "derivative_sampling", "proportional_sampling"} <= {
+        c["name"] for c in conditions
+    }  # its own code linearised: the law declares nothing
+    assert {p["controller"] for p in json.loads(checked.stdout)["predictions"]} == {"pd", "saturated_pd"}
 
     swept = runner.invoke(app, ["sweep", str(outside), "--out", str(tmp_path / "sweep"), "--workers", "2", "--json"])
     assert swept.exit_code == 0, swept.output

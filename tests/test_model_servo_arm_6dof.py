@@ -113,7 +113,7 @@ def test_check_and_a_tiny_tune_run_on_it(tmp_path: Path) -> None:
     assert checked.exit_code == 0, checked.output
     report = json.loads(checked.output)
     assert report["arm"]["torque_limits"]["joint2"] == 80.0  # the converted servo's forcerange
-    assert {c["name"] for c in report["conditions"]} >= {"positive_gains", "first_tick_torque", "control_budget"}
+    assert {c["name"] for c in report["conditions"]} >= {"loop_radius", "first_tick_torque", "holds_goal", "settles"}
     out = tmp_path / "tune"
     args = ["tune", str(path), "--method", "pso", "--population", "3", "--iterations", "1", "--workers", "1"]
     tuned = runner.invoke(app, [*args, "--out", str(out), "-q"])

@@ -1,4 +1,4 @@
-"""``robotctl check SPEC``: stability conditions, saturation and L2 bounds before anything runs."""
+"""``robotctl check SPEC``: what each controller will do on the simulated arm, and why, before anything runs."""
 
 from __future__ import annotations
 
@@ -17,28 +17,46 @@ if TYPE_CHECKING:
 
 EXIT_FAILED = 1
 
+OUTCOME_STYLE = {"can_settle": "green", "stable": "green", "will_not_settle": "yellow", "unstable": "bold red"}
+KIND_STYLE = {"prediction": "bold", "information": "", "explanation": "dim"}
+
+
+def predictions_table(report: CheckReport) -> Table:
+    """One row per controller: the outcome, the largest spectral radius at a goal, and why."""
+    table = Table(title=f"{report.spec.name}: what each controller will do on {report.spec.robot.model}")
+    for header in ("controller", "prediction", "spectral radius", "slowest mode at the goal", "why"):
+        table.add_column(header, justify="right" if header == "spectral radius" else "left")
+    for p in report.predictions.values():
+        goals = [x for x in p.poses if x.pose.goal] or p.poses
+        worst = max(goals, key=lambda x: x.radius)
+        style = OUTCOME_STYLE.get(p.outcome, "white")
+        table.add_row(p.controller, f"[{style}]{p.outcome.replace('_', ' ')}[/]", cell(worst.radius, 6),
+                      worst.slowest.describe(), "; ".join(p.reasons))  # fmt: skip
+    return table
+
 
 def conditions_table(report: CheckReport) -> Table:
-    """Every condition: both sides with their numbers, and whether it holds."""
-    table = Table(title=f"{report.spec.name}: conditions on {report.spec.robot.model} (nothing simulated)")
-    for header in ("controller", "condition", "joint", "value", "", "bound", "result", "note"):
+    """Every condition: its kind, both sides with their numbers, and whether it holds."""
+    table = Table(title="conditions (prediction: what it rests on; information; explanation: idealised arms)")
+    for header in ("controller", "kind", "condition", "joint", "value", "", "bound", "result", "note"):
         table.add_column(header, justify="right" if header in ("value", "bound") else "left")
     for c in report.conditions:
-        result = "[green]holds[/]" if c.holds else "[bold red]fails[/]"
+        result = "[green]holds[/]" if c.holds else ("[bold red]fails[/]" if c.kind == "prediction" else "[yellow]no[/]")
+        kind = f"[{KIND_STYLE[c.kind]}]{c.kind}[/]" if KIND_STYLE[c.kind] else c.kind
         table.add_row(
-            c.controller, c.name, c.joint or "all", f"{c.quantity} = {cell(c.lhs)}", c.relation,
+            c.controller, kind, c.name, c.joint or "all", f"{c.quantity} = {cell(c.lhs)}", c.relation,
             f"{c.bound} = {cell(c.rhs)}", result, c.note,
         )  # fmt: skip
     return table
 
 
-def bounds_table(report: CheckReport) -> Table:
-    """The L2 index no arm can beat with each controller's gains, beside the paper's figure."""
-    table = Table(title="L2 lower bound (eq. 19, the massless, frictionless limit)")
-    for header in ("controller", "bound (deg)", "paper (deg)", ""):
+def massless_table(report: CheckReport) -> Table:
+    """The massless L2 figure of each controller's gains, beside the paper's figure."""
+    table = Table(title="massless L2 (eq. 19 of each joint alone, massless and frictionless: not a bound for an arm)")
+    for header in ("controller", "massless L2 (deg)", "paper (deg)", ""):
         table.add_column(header, justify="left" if header in ("controller", "") else "right")
-    for b in report.bounds:
-        remark = "[yellow]the paper reports less than any arm allows[/]" if b.paper_below else ""
+    for b in report.massless:
+        remark = "[yellow]the paper reports less[/]" if b.paper_below else ""
         table.add_row(b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark)
     return table
 
@@ -47,14 +65,19 @@ def bounds_table(report: CheckReport) -> Table:
 def check(
     spec: Annotated[Path, typer.Argument(help="YAML experiment spec", dir_okay=False)],
     as_json: Annotated[bool, typer.Option("--json", help="machine-readable output (the same numbers)")] = False,
-    strict: Annotated[bool, typer.Option("--strict", help="exit 1 when a condition fails")] = False,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="exit 1 when a controller is not predicted to settle (or stay stable)")
+    ] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="only the summary line")] = False,
 ) -> None:
-    """Check a spec's gains against its arm before running: stability conditions, saturation, sampling, L2 bounds.
+    """Predict what each controller of a spec will do on its arm before running: unstable, will not settle, can settle.
 
-    Computed from the loaded MuJoCo model (mass matrix over the poses the task visits, friction,
-    armature, torque limits, gravity over the joint ranges). Exit 0 with the failed conditions
-    shown, 1 with --strict when one fails, 2 when the spec is bad.
+    From the loaded MuJoCo model: the sampled loop the engine runs, linearised at the task's poses
+    (MuJoCo's transition Jacobians over the physics steps of a tick, zero-order hold, encoders,
+    backward-difference velocity, delay, the law's own Jacobian), its spectral radius and modes;
+    where dry friction lets each joint rest; a model of each set-point segment read by the verdicts'
+    rules. Exit 0 with the predictions shown, 1 with --strict when a controller is not predicted to
+    settle (on a moving reference: to stay stable), 2 when the spec is bad.
     """
     from robotctl.analysis.check import check as check_spec
 
@@ -66,12 +89,11 @@ def check(
     if as_json:
         print(json.dumps(report.as_dict(), indent=2))
     elif not quiet:
+        console.print(predictions_table(report))
         console.print(conditions_table(report))
-        if report.bounds:
-            console.print(bounds_table(report))
-        if report.unchecked:
-            console.print(f"no known conditions for the structure of: {', '.join(report.unchecked)}")
+        if report.massless:
+            console.print(massless_table(report))
     if not as_json:
         console.print(report.summary_line(), highlight=False, markup=False, soft_wrap=True)
-    if strict and report.failed:
+    if strict and report.doubtful:
         raise typer.Exit(EXIT_FAILED)

@@ -31,15 +31,6 @@ class Controller:
     needs: ClassVar[frozenset[str]] = frozenset()
     """Context fields of :data:`~robotctl.control.context.ON_REQUEST` the law reads (``"mass_matrix"``,
     ``"bias"``): the engine computes them only for such a law."""
-    proportional_gain: ClassVar[str | None] = None
-    """The gain acting on the position error like a spring (Nm/rad at q~ = 0), if any: ``robotctl check``
-    applies the sampled-data limit of a proportional term to it."""
-    damping_gain: ClassVar[str | None] = None
-    """The gain acting on the velocity like a damper (Nm s/rad), if any: ``robotctl check`` applies the
-    sampled-data limit of a derivative term to it."""
-    gains_per_unit_inertia: ClassVar[bool] = False
-    """Whether those two gains are per unit inertia (1/s^2, 1/s: the law multiplies them by M(q), as computed
-    torque does), so that the sampled-data limits hold for them as for a joint of inertia 1."""
     clips: ClassVar[bool] = False
     """Whether the law clips its arguments to a domain (then :meth:`clipped_ticks` counts the ticks)."""
     description: ClassVar[str] = ""

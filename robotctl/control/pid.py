@@ -20,8 +20,6 @@ class PID(Controller):
     """PID per joint; gains kp (Nm/rad), ki (Nm/(rad s)), kd (Nm s/rad)."""
 
     gain_names = ("kp", "ki", "kd")
-    proportional_gain = "kp"
-    damping_gain = "kd"
     gravity_compensation_default = False
     description = "tau = Kp e + Ki int(e) - Kd qdot [+ g(q)]   (eq. 40; derivative on measurement)"
 

@@ -84,8 +84,6 @@ class ShapedPD(Controller):
     """
 
     gain_names = ("kp", "kv")
-    proportional_gain = "kp"
-    damping_gain = "kv"
     shaping: ClassVar[Shaping] = IDENTITY
 
     def reset(self, ctx: ControlContext) -> None:

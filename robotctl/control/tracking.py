@@ -53,9 +53,6 @@ class ComputedTorque(_ModelBased):
     """Computed torque (inverse dynamics) on the nominal model; gains kp (1/s^2), kv (1/s)."""
 
     description = "tau = M(q) (qddot_ref + Kp e + Kv edot) + b(q, qdot)   (b: Coriolis + gravity)"
-    proportional_gain = "kp"
-    damping_gain = "kv"
-    gains_per_unit_inertia = True
 
     def torque(self, ctx: ControlContext) -> np.ndarray:
         self._feedback(ctx)
@@ -71,8 +68,6 @@ class PDPlus(_ModelBased):
     """PD plus the model's feedforward M(q) qddot_ref + b(q, qdot); gains kp (Nm/rad), kv (Nm s/rad)."""
 
     description = "tau = Kp e + Kv edot + M(q) qddot_ref + b(q, qdot)   (PD + feedforward)"
-    proportional_gain = "kp"
-    damping_gain = "kv"
 
     def torque(self, ctx: ControlContext) -> np.ndarray:
         self._feedback(ctx)
