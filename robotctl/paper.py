@@ -28,11 +28,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from robotctl.spec import RandomSetpointsTask, SetpointTask, Spec
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 ROBOT = "reyes_3dof"
 CONTROL_DT = 0.0025
@@ -220,6 +223,8 @@ def comparison(
             )
     if not rows:
         return None
+    import pandas as pd  # the table's library, loaded when a table is made (``robotctl check`` needs none)
+
     return pd.DataFrame(rows)
 
 
