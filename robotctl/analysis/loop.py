@@ -220,14 +220,11 @@ class Mode:
 class TickMap:
     """The closed loop at one pose: ``matrix`` ``(N, N)`` over the state ``z`` of the module docstring.
 
-    ``positions`` (``(n, N)``) reads the joints' position deviations from z, ``torque_rows``
-    (``(n, N)``) the law's torque deviation (before clipping and delay).
+    ``positions`` (``(n, N)``) reads the joints' position deviations from z.
     """
 
     matrix: np.ndarray
     positions: np.ndarray
-    torque_rows: np.ndarray
-    clip_slope: np.ndarray
     control_dt: float
     joint_names: tuple[str, ...]
 
@@ -290,4 +287,4 @@ def tick_map(
         M[jw + (d - 1) * n : jw + d * n] = clipped
     positions = np.zeros((n, size))
     positions[:, ix : ix + nx] = P
-    return TickMap(M, positions, torque, clip, float(control_dt), tuple(joint_names))
+    return TickMap(M, positions, float(control_dt), tuple(joint_names))

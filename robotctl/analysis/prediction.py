@@ -123,10 +123,6 @@ class Prediction:
         """The largest spectral radius over the poses."""
         return max(p.radius for p in self.poses)
 
-    @property
-    def worst_pose(self) -> PoseLoop:
-        """The pose of the largest spectral radius."""
-        return max(self.poses, key=lambda p: p.radius)
 
 
 def task_poses(schedule: Schedule, modelled: Sequence[int] | None = None) -> list[Pose]:
@@ -236,11 +232,9 @@ def _unstable_reason(unstable: list[PoseLoop]) -> str:
 
 def _unsettled_reasons(s: SegmentModel, schedule: Schedule) -> list[str]:
     """Why a stable segment will not settle: the modelled run's verdict in its window, and the joints outside."""
-    tag, out = _tag(s, schedule), []
-    if s.verdict in ("settled", ""):
+    tag, out, f = _tag(s, schedule), [], s.figures
+    if s.verdict in ("settled", "") or f is None:
         return out
-    f = s.figures
-    assert f is not None
     outside = [
         f"{b.joint} up to {np.degrees(e):.3g} deg{_rest_note(b, lim)}"
         for b, e, lim in zip(s.bands, f.max_error, f.limit, strict=True) if e > lim
@@ -248,7 +242,7 @@ def _unsettled_reasons(s: SegmentModel, schedule: Schedule) -> list[str]:
     what = {"not_settled": "is outside the band", "saturated": "is saturated", "chattering": "chatters",
             "oscillating": "oscillates"}[s.verdict]  # fmt: skip
     detail = f": {', '.join(outside)}" if outside else ""
-    out.append(f"{tag}the modelled run {what} in the verdict's window (from {s.figures.start:.3g} s){detail}")
+    out.append(f"{tag}the modelled run {what} in the verdict's window (from {f.start:.3g} s){detail}")
     return out
 
 
@@ -293,11 +287,9 @@ def _segments(
                                      clipped[:-1], limits, rules)  # fmt: skip
             verdict = segment_verdict("ok", figures, rules)
             k = int(np.searchsorted(response.time, figures.start))
-            there = seg.q_d - response.error[k]
-            if (
-                np.abs(there - seg.q_d).max() > 0.5 * ANCHOR_SPACING
-            ):  # elsewhere than the goal: is the loop stable there?
-                caught = analysis.pose_loop(lineariser, Pose("the modelled run's pose in the window", seg.start, there,
-                                                             zeros, zeros))[0]  # fmt: skip
+            there = seg.q_d - response.error[k]  # where the modelled arm is as the window opens
+            if np.abs(there - seg.q_d).max() > 0.5 * ANCHOR_SPACING:  # not at the goal: is the loop stable there?
+                where = Pose("the modelled run's pose in the window", seg.start, there, zeros, zeros)
+                caught = analysis.pose_loop(lineariser, where)[0]
         out.append(SegmentModel(i, start, seg.q_d, bands, limits, first, rest, response, figures, verdict, caught))
     return out

@@ -63,25 +63,13 @@ class StepResponse:
     """The modelled segment; times in s from the segment's start, arrays ``(K + 1, n)`` (rad, Nm).
 
     ``error`` is ``q_d - q``; ``torque`` the law's, before clipping; ``applied`` what the arm got
-    (its last row, the closing sample's, is never applied: zeros); ``held`` whether dry friction holds
-    each joint; ``anchors`` how many poses the model was linearised at.
+    (its last row, the closing sample's, is never applied: zeros).
     """
 
     time: np.ndarray
     error: np.ndarray
     torque: np.ndarray
     applied: np.ndarray
-    held: np.ndarray
-    anchors: int
-
-    def settling_time(self, band: float) -> float:
-        """The first time after which every joint stays within ``band`` (rad); inf if it is outside at the end."""
-        outside = np.flatnonzero(np.any(np.abs(self.error) > band, axis=1))
-        if not outside.size:
-            return 0.0
-        if outside[-1] == len(self.time) - 1:
-            return float("inf")
-        return float(self.time[outside[-1] + 1])
 
     def clipping_time(self, limits: np.ndarray) -> np.ndarray:
         """Per joint, the end (s) of the last tick whose torque lies beyond the limit (0: never), ``(n,)``."""
@@ -133,7 +121,7 @@ class _Model:
         self.pending = deque([np.zeros(n)] * self.delay)  # the engine applies 0 until the first delayed torque
         self.held = np.zeros(n, bool)
         self.error, self.torque = np.empty((ticks + 1, n)), np.empty((ticks + 1, n))
-        self.applied, self.held_log = np.zeros((ticks + 1, n)), np.zeros((ticks + 1, n), bool)
+        self.applied = np.zeros((ticks + 1, n))
 
     def anchor_at(self, q: np.ndarray, current: _Anchor | None) -> _Anchor:
         """The anchor of the grid cell ``q`` is in (``current`` if ``q`` is still in its cell)."""
@@ -165,9 +153,7 @@ class _Model:
             quiet = 0 if changed else quiet + 1
             if quiet >= QUIET_TICKS and k < self.ticks:
                 k, quiet = self._glide(k), 0
-        self.held_log[self.ticks] = self.held
-        return StepResponse(np.arange(self.ticks + 1) * self.T, self.error, self.torque, self.applied, self.held_log,
-                            len(self.anchors))  # fmt: skip
+        return StepResponse(np.arange(self.ticks + 1) * self.T, self.error, self.torque, self.applied)
 
     def _tick(self, k: int) -> bool:
         """Tick ``k``; whether anything discrete changed in it (anchor, held set, clipping)."""
@@ -196,7 +182,6 @@ class _Model:
         else:  # a sliding joint whose velocity reversed (or creeps) is held if it can be; a held one slides if not
             held = self.may_hold & within & (self.held | (v * self.v_before <= 0.0) | (np.abs(v) <= self.creep))
         self.held = held
-        self.held_log[k] = held
         sliding = self.may_hold & ~held
         force = np.where(sliding, -self.friction * np.sign(np.where(v != 0.0, v, net)), 0.0)
         fast = float(np.abs(v).max(initial=0.0)) > QUIET_SPEED
@@ -254,7 +239,7 @@ class _Model:
             return k
         last = k + stop  # ticks k .. last - 1 are accepted; tick ``last`` runs one by one
         self.error[k:last], self.torque[k:last] = self.goal - q[:stop], tau[:stop]
-        self.applied[k:last], self.held_log[k:last] = applied[:stop], held
+        self.applied[k:last] = applied[:stop]
         end = rows[stop]
         self.x, self.previous = end[layout.x].copy(), end[layout.previous].copy()
         self.s = end[layout.memory].copy()
