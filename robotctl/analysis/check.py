@@ -21,6 +21,7 @@ import numpy as np
 
 from robotctl.analysis.arm import ArmFacts, arm_facts
 from robotctl.analysis.conditions import Condition, conditions_of
+from robotctl.analysis.loop import Mode
 from robotctl.analysis.massless import task_massless_l2
 from robotctl.analysis.prediction import CAN_SETTLE, STABLE, LoopAnalysis, Prediction, predict
 from robotctl.analysis.verdicts import VerdictRules
@@ -129,7 +130,7 @@ def prediction_dict(p: Prediction) -> dict[str, object]:
     }
 
 
-def _mode_dict(m) -> dict[str, object]:
+def _mode_dict(m: Mode) -> dict[str, object]:
     return {"magnitude": m.magnitude, "frequency_hz": m.frequency_hz, "damping_ratio": m.damping_ratio,
             "decay_s": m.decay_s, "joints": list(m.joints)}  # fmt: skip
 

@@ -43,8 +43,6 @@ EQ15_DELTA = 3.0
 DERIVATIVE_LIMIT = 2.0
 """b = T lambda(M^-1 D) below this: the damping pole of a unit inertia under zero-order hold stays inside the circle."""
 
-KINDS = ("prediction", "information", "explanation")
-
 
 @dataclass(frozen=True)
 class Condition:

@@ -124,7 +124,6 @@ class Prediction:
         return max(p.radius for p in self.poses)
 
 
-
 def task_poses(schedule: Schedule, modelled: Sequence[int] | None = None) -> list[Pose]:
     """q0, and per segment :data:`PATH_POINTS` of the way from its start and its set-point (the way only for the
     ``modelled`` segments, None: all); a moving segment's reference at :data:`MOVING_POINTS` times (with its rates)."""

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.table import Table
 
-from robotctl.cli import app, cell, console, fail
+from robotctl.cli import app, cell, console, fail, print_json
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -87,7 +86,7 @@ def check(
         fail(str(exc))
         return
     if as_json:
-        print(json.dumps(report.as_dict(), indent=2))
+        print_json(report.as_dict())
     elif not quiet:
         console.print(predictions_table(report))
         console.print(conditions_table(report))
