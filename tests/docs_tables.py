@@ -529,7 +529,7 @@ def noise_delay() -> list[str]:
     each = " / ".join(labels)
     ticks = " / ".join(str(int(d)) for d in delays)
     header = ["noise std (rad)", *(f"{c} L2 (deg), delay {ticks} ticks" for c in labels)]
-    header += [f"final error (deg): {each}", f"settled: {each}", f"saturated: {each}"]
+    header += [f"final error (deg): {each}", f"settled: {each}", f"chattering: {each}", f"saturated: {each}"]
     table = []
     for std in sorted(rows[noise].unique()):
         means = {c: [float(l2[(c, std, d)]) for d in delays] for c in labels}
@@ -538,7 +538,7 @@ def noise_delay() -> list[str]:
         line += [bold(" / ".join(num(v) for v in means[c]), c == best) for c in labels]
         line += [" / ".join(num(_at(final, c, std)["mean"]) for c in labels)]
         at = [_at(verdicts, c, std) for c in labels]
-        line += [_shares(at, "success_rate"), _shares(at, "verdict_saturated")]
+        line += [_shares(at, "success_rate"), _shares(at, "verdict_chattering"), _shares(at, "verdict_saturated")]
         table.append(line)
     return markdown_table(header, table)
 
