@@ -45,6 +45,7 @@ from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import NoSiteError, Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (
+    CartesianTask,
     ControllerSpec,
     IkWaypointsTask,
     RandomSetpointsTask,
@@ -363,6 +364,11 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
         from robotctl.ik import waypoint_schedule  # IK runs here: every target is solved before the run
 
         sched = waypoint_schedule(spec, robot, q0, seed=section_seeds(spec).ik)
+    elif isinstance(task, CartesianTask):
+        from robotctl.ik.path import cartesian_schedule  # the path is converted to joints here, before the run
+
+        sched = cartesian_schedule(spec, robot, q0)
+        _check_limits(sched.reference(spec.sim.control_dt), "task reference", robot, spec)
     else:  # pragma: no cover - the spec's discriminated union admits no other kind
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
     _check_on_the_tick_grid(sched, spec)
@@ -393,6 +399,7 @@ def _check_on_the_tick_grid(sched: Schedule, spec: Spec) -> None:
     """Every segment must start and end on a control tick (durations are whole control periods)."""
     dt = spec.sim.control_dt
     fields = {SetpointTask: "task.duration", RandomSetpointsTask: "task.hold"}
+    fields[CartesianTask] = "task.path.waypoints.times"
     fields[TrajectoryTask] = "task.waypoints.times" if getattr(spec.task, "waypoints", None) else "task.duration"
     field = fields.get(type(spec.task), "task.hold / task.transition")
     for seg in sched.segments:

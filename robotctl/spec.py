@@ -320,13 +320,153 @@ class TrajectoryTask(StrictModel):
         return self
 
 
-TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask | TrajectoryTask, Field(discriminator="kind")]
+Point = Annotated[list[Number], Field(min_length=3, max_length=3)]
+"""A point or direction in the world frame, [x, y, z], m."""
+
+Orientation = Annotated[list[Number], Field(min_length=3, max_length=4)]
+"""An orientation in the world frame: a quaternion [w, x, y, z], or [roll, pitch, yaw] (rad, extrinsic X-Y-Z)."""
+
+
+class LinePathSpec(StrictModel):
+    """The straight segment from ``start`` to ``end``."""
+
+    start: Point = Field(description="m, world frame")
+    end: Point = Field(description="m, world frame")
+
+    @model_validator(mode="after")
+    def _apart(self) -> LinePathSpec:
+        if self.start == self.end:
+            raise ValueError("start and end are the same point: a line needs two")
+        return self
+
+
+class CirclePathSpec(StrictModel):
+    """The circle of ``radius`` about ``centre`` in the plane normal to ``normal``, counter-clockwise about it.
+
+    It starts ``phase`` rad from the plane's first axis: world x projected onto the plane (world y when
+    the normal is along x).
+    """
+
+    centre: Point = Field(description="m, world frame")
+    radius: Number = Field(gt=0, description="m")
+    normal: Point = Field(default_factory=lambda: [0.0, 0.0, 1.0], description="normal of the circle's plane")
+    phase: Number = Field(0.0, description="rad: where the circle starts, about the normal from the plane's first axis")
+
+    @field_validator("normal")
+    @classmethod
+    def _non_zero(cls, v: list[float]) -> list[float]:
+        if not any(v):
+            raise ValueError("the normal must not be zero")
+        return v
+
+
+class WaypointPathSpec(StrictModel):
+    """Straight legs through ``points`` reached at ``times`` (at rest at each), optionally turning through
+    ``orientations`` (one per point)."""
+
+    points: list[Point] = Field(min_length=2, description="m, world frame")
+    times: list[Annotated[Number, Field(ge=0)]] = Field(min_length=2, description="s, rising strictly from 0")
+    orientations: list[Orientation] | None = Field(
+        None, description="one per point: [w, x, y, z] or [roll, pitch, yaw] rad; unset: the task's orientation"
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> WaypointPathSpec:
+        if self.times[0] != 0:
+            raise ValueError(f"times: the first point is at t = 0, got {self.times[0]:g}")
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
+            raise ValueError(f"times: expected strictly rising times, got {self.times}")
+        if len(self.points) != len(self.times):
+            raise ValueError(f"points: expected one point per time ({len(self.times)}), got {len(self.points)}")
+        if self.orientations is not None and len(self.orientations) != len(self.points):
+            raise ValueError(f"orientations: expected one per point ({len(self.points)}), got {len(self.orientations)}")
+        if any(a == b for a, b in zip(self.points, self.points[1:], strict=False)):
+            raise ValueError("points: two successive points are the same")
+        return self
+
+
+class PathSpec(StrictModel):
+    """The end effector's path: exactly one of ``line``, ``circle``, ``waypoints``."""
+
+    line: LinePathSpec | None = Field(None, exclude_if=lambda v: v is None, description="a straight segment")
+    circle: CirclePathSpec | None = Field(None, exclude_if=lambda v: v is None, description="a circle")
+    waypoints: WaypointPathSpec | None = Field(
+        None, exclude_if=lambda v: v is None, description="straight legs through points at given times"
+    )
+
+    @model_validator(mode="after")
+    def _one(self) -> PathSpec:
+        given = [k for k in ("line", "circle", "waypoints") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of line, circle, waypoints (got {', '.join(given) or 'none'})")
+        return self
+
+
+class TimingSpec(StrictModel):
+    """How fast a traversal goes: its speed profile, and its peak speed or its duration (not for waypoints,
+    whose times set every leg's duration)."""
+
+    profile: Literal["trapezoidal", "quintic"] = Field(
+        "trapezoidal", description="trapezoidal: constant acceleration, cruise, deceleration; quintic: minimum jerk"
+    )
+    speed: Number | None = Field(None, gt=0, description="peak speed, m/s (or give duration)")
+    duration: Number | None = Field(None, gt=0, description="time of one traversal, s (or give speed)")
+    accel: Number = Field(0.5, gt=0, description="trapezoidal: acceleration and deceleration, m/s^2")
+
+
+class PathIkSpec(StrictModel):
+    """How a Cartesian path becomes a joint reference: damped least squares at every control tick, each sample
+    starting from the previous sample's solution (:mod:`robotctl.ik.path`)."""
+
+    tol: Number = Field(1e-9, gt=0, description="residual (m; and rad, with an orientation) of a reached sample")
+    steps: int = Field(20, ge=1, description="damped least-squares steps per sample at most")
+    fix: dict[str, Number] | None = Field(
+        None, description="joints held, rad; unset = the robot's default (amiri_5dof: joint5 = 1.57)"
+    )
+
+
+class CartesianTask(StrictModel):
+    """The end effector follows a Cartesian path, ``repeat`` times, converted to a joint reference by IK.
+
+    The arm starts at rest at the IK solution of the path's first point nearest ``q0``. Each traversal
+    is a segment, from rest to rest; an open path (a line, waypoints) is traversed there and back, a
+    circle round again. ``orientation``: ``free`` (the path constrains the position only), ``held``
+    (the end effector keeps its orientation at ``q0``), or one given ([w, x, y, z] or roll, pitch, yaw).
+    """
+
+    kind: Literal["cartesian"] = Field("cartesian", description="a Cartesian path of the end effector")
+    q0: Pose = Field("home", description="where the IK of the path's start begins (rad, or a keyframe name)")
+    path: PathSpec = Field(description="line, circle or waypoints")
+    orientation: Literal["free", "held"] | Orientation = Field(
+        "free", description="free, held (the orientation at q0), or [w, x, y, z] / [roll, pitch, yaw] rad"
+    )
+    timing: TimingSpec = Field(default_factory=TimingSpec, description="the speed profile of each traversal")
+    repeat: int = Field(1, ge=1, description="traversals (an open path goes there and back)")
+    ik: PathIkSpec = Field(default_factory=PathIkSpec, description="the conversion to joint space")
+
+    @model_validator(mode="after")
+    def _timing(self) -> CartesianTask:
+        waypoints = self.path.waypoints is not None
+        given = [k for k in ("speed", "duration") if getattr(self.timing, k) is not None]
+        if waypoints and given:
+            raise ValueError(f"timing.{given[0]}: the waypoints' times set every leg's duration; leave it out")
+        if not waypoints and len(given) != 1:
+            raise ValueError("timing: give exactly one of speed (peak, m/s) and duration (s)")
+        if waypoints and self.path.waypoints.orientations is not None and self.orientation != "free":
+            raise ValueError("orientation: the waypoints give their own orientations; leave it out")
+        return self
+
+
+TaskSpec = Annotated[
+    SetpointTask | RandomSetpointsTask | IkWaypointsTask | TrajectoryTask | CartesianTask, Field(discriminator="kind")
+]
 
 TASK_KINDS: dict[str, type[StrictModel]] = {
     "setpoint": SetpointTask,
     "random_setpoints": RandomSetpointsTask,
     "ik_waypoints": IkWaypointsTask,
     "trajectory": TrajectoryTask,
+    "cartesian": CartesianTask,
 }
 """The task sections by their ``kind``."""
 

@@ -23,6 +23,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from robotctl.paths import CartesianReference, PathMotion, sample
 from robotctl.seeds import generator
 
 
@@ -81,6 +82,37 @@ class Sinusoid:
 
 
 @dataclass(frozen=True)
+class SampledMotion:
+    """A reference known at the control ticks ``k dt`` only (an IK conversion): ``q``, ``qdot``, ``qddot``, each
+    ``(K + 1, n)`` (rad, rad/s, rad/s^2); :meth:`at` takes times on that grid."""
+
+    dt: float
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        k = np.rint(np.asarray(t, float) / self.dt).astype(int)
+        return self.q[k], self.qdot[k], self.qddot[k]
+
+
+@dataclass(frozen=True)
+class PathConversion:
+    """A Cartesian path converted to joint space at the control rate, sample by sample (:mod:`robotctl.ik.path`).
+
+    ``motion`` is the joint reference; ``residual_m`` (``(K + 1,)``) the end effector's distance from the
+    path sample at the joint reference, ``residual_rad`` its orientation error (None: the orientation is
+    free), ``reached`` whether the sample was reached within the tolerance without collision (where
+    not, the reference holds the closest pose found).
+    """
+
+    motion: SampledMotion
+    residual_m: np.ndarray
+    residual_rad: np.ndarray | None
+    reached: np.ndarray
+
+
+@dataclass(frozen=True)
 class Segment:
     """A set-point ``q_d`` (rad, shape ``(n,)``) held from ``start`` to ``end`` (s), or a motion followed.
 
@@ -88,7 +120,9 @@ class Segment:
     ``[start, start + transition)`` (see the module docstring). With a ``motion`` the reference is
     the motion over the whole segment, and ``q_d`` is where it ends. ``target`` is the Cartesian
     point (m, world) the set-point was solved for, if any; ``info`` holds extra figures that
-    the metrics copy into the segment's row (e.g. the target's name and the IK residual).
+    the metrics copy into the segment's row (e.g. the target's name and the IK residual). ``path`` is the
+    end effector's Cartesian reference over the segment (a ``cartesian`` task), which ``motion``, its IK
+    conversion, follows in joint space.
     """
 
     start: float
@@ -98,6 +132,7 @@ class Segment:
     target: np.ndarray | None = None
     info: Mapping[str, Any] = field(default_factory=dict)
     motion: Motion | None = None
+    path: PathMotion | None = None
 
     @property
     def moving(self) -> bool:
@@ -128,6 +163,7 @@ class Schedule:
     segments: tuple[Segment, ...]
     warnings: tuple[str, ...] = ()  # problems found while building it (e.g. skipped targets)
     skipped: tuple[str, ...] = ()  # names of targets left out (unreachable)
+    conversion: PathConversion | None = None  # a cartesian task's joint reference, as converted by IK
 
     @property
     def duration(self) -> float:
@@ -159,6 +195,14 @@ class Schedule:
         for rows, motion in self._motions(t):
             _, velocity[rows], acceleration[rows] = motion.at(t[rows])
         return velocity, acceleration
+
+    def cartesian_reference(self, control_dt: float) -> CartesianReference | None:
+        """The end effector's reference at every sample time (:class:`~robotctl.paths.CartesianReference`,
+        ``K + 1`` rows), or None when the task is not Cartesian."""
+        if any(seg.path is None for seg in self.segments):
+            return None
+        paths = [seg.path for seg in self.segments if seg.path is not None]
+        return sample(paths, [seg.end for seg in self.segments], self.sample_times(control_dt))
 
     def sample_times(self, control_dt: float) -> np.ndarray:
         """``k * control_dt`` for k = 0..n_ticks, s."""
