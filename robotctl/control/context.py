@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-ON_REQUEST = ("mass_matrix", "bias")
-"""Context fields computed only for controllers that name them in :attr:`Controller.needs` (MuJoCo calls per tick)."""
+ON_REQUEST = ("mass_matrix", "bias", "task_space", "inverse_mass_matrix")
+"""Context fields computed only for controllers that name them in :attr:`Controller.needs` (MuJoCo calls per tick).
+
+``task_space`` stands for the end effector's fields (:data:`TASK_SPACE_FIELDS`) and the Cartesian
+reference's (:data:`TASK_REFERENCE_FIELDS`), which only a ``cartesian`` task has."""
+
+TASK_SPACE_FIELDS = ("ee_position", "ee_quat", "ee_velocity", "jacobian")
+"""The end effector at the measured state, for a law whose :attr:`Controller.needs` names ``"task_space"``."""
+
+TASK_REFERENCE_FIELDS = ("x_ref", "quat_ref", "xdot_ref", "xddot_ref", "posture")
+"""The Cartesian reference, for the same laws."""
 
 
 class ControlContext:
@@ -34,13 +43,31 @@ class ControlContext:
         bias: the nominal model's bias forces at (q_meas, qdot_est), Nm: Coriolis, centrifugal
             and gravity, C(q, qdot) qdot + g(q) (MuJoCo's ``qfrc_bias``); only for a controller
             whose :attr:`Controller.needs` names ``"bias"``, else None.
+        inverse_mass_matrix: M(q_meas)^-1, 1/(kg m^2), ``(B, n, n)``: from MuJoCo's factorisation of the
+            nominal model's inertia (``mj_solveM``; uncontrolled joints, if any, move freely under it);
+            only for a controller whose :attr:`Controller.needs` names ``"inverse_mass_matrix"``, else None.
         tau: a ``(B, n)`` buffer a controller may write its torque into and return (the engine's
             command buffer, the actuators' controls themselves): returning it saves a copy.
+
+    The task-space fields, for a controller whose :attr:`Controller.needs` names ``"task_space"``
+    (on a ``cartesian`` task; else each is None). World frame; 6-vectors are linear then angular:
+
+    Attributes:
+        ee_position: the end effector's position at q_meas, m, ``(B, 3)``.
+        ee_quat: its orientation, unit quaternion (w, x, y, z), ``(B, 4)``.
+        ee_velocity: its velocity J(q_meas) qdot_est, ``(B, 6)``: m/s, then rad/s.
+        jacobian: J(q_meas), ``(B, 6, n)``: m/rad (linear rows), then rad/rad (angular rows).
+        x_ref: the reference position, m, ``(B, 3)``.
+        quat_ref: the reference orientation, ``(B, 4)``; None when the task leaves the orientation free.
+        xdot_ref: the reference velocity, ``(B, 6)``, m/s then rad/s (the angular part zero when free).
+        xddot_ref: the reference acceleration, ``(B, 6)``, m/s^2 then rad/s^2.
+        posture: the arm's start pose, rad, ``(B, n)``: where a null-space posture term may pull (for a
+            ``cartesian`` task, the IK solution of the path's start nearest the task's ``q0``).
     """
 
     __slots__ = (
         "dt", "t", "q_ref", "qdot_ref", "qddot_ref", "q_meas", "qdot_est", "error", "error_and_qdot", "gravity",
-        "mass_matrix", "bias", "tau",
+        "mass_matrix", "bias", "inverse_mass_matrix", "tau", *TASK_SPACE_FIELDS, *TASK_REFERENCE_FIELDS,
     )  # fmt: skip
 
     def __init__(self, shape: tuple[int, int], *, dt: float, gravity: np.ndarray | None = None) -> None:
@@ -55,6 +82,9 @@ class ControlContext:
         self.gravity = np.zeros(shape) if gravity is None else gravity
         self.mass_matrix: np.ndarray | None = None
         self.bias: np.ndarray | None = None
+        self.inverse_mass_matrix: np.ndarray | None = None
+        for name in (*TASK_SPACE_FIELDS, *TASK_REFERENCE_FIELDS):
+            setattr(self, name, None)
         self.tau = np.zeros(shape)
 
     @property

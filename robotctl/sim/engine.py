@@ -11,8 +11,10 @@ numbers do not depend on the company it runs in. At every control tick ``k`` (``
    derivatives qdot_ref, qddot_ref (zeros for a reference that only holds set-points), q_meas,
    qdot_est, q~ = q_ref - q_meas and, if it uses it, the nominal model's g(q_meas); a controller
    that declares it (:attr:`~robotctl.control.Controller.needs`) also gets the nominal model's
-   M(q_meas) and bias forces at (q_meas, qdot_est) (:class:`~robotctl.sim.physics.Dynamics`),
-   computed for it alone: a law that declares nothing costs nothing more;
+   M(q_meas) and bias forces at (q_meas, qdot_est) (:class:`~robotctl.sim.physics.Dynamics`), and
+   the task-space context: the end effector's pose, velocity and Jacobian, M(q_meas)^-1 and the
+   Cartesian reference (:class:`~robotctl.sim.task_space.TaskSpace`), each computed for such a law
+   alone: a law that declares nothing costs nothing more;
 4. its torque is clipped to the actuator limits and held (zero-order hold) for the
    ``dt / physics_dt`` physics steps until the next tick; with a control delay of ``d`` ticks
    (``delay_ticks``) the torque computed at tick ``k`` is the one applied at tick ``k + d``, and
@@ -41,6 +43,7 @@ physics step (``after`` in the tick: where the control delay applies the torque 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from itertools import repeat
 
 import mujoco
 import numpy as np
@@ -53,6 +56,7 @@ from robotctl.sensors import Encoders
 from robotctl.sim.divergence import Divergence, DivergenceCheck
 from robotctl.sim.physics import Dynamics, Gravity, make_physics
 from robotctl.sim.rollouts import Rollouts
+from robotctl.sim.task_space import TaskSpace
 from robotctl.tasks import Schedule
 from robotctl.timing import substeps_of
 
@@ -103,6 +107,7 @@ class Engine:
         self.physics = make_physics(robot, self.size, threads=threads, models=physics_models)
         self._gravity: tuple[Gravity, Gravity] | None = None
         self._dynamics: dict[bool, Dynamics] = {}
+        self._task_space: dict[bool, TaskSpace] = {}
 
     def gravity_slots(self) -> tuple[Gravity, Gravity]:
         """Two evaluators of the nominal model's g(q) for B rollouts (this tick's and the last one's)."""
@@ -115,6 +120,12 @@ class Engine:
         if bias not in self._dynamics:
             self._dynamics[bias] = Dynamics(self.robot, self.size, bias=bias)
         return self._dynamics[bias]
+
+    def task_space(self, *, inverse_mass: bool) -> TaskSpace:
+        """The evaluator of the end effector's pose, velocity and Jacobian (and, with ``inverse_mass``, M(q)^-1)."""
+        if inverse_mass not in self._task_space:
+            self._task_space[inverse_mass] = TaskSpace(self.robot, self.size, inverse_mass=inverse_mass)
+        return self._task_space[inverse_mass]
 
     def run(
         self, controller: Controller, schedule: Schedule | Sequence[Schedule], *, progress: Progress | None = None
@@ -173,6 +184,26 @@ def _references(
     return np.ascontiguousarray(np.broadcast_to(q0, shape[1:])), per_rollout(ref), moving
 
 
+def _cartesian_references(
+    schedule: Schedule | Sequence[Schedule], dt: float, size: int
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
+    """The end effector's reference of one schedule for all rollouts, or one each: position ``(K + 1, B, 3)``,
+    orientation ``(K + 1, B, 4)`` (None when free), velocity and acceleration ``(K + 1, B, 6)``."""
+    schedules = [schedule] if isinstance(schedule, Schedule) else list(schedule)
+    refs = [s.cartesian_reference(dt) for s in schedules]
+    if any(r is None for r in refs):
+        raise RobotctlError("a controller that needs the task-space context runs on a cartesian task only")
+    if len({r.rows for r in refs}) != 1:
+        raise RobotctlError("schedules: every rollout's path must hold an orientation, or none")
+
+    def stacked(field: str) -> np.ndarray:
+        a = np.stack([getattr(r, field) for r in refs], axis=1)
+        return np.ascontiguousarray(np.broadcast_to(a, (a.shape[0], size, a.shape[2])))
+
+    quat = None if refs[0].quat is None else stacked("quat")
+    return stacked("position"), quat, stacked("velocity"), stacked("acceleration")
+
+
 class _Run:
     """One run of an engine: the logs, the context, the tick loop and the bookkeeping of statuses.
 
@@ -213,10 +244,19 @@ class _Run:
         self.inv_dt = np.full(self.shape, 1.0 / dt)
         self.ctx = ControlContext(self.shape, dt=dt)
         needs = controller.needs
-        self.dynamics = engine.dynamics(bias="bias" in needs) if needs else None
+        self.dynamics = engine.dynamics(bias="bias" in needs) if needs & {"mass_matrix", "bias"} else None
         if self.dynamics is not None:
             self.ctx.mass_matrix = self.dynamics.mass_matrix if "mass_matrix" in needs else None
             self.ctx.bias = self.dynamics.bias if "bias" in needs else None
+        self.task_space, self.cartesian = None, None
+        if needs & {"task_space", "inverse_mass_matrix"}:
+            self.task_space = engine.task_space(inverse_mass="inverse_mass_matrix" in needs)
+            self.ctx.inverse_mass_matrix = self.task_space.inverse_mass_matrix
+        if "task_space" in needs:
+            ts, ctx = self.task_space, self.ctx
+            ctx.ee_position, ctx.ee_quat, ctx.ee_velocity, ctx.jacobian = ts.position, ts.quat, ts.velocity, ts.jacobian
+            self.cartesian = _cartesian_references(schedule, dt, B)
+            ctx.posture = q0
         ctrl = self.physics.ctrl
         self.direct_ctrl = ctrl is not None and _contiguous(ctrl) and not self.delay
         self.ctx.tau = ctrl if self.direct_ctrl else np.zeros(self.shape)
@@ -270,7 +310,10 @@ class _Run:
         qt, vt = physics.q, physics.v
         noisy, delay, applied = self.noise is not None, self.delay, self.applied
         noise = self.noise[start:stop] if noisy else self.time[start:stop]  # (a placeholder without noise)
-        dynamics, moving = self.dynamics, self.rates is not None
+        dynamics, moving, task_space = self.dynamics, self.rates is not None, self.task_space
+        cartesian = None
+        if self.cartesian is not None:
+            cartesian = zip(*(repeat(None) if a is None else a[start:stop] for a in self.cartesian), strict=False)
         rates = zip(self.rates[0][start:stop], self.rates[1][start:stop], strict=True) if moving else None
         rows = zip(
             range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
@@ -309,6 +352,12 @@ class _Run:
                     np.copyto(dynamics.q, qm)
                     np.copyto(dynamics.v, qdot)
                     dynamics.compute(ids)
+                if task_space is not None:
+                    np.copyto(task_space.q, qm)
+                    np.copyto(task_space.v, qdot)
+                    task_space.compute(ids)
+                if cartesian is not None:
+                    ctx.x_ref, ctx.quat_ref, ctx.xdot_ref, ctx.xddot_ref = next(cartesian)
                 ctx.t, ctx.q_ref, ctx.q_meas = t, rk, qm
                 tau = torque(ctx)
                 if tau is not tau_buffer:
