@@ -13,9 +13,11 @@ DT = 0.0025
 
 
 def make(kind: str, n: int = 3, scale: float = 1.0, **kw: object) -> object:
-    """``kind`` with gains 1..2 over the joints; a gravity_compensation option only for laws that have one."""
+    """``kind`` with gains 1..2 over the joints (1.5 for a law's scalar gains); a gravity_compensation option only
+    for laws that have one."""
     cls = CONTROLLERS.get(kind)
     gains = {g: np.linspace(1.0, 2.0, n) * scale for g in cls.gain_names}
+    gains.update({g: np.full(n, 1.5 * scale) for g in cls.scalar_gains})
     if cls.gravity_compensation_default is None:
         kw.pop("gravity_compensation", None)
     return build_controller(kind, gains, **kw)
@@ -25,7 +27,9 @@ def context(error, qdot, gravity, dt: float = DT) -> ControlContext:
     """A context holding these (B, n) arrays, as the engine would hand it over.
 
     With a held reference (q_ref = 0, zero derivatives); the on-request fields are a diagonal mass
-    matrix (0.5, 1, 1.5 kg m^2 ...) and bias forces equal to ``gravity`` (the arm at rest).
+    matrix (0.5, 1, 1.5 kg m^2 ...), its inverse, bias forces equal to ``gravity`` (the arm at rest), and a
+    task space whose position is the joints' (a Jacobian whose linear rows are the identity, for n = 3;
+    the Cartesian reference held at 0, the orientation free, the posture at 0).
     """
     error = np.atleast_2d(np.asarray(error, float))
     ctx = ControlContext(error.shape, dt=dt)
@@ -36,6 +40,14 @@ def context(error, qdot, gravity, dt: float = DT) -> ControlContext:
     B, n = error.shape
     ctx.mass_matrix = np.broadcast_to(np.diag(np.linspace(0.5, 0.5 * n, n)), (B, n, n)).copy()
     ctx.bias = ctx.gravity.copy()
+    ctx.inverse_mass_matrix = np.linalg.inv(ctx.mass_matrix)
+    ctx.jacobian = np.zeros((B, 6, n))
+    ctx.jacobian[:, np.arange(min(n, 3)), np.arange(min(n, 3))] = 1.0
+    ctx.ee_position = ctx.q_meas[:, :3].copy()
+    ctx.ee_quat = np.tile([1.0, 0.0, 0.0, 0.0], (B, 1))
+    ctx.ee_velocity = np.einsum("bij,bj->bi", ctx.jacobian, ctx.qdot_est)
+    ctx.x_ref, ctx.xdot_ref, ctx.xddot_ref = np.zeros((B, 3)), np.zeros((B, 6)), np.zeros((B, 6))
+    ctx.posture = np.zeros((B, n))
     return ctx
 
 
@@ -60,6 +72,7 @@ def test_batched_rows_equal_single_runs(kind: str) -> None:
 def test_gains_per_rollout_give_each_row_its_own_law(kind: str) -> None:
     cls = CONTROLLERS.get(kind)
     rows = {g: np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]) for g in cls.gain_names}
+    rows.update({g: np.array([[1.0] * 3, [4.0] * 3]) for g in cls.scalar_gains})
     err, qd, g = np.full((2, 3), 0.3), np.full((2, 3), -0.2), np.zeros((2, 3))
     both = ticks(build_controller(kind, rows), context(err, qd, g), 2)
     for b in range(2):
@@ -118,7 +131,7 @@ def test_pid_integrates_the_error_over_the_engines_period() -> None:
 
 
 def test_unknown_controller_lists_the_known() -> None:
-    with pytest.raises(UnknownNameError, match="known: asinh, atanh, computed_torque, pd, pd_plus, pid"):
+    with pytest.raises(UnknownNameError, match="known: asinh, atanh, computed_torque, osc, pd, pd_plus, pid"):
         build_controller("lqr", {})
 
 

@@ -89,7 +89,7 @@ def test_an_installed_package_offers_controllers_by_entry_point(tmp_path: Path, 
     with pytest.raises(SpecError, match=r"entry point 'broken' \(ep_nope:X\): cannot import it: ModuleNotFoundError"):
         controller_class("broken")
     with pytest.raises(
-        UnknownNameError, match="known: asinh, atanh, broken, computed_torque, pd, pd_plus, pid, spring"
+        UnknownNameError, match="known: asinh, atanh, broken, computed_torque, osc, pd, pd_plus, pid, spring"
     ):
         controller_class("nope")
     listed = CliRunner().invoke(app, ["list", "-q"]).output

@@ -38,13 +38,13 @@ BAD = {
     ),
     "unknown controller": (
         lambda d: d["controllers"][0].update(kind="lqr"),
-        "known: asinh, atanh, computed_torque, pd, pd_plus, pid",
+        "known: asinh, atanh, computed_torque, osc, pd, pd_plus, pid",
     ),
     "missing gain": (lambda d: d["controllers"][0]["gains"].pop("kv"), "missing kv"),
     "unknown robot": (lambda d: d["robot"].update(model="ur5"), "robot.model: unknown robot 'ur5'"),
     "unknown task kind": (
         lambda d: d["task"].update(kind="spiral"),
-        "task.kind: unknown kind 'spiral'; known: ik_waypoints, random_setpoints, setpoint, trajectory",
+        "task.kind: unknown kind 'spiral'; known: cartesian, ik_waypoints, random_setpoints, setpoint, trajectory",
     ),
     "duration off the tick grid": (
         lambda d: d["task"].update(duration=0.0113),

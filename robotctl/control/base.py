@@ -22,6 +22,16 @@ class GainsError(SpecError):
         super().__init__(f"{law} needs gains {', '.join(declared)}; {wrong}")
 
 
+class ScalarGainError(SpecError):
+    """Gain ``gain`` of law ``law`` is one number for the whole law, but was given differing values per joint."""
+
+    def __init__(self, law: str, gain: str, values: np.ndarray) -> None:
+        self.law, self.gain, self.values = law, gain, values
+        super().__init__(
+            f"{law}: gain {gain} is one number for the whole law, not one per joint; got {values.tolist()}"
+        )
+
+
 class GravityOptionError(SpecError):
     """A gravity-compensation option given to law ``law``, whose own terms hold g(q)."""
 
@@ -36,7 +46,7 @@ class Controller(ABC):
     The contract, whole: a subclass sets :attr:`gain_names` (the gains a spec must give, e.g.
     ``("kp", "kv")``), :attr:`gravity_compensation_default`, :attr:`needs` (the context fields
     computed on request), optionally what ``robotctl check`` reads (:attr:`proportional_gain`,
-    :attr:`damping_gain`, :attr:`gains_per_unit_inertia`) and :attr:`clips`, and implements
+    :attr:`damping_gain`, :attr:`gains_per_unit_inertia`), :attr:`scalar_gains` and :attr:`clips`, and implements
     :meth:`torque`. The engine calls :meth:`reset` once before the first tick of every run, with the
     run's context (its shape ``(B, n)`` and control period ``dt`` are then final), and
     :meth:`torque` at every tick. The gains are checked against :attr:`gain_names` here, once
@@ -51,7 +61,11 @@ class Controller(ABC):
     """Whether g(q_meas) is added unless the spec says; None: the law has no such option (its bias forces hold g)."""
     needs: ClassVar[frozenset[str]] = frozenset()
     """Context fields of :data:`~robotctl.control.context.ON_REQUEST` the law reads (``"mass_matrix"``,
-    ``"bias"``): the engine computes them only for such a law."""
+    ``"bias"``, ``"task_space"``, ``"inverse_mass_matrix"``): the engine computes them only for such a law."""
+    scalar_gains: ClassVar[frozenset[str]] = frozenset()
+    """Gains that are one number for the whole law, not one per joint (a task-space stiffness, a damping ratio):
+    a spec gives one value (broadcast to every joint like any gain), differing values per joint are refused
+    (:class:`ScalarGainError`), and tuning searches one dimension for each."""
     proportional_gain: ClassVar[str | None] = None
     """The gain acting on the position error like a spring (Nm/rad at q~ = 0), if any: ``robotctl check``
     applies the sampled-data limit of a proportional term to it."""
@@ -71,6 +85,10 @@ class Controller(ABC):
         if missing or extra:
             raise GainsError(type(self).__name__, self.gain_names, missing, extra)
         self.gains = {k: np.asarray(gains[k], dtype=float) for k in self.gain_names}
+        for k in self.scalar_gains:
+            values = self.gains[k]
+            if values.size and np.any(values != values[..., :1]):
+                raise ScalarGainError(type(self).__name__, k, values)
         if self.gravity_compensation_default is None and gravity_compensation is not None:
             raise GravityOptionError(type(self).__name__)
         self.gravity_compensation = bool(
@@ -112,4 +130,5 @@ class Controller(ABC):
 
 
 CONTROLLERS: Registry[type[Controller]] = Registry("controller")
-"""Controller classes by spec name (``pd``, ``atanh``, ``asinh``, ``pid``, ``computed_torque``, ``pd_plus``)."""
+"""Controller classes by spec name (``pd``, ``atanh``, ``asinh``, ``pid``, ``computed_torque``, ``pd_plus``,
+``osc``)."""

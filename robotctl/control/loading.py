@@ -141,6 +141,9 @@ def _checked(cls: object, what: str) -> type[Controller]:
     unknown = sorted(set(cls.needs) - set(ON_REQUEST))
     if unknown:
         raise SpecError(f"{what}: needs {', '.join(unknown)}: unknown; a controller may need {', '.join(ON_REQUEST)}")
+    stray = sorted(set(cls.scalar_gains) - set(cls.gain_names))
+    if stray:
+        raise SpecError(f"{what}: scalar_gains {', '.join(stray)} are not among its gain_names")
     return cls
 
 
