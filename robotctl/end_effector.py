@@ -18,6 +18,7 @@ controlled sit at ``qpos0``):
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -26,6 +27,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from robotctl.robot import Robot
+    from robotctl.tasks import Schedule
 
 
 @dataclass(frozen=True)
@@ -113,3 +115,13 @@ class FrameKinematics:
         mujoco.mj_comVel(m, d)
         mujoco.mj_jacDot(m, d, self._jacp, self._jacr, self._point, self.frame.body)
         return self._jac[:, self._di]
+
+
+def ee_pose_function(
+    robot: Robot, schedules: Sequence[Schedule]
+) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None:
+    """The end effector's poses at joint positions, ``Q (K, n) -> (positions (K, 3), orientations (K, 4))``, for the
+    task-space metrics, figures and time series; None when no segment of ``schedules`` follows a Cartesian path."""
+    if all(seg.path is None for s in schedules for seg in s.segments):
+        return None
+    return FrameKinematics(robot).poses

@@ -30,6 +30,18 @@ segment: its RMS over time, trapezoid rule, and its largest sample) and the same
 from where the reference puts it. ``tracking_l2_deg`` is the L2 index of q_ref - q over the whole
 run, in the ``mean`` row (the only row of a one-segment task). A task whose reference never moves
 gets none of these columns.
+
+Task space. A segment of a ``cartesian`` task (a traversal of the end effector's path) adds the
+end effector's errors from its Cartesian reference, from the true joint positions by forward
+kinematics (:class:`~robotctl.end_effector.FrameKinematics`): ``rms_position_error_m`` and
+``max_position_error_m`` (the distance from where the reference is at that time; RMS over time,
+trapezoid rule, and the largest sample), with a held orientation ``rms_orientation_error_rad`` and
+``max_orientation_error_rad`` (the angle of the rotation between the two orientations),
+``rms_path_deviation_m`` and ``max_path_deviation_m`` (the distance from the path itself, whenever
+the reference is: timing ignored) and ``time_lag_s``, the shift of the reference in time that best
+explains the traced path (the tau minimising the mean of ||x(t) - x_ref(t - tau)||^2 over the
+segment, within +-:data:`LAG_WINDOW_S` and a quarter of the segment, to the tick and then by a
+parabola through the three best; positive: the end effector is behind its reference).
 """
 
 from __future__ import annotations
@@ -43,6 +55,8 @@ import numpy as np
 from robotctl.analysis.lyapunov import increases
 from robotctl.analysis.verdicts import segment_verdict, sign_changes, worst
 from robotctl.logs import Trajectory
+from robotctl.paths import PathMotion
+from robotctl.rotations import angle_between
 from robotctl.tasks import Schedule, Segment
 
 if TYPE_CHECKING:
@@ -50,6 +64,10 @@ if TYPE_CHECKING:
 
     from robotctl.control import Controller
     from robotctl.spec import MetricsSpec
+
+
+LAG_WINDOW_S = 0.5
+"""The largest time lag (s) the ``time_lag_s`` search considers, either way."""
 
 
 def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float | np.ndarray:
@@ -101,7 +119,8 @@ class MetricsSettings:
 
     ``settings`` is the spec's :class:`~robotctl.spec.MetricsSpec` (error times, settling band,
     verdict thresholds, extra readings); ``ee_position(q) -> (3,)`` (m, world) gives the Cartesian
-    error of a segment with a target.
+    error of a segment with a target; ``ee_pose(Q) -> (positions (K, 3), orientations (K, 4))`` the end
+    effector's poses at joint positions ``Q`` (``(K, n)``) for the task-space figures of a Cartesian path.
     """
 
     controller: Controller
@@ -109,6 +128,7 @@ class MetricsSettings:
     joint_names: tuple[str, ...]
     settings: MetricsSpec
     ee_position: Callable[[np.ndarray], np.ndarray] | None = None
+    ee_pose: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
 
 
 def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> dict[str, float | int | str]:
@@ -145,7 +165,44 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
         out.update(_target_figures(traj, segment, rows, complete, ms))
     if segment.moving:
         out.update(_tracking_figures(traj, rows, t, ms))
+    if segment.path is not None and ms.ee_pose is not None:
+        out.update(task_space_figures(segment.path, traj.time[rows], *ms.ee_pose(traj.q_true[rows])))
     return out
+
+
+def task_space_figures(path: PathMotion, time: np.ndarray, position: np.ndarray, quat: np.ndarray) -> dict[str, float]:
+    """The task-space figures (module docstring) of the end effector at ``position`` (m, ``(K, 3)``) and ``quat``
+    (``(K, 4)``) at ``time`` (s, ``(K,)``), against the traversal ``path``."""
+    t = time - time[0]
+    ref = path.at(time)
+    error = np.linalg.norm(ref.position - position, axis=1)
+    deviation = path.geometry.distance(position)
+    out = {"rms_position_error_m": time_rms(t, error), "max_position_error_m": float(error.max())}
+    if ref.quat is not None:
+        angle = angle_between(ref.quat, quat)
+        out.update(rms_orientation_error_rad=time_rms(t, angle), max_orientation_error_rad=float(angle.max()))
+    out.update(rms_path_deviation_m=time_rms(t, deviation), max_path_deviation_m=float(deviation.max()))
+    out["time_lag_s"] = time_lag(path, time, position)
+    return out
+
+
+def time_lag(path: PathMotion, time: np.ndarray, position: np.ndarray) -> float:
+    """The tau (s) minimising the mean of ||position(t) - path(t - tau)||^2 over ``time`` (see the module docstring)."""
+    step = float(time[1] - time[0])
+    reach = int(min(LAG_WINDOW_S, 0.25 * (time[-1] - time[0])) / step)
+    shifts = np.arange(-reach, reach + 1) * step
+    cost = np.empty(shifts.size)
+    for i in range(0, shifts.size, 64):  # 64 shifts per evaluation of the path: bounded memory
+        chunk = shifts[i : i + 64]
+        ref = path.at((time[None, :] - chunk[:, None]).ravel()).position.reshape(chunk.size, time.size, 3)
+        cost[i : i + chunk.size] = np.square(ref - position[None]).sum(axis=2).mean(axis=1)
+    best = int(np.argmin(cost))
+    if 0 < best < shifts.size - 1:  # the vertex of the parabola through the best and its neighbours
+        left, mid, right = cost[best - 1 : best + 2]
+        curvature = left - 2.0 * mid + right
+        if curvature > 0:
+            return float(shifts[best] + 0.5 * step * (left - right) / curvature)
+    return float(shifts[best])
 
 
 def segment_verdict_of(

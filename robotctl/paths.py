@@ -41,6 +41,10 @@ class Geometry(Protocol):
         """``(p, dp/ds, d^2p/ds^2)`` at arc lengths ``s`` (m, ``(k,)``), each ``(k, 3)`` (m, 1, 1/m)."""
         ...
 
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """The distance of each of ``points`` (m, ``(k, 3)``) from the curve, m, ``(k,)``."""
+        ...
+
 
 @dataclass(frozen=True)
 class Line:
@@ -57,6 +61,10 @@ class Line:
         s = np.asarray(s, dtype=float)
         direction = (self.end - self.start) / self.length
         return self.start + np.outer(s, direction), np.tile(direction, (s.size, 1)), np.zeros((s.size, 3))
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        s = np.clip((np.asarray(points, float) - self.start) @ ((self.end - self.start) / self.length), 0, self.length)
+        return np.linalg.norm(points - self.point(s)[0], axis=1)
 
 
 @dataclass(frozen=True)
@@ -79,6 +87,13 @@ class Circle:
         cos, sin = np.cos(theta)[:, None], np.sin(theta)[:, None]
         radial = cos * u + sin * v
         return self.centre + self.radius * radial, -sin * u + cos * v, -radial / self.radius
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        n = np.asarray(self.normal, float) / np.linalg.norm(self.normal)
+        offset = np.asarray(points, float) - self.centre
+        height = offset @ n
+        in_plane = np.linalg.norm(offset - np.outer(height, n), axis=1)
+        return np.hypot(in_plane - self.radius, height)
 
 
 def plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -196,11 +211,6 @@ class CartesianReference:
     def rows(self) -> int:
         """Task-space dimensions the reference constrains: 3 (position) or 6 (position and orientation)."""
         return 3 if self.quat is None else 6
-
-    def take(self, index: np.ndarray) -> CartesianReference:
-        """The samples ``index`` (rows)."""
-        quat = None if self.quat is None else self.quat[index]
-        return CartesianReference(self.position[index], quat, self.velocity[index], self.acceleration[index])
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,9 @@ Per controller ``<label>``:
 for a comparison (more than one controller) ``compare_errors.png`` and ``compare_torques.png`` overlay
 all controllers, and ``l2_index.png`` is a bar chart of the L2 index (eq. 19) per controller (mean
 over set-points, with one dot per set-point, for multi-segment tasks; the paper's value as a
-diamond when the run reproduces one of its experiments).
+diamond when the run reproduces one of its experiments); a ``cartesian`` task adds ``task_space.png``,
+the end effector's x, y, z against time beside its reference and its distance from it
+(:func:`task_space_figure`).
 
 **Nothing hidden in an overlay.** Traces share axes (one panel per controller would repeat the
 per-controller figures and make comparing a matter of reading tick labels), and two rules keep
@@ -488,6 +490,35 @@ def study_convergence_figure(convergence: pd.DataFrame, *, reading: Reading, tit
     return fig
 
 
+def task_space_figure(timeseries: pd.DataFrame, *, labels: Sequence[str]) -> Figure | None:
+    """The end effector's x, y, z against time (the reference dashed, every controller over it) and its distance from
+    the reference (mm), one panel each; None without the task-space columns (not a ``cartesian`` task)."""
+    from matplotlib.figure import Figure
+
+    if "x_ref.x" not in timeseries:
+        return None
+    fig = Figure(figsize=(WIDTH_IN, 8.0), dpi=DPI, layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    first = timeseries[timeseries["controller"] == labels[0]]
+    t_ref = first["time"].to_numpy()
+    for ax, axis in zip(axes[:3], ("x", "y", "z"), strict=True):
+        for i, label in enumerate(labels):
+            frame = timeseries[timeseries["controller"] == label]
+            ax.plot(frame["time"], frame[f"x.{axis}"], color=controller_color(i), lw=1.2, label=label)
+        ax.plot(t_ref, first[f"x_ref.{axis}"], "k--", lw=1.0, label="reference")
+        ax.set_ylabel(f"{axis} (m)")
+        ax.grid(True, alpha=0.3)
+    for i, label in enumerate(labels):
+        frame = timeseries[timeseries["controller"] == label]
+        axes[3].plot(frame["time"], 1e3 * frame["position_error_m"], color=controller_color(i), lw=1.2, label=label)
+    axes[3].set_ylabel("||x_ref - x|| (mm)")
+    axes[3].set_xlabel("time (s)")
+    axes[3].grid(True, alpha=0.3)
+    axes[0].legend(fontsize="small", ncols=len(labels) + 1, loc="lower left", bbox_to_anchor=(0, 1.02))
+    fig.suptitle("end effector: position against time, and its distance from the reference")
+    return fig
+
+
 def save_png(fig: Figure, path: Path) -> Path:
     """Write ``fig`` as a PNG at its own resolution (fast zlib level, see :data:`PNG_COMPRESSION`), atomically."""
     from robotctl.results import write_atomic
@@ -555,4 +586,7 @@ def write_figures(
     lyapunov = lyapunov_figure(timeseries, labels=labels) if "lyapunov" in timeseries else None
     if lyapunov is not None:
         save(lyapunov, "lyapunov.png")
+    task_space = task_space_figure(timeseries, labels=labels)
+    if task_space is not None:
+        save(task_space, "task_space.png")
     return written

@@ -22,7 +22,9 @@ Entity paths (``<c>`` = controller label, ``<j>`` = joint name, ``<b>`` = body, 
 - ``/<c>/arm/<b>/<g>``: each visible MJCF geom (box, capsule, cylinder, sphere, ellipsoid, mesh) as
   a static shape with its pose in the body, tinted with the controller's colour;
 - ``/<c>/arm/end_effector_path``: the end-effector site's path (static line strip), if the arm has one;
-- ``/targets``: Cartesian target points (:func:`log_targets`, e.g. IK targets); ``/spec``: the spec.
+- ``/targets``: Cartesian target points (:func:`log_targets`, e.g. IK targets); ``/spec``: the spec;
+- ``/reference/path``: the end effector's reference path of a ``cartesian`` task (static line strip,
+  :func:`log_reference_path`), beside which each controller's ``end_effector_path`` shows what it traced.
 
 Why this split: a row costs ~14 bytes of row id and time on top of its value, so the 100 s, three
 controller random set-point run would be ~50 MB if everything went in at every tick. Logging the
@@ -272,6 +274,21 @@ def log_targets(
     )
 
 
+REFERENCE_PATH = "reference/path"
+"""Entity path of a Cartesian task's reference path."""
+
+
+def log_reference_path(
+    recording: rr.RecordingStream, points: np.ndarray, *, color: tuple[int, int, int] = (20, 20, 20)
+) -> None:
+    """The end effector's reference path (m, world frame, ``(K, 3)``) as a static line strip."""
+    recording.log(
+        _path(*REFERENCE_PATH.split("/")),
+        rr.LineStrips3D([np.asarray(points, dtype=float)], colors=[color], radii=0.001),
+        static=True,
+    )
+
+
 # --- the blueprint ---------------------------------------------------------------------------
 
 
@@ -294,7 +311,7 @@ def blueprint(
     arm = rrb.Spatial3DView(
         name="arm",
         origin="/",
-        contents=[f"+ {_path(label, 'arm')}/**" for label in labels] + ["+ /targets/**"],
+        contents=[f"+ {_path(label, 'arm')}/**" for label in labels] + ["+ /targets/**", "+ /reference/**"],
         eye_controls=rrb.EyeControls3D(
             position=c + extent * np.array([1.2, -1.5, 0.7]), look_target=c, eye_up=[0.0, 0.0, 1.0]
         ),

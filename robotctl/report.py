@@ -18,7 +18,7 @@ import pandas as pd
 
 from robotctl import paper
 from robotctl.build import section_seeds
-from robotctl.spec import RandomSetpointsTask, SetpointTask, Spec, TrajectoryTask
+from robotctl.spec import CartesianTask, RandomSetpointsTask, SetpointTask, Spec, TrajectoryTask
 
 if TYPE_CHECKING:
     from robotctl.analysis.check import CheckReport
@@ -35,6 +35,16 @@ HEADLINE = {
     "status": "status",
     "verdict": "verdict",
 }
+TASK_SPACE = {
+    "rms_position_error_m": ("RMS position error (mm)", 1e3),
+    "max_position_error_m": ("max position error (mm)", 1e3),
+    "rms_orientation_error_rad": ("RMS orientation error (mrad)", 1e3),
+    "max_orientation_error_rad": ("max orientation error (mrad)", 1e3),
+    "rms_path_deviation_m": ("RMS path deviation (mm)", 1e3),
+    "time_lag_s": ("time lag (ms)", 1e3),
+}
+"""The task-space columns of ``report.md`` (a ``cartesian`` task): header and the factor from metrics.csv's units."""
+
 PER_JOINT = {
     "overshoot_pct": "overshoot (%)",
     "rise_time_s": "rise (s)",
@@ -101,9 +111,31 @@ def _task(spec: Spec) -> str:
             )
         times = task.waypoints.times
         return f"track minimum-jerk moves through {len(times)} joint waypoints over {times[-1]:g} s, {start}"
+    if isinstance(task, CartesianTask):
+        return _cartesian_task(task)
     fields = task.model_dump(mode="json", exclude={"kind"})  # any other task kind: its fields, briefly
     brief = ", ".join(f"{k} = {v}" for k, v in fields.items() if not isinstance(v, dict | list) or len(str(v)) < 60)
     return f"{task.kind}: {brief}"
+
+
+def _cartesian_task(task: CartesianTask) -> str:
+    """A ``cartesian`` task in one sentence."""
+    path = task.path
+    if path.circle is not None:
+        c = path.circle
+        shape = f"a circle of radius {c.radius:g} m about {_vec(c.centre, 'm')} normal to {_vec(c.normal)}"
+    elif path.line is not None:
+        shape = f"a line from {_vec(path.line.start, 'm')} to {_vec(path.line.end, 'm')}"
+    else:
+        shape = f"straight legs through {len(path.waypoints.points)} points over {path.waypoints.times[-1]:g} s"
+    timing = task.timing
+    pace = f"peak speed {timing.speed:g} m/s" if timing.speed is not None else ""
+    pace = pace or (f"{timing.duration:g} s a traversal" if timing.duration is not None else "at the waypoints' times")
+    orientation = task.orientation if isinstance(task.orientation, str) else f"held at {_vec(task.orientation)}"
+    return (
+        f"the end effector follows {shape}, {timing.profile} profile, {pace}, {task.repeat} traversal(s), "
+        f"orientation {orientation}; joint reference by IK at every tick from q0 = {_vec(task.q0, 'rad')}"
+    )
 
 
 def spec_table(
@@ -183,6 +215,12 @@ def metrics_tables(metrics: pd.DataFrame, joint_names: Sequence[str]) -> str:
             align="l" + "r" * (len(cols) - 1 - texts) + "l" * texts,
         )
     )
+    task_cols = [c for c in TASK_SPACE if c in head.columns]
+    if task_cols:
+        out.append("\nTask space (the end effector against its Cartesian reference):\n")
+        cells = [[r["controller"], *(r[c] * TASK_SPACE[c][1] for c in task_cols)] for _, r in head.iterrows()]
+        heads = ["controller", *(TASK_SPACE[c][0] for c in task_cols)]
+        out.append(markdown_table(cells, heads, align="l" + "r" * len(task_cols)))
     rows = []
     for _, r in head.iterrows():
         for j in joint_names:

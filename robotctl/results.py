@@ -1,7 +1,8 @@
 """The run folder: where one experiment's files go, and the tables written there.
 
-A run folder holds ``spec.yaml`` (the resolved spec), ``metrics.csv``, ``timeseries.parquet`` and
-``summary.json``; later stages add figures, the rerun recording and the report.
+A run folder holds ``spec.yaml`` (the resolved spec), ``metrics.csv``, ``timeseries.parquet``,
+``summary.json`` and, for a ``cartesian`` task, ``cartesian_reference.parquet`` (the path and its
+conversion to joint space); later stages add figures, the rerun recording and the report.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from robotctl.errors import RobotctlError
 from robotctl.logs import Trajectory
+from robotctl.rotations import angle_between
 from robotctl.spec import Spec
 from robotctl.tasks import Schedule
 from robotctl.version import __version__
@@ -41,6 +43,19 @@ TIMESERIES_QUANTITIES = {
     "tau_applied": "applied torque after clipping, Nm",
 }
 """Per-joint columns of ``timeseries.parquet``: ``<quantity>.<joint>``, with their units."""
+
+TASK_SPACE_COLUMNS = {
+    "x_ref.<axis>": "the end effector's reference position, x, y, z, m (world frame)",
+    "x.<axis>": "its true position (forward kinematics of q_true), m",
+    "position_error_m": "||x_ref - x||, m",
+    "orientation_error_rad": "the angle between the reference orientation and the true one, rad (a held orientation)",
+}
+"""Columns ``timeseries.parquet`` adds for a ``cartesian`` task, with their units."""
+
+CARTESIAN_REFERENCE_FILE = "cartesian_reference.parquet"
+"""The run folder's file of a ``cartesian`` task's reference and its conversion to joint space."""
+
+AXES = ("x", "y", "z")
 
 
 class OutputError(RobotctlError):
@@ -157,9 +172,17 @@ def new_run_dir(spec: Spec, out: str | Path | None = None, *, force: bool = Fals
     return new_folder(EXPERIMENTS_DIR / spec.name, run_dir_of(spec, out), force=force)
 
 
-def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[str, ...], label: str) -> pd.DataFrame:
+def timeseries_frame(
+    traj: Trajectory,
+    schedule: Schedule,
+    joint_names: tuple[str, ...],
+    label: str,
+    *,
+    ee_pose: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
+) -> pd.DataFrame:
     """A trajectory as a wide table: ``time``, ``controller``, ``segment``, ``lyapunov`` (V, J, nan when the law
-    has none), ``lyapunov_rate`` (dV/dt by backward difference, J/s) and ``<quantity>.<joint>``."""
+    has none), ``lyapunov_rate`` (dV/dt by backward difference, J/s) and ``<quantity>.<joint>``; with ``ee_pose``
+    (:func:`~robotctl.end_effector.ee_pose_function`) and a Cartesian path, the :data:`TASK_SPACE_COLUMNS`."""
     import pandas as pd
 
     lyapunov = traj.lyapunov if traj.lyapunov is not None else np.full(len(traj.time), np.nan)
@@ -187,6 +210,55 @@ def timeseries_frame(traj: Trajectory, schedule: Schedule, joint_names: tuple[st
     for quantity, values in arrays.items():
         for j, name in enumerate(joint_names):
             columns[f"{quantity}.{name}"] = values[:, j]
+    ref = schedule.cartesian_at(traj.time) if ee_pose is not None else None
+    if ref is not None and ee_pose is not None:
+        position, quat = ee_pose(traj.q_true)
+        for i, axis in enumerate(AXES):
+            columns[f"x_ref.{axis}"] = ref.position[:, i]
+        for i, axis in enumerate(AXES):
+            columns[f"x.{axis}"] = position[:, i]
+        columns["position_error_m"] = np.linalg.norm(ref.position - position, axis=1)
+        if ref.quat is not None:
+            columns["orientation_error_rad"] = angle_between(ref.quat, quat)
+    return pd.DataFrame(columns)
+
+
+def cartesian_reference_frame(schedule: Schedule, control_dt: float, joint_names: tuple[str, ...]) -> pd.DataFrame:
+    """A ``cartesian`` task's reference at every control tick and its IK conversion (``cartesian_reference.parquet``).
+
+    Columns: ``time`` (s), ``segment``; the end effector's reference ``x``, ``y``, ``z`` (m), ``qw``, ``qx``,
+    ``qy``, ``qz`` (a held orientation only), its velocity ``vx``, ``vy``, ``vz`` (m/s), ``wx``, ``wy``, ``wz``
+    (rad/s) and acceleration ``ax`` ... ``az`` (m/s^2), ``alphax`` ... ``alphaz`` (rad/s^2); per joint the
+    joint reference ``q_ref.<joint>`` (rad), ``qdot_ref.<joint>`` (rad/s), ``qddot_ref.<joint>`` (rad/s^2);
+    and per sample ``ik_residual_m`` (the end effector's distance from the sample at the joint reference),
+    ``ik_residual_rad`` (its orientation error) and ``reached`` (within tolerance, collision-free).
+    """
+    import pandas as pd
+
+    conversion, reference = schedule.conversion, schedule.cartesian_reference(control_dt)
+    if conversion is None or reference is None:
+        raise RobotctlError("only a cartesian task's schedule has a Cartesian reference and its conversion")
+    t = schedule.sample_times(control_dt)
+    columns: dict[str, Any] = {"time": t, "segment": schedule.segment_index(t).astype(np.int32)}
+    for i, axis in enumerate(AXES):
+        columns[axis] = reference.position[:, i]
+    if reference.quat is not None:
+        for i, part in enumerate(("qw", "qx", "qy", "qz")):
+            columns[part] = reference.quat[:, i]
+    for prefix, values in (("v", reference.velocity[:, :3]), ("w", reference.velocity[:, 3:])):
+        for i, axis in enumerate(AXES):
+            columns[f"{prefix}{axis}"] = values[:, i]
+    for prefix, values in (("a", reference.acceleration[:, :3]), ("alpha", reference.acceleration[:, 3:])):
+        for i, axis in enumerate(AXES):
+            columns[f"{prefix}{axis}"] = values[:, i]
+    motion = conversion.motion
+    for quantity, values in (("q_ref", motion.q), ("qdot_ref", motion.qdot), ("qddot_ref", motion.qddot)):
+        for j, name in enumerate(joint_names):
+            columns[f"{quantity}.{name}"] = values[:, j]
+    columns["ik_residual_m"] = conversion.residual_m
+    if conversion.residual_rad is not None:
+        columns["ik_residual_rad"] = conversion.residual_rad
+    columns["reached"] = conversion.reached
     return pd.DataFrame(columns)
 
 
@@ -209,12 +281,16 @@ def write_tables(
     metrics: pd.DataFrame,
     timeseries: pd.DataFrame | None,
     summary: dict[str, Any],
+    cartesian: pd.DataFrame | None = None,
 ) -> None:
-    """Write ``spec.yaml``, ``metrics.csv``, ``timeseries.parquet`` (if given) and ``summary.json``, each atomically."""
+    """Write ``spec.yaml``, ``metrics.csv``, ``timeseries.parquet`` and :data:`CARTESIAN_REFERENCE_FILE` (if given)
+    and ``summary.json``, each atomically."""
     write_atomic(run_dir / "spec.yaml", lambda p: p.write_text(spec.to_yaml()))
     write_atomic(run_dir / "metrics.csv", lambda p: metrics.to_csv(p, index=False))
     if timeseries is not None:
         write_atomic(run_dir / "timeseries.parquet", lambda p: timeseries.to_parquet(p, index=False))
+    if cartesian is not None:
+        write_atomic(run_dir / CARTESIAN_REFERENCE_FILE, lambda p: cartesian.to_parquet(p, index=False))
     write_json(run_dir / "summary.json", summary)
 
 

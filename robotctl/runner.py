@@ -19,11 +19,12 @@ import pandas as pd
 
 from robotctl.analysis.lyapunov import lyapunov
 from robotctl.build import Experiment, build
+from robotctl.end_effector import ee_pose_function
 from robotctl.interrupts import SigintGuard
 from robotctl.kinematics import ee_position_function
 from robotctl.logs import Status, Trajectory
 from robotctl.metrics import MetricsSettings, run_metrics
-from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
+from robotctl.results import cartesian_reference_frame, new_run_dir, timeseries_frame, versions, write_tables
 from robotctl.spec import Spec, load_spec
 
 Progress = Callable[[str, int, int], None]
@@ -53,7 +54,11 @@ class RunResult:
     def timeseries(self) -> pd.DataFrame:
         """Every logged sample as one wide table (``timeseries.parquet``), made on first use."""
         exp = self.experiment
-        frames = [timeseries_frame(t, exp.schedule, exp.robot.joint_names, k) for k, t in self.trajectories.items()]
+        ee_pose = ee_pose_function(exp.robot, [exp.schedule])
+        frames = [
+            timeseries_frame(t, exp.schedule, exp.robot.joint_names, k, ee_pose=ee_pose)
+            for k, t in self.trajectories.items()
+        ]
         return pd.concat(frames, ignore_index=True)
 
     @property
@@ -95,6 +100,11 @@ def run(
 
         named = [(name, t) for name, t in targets if t is not None]
         log_targets(recorder.rec, np.array([t for _, t in named]), [str(name) for name, _ in named])
+    path = exp.schedule.cartesian_reference(exp.control_dt)
+    if recorder is not None and path is not None:
+        from robotctl.recording import log_reference_path
+
+        log_reference_path(recorder.rec, path.position)
     started = _time.perf_counter()
     trajectories: dict[str, Trajectory] = {}
     walls: dict[str, float] = {}
@@ -132,8 +142,9 @@ def _finish(
         recorder.close()
 
     ee_position = ee_position_function(exp.robot, [exp.schedule])  # built once, shared by every controller
+    ee_pose = ee_pose_function(exp.robot, [exp.schedule])
     metrics = pd.concat(
-        [_metrics(exp, label, traj, ee_position) for label, traj in trajectories.items()], ignore_index=True
+        [_metrics(exp, label, traj, ee_position, ee_pose) for label, traj in trajectories.items()], ignore_index=True
     )
     statuses = {label: traj.status for label, traj in trajectories.items()}
     for label in exp.controllers:
@@ -156,18 +167,28 @@ def _finish(
     }
     if exp.robot.conversions:  # robot.actuators: torque: the servos turned into torque motors at load
         summary["model_edits"] = [c.describe() for c in exp.robot.conversions]
+    conversion = exp.schedule.conversion
+    if conversion is not None:  # a cartesian task: how its path became a joint reference
+        summary["cartesian_reference"] = {
+            "samples": int(conversion.reached.size),
+            "not_reached": int((~conversion.reached).sum()),
+            "max_ik_residual_m": float(conversion.residual_m.max()),
+            "max_ik_residual_rad": None if conversion.residual_rad is None else float(conversion.residual_rad.max()),
+        }
     if exp.schedule.warnings:  # e.g. ik_waypoints targets that were skipped as unreachable
         summary["warnings"] = list(exp.schedule.warnings)
         summary["messages"]["task"] = "; ".join(exp.schedule.warnings)
     result = RunResult(spec, exp, metrics, trajectories, summary, run_dir, statuses)
     if run_dir is not None:
         summary["run_dir"] = str(run_dir)
+        names = exp.robot.joint_names
         write_tables(
             run_dir,
             spec=spec,
             metrics=metrics,
             timeseries=result.timeseries if spec.outputs.timeseries else None,
             summary=summary,
+            cartesian=None if conversion is None else cartesian_reference_frame(exp.schedule, exp.control_dt, names),
         )
         _write_figures_and_report(run_dir, result)
     return result
@@ -179,13 +200,14 @@ def _verdicts(metrics: pd.DataFrame) -> dict[str, str]:
     return dict(zip(rows["controller"], rows["verdict"], strict=True))
 
 
-def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any) -> pd.DataFrame:
+def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any, ee_pose: Any) -> pd.DataFrame:
     ms = MetricsSettings(
         controller=exp.controllers[label],
         torque_limits=exp.robot.torque_limits,
         joint_names=exp.robot.joint_names,
         settings=exp.spec.metrics,
         ee_position=ee_position,
+        ee_pose=ee_pose,
     )
     frame = run_metrics(traj, exp.schedule, label=label, ms=ms)
     if exp.schedule.skipped:

@@ -429,9 +429,10 @@ class CartesianTask(StrictModel):
     """The end effector follows a Cartesian path, ``repeat`` times, converted to a joint reference by IK.
 
     The arm starts at rest at the IK solution of the path's first point nearest ``q0``. Each traversal
-    is a segment, from rest to rest; an open path (a line, waypoints) is traversed there and back, a
-    circle round again. ``orientation``: ``free`` (the path constrains the position only), ``held``
-    (the end effector keeps its orientation at ``q0``), or one given ([w, x, y, z] or roll, pitch, yaw).
+    is a segment (each leg, for waypoints), from rest to rest, the last held ``hold`` s; an open path
+    (a line, waypoints) is traversed there and back, a circle round again. ``orientation``: ``free``
+    (the path constrains the position only), ``held`` (the end effector keeps its orientation at
+    ``q0``), or one given ([w, x, y, z] or roll, pitch, yaw).
     """
 
     kind: Literal["cartesian"] = Field("cartesian", description="a Cartesian path of the end effector")
@@ -442,6 +443,7 @@ class CartesianTask(StrictModel):
     )
     timing: TimingSpec = Field(default_factory=TimingSpec, description="the speed profile of each traversal")
     repeat: int = Field(1, ge=1, description="traversals (an open path goes there and back)")
+    hold: Number = Field(0.0, ge=0, description="s at rest at the end of each traversal (whole control periods)")
     ik: PathIkSpec = Field(default_factory=PathIkSpec, description="the conversion to joint space")
 
     @model_validator(mode="after")

@@ -199,10 +199,14 @@ class Schedule:
     def cartesian_reference(self, control_dt: float) -> CartesianReference | None:
         """The end effector's reference at every sample time (:class:`~robotctl.paths.CartesianReference`,
         ``K + 1`` rows), or None when the task is not Cartesian."""
+        return self.cartesian_at(self.sample_times(control_dt))
+
+    def cartesian_at(self, t: np.ndarray) -> CartesianReference | None:
+        """The end effector's reference at times ``t`` (s), or None when the task is not Cartesian."""
         if any(seg.path is None for seg in self.segments):
             return None
         paths = [seg.path for seg in self.segments if seg.path is not None]
-        return sample(paths, [seg.end for seg in self.segments], self.sample_times(control_dt))
+        return sample(paths, [seg.end for seg in self.segments], t)
 
     def sample_times(self, control_dt: float) -> np.ndarray:
         """``k * control_dt`` for k = 0..n_ticks, s."""

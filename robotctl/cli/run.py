@@ -41,6 +41,9 @@ HEADLINE = {
     "rms_tracking_error_deg": "RMS tracking (deg)",
     "max_tracking_error_deg": "max tracking (deg)",
     "rms_path_error_m": "RMS path (m)",
+    "rms_position_error_m": "RMS position (m)",
+    "rms_orientation_error_rad": "RMS orientation (rad)",
+    "time_lag_s": "lag (s)",
     "saturated_ticks": "saturated",
     "atanh_clipped_ticks": "atanh clip",
     "status": "status",
@@ -66,7 +69,8 @@ def metrics_table(frame: pd.DataFrame, *, title: str, clipping: bool = True) -> 
     """The headline metrics as a rich table (the ``mean`` rows only, for multi-segment runs).
 
     Joint-space errors, the end-effector's distance from its Cartesian targets (``ik_waypoints``),
-    the tracking errors of a moving reference (``trajectory``, transitions), saturated ticks, atanh's
+    the tracking errors of a moving reference (``trajectory``, transitions), the end effector's errors from
+    a Cartesian path (``cartesian``: position, orientation, time lag), saturated ticks, atanh's
     clipped ticks (only with ``clipping``: some controller clips), status and verdict.
     """
     frame = headline_rows(frame)
@@ -74,6 +78,7 @@ def metrics_table(frame: pd.DataFrame, *, title: str, clipping: bool = True) -> 
     cols += [c for c in frame.columns if c.startswith("error_at_")]
     cols += ["cartesian_error_m", "max_cartesian_error_m"]
     cols += ["rms_tracking_error_deg", "max_tracking_error_deg", "rms_path_error_m"]
+    cols += ["rms_position_error_m", "rms_orientation_error_rad", "time_lag_s"]
     cols += ["saturated_ticks"]
     cols += ["atanh_clipped_ticks"] if clipping else []
     cols += ["status", "verdict"]

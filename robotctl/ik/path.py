@@ -126,35 +126,35 @@ def _rates(
 # --- the cartesian task ----------------------------------------------------------------------
 
 
-def traversals(task: Any, *, orientation: np.ndarray | None, dt: float) -> list[PathMotion]:
-    """The ``cartesian`` task's traversals (legs, for waypoints) back to back, each starting on the tick grid.
+def traversals(task: Any, *, orientation: np.ndarray | None, dt: float) -> list[tuple[PathMotion, float]]:
+    """The ``cartesian`` task's traversals (legs, for waypoints) back to back, each with the time it ends (s).
 
     A line or a circle traversal lasts its timing law's duration rounded up to whole control periods
-    (``dt``; at rest for the rest of its last period); waypoints take their times. ``orientation``
-    (unit quaternion) is the held one, None for a free orientation (waypoints with orientations bring
-    their own).
+    (``dt``; at rest for the rest of its last period); waypoint legs take their times. The last
+    segment of each traversal ends ``task.hold`` s later (at rest). ``orientation`` (unit quaternion)
+    is the held one, None for a free orientation (waypoints with orientations bring their own).
     """
     timing, path = task.timing, task.path
-    motions: list[PathMotion] = []
+    out: list[tuple[PathMotion, float]] = []
     start = 0.0
     for lap in range(task.repeat):
         back = lap % 2 == 1
         if path.waypoints is not None:
-            for geometry, law, turn in _legs(path.waypoints, timing, orientation, back=back):
-                motions.append(PathMotion(geometry, law, start, turn))
-                start += law.duration
-            continue
-        if path.line is not None:
-            ends = (np.array(path.line.start, float), np.array(path.line.end, float))
-            geometry: Line | Circle = Line(*(ends[::-1] if back else ends))
+            legs = _legs(path.waypoints, timing, orientation, back=back)
         else:
-            c = path.circle
-            geometry = Circle(np.array(c.centre, float), float(c.radius), np.array(c.normal, float), float(c.phase))
-        law = _law(timing, geometry.length, duration=timing.duration, speed=timing.speed)
-        turn = None if orientation is None else (orientation, orientation)
-        motions.append(PathMotion(geometry, law, start, turn))
-        start += _on_grid(law.duration, dt)
-    return motions
+            if path.line is not None:
+                ends = (np.array(path.line.start, float), np.array(path.line.end, float))
+                geometry: Line | Circle = Line(*(ends[::-1] if back else ends))
+            else:
+                c = path.circle
+                geometry = Circle(np.array(c.centre, float), float(c.radius), np.array(c.normal, float), c.phase)
+            law = _law(timing, geometry.length, duration=timing.duration, speed=timing.speed)
+            legs = [(geometry, law, None if orientation is None else (orientation, orientation))]
+        for i, (geometry, law, turn) in enumerate(legs):
+            end = start + _on_grid(law.duration, dt) + (task.hold if i == len(legs) - 1 else 0.0)
+            out.append((PathMotion(geometry, law, start, turn), end))
+            start = end
+    return out
 
 
 def _legs(waypoints: Any, timing: Any, orientation: np.ndarray | None, *, back: bool) -> list[tuple]:
@@ -206,16 +206,21 @@ def cartesian_schedule(spec: Any, robot: Robot, q0: np.ndarray) -> Schedule:
         raise SpecError(f"{where}: task.ik.fix: {exc}") from None
     except ModelError as exc:
         raise SpecError(f"{where}: {exc.field or 'task'}: {exc}") from None
+    times = task.path.waypoints.times if task.path.waypoints is not None else []
+    for field, values in (("task.path.waypoints.times", times), ("task.hold", [task.hold])):
+        off = [t for t in values if abs(t / dt - round(t / dt)) > 1e-9 * max(1.0, t / dt)]
+        if off:
+            raise SpecError(f"{where}: {field}: {off[0]:g} s is not a whole number of control periods ({dt:g} s)")
     held = None
     if task.orientation == "held":
         held = FrameKinematics(robot).pose(q0)[1]
     elif task.orientation != "free":
         held = quaternion(task.orientation)
     try:
-        motions = traversals(task, orientation=held, dt=dt)
+        pieces = traversals(task, orientation=held, dt=dt)
     except RobotctlError as exc:
         raise SpecError(f"{where}: task.timing: {exc}") from None
-    ends = [m.start for m in motions[1:]] + [motions[-1].start + _on_grid(motions[-1].timing.duration, dt)]
+    motions, ends = [m for m, _ in pieces], [end for _, end in pieces]
     times = np.arange(round(ends[-1] / dt) + 1) * dt
     reference = sample(motions, ends, times)
     try:
