@@ -16,7 +16,7 @@ name up again. Each fact, and the one function that decides it:
   limits (:func:`build_schedule`);
 - the sensors: encoder counts, noise and its seed (:func:`build_encoders`);
 - the controllers: the law by kind, the gains per joint checked against the law's declared gains,
-  the gravity option (:func:`build_one_controller`);
+  the gravity option, a task-space law on a Cartesian task only (:func:`build_one_controller`);
 - every seed: a section's own, else the spec's (:func:`section_seeds`);
 - the substeps per control tick (:func:`robotctl.timing.substeps_of`, read as
   :attr:`Experiment.substeps`) and the control delay.
@@ -446,6 +446,11 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         cls = controller_class(c.kind, base_dir=spec.folder)
     except (SpecError, KeyError) as exc:  # KeyError: UnknownNameError
         raise SpecError(f"{where}.kind: {exc}") from None
+    if "task_space" in cls.needs and not isinstance(spec.task, CartesianTask):
+        raise SpecError(
+            f"{where}.kind: {c.kind} needs the task-space context, which only a cartesian task has "
+            f"(task.kind: {spec.task.kind})"
+        )
     gains = {k: per_joint(v, f"controllers[{index}].gains.{k}", robot, spec) for k, v in c.gains.items()}
     try:
         return cls(gains, gravity_compensation=c.gravity_compensation)

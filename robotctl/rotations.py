@@ -79,9 +79,10 @@ def orientation_error(goal: np.ndarray, actual: np.ndarray) -> np.ndarray:
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The angle (rad, in [0, pi]) of the rotation between orientations ``a`` and ``b``, ``(...)``."""
-    dot = np.abs(np.sum(np.asarray(a, dtype=float) * np.asarray(b, dtype=float), axis=-1))
-    return 2.0 * np.arccos(np.minimum(dot, 1.0))
+    """The angle (rad, in [0, pi]) of the rotation between orientations ``a`` and ``b``, ``(...)``: 2 atan2(|v|, |w|)
+    of (w, v) = a b^-1, accurate at small angles too (where arccos of the dot product loses half the digits)."""
+    turn = multiply(a, conjugate(b))
+    return 2.0 * np.arctan2(np.linalg.norm(turn[..., 1:], axis=-1), np.abs(turn[..., 0]))
 
 
 def slerp(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:

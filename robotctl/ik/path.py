@@ -4,12 +4,12 @@ The path (:mod:`robotctl.paths`) is sampled at every control tick ``k dt`` and c
 sample (:func:`convert`):
 
 - the first sample is solved from ``q0`` (a damped least-squares descent; when it falls short or
-  ends in collision, the ``dls`` method with restarts, preferring the solution nearest ``q0``): the
-  arm starts at rest there;
+  ends in collision, the ``dls`` method with restarts, preferring the solution nearest ``q0``,
+  polished): the arm starts at rest there;
 - every later sample is a damped least-squares descent (:class:`~robotctl.ik.dls.DampedLeastSquares`,
-  the joint limits as a box, at most ``steps`` steps, down to ``tol``) from the previous sample's
-  solution, so the joint path is continuous; a goal orientation adds three rows (position and
-  orientation are solved together);
+  the joint limits as a box, at most ``steps`` steps, on to rounding: :data:`POLISH_STALL`) from the
+  previous sample's solution, so the joint path is continuous; a goal orientation adds three rows
+  (position and orientation are solved together);
 - a sample is *reached* when its residual is within ``tol`` and the pose is collision-free
   (MuJoCo's own collision detection, :class:`~robotctl.ik.collision.Collisions`). A sample that is
   not is marked and the reference holds the closest pose: the descent's answer, or, when that
@@ -50,6 +50,11 @@ START_DAMPING = 1e-3
 SAMPLE_DAMPING = 1e-6
 """m^2: the initial damping of every later sample's descent (a step of one tick's motion)."""
 
+POLISH_STALL = 2
+"""A sample's descent goes on to rounding (no tolerance stops it) until this many steps in a row fail to lower the
+residual: the joint reference is then the solution to the last bits whatever the floating-point kernels, and the
+tolerance only decides whether the sample counts as reached."""
+
 
 def convert(
     reference: CartesianReference, solver: IkSolver, q0: np.ndarray, *, dt: float, tol: float, steps: int
@@ -72,7 +77,7 @@ def convert(
             target = reference.position[k]
             dls.orientation = None if reference.quat is None else reference.quat[k]
             if k > 0:
-                found, r, _ = dls.descend(current, target, steps=steps, tol=tol, mu=SAMPLE_DAMPING)
+                found, r, _ = dls.descend(current, target, steps=steps, tol=0.0, mu=SAMPLE_DAMPING, stall=POLISH_STALL)
                 free_pose = solver.collisions.depth(found) == 0.0
                 reached[k] = r <= tol and free_pose
                 current = found if free_pose else current
@@ -95,13 +100,15 @@ def _start(reference: CartesianReference, solver: IkSolver, q0: np.ndarray, *, t
     goal = None if reference.quat is None else reference.quat[0]
     dls.orientation = goal
     start = np.clip(np.asarray(q0, float)[solver.free], solver.lower, solver.upper)
-    found, r, _ = dls.descend(start, target, steps=START_STEPS, tol=tol, mu=START_DAMPING)
+    found, r, _ = dls.descend(start, target, steps=START_STEPS, tol=0.0, mu=START_DAMPING)
     if r <= tol and solver.collisions.depth(found) == 0.0:
         return found
     result = solver.solve(target, method="dls", tol=tol, near=q0, orientation=goal, seed=0)
     if not result.reached:
         raise SpecError(f"the path's start {format_point(target)} cannot be reached from q0: {result.message}")
-    return result.q[solver.free]
+    dls.orientation = goal  # the solve put it back to None
+    polished, r = dls.refine(result.q[solver.free], target)
+    return polished if r <= tol and solver.collisions.depth(polished) == 0.0 else result.q[solver.free]
 
 
 def _rates(
