@@ -41,7 +41,7 @@ trapezoid rule, and the largest sample), with a held orientation ``rms_orientati
 the reference is: timing ignored) and ``time_lag_s``, the shift of the reference in time that best
 explains the traced path (the tau minimising the mean of ||x(t) - x_ref(t - tau)||^2 over the
 segment, within +-:data:`LAG_WINDOW_S` and a quarter of the segment, to the tick and then by a
-parabola through the three best; positive: the end effector is behind its reference).
+parabola through the three best, :func:`time_lag`; positive: the end effector is behind its reference).
 """
 
 from __future__ import annotations
@@ -68,6 +68,9 @@ if TYPE_CHECKING:
 
 LAG_WINDOW_S = 0.5
 """The largest time lag (s) the ``time_lag_s`` search considers, either way."""
+
+LAG_COARSE_TICKS = 8
+"""The ``time_lag_s`` search's first pass tries every this many ticks (20 ms at 2.5 ms), the second every tick."""
 
 
 def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float | np.ndarray:
@@ -187,22 +190,30 @@ def task_space_figures(path: PathMotion, time: np.ndarray, position: np.ndarray,
 
 
 def time_lag(path: PathMotion, time: np.ndarray, position: np.ndarray) -> float:
-    """The tau (s) minimising the mean of ||position(t) - path(t - tau)||^2 over ``time`` (see the module docstring)."""
+    """The tau (s) minimising the mean of ||position(t) - path(t - tau)||^2 over ``time`` (see the module docstring).
+
+    Searched every :data:`LAG_COARSE_TICKS` ticks, then tick by tick around the best, then the vertex of
+    the parabola through the best tick and its neighbours.
+    """
     step = float(time[1] - time[0])
     reach = int(min(LAG_WINDOW_S, 0.25 * (time[-1] - time[0])) / step)
-    shifts = np.arange(-reach, reach + 1) * step
-    cost = np.empty(shifts.size)
-    for i in range(0, shifts.size, 64):  # 64 shifts per evaluation of the path: bounded memory
-        chunk = shifts[i : i + 64]
-        ref = path.at((time[None, :] - chunk[:, None]).ravel()).position.reshape(chunk.size, time.size, 3)
-        cost[i : i + chunk.size] = np.square(ref - position[None]).sum(axis=2).mean(axis=1)
-    best = int(np.argmin(cost))
-    if 0 < best < shifts.size - 1:  # the vertex of the parabola through the best and its neighbours
-        left, mid, right = cost[best - 1 : best + 2]
+
+    def cost(ticks: np.ndarray) -> np.ndarray:
+        shifts = ticks * step
+        ref = path.at((time[None, :] - shifts[:, None]).ravel()).position.reshape(ticks.size, time.size, 3)
+        return np.square(ref - position[None]).sum(axis=2).mean(axis=1)
+
+    coarse = np.arange(-reach, reach + 1, LAG_COARSE_TICKS)
+    centre = int(coarse[np.argmin(cost(coarse))])
+    fine = np.arange(max(-reach, centre - LAG_COARSE_TICKS), min(reach, centre + LAG_COARSE_TICKS) + 1)
+    values = cost(fine)
+    best = int(np.argmin(values))
+    if 0 < best < fine.size - 1:  # the vertex of the parabola through the best and its neighbours
+        left, mid, right = values[best - 1 : best + 2]
         curvature = left - 2.0 * mid + right
         if curvature > 0:
-            return float(shifts[best] + 0.5 * step * (left - right) / curvature)
-    return float(shifts[best])
+            return float((fine[best] + 0.5 * (left - right) / curvature) * step)
+    return float(fine[best] * step)
 
 
 def segment_verdict_of(
