@@ -557,8 +557,10 @@ class TuneSpec(StrictModel):
     bounds: dict[str, tuple[Vector, Vector]] | None = Field(
         None, description="search box per gain: [[lower per joint], [upper per joint]]"
     )
-    objective: Literal["l2", "paper", "abs_error"] = Field(
-        "l2", description="l2: L2 index squared; paper: first paper eq. 18a + 18b; abs_error: second paper eq. 42"
+    objective: Literal["l2", "paper", "abs_error", "position"] = Field(
+        "l2",
+        description="l2: L2 index squared; paper: first paper eq. 18a + 18b; abs_error: second paper eq. 42; "
+        "position: the end effector's RMS position error squared (a cartesian task)",
     )
     penalty: Number = Field(1e6, gt=0, description="saturating rollout: fitness + penalty * (1 + saturated fraction)")
     sigma_kp: Number = Field(1.0, ge=0, description="weight of eq. 18a (objective paper)")

@@ -21,6 +21,7 @@ import numpy as np
 from robotctl.analysis.lyapunov import rollout_kinetic_energy, spring_energy
 from robotctl.build import Arm, Experiment, batch_engine, build, load_robot, payload_site, simulated_models
 from robotctl.control import ShapedPD
+from robotctl.end_effector import ee_pose_function
 from robotctl.errors import SpecError
 from robotctl.kinematics import ee_position_function
 from robotctl.logs import Status
@@ -79,7 +80,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
     schedules = [s.schedule for s in samples]
     engine = batch_engine(samples)
     models = simulated_models(samples)
-    ee_position = ee_position_function(robot, schedules)
+    ee_position, ee_pose = ee_position_function(robot, schedules), ee_pose_function(robot, schedules)
     frames, rows_of = [], []
     for label, first in samples[0].controllers.items():
         each = [s.controllers[label] for s in samples]
@@ -102,6 +103,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
                 joint_names=robot.joint_names,
                 settings=sample.spec.metrics,
                 ee_position=ee_position,
+                ee_pose=ee_pose,
             )
             frame = run_metrics(traj, sample.schedule, label=label, ms=ms)
             rows_of.append(np.full(len(frame), i))

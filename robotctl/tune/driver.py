@@ -331,7 +331,7 @@ def _result(
         "penalty": problem.penalty,
         "penalty_rule": "saturating rollout: J + penalty * (1 + saturated fraction); diverged: inf",
         "search_space": [
-            {"gain": g, "joint": joint_names[j], "lower": float(lo), "upper": float(hi)}
+            {"gain": g, "joint": "all" if j is None else joint_names[j], "lower": float(lo), "upper": float(hi)}
             for (g, j), lo, hi in zip(problem.free, problem.lower, problem.upper, strict=True)
         ],
         "fixed_gains": {g: v.tolist() for g, v in problem.fixed.items()},

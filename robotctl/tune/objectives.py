@@ -13,12 +13,17 @@ them. Registered in :data:`OBJECTIVES` (``tune.objective`` in a spec names one):
   [1 - 0.01 exp(-0.01 cosh(qdot_i))]^2 dt``, qdot the controller's backward-difference estimate in
   rad/s; sigma_kp = sigma_kv = 1 unless set (the paper does not give them);
 - ``abs_error``: second paper eq. 42, the steady-state absolute error: the mean over the last
-  ``steady_window`` (default 20 %) of each segment of sum_i |q~_i|, averaged over segments.
+  ``steady_window`` (default 20 %) of each segment of sum_i |q~_i|, averaged over segments;
+- ``position`` (a ``cartesian`` task): the end effector's distance from its Cartesian reference,
+  ||x_ref - x||, its RMS over each segment as :mod:`robotctl.metrics` computes
+  ``rms_position_error_m``, squared (mm^2) and averaged over segments: the task-space error,
+  whichever law (through IK or in task space) is tuned.
 
 :data:`READINGS` says how each objective's value is read by a person (the convergence plot): ``l2``
 as its square root, the L2 index in deg (over several set-points: the root mean square of their
 L2 indices); ``paper`` as it is, deg^2 from eq. 18a (times sigma_kp) plus the dimensionless eq. 18b
-(times sigma_kv); ``abs_error`` as it is, deg.
+(times sigma_kv); ``abs_error`` as it is, deg; ``position`` as its square root, the RMS position
+error in mm.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from functools import cached_property
 
 import numpy as np
 
+from robotctl.errors import RobotctlError
 from robotctl.metrics import l2_index
 from robotctl.registry import Registry
 from robotctl.sim import Rollouts
@@ -45,10 +51,20 @@ class ObjectiveSettings:
 
 
 class Evaluated:
-    """B rollouts on a task, with the figures that more than one objective or score reads computed once."""
+    """B rollouts on a task, with the figures that more than one objective or score reads computed once.
 
-    def __init__(self, res: Rollouts, schedule: Schedule) -> None:
-        self.res, self.schedule = res, schedule
+    ``ee_pose`` (:func:`~robotctl.end_effector.ee_pose_function`) gives the end effector's poses for the
+    task-space objective; None on a task that is not Cartesian.
+    """
+
+    def __init__(
+        self,
+        res: Rollouts,
+        schedule: Schedule,
+        *,
+        ee_pose: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
+    ) -> None:
+        self.res, self.schedule, self.ee_pose = res, schedule, ee_pose
 
     @cached_property
     def l2_segments(self) -> np.ndarray:
@@ -79,6 +95,7 @@ READINGS = {
     "l2": Reading("L2 index", "deg", root=True),
     "paper": Reading("eq. 18a + 18b", "deg^2 + dimensionless"),
     "abs_error": Reading("steady-state sum |q~_i|", "deg"),
+    "position": Reading("RMS position error", "mm", root=True),
 }
 """Per objective name, how its value is read (see the module docstring); one entry per objective."""
 
@@ -113,4 +130,23 @@ def abs_error(ev: Evaluated, settings: ObjectiveSettings) -> np.ndarray:
         rows = seg.sample_rows(res.time, start=max(seg.end - settings.steady_window * seg.duration, seg.start))
         error = seg.reference_of(res.q_ref[rows]) - res.q_true[rows]
         parts.append(np.abs(np.degrees(error)).sum(axis=2).mean(axis=0))
+    return np.mean(parts, axis=0)
+
+
+@OBJECTIVES.register("position")
+def position(ev: Evaluated, settings: ObjectiveSettings) -> np.ndarray:
+    """The end effector's RMS distance from its Cartesian reference, squared and averaged over segments, mm^2."""
+    res, schedule = ev.res, ev.schedule
+    reference = schedule.cartesian_at(res.time)
+    if reference is None or ev.ee_pose is None:
+        raise RobotctlError("the position objective needs a cartesian task")
+    error = np.full(res.q_true.shape[:2], np.nan)  # (K + 1, B) m
+    for b in range(error.shape[1]):
+        rows = int(res.rows[b])  # a diverged rollout: its rows up to the failure (its fitness is inf anyway)
+        error[:rows, b] = np.linalg.norm(ev.ee_pose(res.q_true[:rows, b])[0] - reference.position[:rows], axis=1)
+    parts = []
+    for seg in schedule.segments:
+        rows = seg.sample_rows(res.time)
+        t = res.time[rows] - seg.start
+        parts.append(np.trapezoid(np.square(1e3 * error[rows]), t, axis=0) / (t[-1] - t[0]))
     return np.mean(parts, axis=0)

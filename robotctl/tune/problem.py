@@ -1,10 +1,11 @@
 """The tuning problem: gains <-> search vectors, the search box, and rollouts -> penalised fitness.
 
 **Search space.** One dimension per (gain, joint), in the controller's gain order and joint order
-(for kp/kv: ``kp_1 .. kp_n, kv_1 .. kv_n``, the first paper's particle layout). The box comes from
-the spec's ``tune.bounds`` (``{gain: [[lower per joint], [upper per joint]]}``); a joint whose lower
-equals its upper, and a gain left out of ``bounds``, stay fixed (at that value, resp. the starting
-gain). Without ``bounds``: for ``reyes_3dof`` with the asinh controller, the first paper's box
+(for kp/kv: ``kp_1 .. kp_n, kv_1 .. kv_n``, the first paper's particle layout); one for a gain that is
+one number for the whole law (``osc``'s kp, ko, zeta: :attr:`~robotctl.control.Controller.scalar_gains`).
+The box comes from the spec's ``tune.bounds`` (``{gain: [[lower per joint], [upper per joint]]}``); a
+joint whose lower equals its upper, and a gain left out of ``bounds``, stay fixed (at that value, resp.
+the starting gain). Without ``bounds``: for ``reyes_3dof`` with the asinh controller, the first paper's box
 (section 6.1, :data:`PAPER_BOX`); for every other robot and controller kind (pd and atanh on
 reyes_3dof included) ``[0.1 x, 10 x]`` the starting gains (:data:`DEFAULT_RULE`; a zero starting
 gain then needs explicit bounds).
@@ -28,6 +29,7 @@ saturating one, and among saturating ones less saturation wins. A diverged rollo
 from __future__ import annotations
 
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +37,7 @@ import numpy as np
 
 from robotctl.build import Experiment, per_joint
 from robotctl.control import Controller
+from robotctl.end_effector import ee_pose_function
 from robotctl.errors import SpecError
 from robotctl.execution import Backend
 from robotctl.logs import Status
@@ -90,14 +93,15 @@ class TuneProblem:
 
     ``experiment`` is the resolved experiment whose controller ``label`` is tuned: a batch of
     candidates is that experiment with the controller's gains replaced, one row per candidate
-    (:meth:`controller`). ``free`` lists the search dimensions as (gain, joint index); ``start``
-    holds every gain's starting (n,) vector; ``fixed`` the values of the dimensions not searched.
+    (:meth:`controller`). ``free`` lists the search dimensions as (gain, joint index; None for a gain that
+    is one number for the whole law, :attr:`~robotctl.control.Controller.scalar_gains`); ``start`` holds
+    every gain's starting (n,) vector; ``fixed`` the values of the dimensions not searched.
     """
 
     experiment: Experiment
     label: str
     start: dict[str, np.ndarray]
-    free: list[tuple[str, int]]
+    free: list[tuple[str, int | None]]
     lower: np.ndarray
     upper: np.ndarray
     fixed: dict[str, np.ndarray]
@@ -117,20 +121,28 @@ class TuneProblem:
         return self.experiment.schedule
 
     @property
+    def ee_pose(self) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None:
+        """The end effector's poses for the task-space objective (a new evaluator each time: nothing to pickle)."""
+        return ee_pose_function(self.experiment.robot, [self.schedule])
+
+    @property
     def dim(self) -> int:
         """Number of search dimensions."""
         return len(self.free)
 
     def x_start(self) -> np.ndarray:
         """The starting gains as a search vector, (dim,)."""
-        return np.array([self.start[g][j] for g, j in self.free], dtype=float)
+        return np.array([self.start[g][j or 0] for g, j in self.free], dtype=float)
 
     def gains(self, X: np.ndarray) -> dict[str, np.ndarray]:
         """Search vectors (B, dim) -> per gain (B, n) arrays."""
         X = np.asarray(X, dtype=float)
         out = {g: np.repeat(v[None, :], X.shape[0], axis=0) for g, v in self.fixed.items()}
         for col, (g, j) in enumerate(self.free):
-            out[g][:, j] = X[:, col]
+            if j is None:  # a scalar gain: every joint's entry
+                out[g][:, :] = X[:, col, None]
+            else:
+                out[g][:, j] = X[:, col]
         return out
 
     def gain_lists(self, x: np.ndarray) -> dict[str, list[float]]:
@@ -152,7 +164,7 @@ class TuneProblem:
     def score(self, res: Rollouts) -> Scores:
         """Objective, L2 index, saturated fraction and penalised fitness of every rollout."""
         ok, K = res.ok, len(res.time) - 1
-        evaluated = Evaluated(res, self.schedule)
+        evaluated = Evaluated(res, self.schedule, ee_pose=self.ee_pose)
         with np.errstate(all="ignore"):
             l2_deg = np.sqrt(np.square(evaluated.l2_segments)).mean(axis=0)
             J = OBJECTIVES.get(self.objective)(evaluated, self.settings)
@@ -210,18 +222,27 @@ def make_problem(spec: Spec, exp: Experiment, label: str, settings: TuneSpec) ->
     free, lower, upper = [], [], []
     fixed = {g: start[g].copy() for g in gain_names}
     for g in gain_names:
-        for j in range(robot.n_joints) if g in box else ():
-            lo, hi = box[g][0][j], box[g][1][j]
+        if g not in box:
+            continue
+        joints: list[int | None] = list(range(robot.n_joints))
+        if g in controller.scalar_gains:  # one number for the whole law: one dimension
+            if np.ptp(box[g][0]) > 0 or np.ptp(box[g][1]) > 0:
+                raise SpecError(f"{spec.where}: tune.bounds.{g}: {g} is one number for the whole law; give one bound")
+            joints = [None]
+        for j in joints:
+            lo, hi = box[g][0][j or 0], box[g][1][j or 0]
             if hi > lo:
                 free.append((g, j))
                 lower.append(lo)
                 upper.append(hi)
             else:
-                fixed[g][j] = lo
+                fixed[g][slice(None) if j is None else j] = lo
     if not free:
         raise SpecError(
             f"{spec.where}: tune.bounds: nothing to tune: every gain is fixed (lower == upper or not in bounds)"
         )
+    if settings.objective == "position" and exp.schedule.conversion is None:
+        raise SpecError(f"{spec.where}: tune.objective: position needs a cartesian task (task.kind: {spec.task.kind})")
     return TuneProblem(
         experiment=exp,
         label=label,
