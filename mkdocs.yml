@@ -88,5 +88,6 @@ nav:
       - Architecture: architecture.md
       - Design notes: design-notes.md
   - Results beside the papers: results.md
+  - Task space: task-space.md
   - Speed: speed.md
   - Development: development.md

@@ -1,8 +1,9 @@
 """examples/: a controller written outside robotctl runs, tunes, checks and sweeps from a folder of its own.
 
-The example law and its spec are copied to a temporary folder outside the repository (nothing of
+Each example law and its spec are copied to a temporary folder outside the repository (nothing of
 robotctl is edited) and driven through the CLI: ``robotctl run``, ``robotctl tune`` (a small swarm,
-two worker processes), ``robotctl check`` and ``robotctl sweep`` (two worker processes).
+two worker processes), ``robotctl check`` and ``robotctl sweep`` (two worker processes): the joint-space
+saturated PD (``my_controller``) and the task-space Cartesian impedance law (``cartesian_impedance``).
 """
 
 from __future__ import annotations
@@ -65,3 +66,48 @@ def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outsi
     rows = pd.read_csv(tmp_path / "sweep" / "rows.csv")
     mine = rows[rows["controller"] == "saturated_pd"]
     assert sorted(mine["robot.payload.mass"]) == [0.0, 0.2, 0.4] and (mine["status"] == "ok").all()
+
+
+@pytest.fixture
+def impedance_outside(tmp_path: Path, monkeypatch) -> Path:
+    """examples/cartesian_impedance.{py,yaml} in a folder of their own (a 2 cm circle in 0.4 s), run elsewhere."""
+    folder = tmp_path / "my_task_space_study"
+    folder.mkdir()
+    shutil.copy(ROOT / "examples" / "cartesian_impedance.py", folder)
+    data = yaml.safe_load((ROOT / "examples" / "cartesian_impedance.yaml").read_text())
+    data["task"]["path"]["circle"]["radius"] = 0.02
+    data["task"]["timing"] = {"profile": "quintic", "duration": 0.4}
+    (folder / "cartesian_impedance.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert ROOT not in folder.resolve().parents
+    return folder / "cartesian_impedance.yaml"
+
+
+def test_a_task_space_law_from_a_file_runs_tunes_checks_and_sweeps(impedance_outside: Path, tmp_path: Path) -> None:
+    ran = runner.invoke(app, ["run", str(impedance_outside), "--out", str(tmp_path / "run"), "--no-rerun", "--json"])
+    assert ran.exit_code == 0, ran.output
+    metrics = pd.read_csv(tmp_path / "run" / "metrics.csv").set_index("controller")
+    assert list(metrics.index) == ["osc", "impedance"] and (metrics["status"] == "ok").all()
+    error = metrics["rms_position_error_m"]
+    assert error["osc"] < error["impedance"] < 0.01  # on the 2 cm circle; the law with a model of the arm closer
+
+    budget = ["--population", "4", "--iterations", "1", "--workers", "2", "--seed", "1"]
+    tuned = runner.invoke(app, ["tune", str(impedance_outside), *budget, "--out", str(tmp_path / "tune"), "--json"])
+    assert tuned.exit_code == 0, tuned.output
+    summary = json.loads(tuned.stdout)
+    assert summary["tuned"]["fitness"] <= summary["start"]["fitness"]
+    assert [d["joint"] for d in summary["summary"]["search_space"]] == ["all", "all"]  # k and d: one number each
+    again = runner.invoke(app, ["run", str(tmp_path / "tune" / "tuned.yaml"), "--out", str(tmp_path / "r2"), "-q"])
+    assert again.exit_code == 0, again.output
+
+    checked = runner.invoke(app, ["check", str(impedance_outside), "--json"])
+    assert checked.exit_code == 0, checked.output
+
+    swept = runner.invoke(app, ["sweep", str(impedance_outside), "--out", str(tmp_path / "sweep"), "--workers", "2"])
+    assert swept.exit_code == 0, swept.output
+    rows = pd.read_csv(tmp_path / "sweep" / "rows.csv")
+    mine = rows[rows["controller"] == "impedance"].sort_values("robot.payload.mass")
+    assert list(mine["robot.payload.mass"]) == [0.0, 0.1, 0.2] and (mine["status"] == "ok").all()
+    assert mine["rms_position_error_m"].is_monotonic_increasing  # a payload the compensation does not know sags it

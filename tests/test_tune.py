@@ -413,3 +413,50 @@ def test_tuning_a_tracking_law_scores_the_error_to_the_moving_reference_as_the_r
     metrics = run(exp, write=False).metrics.set_index("controller")
     assert scores.l2_deg[0] == pytest.approx(metrics.loc[label, "l2_deg"], rel=1e-12)
     assert scores.l2_deg[0] == pytest.approx(metrics.loc[label, "rms_tracking_error_deg"], rel=1e-12)
+
+
+CARTESIAN = {
+    "name": "osc_line",
+    "robot": {"model": str(MJCF_DIR / "servo_arm_6dof" / "scene.xml"), "actuators": "torque"},
+    "task": {
+        "kind": "cartesian",
+        "path": {"line": {"start": [0.45, -0.03, 0.28], "end": [0.45, 0.03, 0.3]}},
+        "timing": {"profile": "quintic", "duration": 0.25},
+    },
+    "controllers": [{"kind": "osc", "gains": {"kp": 400, "ko": 400, "zeta": 1.0, "kn": 10}}],
+}
+
+
+def test_a_gain_that_is_one_number_is_one_search_dimension_and_stays_one_number():
+    spec = spec_from_dict({**CARTESIAN, "tune": {"bounds": {"kp": [[100], [4000]], "kn": [[1], [20]]}}})
+    exp = build(spec)
+    problem = make_problem(spec, exp, "osc", spec.tune)
+    assert problem.free == [("kp", None)] + [("kn", j) for j in range(6)]
+    X = np.array([[1000.0, 1, 2, 3, 4, 5, 6], [2000.0, 6, 5, 4, 3, 2, 1]])
+    gains = problem.gains(X)
+    np.testing.assert_array_equal(gains["kp"], [[1000.0] * 6, [2000.0] * 6])
+    np.testing.assert_array_equal(gains["zeta"], np.ones((2, 6)))  # not in bounds: its start
+    problem.controller(X)  # a valid osc: one kp per rollout
+    uneven = spec_from_dict({**CARTESIAN, "tune": {"bounds": {"kp": [[100, 100, 100, 100, 100, 200], [4000]]}}})
+    with pytest.raises(SpecError, match="tune.bounds.kp: kp is one number for the whole law"):
+        make_problem(uneven, build(uneven), "osc", uneven.tune)
+
+
+def test_the_position_objective_is_the_end_effectors_rms_error_squared_in_mm():
+    spec = spec_from_dict({**CARTESIAN, "tune": {"objective": "position", "bounds": {"kp": [[100], [4000]]}}})
+    result = tune(spec, write=False, population=3, iterations=1, seed=0)
+    ran = robotctl_run(spec, result.tuned_gains)
+    rms_mm = 1e3 * float(ran.metrics["rms_position_error_m"].iloc[0])
+    assert result.best["objective"] == pytest.approx(rms_mm**2, rel=1e-10)
+    assert result.summary["search_space"] == [{"gain": "kp", "joint": "all", "lower": 100.0, "upper": 4000.0}]
+    joint_task = short_spec(objective="position", bounds={"kp": [[1, 1, 1], [100, 100, 100]]})
+    with pytest.raises(SpecError, match="tune.objective: position needs a cartesian task"):
+        make_problem(joint_task, build(joint_task), "asinh", joint_task.tune)
+
+
+def robotctl_run(spec, gains):
+    import robotctl
+
+    data = spec.model_dump(mode="json")
+    data["controllers"][0]["gains"] = gains
+    return robotctl.run(spec_from_dict(data), write=False)
