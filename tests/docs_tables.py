@@ -613,6 +613,35 @@ def rewrite(page: Path, tables: dict[str, list[str]]) -> list[str]:
     return changed[::-1]
 
 
+# --- task space ---------------------------------------------------------------------------------------------
+
+TASK_SPACE_EXPERIMENTS = {
+    "cartesian_circle": "6-DOF test arm, circle",
+    "cartesian_line": "6-DOF test arm, line, orientation held",
+    "cartesian_circle_arm5": "amiri_5dof, circle",
+    "cartesian_line_arm5": "amiri_5dof, line, orientation held",
+}
+
+
+@generator("task_space", source="cartesian", slow=True)
+def task_space() -> list[str]:
+    """``robotctl run configs/cartesian_*.yaml``: the end effector's errors from its path, per arm and law."""
+    header = ["experiment", "law", "RMS position (mm)", "max position (mm)", "RMS orientation (mrad)"]
+    header += ["RMS path deviation (mm)", "time lag (ms)", "saturated ticks"]
+    table = []
+    for config, what in TASK_SPACE_EXPERIMENTS.items():
+        for label, r in _headline(_run(config).metrics).items():
+            orientation = r.get("rms_orientation_error_rad", float("nan"))
+            line = [f"`{config}` ({what})", label, num(1e3 * r["rms_position_error_m"])]
+            line += [
+                num(1e3 * r["max_position_error_m"]),
+                "-" if orientation != orientation else num(1e3 * orientation),
+            ]
+            line += [num(1e3 * r["rms_path_deviation_m"]), num(1e3 * r["time_lag_s"]), num(int(r["saturated_ticks"]))]
+            table.append(line)
+    return markdown_table(header, table)
+
+
 def update(names: Collection[str] | None = None, *, pages: Iterable[Path] = PAGES) -> dict[Path, list[str]]:
     """Regenerate the tables ``names`` (default every marked one) in ``pages``; per page, the tables that changed."""
     pages = list(pages)

@@ -174,38 +174,3 @@ def test_on_the_shipped_circle_the_model_based_laws_track_within_2_mm_and_pd_tra
         assert metrics.loc[label, "saturated_ticks"] == 0 and metrics.loc[label, "status"] == "ok"
     assert metrics.loc["pd", "time_lag_s"] > 0.05 and metrics.loc["pd", "rms_path_deviation_m"] < 0.002
     assert metrics.loc["pd", "rms_position_error_m"] > 5 * metrics.loc["computed_torque", "rms_position_error_m"]
-
-
-TASK_SPACE_EXPERIMENTS = {
-    "cartesian_circle": "6-DOF test arm, circle",
-    "cartesian_line": "6-DOF test arm, line, orientation held",
-    "cartesian_circle_arm5": "amiri_5dof, circle",
-    "cartesian_line_arm5": "amiri_5dof, line, orientation held",
-}
-
-
-def task_space_table() -> str:
-    """The task-space errors of the shipped cartesian experiments, from their pinned metrics (docs/task-space.md)."""
-    lines = [
-        "| experiment | law | RMS position (mm) | max position (mm) | RMS orientation (mrad) "
-        "| RMS path deviation (mm) | time lag (ms) | saturated ticks |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for name, what in TASK_SPACE_EXPERIMENTS.items():
-        metrics = pd.read_csv(PINNED / f"{name}.csv")
-        head = metrics[metrics["segment"] == "mean"] if (metrics["segment"] == "mean").any() else metrics
-        for _, row in head.iterrows():
-            orientation = row.get("rms_orientation_error_rad", float("nan"))
-            cells = [1e3 * row["rms_position_error_m"], 1e3 * row["max_position_error_m"], 1e3 * orientation]
-            cells += [1e3 * row["rms_path_deviation_m"], 1e3 * row["time_lag_s"]]
-            shown = ["-" if c != c else f"{c:.3g}" for c in cells]
-            lines.append(
-                f"| `{name}` ({what}) | {row['controller']} | {' | '.join(shown)} | {int(row['saturated_ticks'])} |"
-            )
-    return "\n".join(lines)
-
-
-def test_the_docs_table_of_task_space_errors_is_the_pinned_metrics() -> None:
-    page = (ROOT / "docs" / "task-space.md").read_text()
-    marker = "<!-- table: task_space -->\n"
-    assert marker + task_space_table() + "\n" in page, "regenerate: python -c 'from tests.test_cartesian import ...'"
