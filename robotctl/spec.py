@@ -279,6 +279,14 @@ class SineSpec(StrictModel):
     offset: Vector = Field(default_factory=lambda: [0.0], description="rad")
 
 
+def check_times(times: list[float], *, what: str) -> None:
+    """Waypoint times: the first at 0, then strictly rising (a ValueError naming ``what`` reached at each)."""
+    if times[0] != 0:
+        raise ValueError(f"times: the first {what} is at t = 0, got {times[0]:g}")
+    if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        raise ValueError(f"times: expected strictly rising times, got {times}")
+
+
 class JointWaypointsSpec(StrictModel):
     """Joint waypoints ``q`` (one per-joint vector each) reached at ``times``: minimum-jerk moves between them."""
 
@@ -287,10 +295,7 @@ class JointWaypointsSpec(StrictModel):
 
     @model_validator(mode="after")
     def _times_rise(self) -> JointWaypointsSpec:
-        if self.times[0] != 0:
-            raise ValueError(f"times: the first waypoint is at t = 0, got {self.times[0]:g}")
-        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise ValueError(f"times: expected strictly rising times, got {self.times}")
+        check_times(self.times, what="waypoint")
         if len(self.q) != len(self.times):
             raise ValueError(f"q: expected one waypoint per time ({len(self.times)}), got {len(self.q)}")
         return self
@@ -372,10 +377,7 @@ class WaypointPathSpec(StrictModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> WaypointPathSpec:
-        if self.times[0] != 0:
-            raise ValueError(f"times: the first point is at t = 0, got {self.times[0]:g}")
-        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise ValueError(f"times: expected strictly rising times, got {self.times}")
+        check_times(self.times, what="point")
         if len(self.points) != len(self.times):
             raise ValueError(f"points: expected one point per time ({len(self.times)}), got {len(self.points)}")
         if self.orientations is not None and len(self.orientations) != len(self.points):

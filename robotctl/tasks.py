@@ -13,6 +13,11 @@ then holds ``q_d``. Every motion has analytic derivatives: :meth:`Schedule.refer
 the reference's velocity and acceleration at every tick (None when the reference only holds, whose
 derivatives are zero between steps). The simulation loop reads the precomputed arrays either way,
 so a time-varying reference costs nothing there.
+
+A ``cartesian`` task's segments also carry the end effector's path (``Segment.path``, a
+:class:`~robotctl.paths.PathMotion`: :meth:`Schedule.cartesian_reference` samples it), and follow its
+conversion to joint space (a :class:`SampledMotion` known at the control ticks, with the IK's
+residuals and reached samples: :attr:`Schedule.conversion`, made by :mod:`robotctl.ik.path`).
 """
 
 from __future__ import annotations

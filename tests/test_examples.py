@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -24,20 +25,25 @@ from .conftest import ROOT
 runner = CliRunner()
 
 
-@pytest.fixture
-def outside(tmp_path: Path, monkeypatch) -> Path:
-    """examples/my_controller.{py,yaml} in a folder of their own (0.3 s task), the working folder elsewhere."""
-    folder = tmp_path / "my_study"
+def copied_outside(tmp_path: Path, monkeypatch, example: str, shorten: Callable[[dict], None]) -> Path:
+    """examples/<example>.{py,yaml} in a folder of their own (the task shortened), the working folder elsewhere."""
+    folder = tmp_path / f"study_{example}"
     folder.mkdir()
-    shutil.copy(ROOT / "examples" / "my_controller.py", folder)
-    data = yaml.safe_load((ROOT / "examples" / "my_controller.yaml").read_text())
-    data["task"]["duration"] = 0.3
-    (folder / "my_controller.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    shutil.copy(ROOT / "examples" / f"{example}.py", folder)
+    data = yaml.safe_load((ROOT / "examples" / f"{example}.yaml").read_text())
+    shorten(data["task"])
+    (folder / f"{example}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)
     assert ROOT not in folder.resolve().parents
-    return folder / "my_controller.yaml"
+    return folder / f"{example}.yaml"
+
+
+@pytest.fixture
+def outside(tmp_path: Path, monkeypatch) -> Path:
+    """examples/my_controller.{py,yaml} outside the repository, a 0.3 s task."""
+    return copied_outside(tmp_path, monkeypatch, "my_controller", lambda task: task.update(duration=0.3))
 
 
 def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outside: Path, tmp_path: Path) -> None:
@@ -70,19 +76,13 @@ def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outsi
 
 @pytest.fixture
 def impedance_outside(tmp_path: Path, monkeypatch) -> Path:
-    """examples/cartesian_impedance.{py,yaml} in a folder of their own (a 2 cm circle in 0.4 s), run elsewhere."""
-    folder = tmp_path / "my_task_space_study"
-    folder.mkdir()
-    shutil.copy(ROOT / "examples" / "cartesian_impedance.py", folder)
-    data = yaml.safe_load((ROOT / "examples" / "cartesian_impedance.yaml").read_text())
-    data["task"]["path"]["circle"]["radius"] = 0.02
-    data["task"]["timing"] = {"profile": "quintic", "duration": 0.4}
-    (folder / "cartesian_impedance.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-    elsewhere = tmp_path / "elsewhere"
-    elsewhere.mkdir()
-    monkeypatch.chdir(elsewhere)
-    assert ROOT not in folder.resolve().parents
-    return folder / "cartesian_impedance.yaml"
+    """examples/cartesian_impedance.{py,yaml} outside the repository, a 2 cm circle in 0.4 s."""
+
+    def shorten(task: dict) -> None:
+        task["path"]["circle"]["radius"] = 0.02
+        task["timing"] = {"profile": "quintic", "duration": 0.4}
+
+    return copied_outside(tmp_path, monkeypatch, "cartesian_impedance", shorten)
 
 
 def test_a_task_space_law_from_a_file_runs_tunes_checks_and_sweeps(impedance_outside: Path, tmp_path: Path) -> None:
