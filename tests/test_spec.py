@@ -230,3 +230,10 @@ def test_waypoints_start_the_arm_on_the_reference(tmp_path: Path) -> None:
     exp = build(load_spec(path))
     assert exp.schedule.q0.tolist() == [0, 0.5, 0.5] and exp.schedule.duration == 2.0
     assert len(exp.schedule.segments) == 2
+
+
+def test_robotctl_list_describes_every_task_kind() -> None:
+    from robotctl.cli.listing import TASKS
+    from robotctl.spec import TASK_KINDS
+
+    assert list(TASKS) == list(TASK_KINDS)

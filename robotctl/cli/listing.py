@@ -15,6 +15,7 @@ TASKS = {
     "random_setpoints": "count set-points drawn in [low, high], each held hold s",
     "ik_waypoints": "Cartesian targets solved by IK, each reached and held hold s",
     "trajectory": "track per-joint sinusoids for duration s, or minimum-jerk moves through joint waypoints",
+    "cartesian": "the end effector follows a line, circle or waypoints, converted to joints by IK at every tick",
 }
 """The task kinds of a spec's ``task.kind``, in brief."""
 
