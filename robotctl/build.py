@@ -332,8 +332,9 @@ class Arm:
         return self._compiled[key]
 
     def schedule(self, spec: Spec) -> Schedule:
-        """``spec``'s reference on the nominal robot (:func:`build_schedule`), built once per task and seed."""
-        key = json.dumps([spec.task.model_dump(mode="json"), spec.seed])
+        """``spec``'s reference on the nominal robot (:func:`build_schedule`), built once per task, seed and control
+        period (a cartesian task's path is converted at the control rate)."""
+        key = json.dumps([spec.task.model_dump(mode="json"), spec.seed, spec.sim.control_dt])
         if key not in self._schedules:
             self._schedules[key] = build_schedule(spec, self.nominal)
         return self._schedules[key]
