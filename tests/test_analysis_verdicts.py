@@ -194,3 +194,21 @@ def test_ik_targets_wrist_has_no_step_figures(tmp_path: Path) -> None:
     rows = r.metrics[(r.metrics["segment"] != "mean") & (r.metrics["controller"] == "pd_gravity")]
     assert rows["overshoot_pct.joint5"].isna().all()
     assert set(rows["verdict"]) == {"settled"}
+
+
+def test_a_cartesian_segment_is_judged_by_the_end_effectors_error_against_its_path() -> None:
+    from robotctl.analysis.verdicts import VerdictRules, task_space_verdict, task_space_window
+
+    rules = VerdictRules(band=np.radians(0.5), band_m=0.002, tracking_fraction=0.1)
+    t = np.arange(0, 2.0, 0.0025)
+    turn = np.pi * t  # one turn in 2 s
+    circle = np.stack([0.1 * np.cos(turn), 0.1 * np.sin(turn), np.zeros_like(t)], axis=1)  # 0.2 m across: band 2 cm
+    held = np.repeat(circle[-1:], t.size, axis=0)
+    assert task_space_verdict("lost", task_space_window(t, np.full(t.size, 0.019), circle, rules)) == "tracking"
+    assert task_space_verdict("tracking", task_space_window(t, np.full(t.size, 0.021), circle, rules)) == "lost"
+    assert task_space_verdict("not_settled", task_space_window(t, np.full(t.size, 0.0019), held, rules)) == "settled"
+    assert task_space_verdict("settled", task_space_window(t, np.full(t.size, 0.0021), held, rules)) == "not_settled"
+    late = np.where(t > 1.9, 0.003, 0.0)  # outside the band only in the final window
+    assert task_space_verdict("settled", task_space_window(t, late, held, rules)) == "not_settled"
+    for kept in ("chattering", "saturated", "diverged", "interrupted"):
+        assert task_space_verdict(kept, task_space_window(t, np.zeros(t.size), held, rules)) == kept

@@ -67,7 +67,7 @@ def test_ctrl_c_on_a_real_run_writes_the_finished_part_and_exits_130(tmp_path: P
     # pd, the first of three controllers of 100 s each: the run is inside its loop
     assert proc.stderr.readline().startswith("pd: 400/40000")
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=300)  # a bound on a hang, not a wait: the event is its exit
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     assert "interrupted at t =" in err

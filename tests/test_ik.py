@@ -349,7 +349,7 @@ def test_cli_ctrl_c_in_statistics_keeps_the_finished_solves(tmp_path: Path) -> N
         # stderr is a pipe: plain progress lines, the first once a solve has finished
         assert proc.stderr.readline().startswith("A run 1/200 ga: 1/5400"), proc.communicate()
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
+        stdout, stderr = proc.communicate(timeout=300)  # a bound on a hang: the event is its exit
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -38,13 +38,13 @@ BAD = {
     ),
     "unknown controller": (
         lambda d: d["controllers"][0].update(kind="lqr"),
-        "known: asinh, atanh, computed_torque, pd, pd_plus, pid",
+        "known: asinh, atanh, computed_torque, osc, pd, pd_plus, pid",
     ),
     "missing gain": (lambda d: d["controllers"][0]["gains"].pop("kv"), "missing kv"),
     "unknown robot": (lambda d: d["robot"].update(model="ur5"), "robot.model: unknown robot 'ur5'"),
     "unknown task kind": (
         lambda d: d["task"].update(kind="spiral"),
-        "task.kind: unknown kind 'spiral'; known: ik_waypoints, random_setpoints, setpoint, trajectory",
+        "task.kind: unknown kind 'spiral'; known: cartesian, ik_waypoints, random_setpoints, setpoint, trajectory",
     ),
     "duration off the tick grid": (
         lambda d: d["task"].update(duration=0.0113),
@@ -230,3 +230,10 @@ def test_waypoints_start_the_arm_on_the_reference(tmp_path: Path) -> None:
     exp = build(load_spec(path))
     assert exp.schedule.q0.tolist() == [0, 0.5, 0.5] and exp.schedule.duration == 2.0
     assert len(exp.schedule.segments) == 2
+
+
+def test_robotctl_list_describes_every_task_kind() -> None:
+    from robotctl.cli.listing import TASKS
+    from robotctl.spec import TASK_KINDS
+
+    assert list(TASKS) == list(TASK_KINDS)

@@ -28,6 +28,7 @@ from robotctl.analysis.law import LawProbe, LinearLaw, OperatingPoint
 from robotctl.analysis.loop import ArmLinearisation
 from robotctl.control import Controller
 from robotctl.robot import Robot
+from robotctl.tasks import Schedule
 
 CREEP_STEPS = 400
 """Physics steps over which the creep under half the dry friction is let settle (0.2 s at 0.5 ms: its lag is ~25 ms)."""
@@ -71,10 +72,13 @@ def rest_bands(
     arm: ArmLinearisation,
     goal: np.ndarray,
     control_dt: float,
+    schedule: Schedule | None = None,
+    t: float = 0.0,
 ) -> list[RestBand]:
     """Each joint's rest interval at ``goal`` (rad, ``(n,)``) under ``controller`` (``law``: its linearisation there).
 
-    ``robot`` is the arm the law knows, ``arm`` the simulated one (its holding torque, limits and friction).
+    ``robot`` is the arm the law knows, ``arm`` the simulated one (its holding torque, limits and friction);
+    ``schedule`` and ``t`` (s) the task and the time of the rest (a task-space law reads the task's reference).
     """
     n = robot.n_joints
     limits, friction = arm.plant.torque_limits, arm.plant.frictionloss
@@ -86,8 +90,8 @@ def rest_bands(
     hold = holding(goal[None])[0]
     if law.A.size:
         return _with_memory(law, robot, hold, limits, friction)
-    point = OperatingPoint(0.0, goal, zeros, zeros, goal, zeros)
-    probe = LawProbe(controller, robot, control_dt=control_dt, rows=3 * n)
+    point = OperatingPoint(t, goal, zeros, zeros, goal, zeros)
+    probe = LawProbe(controller, robot, control_dt=control_dt, rows=3 * n, schedule=schedule)
     joints = np.repeat(np.arange(n), 3)
     rows = np.arange(3 * n)
     target = np.tile([1.0, -1.0, 0.0], n) * friction[joints]  # per joint: R = +F_s (upper edge), -F_s, 0 (offset)
@@ -95,7 +99,7 @@ def rest_bands(
     def residual(e: np.ndarray) -> np.ndarray:
         q = np.tile(goal, (3 * n, 1))
         q[rows, joints] -= e
-        tau = np.clip(probe.tick(0.0, point, q, np.zeros_like(q)), -limits, limits)
+        tau = np.clip(probe.tick(t, point, q, np.zeros_like(q)), -limits, limits)
         return (tau - holding(q))[rows, joints] - target
 
     lo, hi = np.full(3 * n, -SEARCH), np.full(3 * n, SEARCH)

@@ -2,8 +2,10 @@
 
 The law is any :class:`~robotctl.control.Controller` (a built-in or a user's): it is run on a
 copy of itself, on one context of ``1 + 4 n`` rows filled the way the engine fills it (the
-nominal model's g(q), M(q) and bias forces computed at each row's measured position and velocity
-estimate, by the engine's own evaluators, :mod:`robotctl.sim.physics`). Row 0 holds the operating
+nominal model's g(q), M(q) and bias forces, and the end effector's pose, velocity and Jacobian,
+computed at each row's measured position and velocity estimate by the engine's own evaluators,
+:mod:`robotctl.sim.physics` and :mod:`robotctl.sim.task_space`; a Cartesian task's reference at the
+tick's time). Row 0 holds the operating
 point; rows ``1 + 2 i`` and ``2 + 2 i`` move input ``i`` of ``u = (q_meas, qdot_est)`` (2 n inputs)
 by +-eps at the first tick only. Central differences of the torques at tick 0 give the law's
 direct Jacobian ``D = d tau / d u`` (``(n, 2 n)``); at the later ticks, where every row gets the
@@ -29,6 +31,9 @@ import numpy as np
 from robotctl.control import ControlContext, Controller
 from robotctl.robot import Robot
 from robotctl.sim.physics import Dynamics, Gravity
+from robotctl.sim.task_space import TASK_NEEDS, TaskSpace
+from robotctl.sim.task_space import bind as bind_task_space
+from robotctl.tasks import Schedule
 
 HANKEL_BLOCKS = 6
 """Block rows (and columns) of the Hankel matrix: a law's memory of up to ``6 n`` states is realised."""
@@ -92,19 +97,31 @@ class LinearLaw:
 class LawProbe:
     """A copy of ``controller`` on a context of ``rows`` rows, ticked the way the engine ticks it.
 
-    ``robot`` is the arm as the controller knows it (its nominal g, M and bias forces).
+    ``robot`` is the arm as the controller knows it (its nominal g, M and bias forces, its end
+    effector); ``schedule`` the task, whose Cartesian reference a task-space law reads (at the tick's
+    time, and its start pose as the posture), as the engine gives it.
     """
 
-    def __init__(self, controller: Controller, robot: Robot, *, control_dt: float, rows: int) -> None:
+    def __init__(
+        self, controller: Controller, robot: Robot, *, control_dt: float, rows: int, schedule: Schedule | None = None
+    ) -> None:
         n = robot.n_joints
         self.controller, self.shape, self.dt = copy.deepcopy(controller), (rows, n), float(control_dt)
         self.ctx = ControlContext(self.shape, dt=control_dt)
         self.gravity = Gravity(robot, rows) if self.controller.uses_gravity else None
         needs = self.controller.needs
-        self.dynamics = Dynamics(robot, rows, bias="bias" in needs) if needs else None
+        self.dynamics = Dynamics(robot, rows, bias="bias" in needs) if needs & {"mass_matrix", "bias"} else None
         if self.dynamics is not None:
             self.ctx.mass_matrix = self.dynamics.mass_matrix if "mass_matrix" in needs else None
             self.ctx.bias = self.dynamics.bias if "bias" in needs else None
+        self.task_space = (
+            TaskSpace(robot, rows, inverse_mass="inverse_mass_matrix" in needs) if needs & TASK_NEEDS else None
+        )
+        if self.task_space is not None:
+            bind_task_space(self.ctx, self.task_space, needs)
+        self.schedule = schedule if "task_space" in needs else None
+        if self.schedule is not None:
+            self.ctx.posture = np.ascontiguousarray(np.broadcast_to(schedule.q0, self.shape))
         self.reset()
 
     def reset(self) -> None:
@@ -128,7 +145,27 @@ class LawProbe:
             self.dynamics.q[...] = q_meas
             self.dynamics.v[...] = ctx.qdot_est
             self.dynamics.compute(None)
+        if self.task_space is not None:
+            self.task_space.q[...] = q_meas
+            self.task_space.v[...] = ctx.qdot_est
+            self.task_space.compute(None)
+        if self.schedule is not None:
+            self._cartesian_reference(t)
         return np.array(self.controller.torque(ctx), dtype=float, copy=True)
+
+    def _cartesian_reference(self, t: float) -> None:
+        """The task's Cartesian reference at ``t`` (s) in every row, as the engine sets it."""
+        ref = self.schedule.cartesian_at(np.array([t]))
+        if ref is None:
+            raise ValueError("a controller that needs the task-space context runs on a cartesian task only")
+        rows = self.shape[0]
+
+        def each(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else np.ascontiguousarray(np.broadcast_to(a[0], (rows, a.shape[1])))
+
+        ctx = self.ctx
+        ctx.x_ref, ctx.quat_ref = each(ref.position), each(ref.quat)
+        ctx.xdot_ref, ctx.xddot_ref = each(ref.velocity), each(ref.acceleration)
 
 
 class LawLineariser:
@@ -137,9 +174,17 @@ class LawLineariser:
     ``eps`` is the step of the central differences, scaled by each input's size (at least 1).
     """
 
-    def __init__(self, controller: Controller, robot: Robot, *, control_dt: float, eps: float = 1e-6) -> None:
+    def __init__(
+        self,
+        controller: Controller,
+        robot: Robot,
+        *,
+        control_dt: float,
+        eps: float = 1e-6,
+        schedule: Schedule | None = None,
+    ) -> None:
         self.n, self.dt, self.eps = robot.n_joints, float(control_dt), float(eps)
-        self.probe = LawProbe(controller, robot, control_dt=control_dt, rows=1 + 4 * self.n)
+        self.probe = LawProbe(controller, robot, control_dt=control_dt, rows=1 + 4 * self.n, schedule=schedule)
 
     def _inputs(self, point: OperatingPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(the operating inputs ``(2 n,)``, their steps ``(2 n,)``, the perturbed rows ``(1 + 4 n, 2 n)``)."""

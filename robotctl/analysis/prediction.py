@@ -159,9 +159,9 @@ class LoopAnalysis:
         self.control_dt, self.delay_ticks = float(control_dt), int(delay_ticks)
         self.arm = ArmLinearisation(plant, substeps=substeps)
 
-    def lineariser(self, controller: Controller) -> LawLineariser:
-        """The law's lineariser on this arm."""
-        return LawLineariser(controller, self.robot, control_dt=self.control_dt)
+    def lineariser(self, controller: Controller, schedule: Schedule | None = None) -> LawLineariser:
+        """The law's lineariser on this arm, for ``schedule`` (whose Cartesian reference a task-space law reads)."""
+        return LawLineariser(controller, self.robot, control_dt=self.control_dt, schedule=schedule)
 
     def at(self, lineariser: LawLineariser, pose: Pose) -> tuple[LinearLaw, PlantPoint, TickMap]:
         """The law, the arm and the closed loop linearised at ``pose`` (the arm held on the reference)."""
@@ -182,7 +182,7 @@ def predict(label: str, controller: Controller, analysis: LoopAnalysis, schedule
             rules: VerdictRules, modelled: Sequence[int] | None = None) -> Prediction:  # fmt: skip
     """The prediction for ``controller`` (labelled ``label``) on ``schedule``, read by the verdict ``rules``;
     the run is modelled on the set-point segments ``modelled`` (None: all)."""
-    lineariser = analysis.lineariser(controller)
+    lineariser = analysis.lineariser(controller, schedule)
     poses, laws = [], []
     for pose in task_poses(schedule, modelled):
         loop, law = analysis.pose_loop(lineariser, pose)
@@ -270,7 +270,7 @@ def _segments(
         if modelled is not None and i not in modelled:
             continue
         bands = rest_bands(controller, law, robot=analysis.robot, arm=analysis.arm, goal=seg.q_d,
-                           control_dt=analysis.control_dt)  # fmt: skip
+                           control_dt=analysis.control_dt, schedule=schedule, t=seg.end)  # fmt: skip
         first, _ = lineariser.direct(OperatingPoint(seg.start, seg.q_d, zeros, zeros, start, zeros))
         rest, _ = lineariser.direct(OperatingPoint(seg.start, start, zeros, zeros, start, zeros))
         response, figures, verdict, caught = None, None, "", None

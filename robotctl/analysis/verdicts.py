@@ -20,6 +20,13 @@ A segment gets the first verdict that applies; a run the worst of its segments (
 - a set-point (the reference holds over the window): ``settled`` when every joint's error stays
   within the band over the whole window (so its settling time lies before the window), else
   ``not_settled``.
+
+A segment of a ``cartesian`` task (the end effector follows a path) is judged in task space
+(:func:`task_space_verdict`), since its joints need not follow the joint path the IK made of it (an
+operational-space law on a redundant arm takes its own): ``chattering`` and ``saturated`` as above;
+else, while the path moves in the window, ``tracking`` when the end effector's position error stays
+within ``tracking_fraction`` of the path's extent (never below ``band_m``), ``lost`` otherwise; while it
+holds still, ``settled`` within ``band_m`` (m), ``not_settled`` otherwise.
 """
 
 from __future__ import annotations
@@ -49,6 +56,7 @@ class VerdictRules:
     chatter_step: float = 0.1
     saturated_fraction: float = 0.1
     tracking_fraction: float = 0.1
+    band_m: float = 0.002
 
     def window_rows(self, t: np.ndarray, *, period: float = 0.0) -> np.ndarray:
         """The samples of a segment's window, given its times ``t`` (s from the segment's start, ``(K,)``): the
@@ -184,6 +192,39 @@ def segment_verdict(status: str, figures: WindowFigures | None, rules: VerdictRu
     if np.any(outside & (figures.swing_hz >= rules.oscillation_min_hz)):
         return "oscillating"
     return "not_settled" if np.any(outside) else "settled"
+
+
+@dataclass(frozen=True)
+class TaskSpaceWindow:
+    """What the task-space rule read over one window: the end effector's largest position error (m), the
+    band it is held to (m), and whether its path moves in the window."""
+
+    max_error: float
+    limit: float
+    moving: bool
+
+
+def task_space_window(
+    t: np.ndarray, error: np.ndarray, path: np.ndarray, rules: VerdictRules, *, period: float = 0.0
+) -> TaskSpaceWindow:
+    """The window of a segment of a path: ``t`` (``(K,)`` s from its start), ``error`` (``(K,)`` m, the end
+    effector's distance from where the path puts it) and ``path`` (``(K, 3)`` m, the path's positions)."""
+    rows = rules.window_rows(t, period=period)
+    moving = bool(np.ptp(path[rows], axis=0).max() > 0.0)
+    extent = float(np.ptp(path, axis=0).max())
+    limit = max(rules.band_m, rules.tracking_fraction * extent) if moving else rules.band_m
+    return TaskSpaceWindow(max_error=float(error[rows].max()), limit=limit, moving=moving)
+
+
+def task_space_verdict(verdict: str, window: TaskSpaceWindow) -> str:
+    """A cartesian segment's verdict: the joint-space ``verdict``'s diverged, interrupted, chattering or saturated
+    stand; otherwise tracking / lost (the path moving) or settled / not_settled (holding) by ``window``."""
+    if verdict in ("diverged", "interrupted", "chattering", "saturated"):
+        return verdict
+    inside = window.max_error <= window.limit
+    if window.moving:
+        return "tracking" if inside else "lost"
+    return "settled" if inside else "not_settled"
 
 
 def worst(verdicts: list[str]) -> str:
