@@ -16,7 +16,7 @@ name up again. Each fact, and the one function that decides it:
   limits (:func:`build_schedule`);
 - the sensors: encoder counts, noise and its seed (:func:`build_encoders`);
 - the controllers: the law by kind, the gains per joint checked against the law's declared gains,
-  the gravity option (:func:`build_one_controller`);
+  the gravity option, a task-space law on a Cartesian task only (:func:`build_one_controller`);
 - every seed: a section's own, else the spec's (:func:`section_seeds`);
 - the substeps per control tick (:func:`robotctl.timing.substeps_of`, read as
   :attr:`Experiment.substeps`) and the control delay.
@@ -47,6 +47,7 @@ from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (
     AutoGains,
+    CartesianTask,
     ControllerSpec,
     IkWaypointsTask,
     RandomSetpointsTask,
@@ -347,8 +348,9 @@ class Arm:
         return self._compiled[key]
 
     def schedule(self, spec: Spec) -> Schedule:
-        """``spec``'s reference on the nominal robot (:func:`build_schedule`), built once per task and seed."""
-        key = json.dumps([spec.task.model_dump(mode="json"), spec.seed])
+        """``spec``'s reference on the nominal robot (:func:`build_schedule`), built once per task, seed and control
+        period (a cartesian task's path is converted at the control rate)."""
+        key = json.dumps([spec.task.model_dump(mode="json"), spec.seed, spec.sim.control_dt])
         if key not in self._schedules:
             self._schedules[key] = build_schedule(spec, self.nominal)
         return self._schedules[key]
@@ -379,6 +381,11 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
         from robotctl.ik import waypoint_schedule  # IK runs here: every target is solved before the run
 
         sched = waypoint_schedule(spec, robot, q0, seed=section_seeds(spec).ik)
+    elif isinstance(task, CartesianTask):
+        from robotctl.ik.path import cartesian_schedule  # the path is converted to joints here, before the run
+
+        sched = cartesian_schedule(spec, robot, q0)
+        _check_limits(sched.reference(spec.sim.control_dt), "task reference", robot, spec)
     else:  # pragma: no cover - the spec's discriminated union admits no other kind
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
     _check_on_the_tick_grid(sched, spec)
@@ -409,6 +416,7 @@ def _check_on_the_tick_grid(sched: Schedule, spec: Spec) -> None:
     """Every segment must start and end on a control tick (durations are whole control periods)."""
     dt = spec.sim.control_dt
     fields = {SetpointTask: "task.duration", RandomSetpointsTask: "task.hold"}
+    fields[CartesianTask] = "task.path.waypoints.times"
     fields[TrajectoryTask] = "task.waypoints.times" if getattr(spec.task, "waypoints", None) else "task.duration"
     field = fields.get(type(spec.task), "task.hold / task.transition")
     for seg in sched.segments:
@@ -455,6 +463,11 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         cls = controller_class(c.kind, base_dir=spec.folder)
     except (SpecError, KeyError) as exc:  # KeyError: UnknownNameError
         raise SpecError(f"{where}.kind: {exc}") from None
+    if "task_space" in cls.needs and not isinstance(spec.task, CartesianTask):
+        raise SpecError(
+            f"{where}.kind: {c.kind} needs the task-space context, which only a cartesian task has "
+            f"(task.kind: {spec.task.kind})"
+        )
     if isinstance(c.gains, AutoGains):
         raise SpecError(
             f"{where}.gains: auto: designed gains are made before the experiment is built "

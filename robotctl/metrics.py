@@ -9,6 +9,10 @@ Units: errors in degrees, torques in Nm, times in s (the papers' units).
   peak applied torque, final error, fraction of saturated ticks;
 - ``saturated_ticks``: ticks where some commanded torque exceeded its limit and was clipped
   (counted per joint, summed); ``atanh_clipped_ticks``: the same for atanh's argument clipping.
+- ``verdict`` (:mod:`robotctl.analysis.verdicts`), read over the segment's final window, and what it read:
+  ``verdict_window_s``, ``window_saturated_fraction`` and per joint ``window_max_error_deg``,
+  ``window_band_deg`` (the settling band, or a moving reference's tracking band), ``swing_hz``,
+  ``chatter_share``.
 
 A multi-segment task (random set-points) gets one row per segment and a ``mean`` row: the mean of
 every figure over the segments (tick counts are summed), which is how the first paper reports its
@@ -30,6 +34,18 @@ segment: its RMS over time, trapezoid rule, and its largest sample) and the same
 from where the reference puts it. ``tracking_l2_deg`` is the L2 index of q_ref - q over the whole
 run, in the ``mean`` row (the only row of a one-segment task). A task whose reference never moves
 gets none of these columns.
+
+Task space. A segment of a ``cartesian`` task (a traversal of the end effector's path) adds the
+end effector's errors from its Cartesian reference, from the true joint positions by forward
+kinematics (:class:`~robotctl.end_effector.FrameKinematics`): ``rms_position_error_m`` and
+``max_position_error_m`` (the distance from where the reference is at that time; RMS over time,
+trapezoid rule, and the largest sample), with a held orientation ``rms_orientation_error_rad`` and
+``max_orientation_error_rad`` (the angle of the rotation between the two orientations),
+``rms_path_deviation_m`` and ``max_path_deviation_m`` (the distance from the path itself, whenever
+the reference is: timing ignored) and ``time_lag_s``, the shift of the reference in time that best
+explains the traced path (the tau minimising the mean of ||x(t) - x_ref(t - tau)||^2 over the
+segment, within +-:data:`LAG_WINDOW_S` and a quarter of the segment, to the tick and then by a
+parabola through the three best, :func:`time_lag`; positive: the end effector is behind its reference).
 """
 
 from __future__ import annotations
@@ -41,8 +57,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robotctl.analysis.lyapunov import increases
-from robotctl.analysis.verdicts import segment_verdict, sign_changes, worst
+from robotctl.analysis.verdicts import (
+    VerdictRules,
+    WindowFigures,
+    segment_verdict,
+    task_space_verdict,
+    task_space_window,
+    window_figures,
+    worst,
+)
 from robotctl.logs import Trajectory
+from robotctl.paths import PathMotion
+from robotctl.rotations import angle_between
 from robotctl.tasks import Schedule, Segment
 
 if TYPE_CHECKING:
@@ -50,6 +76,13 @@ if TYPE_CHECKING:
 
     from robotctl.control import Controller
     from robotctl.spec import MetricsSpec
+
+
+LAG_WINDOW_S = 0.5
+"""The largest time lag (s) the ``time_lag_s`` search considers, either way."""
+
+LAG_COARSE_TICKS = 8
+"""The ``time_lag_s`` search's first pass tries every this many ticks (20 ms at 2.5 ms), the second every tick."""
 
 
 def l2_index(time: np.ndarray, error_deg: np.ndarray) -> float | np.ndarray:
@@ -101,7 +134,8 @@ class MetricsSettings:
 
     ``settings`` is the spec's :class:`~robotctl.spec.MetricsSpec` (error times, settling band,
     verdict thresholds, extra readings); ``ee_position(q) -> (3,)`` (m, world) gives the Cartesian
-    error of a segment with a target.
+    error of a segment with a target; ``ee_pose(Q) -> (positions (K, 3), orientations (K, 4))`` the end
+    effector's poses at joint positions ``Q`` (``(K, n)``) for the task-space figures of a Cartesian path.
     """
 
     controller: Controller
@@ -109,6 +143,7 @@ class MetricsSettings:
     joint_names: tuple[str, ...]
     settings: MetricsSpec
     ee_position: Callable[[np.ndarray], np.ndarray] | None = None
+    ee_pose: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
 
 
 def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> dict[str, float | int | str]:
@@ -117,9 +152,10 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
     complete = rows.size > 0 and traj.time[rows[-1]] >= segment.end - 1e-9
     out: dict[str, float | int | str] = {"t_start": segment.start, "t_end": segment.end}
     status = traj.status if not complete or segment.end >= traj.time[-1] - 1e-9 else "ok"
+    rules = verdict_rules(ms.settings)
     if rows.size < 2:
         out.update(l2_deg=float("nan"), final_error_deg=float("nan"), saturated_ticks=0, atanh_clipped_ticks=0)
-        out.update(status=traj.status, verdict=segment_verdict_of(traj.status, None, 0.0, None, ms))
+        out.update(status=traj.status, verdict=segment_verdict(traj.status, None, rules))
         return out
     t = traj.time[rows] - segment.start
     q = traj.q_true[rows]
@@ -137,36 +173,116 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
     clipped = ms.controller.clipped_ticks(traj.error_meas[applied], traj.qdot_est[applied])
     out["atanh_clipped_ticks"] = int(clipped.sum())
     out["status"] = status
-    out["verdict"] = segment_verdict_of(status, error, float(saturated.mean()), t, ms)
+    reference = segment_reference(segment, traj.q_ref[rows], t)
+    figures = window_figures(t, error, reference, traj.tau_applied[applied], saturated, ms.torque_limits, rules,
+                             period=reference_period(segment))  # fmt: skip
+    out["verdict"] = segment_verdict(status, figures, rules)
     out.update(_joint_figures(traj, segment, t, error, applied, saturated, ms))
+    out.update(_window_columns(figures, ms.joint_names))
     out.update(_lyapunov_figures(traj, rows, ms))
     out.update(_readings(t, err_deg, ms))
     if segment.target is not None:
         out.update(_target_figures(traj, segment, rows, complete, ms))
     if segment.moving:
         out.update(_tracking_figures(traj, rows, t, ms))
+    if segment.path is not None and ms.ee_pose is not None:
+        position, quat = ms.ee_pose(traj.q_true[rows])
+        out.update(task_space_figures(segment.path, traj.time[rows], position, quat))
+        path = segment.path.at(traj.time[rows]).position
+        window = task_space_window(t, np.linalg.norm(path - position, axis=1), path, rules)
+        out["verdict"] = task_space_verdict(str(out["verdict"]), window)
+        out.update(window_max_position_error_m=window.max_error, window_position_band_m=window.limit)
     return out
 
 
-def segment_verdict_of(
-    status: str, error: np.ndarray | None, saturated_fraction: float, t: np.ndarray | None, ms: MetricsSettings
-) -> str:
-    """The verdict of a segment (:mod:`robotctl.analysis.verdicts`) from its error ``(K, n)`` rad and times ``(K,)``."""
-    s = ms.settings
-    band = np.radians(s.settling_band_deg)
-    if error is None or t is None:
-        return segment_verdict(status=status, final_error=np.zeros(0), band=band, saturated_fraction=0.0,
-                               saturation_limit=1.0, changes=np.zeros(0), max_changes=0)  # fmt: skip
-    window = t >= t[-1] * (1.0 - s.oscillation_window) - 1e-12
-    return segment_verdict(
-        status=status,
-        final_error=error[-1],
-        band=band,
-        saturated_fraction=saturated_fraction,
-        saturation_limit=s.saturated_fraction,
-        changes=sign_changes(error[window], band),
-        max_changes=s.oscillation_sign_changes,
+def segment_reference(segment: Segment, q_ref: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The reference at a segment's samples (``q_ref`` ``(K, n)`` rad, ``t`` s from its start) as the segment
+    defines it: its motion, or its transition and then its set-point (the closing sample, which the next
+    segment's reference already holds, included)."""
+    if segment.motion is not None:
+        return q_ref
+    out = q_ref.copy()
+    out[t >= segment.transition - 1e-12] = segment.q_d
+    return out
+
+
+def reference_period(segment: Segment) -> float:
+    """The period (s) of a segment's sinusoidal reference (its slowest joint's; 0 for any other)."""
+    frequency = getattr(segment.motion, "frequency", None)
+    if frequency is None:
+        return 0.0
+    moving = np.asarray(frequency, dtype=float)[np.asarray(segment.motion.amplitude) != 0]
+    moving = moving[moving > 0]
+    return float(1.0 / moving.min()) if moving.size else 0.0
+
+
+def verdict_rules(settings: MetricsSpec) -> VerdictRules:
+    """The verdict rules of a spec's ``metrics:`` (angles in rad)."""
+    return VerdictRules(
+        band=float(np.radians(settings.settling_band_deg)),
+        window=settings.verdict_window,
+        window_min_s=settings.verdict_window_min_s,
+        oscillation_min_hz=settings.oscillation_min_hz,
+        chatter_share=settings.chatter_share,
+        chatter_step=settings.chatter_step,
+        saturated_fraction=settings.saturated_fraction,
+        tracking_fraction=settings.tracking_fraction,
+        band_m=settings.settling_band_m,
     )
+
+
+def task_space_figures(path: PathMotion, time: np.ndarray, position: np.ndarray, quat: np.ndarray) -> dict[str, float]:
+    """The task-space figures (module docstring) of the end effector at ``position`` (m, ``(K, 3)``) and ``quat``
+    (``(K, 4)``) at ``time`` (s, ``(K,)``), against the traversal ``path``."""
+    t = time - time[0]
+    ref = path.at(time)
+    error = np.linalg.norm(ref.position - position, axis=1)
+    deviation = path.geometry.distance(position)
+    out = {"rms_position_error_m": time_rms(t, error), "max_position_error_m": float(error.max())}
+    if ref.quat is not None:
+        angle = angle_between(ref.quat, quat)
+        out.update(rms_orientation_error_rad=time_rms(t, angle), max_orientation_error_rad=float(angle.max()))
+    out.update(rms_path_deviation_m=time_rms(t, deviation), max_path_deviation_m=float(deviation.max()))
+    out["time_lag_s"] = time_lag(path, time, position)
+    return out
+
+
+def time_lag(path: PathMotion, time: np.ndarray, position: np.ndarray) -> float:
+    """The tau (s) minimising the mean of ||position(t) - path(t - tau)||^2 over ``time`` (see the module docstring).
+
+    Searched every :data:`LAG_COARSE_TICKS` ticks, then tick by tick around the best, then the vertex of
+    the parabola through the best tick and its neighbours.
+    """
+    step = float(time[1] - time[0])
+    reach = int(min(LAG_WINDOW_S, 0.25 * (time[-1] - time[0])) / step)
+
+    def cost(ticks: np.ndarray) -> np.ndarray:
+        shifts = ticks * step
+        ref = path.at((time[None, :] - shifts[:, None]).ravel()).position.reshape(ticks.size, time.size, 3)
+        return np.square(ref - position[None]).sum(axis=2).mean(axis=1)
+
+    coarse = np.arange(-reach, reach + 1, LAG_COARSE_TICKS)
+    centre = int(coarse[np.argmin(cost(coarse))])
+    fine = np.arange(max(-reach, centre - LAG_COARSE_TICKS), min(reach, centre + LAG_COARSE_TICKS) + 1)
+    values = cost(fine)
+    best = int(np.argmin(values))
+    if 0 < best < fine.size - 1:  # the vertex of the parabola through the best and its neighbours
+        left, mid, right = values[best - 1 : best + 2]
+        curvature = left - 2.0 * mid + right
+        if curvature > 0:
+            return float((fine[best] + 0.5 * (left - right) / curvature) * step)
+    return float(fine[best] * step)
+
+
+def _window_columns(figures: WindowFigures, joint_names: tuple[str, ...]) -> dict[str, float]:
+    """The numbers the verdict read over the segment's final window (see :mod:`robotctl.analysis.verdicts`)."""
+    out: dict[str, float] = {"verdict_window_s": figures.length, "window_saturated_fraction": figures.saturated}
+    for j, name in enumerate(joint_names):
+        out[f"window_max_error_deg.{name}"] = float(np.degrees(figures.max_error[j]))
+        out[f"window_band_deg.{name}"] = float(np.degrees(figures.limit[j]))
+        out[f"swing_hz.{name}"] = float(figures.swing_hz[j])
+        out[f"chatter_share.{name}"] = float(figures.chatter[j])
+    return out
 
 
 def _joint_figures(

@@ -302,6 +302,14 @@ class SineSpec(StrictModel):
     offset: Vector = Field(default_factory=lambda: [0.0], description="rad")
 
 
+def check_times(times: list[float], *, what: str) -> None:
+    """Waypoint times: the first at 0, then strictly rising (a ValueError naming ``what`` reached at each)."""
+    if times[0] != 0:
+        raise ValueError(f"times: the first {what} is at t = 0, got {times[0]:g}")
+    if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        raise ValueError(f"times: expected strictly rising times, got {times}")
+
+
 class JointWaypointsSpec(StrictModel):
     """Joint waypoints ``q`` (one per-joint vector each) reached at ``times``: minimum-jerk moves between them."""
 
@@ -310,10 +318,7 @@ class JointWaypointsSpec(StrictModel):
 
     @model_validator(mode="after")
     def _times_rise(self) -> JointWaypointsSpec:
-        if self.times[0] != 0:
-            raise ValueError(f"times: the first waypoint is at t = 0, got {self.times[0]:g}")
-        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise ValueError(f"times: expected strictly rising times, got {self.times}")
+        check_times(self.times, what="waypoint")
         if len(self.q) != len(self.times):
             raise ValueError(f"q: expected one waypoint per time ({len(self.times)}), got {len(self.q)}")
         return self
@@ -343,13 +348,152 @@ class TrajectoryTask(StrictModel):
         return self
 
 
-TaskSpec = Annotated[SetpointTask | RandomSetpointsTask | IkWaypointsTask | TrajectoryTask, Field(discriminator="kind")]
+Point = Annotated[list[Number], Field(min_length=3, max_length=3)]
+"""A point or direction in the world frame, [x, y, z], m."""
+
+Orientation = Annotated[list[Number], Field(min_length=3, max_length=4)]
+"""An orientation in the world frame: a quaternion [w, x, y, z], or [roll, pitch, yaw] (rad, extrinsic X-Y-Z)."""
+
+
+class LinePathSpec(StrictModel):
+    """The straight segment from ``start`` to ``end``."""
+
+    start: Point = Field(description="m, world frame")
+    end: Point = Field(description="m, world frame")
+
+    @model_validator(mode="after")
+    def _apart(self) -> LinePathSpec:
+        if self.start == self.end:
+            raise ValueError("start and end are the same point: a line needs two")
+        return self
+
+
+class CirclePathSpec(StrictModel):
+    """The circle of ``radius`` about ``centre`` in the plane normal to ``normal``, counter-clockwise about it.
+
+    It starts ``phase`` rad from the plane's first axis: world x projected onto the plane (world y when
+    the normal is along x).
+    """
+
+    centre: Point = Field(description="m, world frame")
+    radius: Number = Field(gt=0, description="m")
+    normal: Point = Field(default_factory=lambda: [0.0, 0.0, 1.0], description="normal of the circle's plane")
+    phase: Number = Field(0.0, description="rad: where the circle starts, about the normal from the plane's first axis")
+
+    @field_validator("normal")
+    @classmethod
+    def _non_zero(cls, v: list[float]) -> list[float]:
+        if not any(v):
+            raise ValueError("the normal must not be zero")
+        return v
+
+
+class WaypointPathSpec(StrictModel):
+    """Straight legs through ``points`` reached at ``times`` (at rest at each), optionally turning through
+    ``orientations`` (one per point)."""
+
+    points: list[Point] = Field(min_length=2, description="m, world frame")
+    times: list[Annotated[Number, Field(ge=0)]] = Field(min_length=2, description="s, rising strictly from 0")
+    orientations: list[Orientation] | None = Field(
+        None, description="one per point: [w, x, y, z] or [roll, pitch, yaw] rad; unset: the task's orientation"
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> WaypointPathSpec:
+        check_times(self.times, what="point")
+        if len(self.points) != len(self.times):
+            raise ValueError(f"points: expected one point per time ({len(self.times)}), got {len(self.points)}")
+        if self.orientations is not None and len(self.orientations) != len(self.points):
+            raise ValueError(f"orientations: expected one per point ({len(self.points)}), got {len(self.orientations)}")
+        if any(a == b for a, b in zip(self.points, self.points[1:], strict=False)):
+            raise ValueError("points: two successive points are the same")
+        return self
+
+
+class PathSpec(StrictModel):
+    """The end effector's path: exactly one of ``line``, ``circle``, ``waypoints``."""
+
+    line: LinePathSpec | None = Field(None, exclude_if=lambda v: v is None, description="a straight segment")
+    circle: CirclePathSpec | None = Field(None, exclude_if=lambda v: v is None, description="a circle")
+    waypoints: WaypointPathSpec | None = Field(
+        None, exclude_if=lambda v: v is None, description="straight legs through points at given times"
+    )
+
+    @model_validator(mode="after")
+    def _one(self) -> PathSpec:
+        given = [k for k in ("line", "circle", "waypoints") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of line, circle, waypoints (got {', '.join(given) or 'none'})")
+        return self
+
+
+class TimingSpec(StrictModel):
+    """How fast a traversal goes: its speed profile, and its peak speed or its duration (not for waypoints,
+    whose times set every leg's duration)."""
+
+    profile: Literal["trapezoidal", "quintic"] = Field(
+        "trapezoidal", description="trapezoidal: constant acceleration, cruise, deceleration; quintic: minimum jerk"
+    )
+    speed: Number | None = Field(None, gt=0, description="peak speed, m/s (or give duration)")
+    duration: Number | None = Field(None, gt=0, description="time of one traversal, s (or give speed)")
+    accel: Number = Field(0.5, gt=0, description="trapezoidal: acceleration and deceleration, m/s^2")
+
+
+class PathIkSpec(StrictModel):
+    """How a Cartesian path becomes a joint reference: damped least squares at every control tick, each sample
+    starting from the previous sample's solution (:mod:`robotctl.ik.path`)."""
+
+    tol: Number = Field(1e-9, gt=0, description="residual (m; and rad, with an orientation) of a reached sample")
+    steps: int = Field(20, ge=1, description="damped least-squares steps per sample at most")
+    fix: dict[str, Number] | None = Field(
+        None, description="joints held, rad; unset = the robot's default (amiri_5dof: joint5 = 1.57)"
+    )
+
+
+class CartesianTask(StrictModel):
+    """The end effector follows a Cartesian path, ``repeat`` times, converted to a joint reference by IK.
+
+    The arm starts at rest at the IK solution of the path's first point nearest ``q0``. Each traversal
+    is a segment (each leg, for waypoints), from rest to rest, the last held ``hold`` s; an open path
+    (a line, waypoints) is traversed there and back, a circle round again. ``orientation``: ``free``
+    (the path constrains the position only), ``held`` (the end effector keeps its orientation at
+    ``q0``), or one given ([w, x, y, z] or roll, pitch, yaw).
+    """
+
+    kind: Literal["cartesian"] = Field("cartesian", description="a Cartesian path of the end effector")
+    q0: Pose = Field("home", description="where the IK of the path's start begins (rad, or a keyframe name)")
+    path: PathSpec = Field(description="line, circle or waypoints")
+    orientation: Literal["free", "held"] | Orientation = Field(
+        "free", description="free, held (the orientation at q0), or [w, x, y, z] / [roll, pitch, yaw] rad"
+    )
+    timing: TimingSpec = Field(default_factory=TimingSpec, description="the speed profile of each traversal")
+    repeat: int = Field(1, ge=1, description="traversals (an open path goes there and back)")
+    hold: Number = Field(0.0, ge=0, description="s at rest at the end of each traversal (whole control periods)")
+    ik: PathIkSpec = Field(default_factory=PathIkSpec, description="the conversion to joint space")
+
+    @model_validator(mode="after")
+    def _timing(self) -> CartesianTask:
+        waypoints = self.path.waypoints is not None
+        given = [k for k in ("speed", "duration") if getattr(self.timing, k) is not None]
+        if waypoints and given:
+            raise ValueError(f"timing.{given[0]}: the waypoints' times set every leg's duration; leave it out")
+        if not waypoints and len(given) != 1:
+            raise ValueError("timing: give exactly one of speed (peak, m/s) and duration (s)")
+        if waypoints and self.path.waypoints.orientations is not None and self.orientation != "free":
+            raise ValueError("orientation: the waypoints give their own orientations; leave it out")
+        return self
+
+
+TaskSpec = Annotated[
+    SetpointTask | RandomSetpointsTask | IkWaypointsTask | TrajectoryTask | CartesianTask, Field(discriminator="kind")
+]
 
 TASK_KINDS: dict[str, type[StrictModel]] = {
     "setpoint": SetpointTask,
     "random_setpoints": RandomSetpointsTask,
     "ik_waypoints": IkWaypointsTask,
     "trajectory": TrajectoryTask,
+    "cartesian": CartesianTask,
 }
 """The task sections by their ``kind``."""
 
@@ -428,14 +572,40 @@ class MetricsSpec(StrictModel):
         default_factory=list, description="times (s from segment start) at which ||q~|| is reported"
     )
     settling_band_deg: Number = Field(0.5, gt=0, description="settling band around the set-point, deg")
+    settling_band_m: Number = Field(
+        0.002,
+        gt=0,
+        description="settling band of the end effector on a cartesian task, m (where its path holds still)",
+    )
+    verdict_window: Number = Field(
+        0.1,
+        gt=0,
+        le=1,
+        description="verdicts: the final fraction of each segment they read (at least verdict_window_min_s)",
+    )
+    verdict_window_min_s: Number = Field(0.5, gt=0, description="verdicts: the shortest final window, s")
     saturated_fraction: Number = Field(
-        0.1, ge=0, le=1, description="verdict saturated: more than this fraction of a segment's joint-ticks clipped"
+        0.1, ge=0, le=1, description="verdict saturated: more than this fraction of the window's joint-ticks clipped"
     )
-    oscillation_window: Number = Field(
-        0.2, gt=0, le=1, description="verdict oscillating: the final fraction of each segment examined"
+    oscillation_min_hz: Number = Field(
+        1.0,
+        gt=0,
+        description="verdict oscillating: a joint's error swings about its window mean at this rate or more, Hz",
     )
-    oscillation_sign_changes: int = Field(
-        4, ge=0, description="verdict oscillating: more sign changes of a joint's error (outside the band) than this"
+    chatter_share: Number = Field(
+        0.25,
+        ge=0,
+        le=1,
+        description="verdict chattering: a joint's torque flips on more than this share of the window's ticks",
+    )
+    chatter_step: Number = Field(
+        0.1, ge=0, description="verdict chattering: a torque step counts when larger than this fraction of the limit"
+    )
+    tracking_fraction: Number = Field(
+        0.1,
+        gt=0,
+        description="verdicts tracking / lost: a joint's band is this fraction of its reference's range (on a "
+        "cartesian task, the end effector's band this fraction of its path's extent)",
     )
     lyapunov_tolerance: Number = Field(
         1e-6, ge=0, description="a tick's rise of V counts when above this fraction of V at the segment's start"
@@ -481,8 +651,10 @@ class TuneSpec(StrictModel):
     bounds: dict[str, tuple[Vector, Vector]] | None = Field(
         None, description="search box per gain: [[lower per joint], [upper per joint]]"
     )
-    objective: Literal["l2", "paper", "abs_error"] = Field(
-        "l2", description="l2: L2 index squared; paper: first paper eq. 18a + 18b; abs_error: second paper eq. 42"
+    objective: Literal["l2", "paper", "abs_error", "position"] = Field(
+        "l2",
+        description="l2: L2 index squared; paper: first paper eq. 18a + 18b; abs_error: second paper eq. 42; "
+        "position: the end effector's RMS position error squared (a cartesian task)",
     )
     penalty: Number = Field(1e6, gt=0, description="saturating rollout: fitness + penalty * (1 + saturated fraction)")
     sigma_kp: Number = Field(1.0, ge=0, description="weight of eq. 18a (objective paper)")

@@ -529,7 +529,7 @@ def noise_delay() -> list[str]:
     each = " / ".join(labels)
     ticks = " / ".join(str(int(d)) for d in delays)
     header = ["noise std (rad)", *(f"{c} L2 (deg), delay {ticks} ticks" for c in labels)]
-    header += [f"final error (deg): {each}", f"settled: {each}", f"saturated: {each}"]
+    header += [f"final error (deg): {each}", f"settled: {each}", f"chattering: {each}", f"saturated: {each}"]
     table = []
     for std in sorted(rows[noise].unique()):
         means = {c: [float(l2[(c, std, d)]) for d in delays] for c in labels}
@@ -538,7 +538,7 @@ def noise_delay() -> list[str]:
         line += [bold(" / ".join(num(v) for v in means[c]), c == best) for c in labels]
         line += [" / ".join(num(_at(final, c, std)["mean"]) for c in labels)]
         at = [_at(verdicts, c, std) for c in labels]
-        line += [_shares(at, "success_rate"), _shares(at, "verdict_saturated")]
+        line += [_shares(at, "success_rate"), _shares(at, "verdict_chattering"), _shares(at, "verdict_saturated")]
         table.append(line)
     return markdown_table(header, table)
 
@@ -690,6 +690,35 @@ def rewrite(page: Path, tables: dict[str, list[str]]) -> list[str]:
     if changed:
         page.write_text("\n".join(lines) + ("\n" if text.endswith("\n") else ""))
     return changed[::-1]
+
+
+# --- task space ---------------------------------------------------------------------------------------------
+
+TASK_SPACE_EXPERIMENTS = {
+    "cartesian_circle": "6-DOF test arm, circle",
+    "cartesian_line": "6-DOF test arm, line, orientation held",
+    "cartesian_circle_arm5": "amiri_5dof, circle",
+    "cartesian_line_arm5": "amiri_5dof, line, orientation held",
+}
+
+
+@generator("task_space", source="cartesian", slow=True)
+def task_space() -> list[str]:
+    """``robotctl run configs/cartesian_*.yaml``: the end effector's errors from its path, per arm and law."""
+    header = ["experiment", "law", "RMS position (mm)", "max position (mm)", "RMS orientation (mrad)"]
+    header += ["RMS path deviation (mm)", "time lag (ms)", "saturated ticks"]
+    table = []
+    for config, what in TASK_SPACE_EXPERIMENTS.items():
+        for label, r in _headline(_run(config).metrics).items():
+            orientation = r.get("rms_orientation_error_rad", float("nan"))
+            line = [f"`{config}` ({what})", label, num(1e3 * r["rms_position_error_m"])]
+            line += [
+                num(1e3 * r["max_position_error_m"]),
+                "-" if orientation != orientation else num(1e3 * orientation),
+            ]
+            line += [num(1e3 * r["rms_path_deviation_m"]), num(1e3 * r["time_lag_s"]), num(int(r["saturated_ticks"]))]
+            table.append(line)
+    return markdown_table(header, table)
 
 
 def update(names: Collection[str] | None = None, *, pages: Iterable[Path] = PAGES) -> dict[Path, list[str]]:

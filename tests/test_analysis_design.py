@@ -38,7 +38,15 @@ def closed_loop_poles(kind: str, gains: dict[str, np.ndarray], j: int) -> np.nda
     return np.roots([m, gains["kv"][j], gains["kp"][j]])
 
 
-@pytest.mark.parametrize("kind", sorted(CONTROLLERS.names()))
+JOINT_SPACE_LAWS = ("asinh", "atanh", "computed_torque", "pd", "pd_plus", "pid")
+"""The built-in laws gains: auto designs (osc's gains are task-space ones: it says no, as a user's law may)."""
+
+
+def test_the_joint_space_laws_are_designable_and_osc_is_not() -> None:
+    assert sorted(k for k in CONTROLLERS.names() if CONTROLLERS.get(k).designable()) == list(JOINT_SPACE_LAWS)
+
+
+@pytest.mark.parametrize("kind", JOINT_SPACE_LAWS)
 def test_every_built_in_law_designs_the_poles_it_promises(kind: str) -> None:
     gains = CONTROLLERS.get(kind).design_gains(TARGET)
     assert set(gains) == set(CONTROLLERS.get(kind).gain_names)

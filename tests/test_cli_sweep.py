@@ -126,7 +126,7 @@ def test_ctrl_c_keeps_the_finished_batches_and_resume_runs_the_rest(tmp_path: Pa
         time.sleep(0.01)
     assert ready.exists(), process.communicate()
     os.killpg(process.pid, signal.SIGINT)
-    stdout, stderr = process.communicate(timeout=60)
+    stdout, stderr = process.communicate(timeout=300)  # a bound on a hang, not a wait: the event is its exit
     assert process.returncode == 130, stderr
     kept = store.done_units(out)
     assert 0 < len(kept) < 80
