@@ -7,7 +7,7 @@ the joints whose torque still clips after 100 ms, the joints the design named (d
 against what the torque limits allow), and ``robotctl check``'s summary of the designed spec.
 
 Usage: ``python benchmarks/gains_auto.py [--arms ...] [--laws pd,asinh] [--duration 3]``. The table of
-``docs/guide/controllers.md`` comes from it.
+``docs/guide/gains-auto.md`` is ``tests/docs_tables.py``'s ``gains_auto``.
 """
 
 from __future__ import annotations

@@ -598,12 +598,13 @@ def gains_auto() -> list[str]:
     import math
 
     import robotctl
+    from robotctl.analysis.check import check_experiment
     from robotctl.spec import spec_from_dict
 
     from .conftest import arm_spec
 
-    header = ["arm", "law", "bandwidths (Hz)", "verdict", "largest final error (deg)", "clips after 100 ms"]
-    header += ["joints the design names (dry friction)"]
+    header = ["arm", "law", "bandwidths (Hz)", "verdict", "check predicted", "largest final error (deg)"]
+    header += ["clips after 100 ms", "joints the design names (dry friction)"]
     table = []
     for name in ("servo_arm_6dof", "redundant_arm_7dof", "gripper_arm_6dof"):
         for law in GAINS_AUTO_LAWS:
@@ -614,8 +615,9 @@ def gains_auto() -> list[str]:
             clips = [j for j, c in zip(result.experiment.robot.joint_names, clipping, strict=True) if c]
             hz = [j["bandwidth_hz"] for j in design["joints"]]
             named = [n.split(":")[0] for n in design["notes"] if "dry friction" in n]
+            predicted = check_experiment(result.experiment).predictions[law].outcome
             table.append([
-                name, law, f"{num(min(hz))} to {num(max(hz))}", str(result.metrics.iloc[0]["verdict"]),
+                name, law, f"{num(min(hz))} to {num(max(hz))}", str(result.metrics.iloc[0]["verdict"]), predicted,
                 num(math.degrees(float(np.abs(traj.error[-1]).max()))), ", ".join(clips) or "none",
                 ", ".join(named) or "none",
             ])  # fmt: skip

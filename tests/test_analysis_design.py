@@ -1,5 +1,5 @@
-"""Gains designed from the model (``gains: auto``): each law's gains give the poles it promises, the stand-in
-stability test is the unit-inertia region, designed gains run, are written and reported, a law without a
+"""Gains designed from the model (``gains: auto``): each law's gains give the poles it promises, the design's
+stability test is the check's spectral radius, designed gains run, are written and reported, a law without a
 design is refused, and a tuning starts from them."""
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from robotctl.analysis.design import build_designed, designed_spec, unit_inertia_region
+from robotctl.analysis.check import check_experiment
+from robotctl.analysis.design import build_designed, designed_spec, sampled_loop
 from robotctl.build import build
 from robotctl.cli import app
 from robotctl.control import CONTROLLERS, DesignTarget
@@ -80,15 +81,26 @@ def one_joint_spec(tmp_path: Path, gains: dict) -> dict:
             "outputs": {"rerun": False, "figures": False, "report": False}}  # fmt: skip
 
 
-@pytest.mark.parametrize(("a", "b"), [(0.3, 1.0), (0.6, 1.0), (0.7, 1.2), (0.2, 1.9), (0.5, 0.5), (0.01, 2.1)])
-def test_the_stand_in_is_the_unit_inertia_region_on_one_joint(tmp_path: Path, a: float, b: float) -> None:
-    """A disc on a vertical axis: with a = Kp T^2 / I and b = Kv T / I, stable iff b < 2 and a < 2b(2 - b)/(2 + b)."""
+@pytest.mark.parametrize(("a", "b", "stable"), [(0.3, 1.0, True), (1.5, 1.0, False), (0.01, 1.9, True)])
+def test_the_design_reads_the_checks_spectral_radius_on_one_joint(tmp_path: Path, a: float, b: float,
+                                                                   stable: bool) -> None:  # fmt: skip
+    """A disc on a vertical axis, a = Kp T^2 / I and b = Kv T / I: the design's measure is the check's radius
+    (at b = 1 the largest stable a is near 2/3, that of zero-order hold with the backward-difference velocity)."""
     exp = build(spec_from_dict(one_joint_spec(tmp_path, {"kp": 1.0, "kv": 1.0})))
     inertia, dt = float(exp.robot.model.body_inertia[1, 2]), exp.control_dt  # about the joint's axis
-    kp, kv = a * inertia / dt**2, b * inertia / dt
-    exp = build(spec_from_dict(one_joint_spec(tmp_path, {"kp": kp, "kv": kv})))
-    inside = b < 2 and a < 2 * b * (2 - b) / (2 + b)
-    assert (unit_inertia_region(exp, "pd") < 1.0) == inside
+    exp = build(spec_from_dict(one_joint_spec(tmp_path, {"kp": a * inertia / dt**2, "kv": b * inertia / dt})))
+    radius = sampled_loop(exp)(exp.controllers["pd"])
+    assert radius == check_experiment(exp).predictions["pd"].radius
+    assert (radius < 1.0) == stable
+
+
+def test_the_design_reads_the_checks_spectral_radius_on_a_coupled_arm() -> None:
+    """The 7-DOF arm with designed gains: the design's radius of them is the check's over the same poses, and
+    the check predicts the designed loop stable with every gain doubled."""
+    exp = build_designed(spec_from_dict(arm_spec("redundant_arm_7dof", duration=1.0)))
+    radius = sampled_loop(exp)(exp.controllers["pd"])
+    assert radius == check_experiment(exp).predictions["pd"].radius < 1.0
+    assert exp.designs["pd"]["stability_with_margin"] < 1.0
 
 
 def test_designed_gains_are_printed_written_into_spec_yaml_and_kept_in_summary(tmp_path: Path) -> None:

@@ -104,9 +104,12 @@ def test_list_robot_names_the_joints_the_end_effector_and_what_holds_the_rest(na
 
 
 def assert_settles_or_the_design_says_why(name: str, kind: str, *, duration: float) -> None:
-    """The run with designed gains settles with no clipping after 100 ms; a joint left outside the band is one
-    the design named (its dry friction against what the torque limits allow)."""
+    """The run with designed gains settles with no clipping after 100 ms, as the check predicts; a joint left
+    outside the band is one the design named (its dry friction against what the torque limits allow), and the
+    check said it would not settle."""
     import robotctl
+    from robotctl.analysis.check import check_experiment
+    from robotctl.analysis.prediction import CAN_SETTLE, WILL_NOT_SETTLE
     from robotctl.spec import spec_from_dict
 
     result = robotctl.run(spec_from_dict(arm_spec(name, kind, duration=duration)), write=False)
@@ -117,6 +120,8 @@ def assert_settles_or_the_design_says_why(name: str, kind: str, *, duration: flo
     clipped = [j for j, c in zip(names, clips, strict=True) if c]
     assert clipped == [], f"{kind} on {name} clips after 100 ms: {clipped}"
     verdict = result.metrics.iloc[0]["verdict"]
+    predicted = check_experiment(result.experiment).predictions[kind]
+    assert predicted.outcome == (CAN_SETTLE if verdict == "settled" else WILL_NOT_SETTLE), (verdict, predicted)
     if verdict == "settled":
         return
     design = result.experiment.designs[kind]

@@ -16,9 +16,10 @@ the gains come from the resolved experiment, before it runs:
 3. **Gains from the bandwidth.** The law's :meth:`~robotctl.control.Controller.design_gains`
    (a PD's Kp = m omega^2, Kv = 2 zeta m omega, per unit inertia for computed torque, a PID's poles
    at omega; a user's law may implement it, else ``gains: auto`` is refused).
-4. **The sampled loop with margin.** ``stability`` (a :data:`Stability`: a number below 1 when the
-   experiment's loop is stable) must hold with every gain doubled (:data:`GAIN_MARGIN`); if not,
-   every joint's bandwidth is capped at the largest common value for which it does.
+4. **The sampled loop with margin.** The loop with every gain doubled (:data:`GAIN_MARGIN`) must be
+   stable by ``stability`` (a :data:`Stability`; :func:`sampled_loop`, ``robotctl check``'s own
+   spectral radius, unless another is given); if not, every joint's bandwidth is capped at the
+   largest common value for which it is.
 5. **The task on the simulated arm.** The experiment runs with the gains (the engine, MuJoCo):
    for a joint whose torque clips later than :data:`SATURATION_S` after a segment's start, the
    joint that drives it most (the joints drive each other: the model of step 2 leaves that out)
@@ -30,12 +31,8 @@ the gains come from the resolved experiment, before it runs:
    law's steady torque equals F_s): a joint whose rest band exceeds half the settling band is
    named, with what limited its gains (the torque limit, the sampled loop, the given bandwidth).
 
-The stability test here is :func:`unit_inertia_region`: the region of a unit inertia under
-zero-order hold with the backward-difference velocity (a = Kp T^2 / m, b = Kv T / m: stable iff
-b < 2 and a < 2 b (2 - b) / (2 + b)), read for a coupled arm with T lambda_max(M^-1 K) of the law's
-Jacobian at each pose of the task. It departs from the shared design in one way: it stands in for
-the spectral radius of the sampled loop MuJoCo runs, which ``robotctl check`` is to compute; a
-:data:`Stability` is a parameter so that the check's own radius takes its place.
+The stability test is the check's: the spectral radius of the tick map the engine runs, at the poses
+``robotctl check`` reads, so that the check predicts the designed loop stable with a gain margin of 2.
 """
 
 from __future__ import annotations
@@ -49,14 +46,20 @@ from typing import Any
 import numpy as np
 
 from robotctl.analysis.arm import joint_inertia, mass_matrices, task_poses
+from robotctl.analysis.check import modelled_segments
+from robotctl.analysis.law import OperatingPoint
+from robotctl.analysis.loop import tick_map
+from robotctl.analysis.prediction import LoopAnalysis
+from robotctl.analysis.prediction import task_poses as check_poses
 from robotctl.build import Experiment, build
 from robotctl.control import ControlContext, Controller, DesignTarget, GainDesignError
 from robotctl.control.loading import controller_class
 from robotctl.errors import SpecError
 from robotctl.spec import AutoGains, AutoGainsOptions, Spec, spec_from_dict
 
-Stability = Callable[[Experiment, str], float]
-"""``stability(experiment, label)``: a measure of controller ``label``'s loop over the task, below 1 when stable."""
+Stability = Callable[[Experiment], Callable[[Controller], float]]
+"""``stability(experiment)(controller)``: a measure of the controller's loop on the experiment's arm and task,
+below 1 when stable (:func:`sampled_loop`: the check's spectral radius)."""
 
 RATE_SHARE_INVERSE = 20
 """A joint's bandwidth is at most the control rate over this (rad/s: 2 pi / (20 T))."""
@@ -250,71 +253,37 @@ def rest_band(controller: Controller, arm: ArmOverTask, *, control_dt: float) ->
     return np.where((arm.frictionloss > 0) & ~integrates, hi, 0.0)
 
 
-def unit_inertia_region(exp: Experiment, label: str) -> float:
-    """Controller ``label``'s loop against the unit-inertia region, read for the coupled arm: the largest over the
-    task's poses of max(b / 2, a / (2 b (2 - b) / (2 + b))), with a = T^2 lambda_max(M^-1 Kp) and
-    b = T lambda_max(M^-1 Kv) (Kp, Kv: the law's Jacobian with respect to the error and the velocity
-    estimate, by central differences through its code at rest on the reference; M the simulated arm's).
-    Below 1: inside the region. A stand-in: it leaves out the law's memory (a PID's integrator), the
-    physics steps within a tick and the actual arm's coupling beyond the largest eigenvalues."""
-    controller, dt = exp.controllers[label], exp.control_dt
-    poses = region_poses(exp)
-    worst = 0.0
-    nominal = mass_matrices(exp.robot, poses)  # what a model-based law knows
-    for q, M, known in zip(poses, mass_matrices(exp.plant, poses), nominal, strict=True):
-        kp, kv = law_jacobian(controller, q, known, dt)
-        solve = np.linalg.solve
-        a = dt**2 * float(np.max(np.abs(np.linalg.eigvals(solve(M, kp)))))
-        b = dt * float(np.max(np.abs(np.linalg.eigvals(solve(M, kv)))))
-        if not 0.0 < b < 2.0:
-            return math.inf
-        worst = max(worst, b / 2.0, a / (2.0 * b * (2.0 - b) / (2.0 + b)))
-    return worst
+def sampled_loop(exp: Experiment) -> Callable[[Controller], float]:
+    """The check's own stability test of the experiment's loop (:mod:`robotctl.analysis.prediction`): for a
+    controller, the largest spectral radius of the tick map the engine runs (MuJoCo's transition Jacobians of
+    a tick's physics steps, zero-order hold, encoders, backward-difference velocity, delay, the law's own
+    Jacobian) over the poses ``robotctl check`` reads (q0, a third and two thirds of the way and the goal of
+    each modelled segment; a moving reference at six times). Below 1: stable. The arm's side is linearised
+    once per pose; each call linearises the law."""
+    analysis = LoopAnalysis(exp.robot, exp.plant, control_dt=exp.control_dt, substeps=exp.substeps,
+                            delay_ticks=exp.delay_ticks, encoders=exp.encoders)  # fmt: skip
+    poses = check_poses(exp.schedule, modelled_segments(exp.schedule))
+    plants = [analysis.arm.at(p.q, p.qdot, p.qddot) for p in poses]
+    limits, names = analysis.plant.torque_limits, exp.robot.joint_names
 
+    def radius(controller: Controller) -> float:
+        lineariser = analysis.lineariser(controller, exp.schedule)
+        worst = 0.0
+        for pose, plant in zip(poses, plants, strict=True):
+            law = lineariser.linearise(OperatingPoint(pose.t, pose.q, pose.qdot, pose.qddot, pose.q, pose.qdot))
+            loop = tick_map(plant, law, limits=limits, delay_ticks=exp.delay_ticks, control_dt=exp.control_dt,
+                            joint_names=names)  # fmt: skip
+            worst = max(worst, float(loop.spectral_radius()))
+        return worst
 
-def region_poses(exp: Experiment) -> np.ndarray:
-    """Where :func:`unit_inertia_region` reads the loop, ``(P, n)`` rad: q0, and a third, two thirds of the way
-    and the end of each segment's move (a moving segment: its reference at six times)."""
-    schedule, out, start = exp.schedule, [exp.schedule.q0], exp.schedule.q0
-    for seg in schedule.segments:
-        if seg.motion is not None:
-            out += list(seg.motion.at(np.linspace(seg.start, seg.end, 6))[0])
-        else:
-            out += [start + f * (seg.q_d - start) for f in (1 / 3, 2 / 3, 1.0)]
-        start = seg.q_d
-    return np.array(out)
-
-
-def law_jacobian(
-    controller: Controller, q: np.ndarray, inertia: np.ndarray, dt: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """(d tau / d error, -d tau / d qdot_est), ``(n, n)`` each, at rest on the reference ``q``, by central
-    differences of the law's own :meth:`~Controller.torque` (``inertia``: M(q) for a law that asks)."""
-    n, h = q.size, 1e-6
-    ctx = ControlContext((1, n), dt=dt)
-    if "mass_matrix" in controller.needs:
-        ctx.mass_matrix = inertia[None]
-    if "bias" in controller.needs:
-        ctx.bias = np.zeros((1, n))
-
-    def torque(error: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        ctx.q_ref[0], ctx.q_meas[0], ctx.error[0], ctx.qdot_est[0] = q, q - error, error, qdot
-        controller.reset(ctx)
-        return np.array(controller.torque(ctx)[0])
-
-    kp, kv = np.empty((n, n)), np.empty((n, n))
-    zero = np.zeros(n)
-    for j, e in enumerate(np.eye(n) * h):
-        kp[:, j] = (torque(e, zero) - torque(-e, zero)) / (2 * h)
-        kv[:, j] = -(torque(zero, e) - torque(zero, -e)) / (2 * h)
-    return kp, kv
+    return radius
 
 
 class _Designer:
     """The design of one controller of ``exp``: gains of a bandwidth vector, and the model's figures of them."""
 
     def __init__(self, exp: Experiment, label: str, options: AutoGainsOptions, stability: Stability) -> None:
-        self.exp, self.label, self.options, self.stability = exp, label, options, stability
+        self.exp, self.label, self.options, self.radius = exp, label, options, stability(exp)
         self.cls = type(exp.controllers[label])
         if not self.cls.designable():
             raise GainDesignError(self.cls.__name__)
@@ -330,8 +299,7 @@ class _Designer:
 
     def measure(self, omega: np.ndarray) -> float:
         """The stability measure with every gain times :data:`GAIN_MARGIN`."""
-        controllers = {**self.exp.controllers, self.label: self.controller(omega, GAIN_MARGIN)}
-        return self.stability(dataclasses.replace(self.exp, controllers=controllers), self.label)
+        return self.radius(self.controller(omega, GAIN_MARGIN))
 
     def saturation(self, omega: np.ndarray) -> np.ndarray:
         return modelled_saturation(self.controller(omega), self.arm, control_dt=self.exp.control_dt,
@@ -471,13 +439,13 @@ def rounded_down(omega: np.ndarray) -> np.ndarray:
 
 
 def design(
-    exp: Experiment, label: str, options: AutoGainsOptions, *, stability: Stability = unit_inertia_region
+    exp: Experiment, label: str, options: AutoGainsOptions, *, stability: Stability = sampled_loop
 ) -> GainDesign:
     """The designed gains of controller ``label`` of ``exp`` (its own gains are not read); see the module docstring."""
     return _Designer(exp, label, options, stability).design()
 
 
-def designed_spec(spec: Spec, *, stability: Stability = unit_inertia_region) -> tuple[Spec, dict[str, GainDesign]]:
+def designed_spec(spec: Spec, *, stability: Stability = sampled_loop) -> tuple[Spec, dict[str, GainDesign]]:
     """``spec`` with every ``gains: auto`` replaced by designed gains, and the designs by controller label.
 
     A spec without ``auto`` comes back as it is. The experiment is built once with placeholder
@@ -507,7 +475,7 @@ def designed_spec(spec: Spec, *, stability: Stability = unit_inertia_region) -> 
     return spec_from_dict(data, source=spec.source), designs
 
 
-def build_designed(spec: Spec, *, stability: Stability = unit_inertia_region) -> Experiment:
+def build_designed(spec: Spec, *, stability: Stability = sampled_loop) -> Experiment:
     """:func:`designed_spec`, then :func:`~robotctl.build.build`: the experiment, its designs attached
     (:attr:`~robotctl.build.Experiment.designs`, as plain mappings)."""
     resolved, designs = designed_spec(spec, stability=stability)

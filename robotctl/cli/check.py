@@ -93,10 +93,10 @@ def _print_designs(spec: Path, *, as_json: bool, quiet: bool) -> None:
     for design in designs.values():
         if not quiet:
             console.print(design_table(design))
-        stable = "stable" if design.stability < 1.0 else "NOT stable"
+        stable, side = ("stable", "<") if design.stability < 1.0 else ("NOT stable", ">=")
         console.print(
-            f"{design.label}: the loop with every gain times {GAIN_MARGIN:g} is {stable} (measure "
-            f"{design.stability:.3g} < 1)", highlight=False,
+            f"{design.label}: the loop with every gain times {GAIN_MARGIN:g} is {stable} (spectral radius "
+            f"{design.stability:.4f} {side} 1)", highlight=False,
         )  # fmt: skip
         for note in design.notes:
             console.print(f"[yellow]{design.label}: {note}[/]", highlight=False, soft_wrap=True)
