@@ -21,6 +21,13 @@ name up again. Each fact, and the one function that decides it:
 - the substeps per control tick (:func:`robotctl.timing.substeps_of`, read as
   :attr:`Experiment.substeps`) and the control delay.
 
+Every check collects into one :class:`~robotctl.errors.Problems` and :func:`build` raises them
+together, one per line (:mod:`robotctl.spec` says how the two stages of checking meet): a check
+that fails does not hide the ones after it. Only a robot that cannot be loaded stops the checks
+at once, since every other check needs it. :func:`load` reads a spec for building: when its
+schema fails, the model checks run on the sections that did validate and their problems join the
+schema's.
+
 A tuning's candidates and a sweep's samples are experiments too: the candidates replace a
 controller's gains (:meth:`robotctl.control.Controller.with_gains`), a sweep's samples are
 built on one :class:`Arm` and run together (:func:`batch_engine`), so that a sweep row equals
@@ -31,8 +38,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -41,17 +50,20 @@ import numpy as np
 from robotctl.control import Controller
 from robotctl.control.base import GravityOptionError
 from robotctl.control.loading import absolute_kind, build_controller, controller_class
-from robotctl.errors import ModelError, SpecError, UnknownNameError
+from robotctl.errors import ModelError, Problems, SpecError, SpecProblems, UnknownNameError
 from robotctl.robot import NoSiteError, Robot
 from robotctl.sensors import Encoders
 from robotctl.spec import (
     ControllerSpec,
     IkWaypointsTask,
+    PartialSpec,
     RandomSetpointsTask,
     ScaleSpec,
     SetpointTask,
     Spec,
     TrajectoryTask,
+    load_spec,
+    problems_of,
     spec_from_dict,
 )
 from robotctl.tasks import (
@@ -238,8 +250,14 @@ def pose(values: list[float] | str, field: str, robot: Robot, spec: Spec) -> np.
         raise SpecError(f"{spec.where}: {field}: {exc}") from None
 
 
-def load_robot(spec: Spec) -> Robot:
-    """The spec's robot with its friction overrides and physics step applied."""
+def load_robot(spec: Spec, problems: Problems | None = None) -> Robot:
+    """The spec's robot with its friction overrides and physics step applied.
+
+    A robot that cannot be loaded is a SpecError at once; a friction override of the wrong length
+    is recorded in ``problems`` and not applied (None: raised after the other override is checked).
+    """
+    own = problems is None
+    problems = problems_of(spec.where) if problems is None else problems
     base_dir = spec.folder
     r = spec.robot
     try:
@@ -256,20 +274,32 @@ def load_robot(spec: Spec) -> Robot:
     for name in ("damping", "frictionloss"):
         values = getattr(spec.robot, name)
         if values is not None:
-            arr = per_joint(values, f"robot.{name}", robot, spec)
-            getattr(robot.model, f"dof_{name}")[robot.dof_adr] = arr
+            with problems.check():
+                arr = per_joint(values, f"robot.{name}", robot, spec)
+                getattr(robot.model, f"dof_{name}")[robot.dof_adr] = arr
+    if own:
+        problems.raise_if_any()
     return robot
 
 
 def model_edits(spec: Spec, robot: Robot) -> ModelEdits:
     """The spec's payload and scale factors as :class:`ModelEdits` of ``robot``, vectors checked per joint."""
     payload, scale = spec.robot.payload, spec.robot.scale
+    problems = problems_of(spec.where)
+    vectors: dict[str, np.ndarray | None] = {}
     given = {k: getattr(spec.robot, k) for k in ("damping", "frictionloss")}
+    fields = {**{k: (v, f"robot.{k}") for k, v in given.items()}}
+    fields.update({f"{k}_scale": (getattr(scale, k), f"robot.scale.{k}") for k in ScaleSpec.model_fields})
+    for key, (values, field) in fields.items():
+        vectors[key] = None
+        if values is not None:
+            with problems.check():
+                vectors[key] = per_joint(values, field, robot, spec)
+    problems.raise_if_any()
     return ModelEdits(
         payload_mass=0.0 if payload is None else payload.mass,
         payload_inertia=(0.0, 0.0, 0.0) if payload is None else tuple(payload.inertia),
-        **{k: None if v is None else per_joint(v, f"robot.{k}", robot, spec) for k, v in given.items()},
-        **{f"{k}_scale": per_joint(getattr(scale, k), f"robot.scale.{k}", robot, spec) for k in ScaleSpec.model_fields},
+        **vectors,
     )
 
 
@@ -312,10 +342,22 @@ class Arm:
         self._schedules: dict[str, Schedule] = {}
 
     @classmethod
-    def of(cls, spec: Spec) -> Arm:
-        """The arm of one spec: its robot, its payload's site."""
-        robot = load_robot(spec)
-        return cls(spec, robot, payload_site=payload_site(spec, robot))
+    def of(cls, spec: Spec, problems: Problems | None = None) -> Arm:
+        """The arm of one spec: its robot, its payload's site (problems recorded in ``problems``; None: raised)."""
+        own = problems is None
+        problems = problems_of(spec.where) if problems is None else problems
+        robot = load_robot(spec, problems)
+        site = None
+        with problems.check():
+            site = payload_site(spec, robot)
+        if own:
+            problems.raise_if_any()
+        return cls(spec, robot, payload_site=site)
+
+    def carries(self, spec: Spec) -> bool:
+        """Whether this arm can carry ``spec``'s payload: it has none, or the arm knows its site (else the site's
+        problem was reported by :meth:`of`)."""
+        return spec.robot.payload is None or self.payload_site is not None
 
     def plant(self, spec: Spec) -> mujoco.MjModel | None:
         """The model ``spec`` simulates: None for the nominal one, else its variant (compiled once per edits)."""
@@ -339,53 +381,104 @@ class Arm:
 
 
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
-    """The task's reference schedule, with joint-limit checks on every set-point."""
+    """The task's reference schedule, with joint-limit checks on every set-point (every problem at once)."""
+    return _schedule(spec, robot, on_grid=True, solve=True)
+
+
+def _schedule(spec: Spec, robot: Robot, *, on_grid: bool, solve: bool) -> Schedule | None:
+    """:func:`build_schedule`; ``on_grid``: check the segments against the control period (``sim`` is valid);
+    ``solve``: solve an ``ik_waypoints`` task's targets (else None is returned after its q0 is checked)."""
     task = spec.task
     if isinstance(task, TrajectoryTask):
-        sched = trajectory_schedule(task, robot, spec)
-        _check_limits(sched.reference(spec.sim.control_dt), "task reference", robot, spec)
+        sched = trajectory_schedule(task, robot, spec, on_grid=on_grid)
+        if on_grid:
+            _check_limits(sched.reference(spec.sim.control_dt), "task reference", robot, spec)
         return sched
-    q0 = pose(task.q0, "task.q0", robot, spec)
+    problems = problems_of(spec.where)
+    q0 = q_d = low = high = None
+    with problems.check():
+        q0 = pose(task.q0, "task.q0", robot, spec)
     if isinstance(task, SetpointTask):
-        if task.q_d is None:
-            q_d = q0 + per_joint(task.q_d_offset, "task.q_d_offset", robot, spec)
-        else:
-            q_d = pose(task.q_d, "task.q_d", robot, spec)
+        with problems.check():
+            if task.q_d is None:
+                q_d = per_joint(task.q_d_offset, "task.q_d_offset", robot, spec)
+            else:
+                q_d = pose(task.q_d, "task.q_d", robot, spec)
+    elif isinstance(task, RandomSetpointsTask):
+        with problems.check():
+            low = per_joint(task.low, "task.low", robot, spec)
+        with problems.check():
+            high = per_joint(task.high, "task.high", robot, spec)
+        if low is not None and high is not None and np.any(high < low):
+            problems.add("task.high must not be below task.low")
+    if q0 is not None:
+        with problems.check():
+            _check_limits(q0[None], "task.q0", robot, spec)
+    if isinstance(task, SetpointTask) and q_d is not None and (task.q_d is not None or q0 is not None):
+        q_d = q_d if task.q_d is not None else q0 + q_d
+        with problems.check():
+            _check_limits(q_d[None], "task.q_d" if task.q_d is not None else "task.q_d_offset", robot, spec)
+    problems.raise_if_any()
+    if isinstance(task, SetpointTask):
         sched = setpoint(q0, q_d, task.duration)
     elif isinstance(task, RandomSetpointsTask):
-        low = per_joint(task.low, "task.low", robot, spec)
-        high = per_joint(task.high, "task.high", robot, spec)
-        if np.any(high < low):
-            raise SpecError(f"{spec.where}: task.high must not be below task.low")
         seed = section_seeds(spec).task
         sched = random_setpoints(q0, count=task.count, hold=task.hold, low=low, high=high, seed=seed)
     elif isinstance(task, IkWaypointsTask):
+        if not solve:
+            return None
         from robotctl.ik import waypoint_schedule  # IK runs here: every target is solved before the run
 
         sched = waypoint_schedule(spec, robot, q0, seed=section_seeds(spec).ik)
     else:  # pragma: no cover - the spec's discriminated union admits no other kind
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
-    _check_on_the_tick_grid(sched, spec)
-    _check_limits(q0[None], "task.q0", robot, spec)
-    _check_limits(sched.q_d_matrix(), "task set-points", robot, spec)
+    with problems.check():
+        if on_grid:
+            _check_on_the_tick_grid(sched, spec)
+    if not isinstance(task, SetpointTask):  # a set-point's limits were checked above
+        with problems.check():
+            _check_limits(sched.q_d_matrix(), "task set-points", robot, spec)
+    problems.raise_if_any()
     return sched
 
 
-def trajectory_schedule(task: TrajectoryTask, robot: Robot, spec: Spec) -> Schedule:
-    """The ``trajectory`` task's schedule: a sinusoid, or minimum-jerk moves through joint waypoints."""
+def trajectory_schedule(task: TrajectoryTask, robot: Robot, spec: Spec, *, on_grid: bool = True) -> Schedule:
+    """The ``trajectory`` task's schedule: a sinusoid, or minimum-jerk moves through joint waypoints.
+
+    Every vector of the wrong length is reported at once; ``on_grid``: check the segments against the
+    control period.
+    """
+    problems = problems_of(spec.where)
+    vectors: dict[str, np.ndarray] = {}
+
+    def vector(values: list[float], field: str) -> None:
+        with problems.check():
+            vectors[field] = per_joint(values, field, robot, spec)
+
     if task.sine is not None:
-        sine = task.sine
         fields = ("amplitude", "frequency", "phase", "offset")
-        motion = Sinusoid(**{k: per_joint(getattr(sine, k), f"task.sine.{k}", robot, spec) for k in fields})
-        start = motion.at(np.zeros(1))[0][0]
-        q0 = start if task.q0 is None else per_joint(task.q0, "task.q0", robot, spec)
+        for k in fields:
+            vector(getattr(task.sine, k), f"task.sine.{k}")
+    else:
+        for i, q in enumerate(task.waypoints.q):
+            vector(q, f"task.waypoints.q[{i}]")
+    if task.q0 is not None:
+        vector(task.q0, "task.q0")
+    problems.raise_if_any()
+    if task.sine is not None:
+        motion = Sinusoid(**{k: vectors[f"task.sine.{k}"] for k in fields})
+        q0 = vectors.get("task.q0", motion.at(np.zeros(1))[0][0])
         sched = sine_trajectory(q0, motion, float(task.duration))
     else:
-        points = np.stack([per_joint(q, f"task.waypoints.q[{i}]", robot, spec) for i, q in enumerate(task.waypoints.q)])
-        q0 = points[0] if task.q0 is None else per_joint(task.q0, "task.q0", robot, spec)
+        points = np.stack([vectors[f"task.waypoints.q[{i}]"] for i in range(len(task.waypoints.q))])
+        q0 = vectors.get("task.q0", points[0])
         sched = minimum_jerk_trajectory(q0, np.array(task.waypoints.times), points)
-    _check_on_the_tick_grid(sched, spec)
-    _check_limits(q0[None], "task.q0", robot, spec)
+    with problems.check():
+        if on_grid:
+            _check_on_the_tick_grid(sched, spec)
+    with problems.check():
+        _check_limits(q0[None], "task.q0", robot, spec)
+    problems.raise_if_any()
     return sched
 
 
@@ -421,13 +514,16 @@ def build_encoders(spec: Spec, robot: Robot) -> Encoders:
     joint; and the measurement noise, seeded by ``sensors.noise_seed`` (else the spec's seed)."""
     sensors = spec.sensors
     counts = sensors.encoder_counts
+    problems = problems_of(spec.where)
+    per_rev = noise = None
     if counts == "robot":
         per_rev = robot.encoder_counts
-    elif counts == "exact":
-        per_rev = None
-    else:
-        per_rev = per_joint(counts, "sensors.encoder_counts", robot, spec)
-    noise = per_joint(sensors.noise_std, "sensors.noise_std", robot, spec)
+    elif counts != "exact":
+        with problems.check():
+            per_rev = per_joint(counts, "sensors.encoder_counts", robot, spec)
+    with problems.check():
+        noise = per_joint(sensors.noise_std, "sensors.noise_std", robot, spec)
+    problems.raise_if_any()
     return Encoders(per_rev, noise_std=noise, noise_seed=section_seeds(spec).noise)
 
 
@@ -439,7 +535,21 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         cls = controller_class(c.kind, base_dir=spec.folder)
     except (SpecError, KeyError) as exc:  # KeyError: UnknownNameError
         raise SpecError(f"{where}.kind: {exc}") from None
-    gains = {k: per_joint(v, f"controllers[{index}].gains.{k}", robot, spec) for k, v in c.gains.items()}
+    problems = problems_of(spec.where)
+    gains: dict[str, np.ndarray] = {}
+    for k, v in c.gains.items():
+        with problems.check():
+            gains[k] = per_joint(v, f"controllers[{index}].gains.{k}", robot, spec)
+    if problems:  # the law's own checks of what it was given, without the gains of the wrong length
+        try:
+            cls.check_gain_names(c.gains)
+        except SpecError as exc:
+            problems.add(f"controllers[{index}].gains: {exc}")
+        try:
+            cls.check_gravity_option(c.gravity_compensation)
+        except SpecError as exc:
+            problems.add(f"controllers[{index}].gravity_compensation: {exc}")
+        problems.raise_if_any()
     try:
         return cls(gains, gravity_compensation=c.gravity_compensation)
     except GravityOptionError as exc:
@@ -456,19 +566,99 @@ def build(spec: Spec, *, arm: Arm | None = None) -> Experiment:
     (:func:`build_schedule`), the sensors (:func:`build_encoders`), the controllers
     (:func:`build_one_controller`), the seeds (:func:`section_seeds`); the substeps are the spec's
     (:func:`robotctl.timing.substeps_of`). ``arm``: the arm of a sweep's unit, shared by its
-    samples (default: the spec's own, :meth:`Arm.of`).
+    samples (default: the spec's own, :meth:`Arm.of`). Every problem found is raised at once
+    (:class:`~robotctl.errors.SpecProblems`).
     """
-    arm = Arm.of(spec) if arm is None else arm
-    robot, plant = arm.nominal, arm.plant(spec)
+    problems = problems_of(spec.where)
+    arm = Arm.of(spec, problems) if arm is None else arm
+    plant = schedule = encoders = None
+    with problems.check():
+        plant = arm.plant(spec) if arm.carries(spec) else None
+    with problems.check():
+        schedule = arm.schedule(spec)
+    with problems.check():
+        encoders = build_encoders(spec, arm.nominal)
+    controllers = {}
+    for i, c in enumerate(spec.controllers):
+        with problems.check():
+            controllers[c.name] = build_one_controller(c, i, arm.nominal, spec)
+    problems.raise_if_any()
+    robot = arm.nominal
     if spec.robot.gravity_model == "actual" and plant is not None:  # the controller knows the simulated arm
         robot, plant = dataclasses.replace(robot, model=plant), None
     return Experiment(
         spec=spec,
         robot=robot,
-        schedule=arm.schedule(spec),
-        encoders=build_encoders(spec, robot),
-        controllers={c.name: build_one_controller(c, i, robot, spec) for i, c in enumerate(spec.controllers)},
+        schedule=schedule,
+        encoders=encoders,
+        controllers=controllers,
         kinds={c.name: absolute_kind(c.kind, spec.folder) for c in spec.controllers},
         seeds=section_seeds(spec),
         plant_model=plant,
     )
+
+
+def model_problems(partial: PartialSpec) -> list[str]:
+    """The problems the checks against the model find in what validated of a spec (:class:`PartialSpec`).
+
+    The checks of :func:`build`, each on the sections it reads and only when those validated: none
+    without a valid robot; the reference without the tick grid when ``sim`` did not validate, and
+    without solving an ``ik_waypoints`` task's targets (its q0 is checked); the controllers that
+    validated, by their index.
+    """
+    spec, valid = partial.spec, partial.valid
+    if "robot" not in valid:
+        return []
+    problems = problems_of(spec.where)
+    try:
+        arm = Arm.of(spec, problems)
+    except SpecError as exc:
+        problems.add(exc)
+        return problems.problems
+    with problems.check():
+        if arm.carries(spec):
+            arm.plant(spec)
+    if "task" in valid:
+        with problems.check():
+            _schedule(spec, arm.nominal, on_grid="sim" in valid, solve=False)
+    if "sensors" in valid:
+        with problems.check():
+            build_encoders(spec, arm.nominal)
+    for i, c in partial.controllers.items():
+        with problems.check():
+            build_one_controller(c, i, arm.nominal, spec)
+    return problems.problems
+
+
+def load(spec: Spec | str | Path) -> Spec:
+    """A spec to build: a :class:`Spec` as it is, else a YAML file or a built-in experiment's name, validated.
+
+    A spec whose schema fails raises one :class:`~robotctl.errors.SpecProblems` listing the schema's
+    problems and those the checks against the model find in the sections that validated
+    (:func:`model_problems`): every problem at once.
+    """
+    if isinstance(spec, Spec):
+        return spec
+    with every_problem():
+        return load_spec(spec)
+
+
+def from_dict(data: Any, *, source: Path | None = None) -> Spec:
+    """:func:`load` of a mapping (as read from YAML): :func:`robotctl.spec.spec_from_dict` with the model's checks."""
+    with every_problem():
+        return spec_from_dict(data, source=source)
+
+
+@contextmanager
+def every_problem() -> Iterator[None]:
+    """Inside: a :class:`~robotctl.errors.SpecProblems` of the schema gets the model's problems added
+    (:func:`model_problems` of its partial spec) before it leaves."""
+    try:
+        yield
+    except SpecProblems as exc:
+        if not isinstance(exc.partial, PartialSpec):
+            raise
+        problems = problems_of(exc.where)
+        for p in exc.problems + model_problems(exc.partial):
+            problems.add(p)
+        raise SpecProblems(exc.where, problems.sorted()) from None

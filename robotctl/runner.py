@@ -18,13 +18,13 @@ import numpy as np
 import pandas as pd
 
 from robotctl.analysis.lyapunov import lyapunov
-from robotctl.build import Experiment, build
+from robotctl.build import Experiment, build, load
 from robotctl.interrupts import SigintGuard
 from robotctl.kinematics import ee_position_function
 from robotctl.logs import Status, Trajectory
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.results import new_run_dir, timeseries_frame, versions, write_tables
-from robotctl.spec import Spec, load_spec
+from robotctl.spec import Spec
 
 Progress = Callable[[str, int, int], None]
 """``progress(controller_label, done_ticks, total_ticks)``."""
@@ -80,7 +80,7 @@ def run(
     if isinstance(spec, Experiment):
         exp, spec = spec, spec.spec
     else:
-        spec = spec if isinstance(spec, Spec) else load_spec(spec)
+        spec = load(spec)
         exp = build(spec)  # every check happens here, before anything runs
     if spawn:
         from robotctl.recording import require_display

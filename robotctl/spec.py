@@ -1,23 +1,36 @@
 """YAML experiment spec -> typed, validated :class:`Spec`.
 
 A spec names a robot, the simulation timing, the sensor model, a task, one or more controllers
-and the outputs. Validation happens in two stages, both before anything runs:
+and the outputs. Units: angles in rad, times in s, gains in the controller's own units (Nm/rad,
+Nm s/rad, ...). Numbers may be written as arithmetic on ``pi`` (``pi/4``, ``-0.5*pi``); a
+per-joint vector may be given as one number, which is then used for every joint.
 
-1. :func:`load_spec` parses the YAML and checks types, unknown keys, signs and timing;
-2. :func:`robotctl.build.build` checks every per-joint vector against the loaded robot.
+Every problem of a spec is found in one pass and reported together, so that a spec is never
+fixed in rounds. Checking happens in two stages, both before anything runs:
 
-Every failure is a :class:`SpecError` with one line: ``<file>: <field path>: <what is wrong>``.
+1. the schema (:func:`spec_from_dict`, :func:`load_spec`): types, unknown keys (with the nearest
+   known key), signs, timing; pydantic reports every field it rejects;
+2. the checks against the loaded model (:func:`robotctl.build.build`): vector lengths, keyframes
+   and joint names, the gains each law declares, the task on the tick grid and within the joint
+   limits, sites.
 
-Units: angles in rad, times in s, gains in the controller's own units (Nm/rad, Nm s/rad, ...).
-Numbers may be written as arithmetic on ``pi`` (``pi/4``, ``-0.5*pi``); a per-joint vector may be
-given as one number, which is then used for every joint.
+Both stages collect into one :class:`~robotctl.errors.Problems` and raise one
+:class:`~robotctl.errors.SpecProblems`, a problem per line (``<field>: <what is wrong>``). When the
+schema fails, the sections that did validate are kept as a :class:`PartialSpec` on the error, and
+:func:`robotctl.build.load` (what ``robotctl run``, ``check``, ``tune`` and ``sweep`` call) runs the
+model checks on them too before it raises, skipping what depends on a rejected section. A new
+check adds itself to this scheme by raising a :class:`~robotctl.errors.SpecError` that names its
+field, inside its own ``with problems.check():`` block in :func:`robotctl.build.build` (or in a
+function called there), so that the checks after it still run.
 """
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import math
 import re
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -33,7 +46,7 @@ from pydantic import (
     model_validator,
 )
 
-from robotctl.errors import SpecError
+from robotctl.errors import Problems, SpecError, SpecProblems
 from robotctl.notation import parse_number
 from robotctl.timing import TimingError, substeps_of
 
@@ -621,27 +634,26 @@ def _format_loc(loc: tuple[Any, ...]) -> str:
     return out or "(top level)"
 
 
-MAX_LISTED_PROBLEMS = 10
-"""A spec with more problems than this lists the first ones and says how many more."""
-
 MAPPING_EXAMPLES = {"robot": "{model: reyes_3dof}", "task": "{kind: setpoint, q0: ..., q_d: ..., duration: ...}"}
 """How a few sections look, for the message when one is not a mapping."""
 
+SECTIONS = ("name", "description", "seed", "robot", "sim", "sensors", "task", "controllers", "metrics", "outputs",
+            "tune", "sweep")  # fmt: skip
+"""The top-level keys of a spec in the order its problems are listed."""
 
-def spec_error_from_validation(exc: ValidationError, where: str) -> SpecError:
-    """A :class:`SpecError` naming every problem pydantic found, one per line, in the spec's words.
 
-    One problem: ``<file>: <field>: <what is wrong>``. Several: ``<file>: N problems`` and then one
-    indented ``<field>: <what is wrong>`` line each (at most :data:`MAX_LISTED_PROBLEMS`, then ``and N more``).
-    """
-    problems = [_problem(e) for e in exc.errors(include_url=False)]
-    problems = list(dict.fromkeys(problems))  # a union reports the same problem once per member
-    if len(problems) == 1:
-        return SpecError(f"{where}: {problems[0]}")
-    lines = [f"{where}: {len(problems)} problems"] + [f"  {p}" for p in problems[:MAX_LISTED_PROBLEMS]]
-    if len(problems) > MAX_LISTED_PROBLEMS:
-        lines.append(f"  and {len(problems) - MAX_LISTED_PROBLEMS} more")
-    return SpecError("\n".join(lines))
+def problems_of(where: str) -> Problems:
+    """A new collector of one spec's problems (:class:`~robotctl.errors.Problems`), listed in section order."""
+    return Problems(where, order=SECTIONS)
+
+
+def spec_error_from_validation(exc: ValidationError, where: str) -> SpecProblems:
+    """A :class:`~robotctl.errors.SpecProblems` naming every problem pydantic found, one per line, in the spec's
+    words (``<field>: <what is wrong>``)."""
+    problems = problems_of(where)
+    for e in exc.errors(include_url=False):
+        problems.add(_problem(e))  # a union reports the same problem once per member: added once
+    return SpecProblems(where, problems.sorted())
 
 
 EXPECTED = {
@@ -673,7 +685,11 @@ def _problem(error: Any) -> str:
         return f"{loc}.{str(ctx.get('discriminator', 'kind')).strip(chr(39))}: required key is missing"
     if kind == "extra_forbidden":
         known = _known_keys(error["loc"][:-1])
-        return f"{loc}: unknown key" + (f"; known: {', '.join(known)}" if known else "")
+        near = difflib.get_close_matches(str(error["loc"][-1]), known, n=1)
+        listed = ", ".join(known)
+        if near:
+            return f"{loc}: unknown key; did you mean {near[0]}? (known: {listed})"
+        return f"{loc}: unknown key" + (f"; known: {listed}" if known else "")
     if kind == "missing":
         last = error["loc"][-1] if error["loc"] else None
         return f"{loc}: missing" if isinstance(last, int) else f"{loc}: required key is missing"
@@ -735,15 +751,58 @@ def _section_model(annotation: Any) -> Any:
     return None
 
 
+@dataclass
+class PartialSpec:
+    """What validated of a spec whose schema did not: enough for the checks against the model to run.
+
+    ``spec`` holds every section that validated on its own, and the defaults of the others;
+    ``valid`` names those sections (top-level keys); ``controllers`` the controllers that validated,
+    by their index in the spec (an invalid one is left out, the others keep their index).
+    """
+
+    spec: Spec
+    valid: frozenset[str]
+    controllers: dict[int, ControllerSpec] = field(default_factory=dict)
+
+
+def partial_spec(data: dict[str, Any], *, source: Path | None) -> PartialSpec:
+    """Each section of ``data`` validated alone (:class:`PartialSpec`); a section that fails keeps its default."""
+    partial = Spec.model_construct(controllers=[], source=source)
+    valid = {k for k, f in Spec.model_fields.items() if k != "source" and not f.is_required()}
+    for key in SECTIONS:
+        if key == "controllers" or key not in data:
+            continue
+        try:
+            setattr(partial, key, data[key])
+        except ValidationError:
+            valid.discard(key)
+        else:
+            valid.add(key)
+    controllers: dict[int, ControllerSpec] = {}
+    entries = data.get("controllers")
+    for i, entry in enumerate(entries if isinstance(entries, list) else []):
+        try:
+            controllers[i] = ControllerSpec.model_validate(entry)
+        except ValidationError:
+            continue
+    partial.source = source
+    return PartialSpec(partial, frozenset(valid), controllers)
+
+
 def spec_from_dict(data: Any, *, source: Path | None = None) -> Spec:
-    """Validate a mapping (as read from YAML) into a :class:`Spec`."""
+    """Validate a mapping (as read from YAML) into a :class:`Spec` (stage 1: without the robot).
+
+    A mapping that does not validate raises one :class:`~robotctl.errors.SpecProblems` listing every
+    problem of the schema, with the :class:`PartialSpec` of what did validate.
+    """
     where = str(source) if source else "<spec>"
     if not isinstance(data, dict):
         raise SpecError(f"{where}: a spec must be a YAML mapping, got {type(data).__name__}")
     try:
         spec = Spec.model_validate(data)
     except ValidationError as exc:
-        raise spec_error_from_validation(exc, where) from None
+        error = spec_error_from_validation(exc, where)
+        raise SpecProblems(where, error.problems, partial=partial_spec(data, source=source)) from None
     spec.source = source
     return spec
 
@@ -764,7 +823,8 @@ def read_yaml(path: str | Path, *, what: str = "spec") -> Any:
 
 
 def load_spec(path: str | Path) -> Spec:
-    """Read and validate a YAML spec file, or a built-in experiment by name (stage 1: without the robot)."""
+    """Read and validate a YAML spec file, or a built-in experiment by name (stage 1: without the robot;
+    :func:`robotctl.build.load` adds the checks against the model to a spec that fails here)."""
     from robotctl.resources import spec_path
 
     path = spec_path(path)

@@ -287,3 +287,24 @@ def test_the_metrics_table_shows_cartesian_error_and_leaves_out_what_does_not_ap
     assert "36584" in text and "e+04" not in text
     console.print(metrics_table(frame, title="t", clipping=True))
     assert "atanh clip" in console.export_text()
+
+
+MANY_MISTAKES = (
+    "name: x\nrobot: reyes_3dof\ntask: {kind: setpoint, q_d: [0.5, 0.5], duration: 1}\ncontrollers:\n"
+    "  - kind: pd\n    gains: {kp: [40, 50, 5], kv: [-1, 31, 2.8]}\n    gravity_compensaton: true\n"
+)
+
+
+@pytest.mark.parametrize("command", ["run", "check", "tune", "sweep"])
+def test_every_command_that_reads_a_spec_lists_all_its_problems_at_once(command: str, tmp_path: Path) -> None:
+    path = tmp_path / "many.yaml"
+    path.write_text(MANY_MISTAKES)
+    result = runner.invoke(app, [command, str(path)])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert lines[0] == f"error: {path}: 3 problems"
+    assert [line.split(":")[0].strip() for line in lines[1:]] == [
+        "task.q_d",
+        "controllers[0].gains",
+        "controllers[0].gravity_compensaton",
+    ]

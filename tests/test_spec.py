@@ -175,6 +175,98 @@ def test_more_than_ten_problems_are_counted_not_listed(tmp_path: Path) -> None:
     assert lines[-1] == "  and 3 more"
 
 
+def write_spec(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "spec.yaml"
+    path.write_text(text)
+    return path
+
+
+def problem_lines(path: Path) -> list[str]:
+    """The lines of the one error ``robotctl run`` / ``check`` / ``tune`` / ``sweep`` would print for ``path``."""
+    from robotctl.build import load
+
+    with pytest.raises(SpecError) as info:
+        build(load(path))
+    return str(info.value).splitlines()
+
+
+def test_schema_and_model_problems_come_in_one_pass(tmp_path: Path) -> None:
+    """A wrong q_d length (the model's), a negative kv and a typo (the schema's): all three at once."""
+    path = write_spec(
+        tmp_path,
+        "name: x\nrobot: reyes_3dof\ntask: {kind: setpoint, q_d: [0.5, 0.5], duration: 1}\ncontrollers:\n"
+        "  - kind: pd\n    gains: {kp: [40, 50, 5], kv: [-1, 31, 2.8]}\n    gravity_compensaton: true\n",
+    )
+    assert problem_lines(path) == [
+        f"{path}: 3 problems",
+        "  task.q_d: expected 3 values (one per joint of reyes_3dof: base, shoulder, elbow) or one for all, got 2",
+        "  controllers[0].gains: gain kv must be finite and non-negative, got [-1.0, 31.0, 2.8]",
+        "  controllers[0].gravity_compensaton: unknown key; did you mean gravity_compensation? "
+        "(known: kind, label, gains, gravity_compensation)",
+    ]
+
+
+def test_timing_gain_length_and_missing_gain_come_in_one_pass(tmp_path: Path) -> None:
+    """A bad control_dt (the schema's), a 2-value kp and a PID without kd (the model's and the law's)."""
+    path = write_spec(
+        tmp_path,
+        "name: x\nrobot: reyes_3dof\nsim: {control_dt: 0.0013}\ntask: {kind: setpoint, q_d: 0.5, duration: 1}\n"
+        "controllers:\n  - kind: pid\n    gains: {kp: [40, 50], ki: [1, 1, 1]}\n",
+    )
+    assert problem_lines(path) == [
+        f"{path}: 3 problems",
+        "  sim: control_dt (0.0013 s) must be an integer multiple of physics_dt (0.0005 s); the ratio is 2.6",
+        "  controllers[0].gains.kp: expected 3 values (one per joint of reyes_3dof: base, shoulder, elbow) or one "
+        "for all, got 2",
+        "  controllers[0].gains: PID needs gains kp, ki, kd; missing kd",
+    ]
+
+
+def test_every_check_against_the_model_reports_at_once(tmp_path: Path) -> None:
+    """A valid schema with a problem in each section the model checks: lengths, keyframes, sites, gains."""
+    path = write_spec(
+        tmp_path,
+        "name: x\nrobot: {model: reyes_3dof, damping: [1, 1], payload: {mass: 0.1, site: tool}}\n"
+        "sensors: {noise_std: [0, 0]}\ntask: {kind: setpoint, q0: rest, q_d: [0.5, 0.5, 9], duration: 1}\n"
+        "controllers:\n  - kind: pd\n    gains: {kp: [1, 2], kv: 1}\n  - kind: asinh\n    gains: {kp: 1}\n",
+    )
+    fields = [line.split(":")[0].strip() for line in problem_lines(path)]
+    assert fields == [
+        f"{path}",
+        "robot.damping",
+        "robot.payload.site",
+        "sensors.noise_std",
+        "task.q0",
+        "controllers[0].gains.kp",
+        "controllers[1].gains",
+    ]
+
+
+def test_an_unknown_key_names_the_nearest_known_one(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, lambda d: d["task"].update(duraton=1))
+    with pytest.raises(SpecError, match=r"task.duraton: unknown key; did you mean duration\? \(known: kind, q0"):
+        load_spec(path)
+
+
+def test_a_bad_schema_with_an_ik_task_is_answered_without_solving(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The model's checks of a spec already known to be bad do not solve its IK targets (seconds of work)."""
+    import robotctl.ik
+
+    def solve(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the targets of a bad spec were solved")
+
+    monkeypatch.setattr(robotctl.ik, "waypoint_schedule", solve)
+    data = yaml.safe_load((CONFIGS / "ik_targets.yaml").read_text())
+    data["task"]["q0"] = [0, 0]
+    data["controllers"][0]["colour"] = "red"
+    path = tmp_path / "ik.yaml"
+    path.write_text(yaml.safe_dump(data))
+    lines = problem_lines(path)
+    assert [line.split(":")[0].strip() for line in lines[1:]] == ["task.q0", "controllers[0].colour"]
+
+
 def test_a_bare_robot_name_is_short_for_its_model(tmp_path: Path) -> None:
     path = write_variant(tmp_path, lambda d: d.update(robot="reyes_3dof"))
     assert load_spec(path).robot.model == "reyes_3dof"

@@ -15,9 +15,9 @@ from pathlib import Path
 from robotctl.analysis.arm import ArmFacts, arm_facts
 from robotctl.analysis.bounds import task_l2_lower_bound
 from robotctl.analysis.conditions import Condition, conditions_of
-from robotctl.build import Experiment, build
+from robotctl.build import Experiment, build, load
 from robotctl.control import ShapedPD
-from robotctl.spec import Spec, load_spec
+from robotctl.spec import Spec
 
 
 @dataclass(frozen=True)
@@ -104,4 +104,4 @@ def check_experiment(exp: Experiment) -> CheckReport:
 
 def check(spec: Spec | str | Path) -> CheckReport:
     """Check a spec (a :class:`Spec` or a YAML path): load the robot, build the task, run nothing."""
-    return check_experiment(build(spec if isinstance(spec, Spec) else load_spec(spec)))
+    return check_experiment(build(load(spec)))

@@ -139,8 +139,8 @@ def run(
     refused unless --force. --json prints the table's rows (every metric column), the statuses and
     verdicts and the run folder as JSON on stdout.
     """
+    from robotctl.build import load
     from robotctl.results import run_dir_of
-    from robotctl.spec import load_spec
 
     quiet = quiet or as_json
     try:
@@ -151,7 +151,7 @@ def run(
                 require_display()  # fail before anything runs
             except NoDisplayError as exc:
                 fail(f"--spawn: {exc}: run without it and replay the run folder with `robotctl view --web RUN_FOLDER`")
-        loaded = load_spec(spec)
+        loaded = load(spec)
         if no_rerun:
             loaded.outputs.rerun = False
         option = "--out" if out is not None else f"{loaded.where}: outputs.dir"

@@ -97,13 +97,14 @@ def sweep_spec(spec: str, vary: dict[str, dict[str, Any]], *, count: int | None,
 
     ``vary``: the ``--vary`` entries (:func:`parse_vary`), which replace the spec's ``sweep.vary``.
     """
+    from robotctl.build import from_dict
     from robotctl.resources import spec_path
-    from robotctl.spec import read_yaml, spec_from_dict
+    from robotctl.spec import read_yaml
 
     path = spec_path(spec)
     data = read_yaml(path)
     if not isinstance(data, dict):
-        return spec_from_dict(data, source=path)  # its own error: not a mapping
+        return from_dict(data, source=path)  # its own error: not a mapping
     settings = dict(data.get("sweep") or {})
     if vary:
         settings["vary"] = vary
@@ -113,7 +114,7 @@ def sweep_spec(spec: str, vary: dict[str, dict[str, Any]], *, count: int | None,
         settings["seed"] = seed
     if settings:
         data["sweep"] = settings
-    return spec_from_dict(data, source=path)
+    return from_dict(data, source=path)
 
 
 def command_line(spec: str, options: dict[str, Any]) -> list[str]:

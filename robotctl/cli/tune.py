@@ -126,12 +126,13 @@ def tune(
     starting and tuned candidates (gains, fitness, objective, L2, saturated fraction, status), the
     summary and the files as JSON on stdout (a study: its summary, runs and tables).
     """
-    from robotctl.spec import TuneSpec, load_spec
+    from robotctl.build import load
+    from robotctl.spec import TuneSpec
     from robotctl.tune import DEFAULT_SPEC
 
     quiet = quiet or as_json
     try:
-        loaded = load_spec(spec if spec is not None else DEFAULT_SPEC)
+        loaded = load(spec if spec is not None else DEFAULT_SPEC)
         methods = None if method is None else parse_names(method, option="--method", kind="optimiser", known=Method)
         settings = loaded.tune or TuneSpec()
         study = (methods is not None and len(methods) > 1) or repeats is not None

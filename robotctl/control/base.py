@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -66,16 +66,26 @@ class Controller(ABC):
     description: ClassVar[str] = ""
 
     def __init__(self, gains: Mapping[str, np.ndarray], *, gravity_compensation: bool | None = None) -> None:
-        missing = [g for g in self.gain_names if g not in gains]
-        extra = [g for g in gains if g not in self.gain_names]
-        if missing or extra:
-            raise GainsError(type(self).__name__, self.gain_names, missing, extra)
+        self.check_gain_names(gains)
         self.gains = {k: np.asarray(gains[k], dtype=float) for k in self.gain_names}
-        if self.gravity_compensation_default is None and gravity_compensation is not None:
-            raise GravityOptionError(type(self).__name__)
+        self.check_gravity_option(gravity_compensation)
         self.gravity_compensation = bool(
             self.gravity_compensation_default if gravity_compensation is None else gravity_compensation
         )
+
+    @classmethod
+    def check_gain_names(cls, names: Mapping[str, object] | Sequence[str]) -> None:
+        """:class:`GainsError` unless ``names`` (the gains given) are exactly :attr:`gain_names`."""
+        missing = [g for g in cls.gain_names if g not in names]
+        extra = [g for g in names if g not in cls.gain_names]
+        if missing or extra:
+            raise GainsError(cls.__name__, cls.gain_names, missing, extra)
+
+    @classmethod
+    def check_gravity_option(cls, gravity_compensation: bool | None) -> None:
+        """:class:`GravityOptionError` when a gravity option is given to a law without one."""
+        if cls.gravity_compensation_default is None and gravity_compensation is not None:
+            raise GravityOptionError(cls.__name__)
 
     @property
     def gravity_option(self) -> bool | None:

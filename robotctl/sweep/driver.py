@@ -17,10 +17,10 @@ from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from robotctl.build import Arm
+from robotctl.build import Arm, load
 from robotctl.execution import WorkLost, checked_workers, open_backend
 from robotctl.results import EXPERIMENTS_DIR, prepare_folder, write_atomic, write_json
-from robotctl.spec import Spec, load_spec, spec_from_dict
+from robotctl.spec import Spec, spec_from_dict
 from robotctl.sweep import store
 from robotctl.sweep.execute import parameter_columns, run_unit
 from robotctl.sweep.plan import SweepPlan, check_resumable, plan_sweep
@@ -87,7 +87,7 @@ def sweep(
     if isinstance(spec, SweepPlan):
         plan, spec = spec, spec.spec
     else:
-        spec = spec if isinstance(spec, Spec) else load_spec(spec)
+        spec = load(spec)
         plan = plan_sweep(spec)
     first = Arm.of(plan.sample_spec(0))  # the joints' names (the columns) and the task's length
     folder = _folder(plan, first.nominal.joint_names, out=out, force=force, resume=resume)

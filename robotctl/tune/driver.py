@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from robotctl.build import Experiment, build
+from robotctl.build import Experiment, build, load
 from robotctl.errors import RobotctlError, SpecError, UnknownNameError
 from robotctl.execution import BACKENDS, checked_workers, open_backend
 from robotctl.interrupts import SigintGuard
@@ -38,7 +38,7 @@ from robotctl.optim import (
 from robotctl.prefetch import prefetch
 from robotctl.resources import CONFIGS_DIR
 from robotctl.results import prepare_folder, versions
-from robotctl.spec import Spec, TuneSpec, load_spec
+from robotctl.spec import Spec, TuneSpec
 from robotctl.tune.output import tuned_spec_of, write_tune_dir
 from robotctl.tune.problem import CandidateRollouts, Scores, TuneProblem, make_problem
 from robotctl.tune.result import TuneResult
@@ -99,7 +99,7 @@ def plan(
     ``tune.method`` names several methods is a study (:mod:`robotctl.tune.study`): here it needs
     ``method``.
     """
-    spec = spec if isinstance(spec, Spec) else load_spec(DEFAULT_SPEC if spec is None else spec)
+    spec = load(DEFAULT_SPEC if spec is None else spec)
     settings = spec.tune or TuneSpec()
     if method is None:
         if len(settings.methods) > 1:

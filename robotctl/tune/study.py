@@ -62,13 +62,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robotctl.build import load
 from robotctl.errors import RobotctlError, SpecError, whole_number
 from robotctl.execution import checked_workers
 from robotctl.interrupts import SigintGuard
 from robotctl.optim import OPTIMISERS, OptimOptions, options_within, split_options
 from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_atomic, write_json
 from robotctl.seeds import derived_seeds
-from robotctl.spec import Spec, TuneSpec, load_spec, spec_from_dict
+from robotctl.spec import Spec, TuneSpec, spec_from_dict
 from robotctl.stats import describe, kruskal_wallis, pairwise_mann_whitney
 from robotctl.tune.driver import DEFAULT_SPEC, TunePlan, budget, open_rollouts, plan, run_plan
 from robotctl.tune.objectives import READINGS
@@ -256,7 +257,7 @@ def plan_study(
     :data:`DEFAULT_REPEATS`. An unknown method is an UnknownNameError listing the optimisers; bad
     repeats, a repeated method or a budget field in ``tune.options`` a one-line SpecError.
     """
-    spec = spec if isinstance(spec, Spec) else load_spec(DEFAULT_SPEC if spec is None else spec)
+    spec = load(DEFAULT_SPEC if spec is None else spec)
     settings = spec.tune or TuneSpec()
     names = list(methods) if methods is not None else settings.methods
     for m in names:
