@@ -308,3 +308,13 @@ def test_every_command_that_reads_a_spec_lists_all_its_problems_at_once(command:
         "controllers[0].gains",
         "controllers[0].gravity_compensaton",
     ]
+
+
+def test_list_robot_knows_every_built_in_robot_by_name() -> None:
+    from robotctl.robot import BUILTIN_ROBOTS
+
+    assert {"reyes_3dof", "amiri_5dof", "servo_arm_6dof"} <= set(BUILTIN_ROBOTS)
+    for name in BUILTIN_ROBOTS:
+        result = runner.invoke(app, ["list", "--robot", name, "--json"])
+        assert result.exit_code == 0, result.output
+        assert json.loads(result.output)["robot"] == name

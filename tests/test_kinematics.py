@@ -64,7 +64,7 @@ def _mujoco_site(m: mujoco.MjModel, site: int, qadr: np.ndarray, Q: np.ndarray) 
 
 @pytest.mark.parametrize("name", BUILTIN_ROBOTS)
 def test_fk_equals_mujoco_site_xpos(name: str) -> None:
-    robot = Robot.load(name)
+    robot = Robot.load(name, actuators="kinematic")  # servos count as joints: kinematics needs no torque
     m = robot.model
     joints = [int(m.actuator_trnid[a, 0]) for a in robot.actuator_ids]
     kin = kinematics_for(m, robot.end_effector.site, joints)
