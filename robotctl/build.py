@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -505,8 +506,30 @@ def _check_limits(q: np.ndarray, field: str, robot: Robot, spec: Spec) -> None:
         row, j = bad[0]
         raise SpecError(
             f"{spec.where}: {field}: joint {robot.joint_names[j]} = {q[row, j]:.4f} rad is outside its "
-            f"limits [{lo[j]:.4f}, {hi[j]:.4f}]"
+            f"limits [{lo[j]:.4f}, {hi[j]:.4f}]{_degrees_hint(robot, lo[j], hi[j])}"
         )
+
+
+DEGREE_SIZED = 2 * math.pi * math.pi / 180
+"""A joint range within +-this (rad) reads 2 pi or less as written in degrees: likely radians read as degrees."""
+
+
+def _degrees_hint(robot: Robot, lo: float, hi: float) -> str:
+    """The hint for a joint range (rad) that looks like radians written in an MJCF whose angles are in degrees
+    (MuJoCo's default unless ``<compiler angle="radian"/>``), else ``""``."""
+    if max(abs(lo), abs(hi)) > DEGREE_SIZED:
+        return ""
+    try:
+        degrees = mujoco.MjSpec.from_file(str(robot.path)).compiler.degree
+    except ValueError:  # pragma: no cover - the model compiled from this file at load
+        return ""
+    if not degrees:
+        return ""
+    written = f"{math.degrees(lo):.4g} {math.degrees(hi):.4g}"
+    return (
+        f"; {robot.path.name} gives angles in degrees (MuJoCo's default), so its range {written!r} is in "
+        f"degrees: if it is meant in radians, add <compiler angle=\"radian\"/> to the MJCF"
+    )
 
 
 def build_encoders(spec: Spec, robot: Robot) -> Encoders:

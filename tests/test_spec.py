@@ -322,3 +322,37 @@ def test_waypoints_start_the_arm_on_the_reference(tmp_path: Path) -> None:
     exp = build(load_spec(path))
     assert exp.schedule.q0.tolist() == [0, 0.5, 0.5] and exp.schedule.duration == 2.0
     assert len(exp.schedule.segments) == 2
+
+
+TWO_LINK = """<mujoco model="two_link">{compiler}
+  <worldbody>
+    <body name="l1" pos="0 0 0.5">
+      <joint name="j1" type="hinge" axis="0 1 0" range="-3.14 3.14" limited="true"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>
+      <body name="l2" pos="0.3 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0" range="-2.5 2.5" limited="true"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="0.5"/>
+        <site name="end_effector" pos="0.3 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator><motor joint="j1" ctrlrange="-20 20"/><motor joint="j2" ctrlrange="-10 10"/></actuator>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize(("compiler", "hint"), [("", True), ('\n  <compiler angle="radian"/>', False)])
+def test_limits_that_look_like_radians_read_as_degrees_get_the_compiler_hint(
+    tmp_path: Path, compiler: str, hint: bool
+) -> None:
+    """MuJoCo reads angles in degrees unless told: range="-3.14 3.14" is then +-3.14 degrees (+-0.0548 rad)."""
+    (tmp_path / "arm.xml").write_text(TWO_LINK.format(compiler=compiler))
+    q_d = "[0.5, 0.3]" if not compiler else "[3.5, 0.3]"
+    path = write_spec(
+        tmp_path,
+        f"name: x\nrobot: arm.xml\ntask: {{kind: setpoint, q_d: {q_d}, duration: 1}}\n"
+        "controllers:\n  - kind: pd\n    gains: {kp: 50, kv: 5}\n",
+    )
+    (line,) = problem_lines(path)
+    assert "task.q_d: joint j1" in line and "is outside its limits" in line
+    assert ('add <compiler angle="radian"/>' in line) is hint
