@@ -547,6 +547,88 @@ def test_a_law_that_declares_nothing_gets_no_dynamics_and_no_evaluator(tmp_path:
     assert engine._dynamics == {}
 
 
+class PDPlusGravityAtTheReference(Controller):
+    """tau = Kp q~ - Kv qdot + g(q_d): a PD with the gravity of the set-point as feed-forward."""
+
+    gain_names = ("kp", "kv")
+    gravity_compensation_default = None  # its law holds g(q_d) itself
+    needs = frozenset({"gravity_ref"})
+
+    def reset(self, ctx):
+        self.seen = []
+
+    def torque(self, ctx):
+        self.seen.append((ctx.q_ref.copy(), ctx.gravity_ref.copy(), ctx.gravity is None or not ctx.gravity.any()))
+        return self.gains["kp"] * ctx.error - self.gains["kv"] * ctx.qdot_est + ctx.gravity_ref
+
+
+@pytest.mark.parametrize("size", [1, 3])
+def test_a_pd_plus_gravity_at_the_set_point_gets_g_of_the_reference(tmp_path: Path, size: int) -> None:
+    exp = experiment(tmp_path, "pd.yaml", duration=3.0)
+    pd = exp.controllers["pd"]
+    law = PDPlusGravityAtTheReference({"kp": pd.gains["kp"], "kv": pd.gains["kv"]})
+    engine = exp.engine(size)
+    run = engine.run(law, exp.schedule).trajectory(size - 1)
+    for q_ref, g_ref, no_measured_g in law.seen:
+        assert no_measured_g  # g(q_meas) is not computed for a law that does not use it
+        for i in range(size):
+            np.testing.assert_allclose(g_ref[i], exp.robot.gravity_torque(q_ref[i]), rtol=1e-12, atol=1e-12)
+    assert engine._gravity is None and engine._dynamics == {}
+    q_d = exp.schedule.segments[0].q_d
+    assert np.abs(run.q_true[-1] - q_d).max() < np.abs(run.q_true[0] - q_d).max() / 20  # it regulates
+
+
+class _ReferenceDynamicsSpy(Controller):
+    gain_names = ()
+    gravity_compensation_default = None
+    needs = frozenset({"mass_matrix_ref", "bias_ref"})
+
+    def reset(self, ctx):
+        self.seen = []
+
+    def torque(self, ctx):
+        self.seen.append((ctx.q_ref.copy(), ctx.qdot_ref.copy(), ctx.mass_matrix_ref.copy(), ctx.bias_ref.copy()))
+        assert ctx.mass_matrix is None and ctx.bias is None and ctx.gravity_ref is None
+        a = ctx.qddot_ref + 100.0 * ctx.error + 20.0 * (ctx.qdot_ref - ctx.qdot_est)
+        return np.einsum("bij,bj->bi", ctx.mass_matrix_ref, a) + ctx.bias_ref
+
+
+@pytest.mark.parametrize("size", [1, 2])
+def test_a_law_may_ask_for_the_mass_matrix_and_bias_at_the_reference(tmp_path: Path, size: int) -> None:
+    exp = _tracking(tmp_path)
+    spy = _ReferenceDynamicsSpy({})
+    exp.engine(size).run(spy, exp.schedule)
+    m = exp.robot.model
+    d = mujoco.MjData(m)
+    dense, bias = np.zeros((m.nv, m.nv)), np.zeros(m.nv)
+    for q_ref, v_ref, M, b in spy.seen[::20]:
+        for i in range(size):
+            d.qpos[:], d.qvel[:] = q_ref[i], v_ref[i]
+            mujoco.mj_forward(m, d)
+            mujoco.mj_fullM(m, d, dense)
+            mujoco.mj_rne(m, d, 0, bias)
+            np.testing.assert_allclose(M[i], dense, rtol=1e-12, atol=1e-14)
+            np.testing.assert_allclose(b[i], bias, rtol=1e-12, atol=1e-12)
+    assert np.abs(spy.seen[-1][1]).max() > 0  # the reference moves: the bias holds Coriolis terms
+
+
+def test_a_law_that_declares_nothing_gets_nothing_at_the_reference(tmp_path: Path) -> None:
+    exp = experiment(tmp_path, "pd.yaml", duration=0.1)
+    seen = []
+
+    class Plain(Controller):
+        gain_names = ()
+
+        def torque(self, ctx):
+            seen.append((ctx.gravity_ref, ctx.mass_matrix_ref, ctx.bias_ref))
+            return 10.0 * ctx.error
+
+    engine = exp.engine()
+    engine.run(Plain({}), exp.schedule)
+    assert all(x is None for row in seen for x in row)
+    assert engine._gravity_ref is None and engine._dynamics == {}
+
+
 @pytest.mark.parametrize("kind", ["computed_torque", "pd_plus"])
 def test_a_model_based_rollout_in_a_batch_is_bit_identical_alone(tmp_path: Path, kind: str) -> None:
     exp = _tracking(tmp_path)

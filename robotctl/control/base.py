@@ -51,7 +51,8 @@ class Controller(ABC):
     """Whether g(q_meas) is added unless the spec says; None: the law has no such option (its bias forces hold g)."""
     needs: ClassVar[frozenset[str]] = frozenset()
     """Context fields of :data:`~robotctl.control.context.ON_REQUEST` the law reads (``"mass_matrix"``,
-    ``"bias"``): the engine computes them only for such a law."""
+    ``"bias"`` at the measured state; ``"gravity_ref"``, ``"mass_matrix_ref"``, ``"bias_ref"`` at the
+    reference): the engine computes them only for such a law."""
     proportional_gain: ClassVar[str | None] = None
     """The gain acting on the position error like a spring (Nm/rad at q~ = 0), if any: ``robotctl check``
     applies the sampled-data limit of a proportional term to it."""

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-ON_REQUEST = ("mass_matrix", "bias")
-"""Context fields computed only for controllers that name them in :attr:`Controller.needs` (MuJoCo calls per tick)."""
+ON_REQUEST = ("mass_matrix", "bias", "gravity_ref", "mass_matrix_ref", "bias_ref")
+"""Context fields computed only for controllers that name them in :attr:`Controller.needs` (MuJoCo calls per tick):
+the nominal model's M and bias forces at the measured state, and its g, M and bias forces at the reference."""
 
 
 class ControlContext:
@@ -34,13 +35,20 @@ class ControlContext:
         bias: the nominal model's bias forces at (q_meas, qdot_est), Nm: Coriolis, centrifugal
             and gravity, C(q, qdot) qdot + g(q) (MuJoCo's ``qfrc_bias``); only for a controller
             whose :attr:`Controller.needs` names ``"bias"``, else None.
+        gravity_ref: g(q_ref), Nm: the nominal model's gravity torque at the reference position
+            (a PD + g(q_d) law's feed-forward); only for a controller whose :attr:`Controller.needs`
+            names ``"gravity_ref"``, else None.
+        mass_matrix_ref: M(q_ref), kg m^2, ``(B, n, n)``; only with ``"mass_matrix_ref"`` in
+            :attr:`Controller.needs`, else None.
+        bias_ref: the bias forces at (q_ref, qdot_ref), Nm, C(q_ref, qdot_ref) qdot_ref + g(q_ref);
+            only with ``"bias_ref"`` in :attr:`Controller.needs`, else None.
         tau: a ``(B, n)`` buffer a controller may write its torque into and return (the engine's
             command buffer, the actuators' controls themselves): returning it saves a copy.
     """
 
     __slots__ = (
         "dt", "t", "q_ref", "qdot_ref", "qddot_ref", "q_meas", "qdot_est", "error", "error_and_qdot", "gravity",
-        "mass_matrix", "bias", "tau",
+        "mass_matrix", "bias", "gravity_ref", "mass_matrix_ref", "bias_ref", "tau",
     )  # fmt: skip
 
     def __init__(self, shape: tuple[int, int], *, dt: float, gravity: np.ndarray | None = None) -> None:
@@ -55,6 +63,9 @@ class ControlContext:
         self.gravity = np.zeros(shape) if gravity is None else gravity
         self.mass_matrix: np.ndarray | None = None
         self.bias: np.ndarray | None = None
+        self.gravity_ref: np.ndarray | None = None
+        self.mass_matrix_ref: np.ndarray | None = None
+        self.bias_ref: np.ndarray | None = None
         self.tau = np.zeros(shape)
 
     @property

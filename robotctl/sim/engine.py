@@ -12,6 +12,7 @@ numbers do not depend on the company it runs in. At every control tick ``k`` (``
    qdot_est, q~ = q_ref - q_meas and, if it uses it, the nominal model's g(q_meas); a controller
    that declares it (:attr:`~robotctl.control.Controller.needs`) also gets the nominal model's
    M(q_meas) and bias forces at (q_meas, qdot_est) (:class:`~robotctl.sim.physics.Dynamics`),
+   and g, M and the bias forces at the reference (q_ref, qdot_ref) (:class:`AtReference`),
    computed for it alone: a law that declares nothing costs nothing more;
 4. its torque is clipped to the actuator limits and held (zero-order hold) for the
    ``dt / physics_dt`` physics steps until the next tick; with a control delay of ``d`` ticks
@@ -102,7 +103,8 @@ class Engine:
         physics_models = [m for m, _ in adopted] if adopted else None
         self.physics = make_physics(robot, self.size, threads=threads, models=physics_models)
         self._gravity: tuple[Gravity, Gravity] | None = None
-        self._dynamics: dict[bool, Dynamics] = {}
+        self._dynamics: dict[tuple[bool, str], Dynamics] = {}
+        self._gravity_ref: Gravity | None = None
 
     def gravity_slots(self) -> tuple[Gravity, Gravity]:
         """Two evaluators of the nominal model's g(q) for B rollouts (this tick's and the last one's)."""
@@ -110,11 +112,18 @@ class Engine:
             self._gravity = (Gravity(self.robot, self.size), Gravity(self.robot, self.size))
         return self._gravity
 
-    def dynamics(self, *, bias: bool) -> Dynamics:
-        """The evaluator of the nominal model's M(q) (and, with ``bias``, its bias forces) for B rollouts."""
-        if bias not in self._dynamics:
-            self._dynamics[bias] = Dynamics(self.robot, self.size, bias=bias)
-        return self._dynamics[bias]
+    def dynamics(self, *, bias: bool, at: str = "measured") -> Dynamics:
+        """The evaluator of the nominal model's M(q) (and, with ``bias``, its bias forces) for B rollouts, one
+        for the measured state and one for the reference (``at``: ``"measured"`` or ``"reference"``)."""
+        if (bias, at) not in self._dynamics:
+            self._dynamics[bias, at] = Dynamics(self.robot, self.size, bias=bias)
+        return self._dynamics[bias, at]
+
+    def reference_gravity(self) -> Gravity:
+        """The evaluator of the nominal model's g(q) at the reference, for B rollouts."""
+        if self._gravity_ref is None:
+            self._gravity_ref = Gravity(self.robot, self.size)
+        return self._gravity_ref
 
     def run(
         self, controller: Controller, schedule: Schedule | Sequence[Schedule], *, progress: Progress | None = None
@@ -173,6 +182,38 @@ def _references(
     return np.ascontiguousarray(np.broadcast_to(q0, shape[1:])), per_rollout(ref), moving
 
 
+class AtReference:
+    """The nominal model's g(q_ref), M(q_ref) and bias forces b(q_ref, qdot_ref) for the laws that ask
+    (:attr:`Controller.needs <robotctl.control.Controller.needs>`: ``gravity_ref``, ``mass_matrix_ref``,
+    ``bias_ref``), bound to the context's fields; None from :meth:`of` for a law that asks for none.
+    """
+
+    def __init__(self, engine: Engine, needs: frozenset[str], ctx: ControlContext) -> None:
+        self.gravity = engine.reference_gravity() if "gravity_ref" in needs else None
+        wants_dynamics = bool({"mass_matrix_ref", "bias_ref"} & needs)
+        self.dynamics = engine.dynamics(bias="bias_ref" in needs, at="reference") if wants_dynamics else None
+        if self.gravity is not None:
+            ctx.gravity_ref = self.gravity.g
+        if self.dynamics is not None:
+            ctx.mass_matrix_ref = self.dynamics.mass_matrix if "mass_matrix_ref" in needs else None
+            ctx.bias_ref = self.dynamics.bias if "bias_ref" in needs else None
+
+    @classmethod
+    def of(cls, engine: Engine, needs: frozenset[str], ctx: ControlContext) -> AtReference | None:
+        """The evaluators a law with ``needs`` asks for, bound to ``ctx``; None when it asks for none."""
+        return cls(engine, needs, ctx) if {"gravity_ref", "mass_matrix_ref", "bias_ref"} & needs else None
+
+    def compute(self, q_ref: np.ndarray, qdot_ref: np.ndarray, ids: np.ndarray | None) -> None:
+        """Evaluate at this tick's reference ``(B, n)`` (``ids``: the rollouts still stepping, None: all)."""
+        if self.gravity is not None:
+            self.gravity.q[...] = q_ref
+            self.gravity.compute(ids)
+        if self.dynamics is not None:
+            np.copyto(self.dynamics.q, q_ref)
+            np.copyto(self.dynamics.v, qdot_ref)
+            self.dynamics.compute(ids)
+
+
 class _Run:
     """One run of an engine: the logs, the context, the tick loop and the bookkeeping of statuses.
 
@@ -213,7 +254,8 @@ class _Run:
         self.inv_dt = np.full(self.shape, 1.0 / dt)
         self.ctx = ControlContext(self.shape, dt=dt)
         needs = controller.needs
-        self.dynamics = engine.dynamics(bias="bias" in needs) if needs else None
+        self.dynamics = engine.dynamics(bias="bias" in needs) if {"mass_matrix", "bias"} & needs else None
+        self.at_reference = AtReference.of(engine, needs, self.ctx)
         if self.dynamics is not None:
             self.ctx.mass_matrix = self.dynamics.mass_matrix if "mass_matrix" in needs else None
             self.ctx.bias = self.dynamics.bias if "bias" in needs else None
@@ -270,7 +312,7 @@ class _Run:
         qt, vt = physics.q, physics.v
         noisy, delay, applied = self.noise is not None, self.delay, self.applied
         noise = self.noise[start:stop] if noisy else self.time[start:stop]  # (a placeholder without noise)
-        dynamics, moving = self.dynamics, self.rates is not None
+        dynamics, at_reference, moving = self.dynamics, self.at_reference, self.rates is not None
         rates = zip(self.rates[0][start:stop], self.rates[1][start:stop], strict=True) if moving else None
         rows = zip(
             range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
@@ -309,6 +351,8 @@ class _Run:
                     np.copyto(dynamics.q, qm)
                     np.copyto(dynamics.v, qdot)
                     dynamics.compute(ids)
+                if at_reference is not None:
+                    at_reference.compute(rk, ctx.qdot_ref, ids)
                 ctx.t, ctx.q_ref, ctx.q_meas = t, rk, qm
                 tau = torque(ctx)
                 if tau is not tau_buffer:
