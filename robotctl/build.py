@@ -528,7 +528,7 @@ def _degrees_hint(robot: Robot, lo: float, hi: float) -> str:
     written = f"{math.degrees(lo):.4g} {math.degrees(hi):.4g}"
     return (
         f"; {robot.path.name} gives angles in degrees (MuJoCo's default), so its range {written!r} is in "
-        f"degrees: if it is meant in radians, add <compiler angle=\"radian\"/> to the MJCF"
+        f'degrees: if it is meant in radians, add <compiler angle="radian"/> to the MJCF'
     )
 
 

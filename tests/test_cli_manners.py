@@ -318,3 +318,48 @@ def test_list_robot_knows_every_built_in_robot_by_name() -> None:
         result = runner.invoke(app, ["list", "--robot", name, "--json"])
         assert result.exit_code == 0, result.output
         assert json.loads(result.output)["robot"] == name
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_shows_its_placeholders_and_no_type_noise(command: str) -> None:
+    """``<name>`` in a help text survives the markup; arguments read SPEC, flags show no ``<bool>``."""
+    import re
+
+    from typer.main import get_command
+
+    cmd = get_command(app).commands[command]
+    shown = runner.invoke(app, [command, "-h"], env={"COLUMNS": "250"}).output
+    texts = [cmd.help or ""] + [p.help or "" for p in cmd.params]
+    for placeholder in {t for text in texts for t in re.findall(r"<[a-z_]+>", text)}:
+        assert placeholder in shown, placeholder
+    assert "<bool>" not in shown
+    usage = next(line for line in shown.splitlines() if "Usage:" in line)
+    assert "{" not in usage and "}" not in usage
+    for argument in (p for p in cmd.params if p.param_type_name == "argument"):
+        assert argument.name.upper() in usage
+
+
+def test_the_target_metavar_is_the_form_the_parser_takes() -> None:
+    shown = runner.invoke(app, ["ik", "-h"], env={"COLUMNS": "250"}).output
+    assert "--target X Y Z" in " ".join(shown.replace("│", " ").split())
+    assert runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "-q"]).exit_code == 0
+    commas = runner.invoke(app, ["ik", "--target", "0.15,0.10,0.30"])
+    assert commas.exit_code == 2
+    assert commas.output.strip() == "error: Option '--target' requires 3 arguments. (`robotctl ik -h` for help)"
+
+
+@pytest.mark.parametrize(
+    ("args", "line"),
+    [
+        (["ik", "--target", "1", "2", "nan"], "error: --target 1 2 nan: expected three finite numbers (x y z, m)"),
+        (
+            ["tune", "--workers", "0"],
+            "error: Invalid value for '--workers': Input should be greater than or equal to 1 "
+            "(`robotctl tune -h` for help)",
+        ),
+    ],
+)
+def test_bad_values_are_one_line_naming_the_flag_once(args: list[str], line: str) -> None:
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert result.output.strip() == line

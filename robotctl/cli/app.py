@@ -9,6 +9,7 @@ a long job writes what was finished and exits 130.
 from __future__ import annotations
 
 import json
+import re
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
@@ -20,7 +21,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
-from typer.core import TyperGroup
+from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 
 from robotctl.cli.progress import PlainProgress
 from robotctl.errors import RobotctlError
@@ -32,7 +33,29 @@ except ImportError:  # pragma: no cover - a typer on the click package
     from click import ClickException as UsageErrors
 
 
-class OneLineErrors(TyperGroup):
+class PlainMetavars:
+    """Help that shows what to type: an argument by its name in capitals (``SPEC``; ``[SPEC]`` when optional, in
+    the usage line too), a flag without a type (no ``<bool>``); an option's metavar as given, else its type."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        params = super().get_params(ctx)  # type: ignore[misc]
+        for param in params:
+            if isinstance(param, TyperOption) and param.is_flag and param.metavar is None:
+                param.metavar = ""
+            elif isinstance(param, TyperArgument) and param.metavar is None:
+                param.metavar = param.name.upper()
+        return params
+
+    def collect_usage_pieces(self, ctx: Any) -> list[str]:
+        pieces = super().collect_usage_pieces(ctx)  # type: ignore[misc]
+        return [re.sub(r"^\{(.+)\}", r"\1", piece) for piece in pieces]  # a required argument: SPEC, not {SPEC}
+
+
+class PlainHelp(PlainMetavars, TyperCommand):
+    """Every command's class (:class:`PlainMetavars`)."""
+
+
+class OneLineErrors(PlainMetavars, TyperGroup):
     """The app's command group: a usage error (an option's bad value, an unknown option or command) is one
     ``error:`` line on stderr and exit code 2, as a :class:`~robotctl.errors.RobotctlError` is, instead of
     typer's boxed panel."""
@@ -54,6 +77,10 @@ class OneLineErrors(TyperGroup):
                 sys.exit(exc.exit_code)
             context = getattr(exc, "ctx", None)
             command = "robotctl" if context is None else context.command_path
+            if context is None or context.command is self:  # an option of a command the parser had not entered
+                given = list(sys.argv[1:] if args is None else args)
+                named = next((a for a in given if a in self.commands), None)
+                command = "robotctl" if named is None else f"robotctl {named}"
             print_error(f"{exc.format_message()} (`{command} -h` for help)")
             sys.exit(exc.exit_code)
         except typer.Abort:
@@ -62,7 +89,15 @@ class OneLineErrors(TyperGroup):
         sys.exit(code if isinstance(code, int) else 0)
 
 
-app = typer.Typer(
+class App(typer.Typer):
+    """The Typer app whose commands are :class:`PlainHelp` commands."""
+
+    def command(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs.setdefault("cls", PlainHelp)
+        return super().command(*args, **kwargs)
+
+
+app = App(
     cls=OneLineErrors,
     name="robotctl",
     no_args_is_help=True,

@@ -63,7 +63,7 @@ NOT_CONVERGED_ADVICE = "; raise the budget or use --refine"
 def ik(
     target: Annotated[
         tuple[float, float, float] | None,
-        typer.Option("--target", help="target point x y z, m, world frame"),
+        typer.Option("--target", metavar="X Y Z", help="target point x y z, m, world frame"),
     ] = None,
     targets: Annotated[
         Path | None,
@@ -72,17 +72,20 @@ def ik(
     robot: Annotated[
         str | None,
         typer.Option(
-            "--robot", help="built-in robot or MJCF path (default: the targets file's robot, else amiri_5dof)"
+            "--robot",
+            metavar="NAME|FILE",
+            help="built-in robot or MJCF path (default: the targets file's robot, else amiri_5dof)",
         ),
     ] = None,
     site: Annotated[
         str | None,
-        typer.Option("--site", help="end-effector site (default: end_effector, else attachment_site)"),
+        typer.Option("--site", metavar="SITE", help="end-effector site (default: end_effector, else attachment_site)"),
     ] = None,
     orientation: Annotated[
         str | None,
         typer.Option(
             "--orientation",
+            metavar="W,X,Y,Z|R,P,Y",
             help="the site's goal orientation too: a quaternion w,x,y,z or roll,pitch,yaw (rad, extrinsic X-Y-Z), "
             "world frame (methods dls and auto)",
         ),
@@ -91,6 +94,7 @@ def ik(
         str,
         typer.Option(
             "--near",
+            metavar="POSE",
             help="prefer the solution nearest this pose: a keyframe name, joint angles q1,q2,... (rad), or none "
             "(default: the home keyframe, else zero)",
         ),
@@ -98,7 +102,10 @@ def ik(
     method: Annotated[
         str,
         typer.Option(
-            "--method", "-m", help="gso, ga, pso, cmaes, dls or auto; a comma list (ga,pso,gso) compares them"
+            "--method",
+            "-m",
+            metavar="METHOD[,...]",
+            help="gso, ga, pso, cmaes, dls or auto; a comma list (ga,pso,gso) compares them",
         ),
     ] = "gso",
     refine: Annotated[bool, typer.Option("--refine", help="finish with damped least-squares steps")] = False,
@@ -109,7 +116,9 @@ def ik(
     fix: Annotated[
         list[str] | None,
         typer.Option(
-            "--fix", help="hold a joint: joint=value (repeatable); 'none' frees the default (amiri_5dof: joint5=1.57)"
+            "--fix",
+            metavar="JOINT=VALUE",
+            help="hold a joint: joint=value (repeatable); 'none' frees the default (amiri_5dof: joint5=1.57)",
         ),
     ] = None,
     attempts: Annotated[
@@ -128,6 +137,7 @@ def ik(
         typer.Option(
             "--option",
             "-O",
+            metavar="KEY=VALUE",
             help=(
                 "method option key=value (repeatable), e.g. -O iterations=100, the budget of every method: "
                 "ga generations, pso iterations, gso half GA and half PSO (ga_iterations = iterations // 2, "
@@ -149,7 +159,7 @@ def ik(
     address: Annotated[str | None, ADDRESS] = None,
     out: Annotated[
         Path | None,
-        typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv); statistics mode only"),
+        typer.Option("--out", "-o", help="statistics CSV (runs go to `<stem>.runs.csv`); statistics mode only"),
     ] = None,
     force: Annotated[bool, FORCE] = False,
     as_json: Annotated[bool, JSON] = False,
@@ -234,7 +244,10 @@ def _targets(
 
     if targets is not None:
         return load_targets(targets), ((targets_robot(targets) or "amiri_5dof") if robot is None else robot)
-    return parse_targets({"target": list(target or ())}, where="--target"), robot or "amiri_5dof"
+    point = list(target or ())
+    if not all(math.isfinite(v) for v in point):
+        raise SpecError(f"--target {' '.join(f'{v:g}' for v in point)}: expected three finite numbers (x y z, m)")
+    return parse_targets({"target": point}, where="--target"), robot or "amiri_5dof"
 
 
 def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:

@@ -121,7 +121,7 @@ def run(
     out: Annotated[
         Path | None,
         typer.Option(
-            "--out", "-o", help="run folder (default: the spec's outputs.dir, else experiments/<name>/<stamp>/)"
+            "--out", "-o", help="run folder (default: the spec's outputs.dir, else `experiments/<name>/<stamp>/`)"
         ),
     ] = None,
     force: Annotated[bool, FORCE] = False,

@@ -96,7 +96,7 @@ def tune(
     ] = None,
     population: Annotated[int | None, typer.Option(help="candidates per iteration (default 25)", min=2)] = None,
     seed: Annotated[int | None, typer.Option(help="optimiser seed; a study's run seeds derive from it")] = None,
-    workers: Annotated[int | None, typer.Option(help="parallel workers (default: every core)")] = None,
+    workers: Annotated[int | None, typer.Option(help="parallel workers (default: every core)", min=1)] = None,
     backend: Annotated[
         Backend, typer.Option(help="where rollouts run: this machine's cores, or a Ray cluster")
     ] = Backend.LOCAL,
