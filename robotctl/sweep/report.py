@@ -26,6 +26,7 @@ import pandas as pd
 from robotctl.report import REPORT_FILE, fmt, markdown_table
 from robotctl.sweep.summary import (
     ALL,
+    FEW_VALUES,
     SUCCESS,
     SUMMARY_FILE,
     SweepParameter,
@@ -36,17 +37,31 @@ from robotctl.sweep.summary import (
 
 PARQUET_FILE = "sweep.parquet"
 
-STAT_COLUMNS = ("mean", "ci_low", "ci_high", "success_rate", "success_ci_low", "success_ci_high")
+STAT_COLUMNS = ("mean", "ci_low", "ci_high", "n", "success_rate", "success_ci_low", "success_ci_high")
 """The summary's columns the per-parameter tables and the findings read."""
 
 
-def with_ci(value: float, low: float, high: float, *, digits: int = 4) -> str:
-    """``value [low, high]`` to ``digits`` significant figures; the value alone without an interval, a dash when
-    there is no value."""
+FEW_MARK = "*"
+"""What follows an interval from fewer than :data:`~robotctl.sweep.summary.FEW_VALUES` values (escaped in
+``report.md``)."""
+
+FEW_NOTE = f"{FEW_MARK} an interval from fewer than {FEW_VALUES} values: rough, it says little about the mean"
+
+
+def with_ci(value: float, low: float, high: float, *, digits: int = 4, n: float | None = None) -> str:
+    """``value [low, high]`` to ``digits`` significant figures, marked :data:`FEW_MARK` when it is from ``n`` <
+    :data:`~robotctl.sweep.summary.FEW_VALUES` values; the value alone without an interval, a dash when there is
+    no value."""
     text = fmt(float(value), digits)
     if np.isnan(low) or np.isnan(high):
         return text
-    return f"{text} [{fmt(float(low), digits)}, {fmt(float(high), digits)}]"
+    return f"{text} [{fmt(float(low), digits)}, {fmt(float(high), digits)}]{few(n)}"
+
+
+def few(n: float | None) -> str:
+    """:data:`FEW_MARK` (escaped for markdown) when an interval is from ``n`` <
+    :data:`~robotctl.sweep.summary.FEW_VALUES` values, else ``""``."""
+    return "\\" + FEW_MARK if n is not None and n == n and n < FEW_VALUES else ""
 
 
 def percent(rate: float, low: float = np.nan, high: float = np.nan) -> str:
@@ -80,8 +95,8 @@ def all_samples_table(summary: pd.DataFrame, controllers: Sequence[str]) -> str:
     body = []
     for label in controllers:
         l2, final = rows.loc[(label, "l2_deg")], rows.loc[(label, "final_error_deg")]
-        cells = [label, l2["runs"], l2["missing"], with_ci(l2["mean"], l2["ci_low"], l2["ci_high"]), l2["median"]]
-        cells += [with_ci(final["mean"], final["ci_low"], final["ci_high"])]
+        cells = [label, l2["runs"], l2["missing"], with_ci(l2["mean"], l2["ci_low"], l2["ci_high"], n=l2["n"])]
+        cells += [l2["median"], with_ci(final["mean"], final["ci_low"], final["ci_high"], n=final["n"])]
         cells += [percent(l2["success_rate"], l2["success_ci_low"], l2["success_ci_high"])]
         body.append(cells + [percent(l2[c]) for c in verdicts])
     return markdown_table(body, headers)
@@ -123,7 +138,8 @@ def parameter_table(summary: pd.DataFrame, parameter: SweepParameter, column: st
     body = []
     for level, r in table.iterrows():
         cells = [labels[level]]
-        cells += [with_ci(r[("mean", c)], r[("ci_low", c)], r[("ci_high", c)], digits=3) for c in controllers]
+        cells += [with_ci(r[("mean", c)], r[("ci_low", c)], r[("ci_high", c)], digits=3, n=r[("n", c)])
+                  for c in controllers]  # fmt: skip
         body.append(cells + [percent(r[("success_rate", c)]) for c in controllers])
     return markdown_table(body, headers)
 
@@ -229,7 +245,7 @@ def overall_text(summary: pd.DataFrame, controllers: Sequence[str]) -> str:
     rows = l2_rows(summary, ALL, "").set_index("controller").reindex(controllers)
     by_l2 = rows.sort_values("mean", na_position="last", kind="stable")
     best = by_l2.iloc[0]
-    interval = with_ci(best["mean"], best["ci_low"], best["ci_high"])
+    interval = with_ci(best["mean"], best["ci_low"], best["ci_high"], n=best["n"])
     text = f"Over all samples, **{by_l2.index[0]}** has the lowest mean L2 index, {interval} deg"
     if len(controllers) > 1:
         rest = [f"{c} {fmt(r['mean'])}" for c, r in by_l2.iloc[1:].iterrows()]
@@ -292,6 +308,8 @@ def write_report(
     parts += ["## Run", "", f"`{command}`", "", markdown_table(facts.items(), ["", ""], align="ll"), ""]
     parts += ["## Findings", "", *(f"{p}\n" for p in findings(summary, parameters, controllers))]
     parts += ["## All samples", "", all_samples_table(summary, controllers), ""]
+    if (summary["n"] < FEW_VALUES).any():
+        parts += ["\\" + FEW_NOTE + ".", ""]
     parts += ["Best and worst sample of each controller:", "", extremes_table(runs, parameters), ""]
     for p in parameters:
         how = "listed values, the other parameters pooled" if p.grid else "quintile bins of the draws"

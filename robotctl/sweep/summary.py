@@ -44,7 +44,8 @@ metric: the same rows and seed give the same bytes, and adding a controller or a
 no other interval. Fewer than two finite values: NaN (nothing to resample); all values equal:
 ``[mean, mean]`` (every resample has that mean; BCa's acceleration is undefined there). Success
 rate: the Wilson score interval (``scipy.stats.binomtest(...).proportion_ci(method="wilson")``),
-exact and never empty at 0 or 1, where a bootstrap of all-settled runs would claim ``[1, 1]``.
+exact and never empty at 0 or 1, where a bootstrap of all-settled runs would claim ``[1, 1]``. An
+interval of the mean from fewer than :data:`FEW_VALUES` values is marked ``*`` where it is shown.
 """
 
 from __future__ import annotations
@@ -76,6 +77,10 @@ N_RESAMPLES = 2000
 """Bootstrap resamples per interval (about 1 ms for 20 values, 10 ms for 420): each bound's standard deviation
 over seeds is about 2 % of the interval's width (normal and log-normal data, 20 to 420 values); scipy's
 default of 9999 takes five times as long."""
+
+FEW_VALUES = 10
+"""An interval of the mean from fewer finite values than this is marked wherever it is shown (the table of
+``robotctl sweep``, ``report.md``): a bootstrap of so few values says little about the mean."""
 
 N_BINS = 5
 """Bins of a random parameter: quintiles of its draws."""

@@ -4,7 +4,9 @@ The run folder (``experiments/<name>-tune-<method>/<stamp>/`` or ``--out``) hold
 
 - ``tuned.yaml``: the input spec with the best gains, named ``<name>-tuned``, its file paths made
   absolute so that it runs from anywhere; everything else is kept as given, the ``tune:`` section
-  included (so tuning it again searches the same way);
+  included (so tuning it again searches the same way); its first comment lines say how it was
+  tuned and, when the best gains still saturate or did not run to the end, warn so
+  (:attr:`~robotctl.tune.TuneResult.warnings`, also in ``summary.json``);
 - ``history.csv``, one row per iteration (0 = the initial population): ``iteration``, ``phase``;
   ``best`` (penalised fitness of the best candidate so far), ``mean`` and ``worst`` (of the
   iteration's population, finite values only); ``rollouts`` (so far), ``elapsed_s`` (wall time, s);
@@ -57,12 +59,13 @@ def write_tune_dir(result: TuneResult, out: str | Path | None = None, *, force: 
         f"# controller {result.controller}: fitness {result.start['fitness']:.6g} -> {result.best['fitness']:.6g}, "
         f"L2 {result.start['l2_deg']:.4g} -> {result.best['l2_deg']:.4g} deg\n"
     )
+    header += "".join(f"# warning: {w}\n" for w in result.warnings)
     body = yaml.safe_dump(result.tuned_spec.model_dump(mode="json"), sort_keys=False)
     write_atomic(run_dir / "tuned.yaml", lambda p: p.write_text(header + body))
     write_atomic(run_dir / "history.csv", lambda p: result.history.to_csv(p, index=False))
     title = f"{result.spec.name}: {result.method} on {result.controller}, objective {s['objective']}"
     figure = convergence_figure(result.history, reading=READINGS[s["objective"]], title=title)
     save_png(figure, run_dir / "convergence.png")
-    result.summary = {**s, "run_dir": str(run_dir), "files": list(FILES)}
+    result.summary = {**s, "warnings": result.warnings, "run_dir": str(run_dir), "files": list(FILES)}
     write_json(run_dir / "summary.json", result.summary)
     return run_dir

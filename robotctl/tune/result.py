@@ -33,6 +33,20 @@ class TuneResult:
     interrupted: bool = False
 
     @property
+    def warnings(self) -> list[str]:
+        """What makes the tuned gains less than they seem: the best candidate still saturates the actuators, or
+        did not run to the end (then no candidate did: a feasible one would have won)."""
+        best, out = self.best, []
+        if best["status"] != "ok":
+            out.append(f"the best candidate did not run to the end ({best['status']}): no feasible gains were found")
+        elif best["saturated_fraction"] > 0:
+            out.append(
+                f"the tuned gains still saturate {100 * best['saturated_fraction']:.1f} % of joint-ticks: no "
+                "candidate without clipping was found, so they are the least-penalised, not a feasible tuning"
+            )
+        return out
+
+    @property
     def tuned_gains(self) -> dict[str, list[float]]:
         """The best gains, per gain a list over the joints."""
         return self.best["gains"]
