@@ -24,6 +24,13 @@ TABLE5 = {
 """The second paper's Table 5 target coordinates (world frame, m), the tests' oracle for the targets file."""
 
 
+@pytest.fixture(autouse=True)
+def _no_inherited_columns(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The commands honour ``COLUMNS``; a test runner may set it (pytest-xdist's workers get 80), so the tests
+    start without it: the width of piped output unless a test sets its own."""
+    monkeypatch.delenv("COLUMNS", raising=False)
+
+
 def short_spec_file(tmp_path: Path, config: str, *, duration: float = 0.5, **changes: object) -> Path:
     """Copy ``configs/<config>`` into ``tmp_path`` with a shorter task and optional top-level changes."""
     data = yaml.safe_load((CONFIGS / config).read_text())

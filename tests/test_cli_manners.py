@@ -280,13 +280,16 @@ def test_the_metrics_table_shows_cartesian_error_and_leaves_out_what_does_not_ap
         }
     )
     console = Console(width=200, record=True)
-    console.print(metrics_table(frame, title="t", clipping=False))
+    console.print(metrics_table(frame, title="t", clipping=False, wide=True))
     text = console.export_text()
     assert "Cartesian (m)" in text and "max Cartesian (m)" in text and "0.02" in text
     assert "atanh clip" not in text
     assert "36584" in text and "e+04" not in text
-    console.print(metrics_table(frame, title="t", clipping=True))
+    console.print(metrics_table(frame, title="t", clipping=True, wide=True))
     assert "atanh clip" in console.export_text()
+    console.print(metrics_table(frame, title="t", clipping=True))
+    short = console.export_text()
+    assert "cart: end effector to target at the end, m" in short and "clip: joint-ticks" in short
 
 
 MANY_MISTAKES = (

@@ -19,7 +19,7 @@ def test_run_end_to_end(short_compare: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     result = runner.invoke(app, ["run", str(short_compare), "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert "asinh" in result.output and "L2 (deg)" in result.output
+    assert "asinh" in result.output and "L2: L2 index (eq. 19), deg" in result.output
     assert f"run folder: {out}" in result.output.replace("\n", "")
     assert len(pd.read_csv(out / "metrics.csv")) == 3
 

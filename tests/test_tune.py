@@ -295,7 +295,7 @@ def test_cli_writes_a_tuned_spec_that_run_accepts(tmp_path, monkeypatch):
         ["tune", "specs/mine.yaml", "--method", "pso", "--population", "4", "--iterations", "2", "--out", str(out)],
     )
     assert res.exit_code == 0, res.output
-    assert "tuned" in res.output and "L2 (deg)" in res.output
+    assert "tuned" in res.output and "L2: deg" in res.output
     tuned = out / "tuned.yaml"
     loaded = load_spec(tuned)
     assert loaded.name == "asinh-tuned" and os.path.isabs(loaded.robot.model)

@@ -4,23 +4,34 @@ Every command module (:mod:`robotctl.cli`) imports its app and shared options fr
 registers itself on :data:`app`; nothing here imports a command module. A planned failure
 (:class:`~robotctl.errors.RobotctlError`) becomes one line on stderr and exit code 2; Ctrl-C during
 a long job writes what was finished and exits 130.
+
+Output width: every table fits 80 columns (:func:`table`: short headers explained under the table,
+numbers to 4 significant digits; ``--wide`` shows every column). The consoles are as wide as
+``COLUMNS`` says when it is set (a terminal or not), else as the terminal, else (output piped to a
+file or a log) :data:`PIPED_WIDTH` columns, so that lines a terminal would wrap stay whole in logs.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import Annotated, Any, Literal, NoReturn
 
 import typer
-from rich.console import Console
+from rich import box
+from rich.console import Console, Group, RenderableType
+from rich.constrain import Constrain
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
+from rich.table import Table
+from rich.text import Text
 from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 
 from robotctl.cli.progress import PlainProgress
@@ -68,6 +79,7 @@ class OneLineErrors(PlainMetavars, TyperGroup):
         standalone_mode: bool = True,
         **extra: Any,
     ) -> Any:
+        fit_consoles()
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         try:
@@ -105,9 +117,28 @@ app = App(
     rich_markup_mode="markdown",
     context_settings={"help_option_names": ["-h", "--help"]},
 )
-# Piped output (files, CI logs, tests) gets wide tables instead of rich's 80-column default.
-console = Console(width=None if sys.stdout.isatty() else 200)
-err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 200)
+PIPED_WIDTH = 200
+"""Columns of the output when it is not a terminal and ``COLUMNS`` is not set."""
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+def console_width(stream: Any) -> int | None:
+    """How wide the output on ``stream`` is: ``COLUMNS`` when set, else None (the terminal's) for a terminal,
+    else :data:`PIPED_WIDTH`."""
+    columns = os.environ.get("COLUMNS", "").strip()
+    if columns.isdigit() and int(columns) > 0:
+        return int(columns)
+    return None if stream.isatty() else PIPED_WIDTH
+
+
+def fit_consoles() -> None:
+    """Set both consoles' width for this invocation (:func:`console_width`; read when a command starts, since
+    the environment and the streams are the caller's then)."""
+    console.width = console_width(sys.stdout)  # type: ignore[assignment] - None: the terminal's
+    err_console.width = console_width(sys.stderr)  # type: ignore[assignment]
+
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
@@ -118,6 +149,9 @@ QUIET = typer.Option("--quiet", "-q", help="no progress bar and no tables: only 
 JSON = typer.Option("--json", help="machine-readable output on stdout: the same facts as the tables")
 """The ``--json`` of the commands that print tables."""
 
+
+WIDE = typer.Option("--wide", help="every column in the tables (the default ones fit 80 columns)")
+"""The ``--wide`` of the commands that print tables."""
 
 FORCE = typer.Option("--force", help="write into an --out folder (or over an --out file) that already exists")
 """The ``--force`` of the commands that take ``--out``."""
@@ -163,6 +197,12 @@ def print_json(data: Any) -> None:
 def print_error(message: str) -> None:
     """Print ``error: message`` on stderr, literally: brackets in it (``[x, y, z]``) are not rich markup."""
     err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+
+
+def print_whole(text: str) -> None:
+    """``text`` on stdout as one line, literally: a path or a command to copy is never broken (a terminal may
+    still wrap it on screen)."""
+    console.print(text, highlight=False, markup=False, soft_wrap=True)
 
 
 def fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
@@ -271,3 +311,55 @@ def cell(value: object, digits: int = 4) -> str:
             return "nan"
         return str(int(value)) if value.is_integer() and abs(value) < 1e12 else f"{value:.{digits}g}"
     return str(value)
+
+
+LEGEND_WIDTH = 80
+"""Columns at most of the lines under a table (its legend and notes), however wide the console."""
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of a :func:`table`: its ``header``, what it means (``legend``, said under the table when the
+    column is shown), its alignment, and whether only ``--wide`` shows it."""
+
+    header: str
+    legend: str = ""
+    justify: Literal["left", "right"] = "right"
+    wide: bool = False
+    legend_name: str = ""  # the legend's name for it (several columns explained at once), else the header
+
+
+def table(
+    columns: Sequence[Column],
+    rows: Sequence[Sequence[Any]],
+    *,
+    title: str | None = None,
+    wide: bool = False,
+    notes: Sequence[str | Text] = (),
+) -> RenderableType:
+    """The one table style of the commands: the ``title`` on a line above; compact, so that the default columns
+    fit 80 columns, every cell whole (a cell too wide for a narrow terminal wraps, it is never cut); the legend
+    of the shown columns' abbreviations and then ``notes`` under it, one line each.
+
+    ``rows`` hold one cell per column (text, rich markup, or a renderable); ``wide`` shows the
+    columns marked ``wide`` too; ``notes`` are plain text (a :class:`~rich.text.Text` for style).
+    """
+    shown = [i for i, c in enumerate(columns) if wide or not c.wide]
+    grid = Table(box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, collapse_padding=True)
+    for i in shown:
+        grid.add_column(columns[i].header, justify=columns[i].justify, overflow="fold")
+    for row in rows:
+        grid.add_row(*(row[i] for i in shown))
+    legend = "; ".join(
+        f"{columns[i].legend_name or columns[i].header}: {columns[i].legend}" for i in shown if columns[i].legend
+    )
+    under: list[RenderableType] = [Text(legend, style="dim")] if legend else []
+    under += [note if isinstance(note, Text) else Text(note) for note in notes]
+    under = [Constrain(u, width=LEGEND_WIDTH) for u in under]
+    above = [Text(title, style="bold")] if title else []  # a line of its own: wrapped at the console's width
+    return Group(*above, grid, *under) if above or under else grid
+
+
+def warning_line(message: str) -> Text:
+    """``warning: message``, the word in yellow, the message literal (for a table's notes)."""
+    return Text.assemble(("warning:", "yellow"), " ", message)

@@ -7,9 +7,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
+from rich.console import RenderableType
 
-from robotctl.cli.app import JSON, QUIET, app, cell, console, fail, worded
+from robotctl.cli.app import JSON, QUIET, WIDE, Column, app, cell, console, fail, table, worded
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -18,29 +18,48 @@ if TYPE_CHECKING:
 EXIT_FAILED = 1
 
 
-def conditions_table(report: CheckReport) -> Table:
-    """Every condition: both sides with their numbers, and whether it holds."""
-    table = Table(title=f"{report.spec.name}: conditions on {report.spec.robot.model} (nothing simulated)")
-    for header in ("controller", "condition", "joint", "value", "", "bound", "result", "note"):
-        table.add_column(header, justify="right" if header in ("value", "bound") else "left")
+CONDITION_COLUMNS = (
+    Column("controller", justify="left"),
+    Column("condition", justify="left"),
+    Column("joint", justify="left"),
+    Column("quantity", wide=True),
+    Column("value"),
+    Column("bound", "the relation the value must meet"),
+    Column("result", justify="left"),
+    Column("note", justify="left", wide=True),
+)
+
+
+def conditions_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
+    """Every condition with the numbers on both sides and whether it holds; under the table, what each
+    condition compares and the notes of the ones that fail (``wide``: both in the table's own columns)."""
+    rows = []
     for c in report.conditions:
         result = "[green]holds[/]" if c.holds else "[bold red]fails[/]"
-        table.add_row(
-            c.controller, c.name, c.joint or "all", f"{c.quantity} = {cell(c.lhs)}", c.relation,
-            f"{c.bound} = {cell(c.rhs)}", result, c.note,
+        rows.append(
+            [c.controller, c.name, c.joint or "all", c.quantity, cell(c.lhs), f"{c.relation} {cell(c.rhs)}", result,
+             c.note]
         )  # fmt: skip
-    return table
+    notes = []
+    if not wide:
+        compared = {c.name: f"{c.quantity} {c.relation} {c.bound}" for c in report.conditions}
+        notes = [f"{name}: {what}" for name, what in compared.items()]
+        notes += [f"{c.controller} {c.name} ({c.joint or 'all'}) fails: {c.note}" for c in report.conditions
+                  if not c.holds and c.note]  # fmt: skip
+    title = f"{report.spec.name}: conditions on {report.spec.robot.model} (nothing simulated)"
+    return table(CONDITION_COLUMNS, rows, title=title, wide=wide, notes=notes)
 
 
-def bounds_table(report: CheckReport) -> Table:
+def bounds_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
     """The L2 index no arm can beat with each controller's gains, beside the paper's figure."""
-    table = Table(title="L2 lower bound (eq. 19, the massless, frictionless limit)")
-    for header in ("controller", "bound (deg)", "paper (deg)", ""):
-        table.add_column(header, justify="left" if header in ("controller", "") else "right")
+    columns = (Column("controller", justify="left"), Column("bound (deg)"), Column("paper (deg)"),
+               Column("", justify="left"))  # fmt: skip
+    rows = []
     for b in report.bounds:
         remark = "[yellow]the paper reports less than any arm allows[/]" if b.paper_below else ""
-        table.add_row(b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark)
-    return table
+        rows.append([b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark])
+    title = "L2 lower bound (eq. 19, the massless, frictionless limit)"
+    return table(columns, rows, title=title, wide=wide)
 
 
 @app.command()
@@ -48,6 +67,7 @@ def check(
     spec: Annotated[Path, typer.Argument(help="YAML experiment spec", dir_okay=False)],
     as_json: Annotated[bool, JSON] = False,
     strict: Annotated[bool, typer.Option("--strict", help="exit 1 when a condition fails")] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Check a spec's gains against its arm before running: stability conditions, saturation, sampling, L2 bounds.
@@ -66,9 +86,9 @@ def check(
     if as_json:
         print(json.dumps(report.as_dict(), indent=2))
     elif not quiet:
-        console.print(conditions_table(report))
+        console.print(conditions_table(report, wide=wide))
         if report.bounds:
-            console.print(bounds_table(report))
+            console.print(bounds_table(report, wide=wide))
         if report.unchecked:
             console.print(f"no known conditions for the structure of: {', '.join(report.unchecked)}")
     if not as_json:

@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+from rich.console import RenderableType
 from rich.progress import MofNCompleteColumn
-from rich.table import Table
 
 from robotctl.cli.app import (
     ADDRESS,
@@ -32,13 +32,17 @@ from robotctl.cli.app import (
     FORCE,
     JSON,
     QUIET,
+    WIDE,
     Backend,
+    Column,
     app,
     console,
     err_console,
     fail,
     prepare_out,
+    print_whole,
     progress_bar,
+    table,
     worded,
 )
 from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
@@ -163,6 +167,7 @@ def ik(
     ] = None,
     force: Annotated[bool, FORCE] = False,
     as_json: Annotated[bool, JSON] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Inverse kinematics: joint angles that put the end-effector on a target (eq. 17 minimised).
@@ -227,8 +232,9 @@ def ik(
     except RobotctlError as exc:
         fail(worded(exc))
     _report_statistics(
-        stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json, quiet=quiet
-    )
+        stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json, quiet=quiet,
+        wide=wide,
+    )  # fmt: skip
 
 
 def runs_file(out: Path) -> Path:
@@ -300,14 +306,17 @@ def _print_result(result: IkResult, robot_name: str) -> None:
         f"{' + refine' if result.refined else ''}, seed {result.seed}",
         highlight=False,
     )
-    table = Table(show_header=True, header_style="bold")
-    table.add_column("joint")
-    table.add_column("angle (rad)", justify="right")
-    table.add_column("angle (deg)", justify="right")
-    table.add_column("")
-    for name, value in zip(result.joint_names, result.q, strict=True):
-        table.add_row(name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else "")
-    console.print(table)
+    columns = (
+        Column("joint", justify="left"),
+        Column("angle (rad)"),
+        Column("angle (deg)"),
+        Column("", justify="left"),
+    )
+    rows = [
+        [name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else ""]
+        for name, value in zip(result.joint_names, result.q, strict=True)
+    ]
+    console.print(table(columns, rows))
     p = result.position
     if result.orientation_error is not None:
         console.print(f"orientation error {result.orientation_error:.3g} rad", highlight=False)
@@ -342,14 +351,15 @@ def _report_statistics(
     out: Path | None,
     as_json: bool,
     quiet: bool,
+    wide: bool = False,
 ) -> None:
     """Print and write (``--out``, each file atomically) the statistics; exit 130 if Ctrl-C cut them short."""
     from robotctl.results import write_atomic
 
-    table, raw = stats.table, stats.runs
-    if table is not None and raw is not None:
+    frame, raw = stats.table, stats.runs
+    if frame is not None and raw is not None:
         if as_json:
-            records = table.astype(object).where(table.notna(), None).to_dict(orient="records")
+            records = frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
             print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
         elif not quiet:
             how = (
@@ -358,39 +368,40 @@ def _report_statistics(
                 else f"{int(raw['run'].max()) + 1} runs per target and method"
             )
             title = f"IK on {robot_name}: {how}, seed {seed}, tol {tol:g} m{', refined' if refine else ''}"
-            console.print(_stats_table(table, title=title))
+            console.print(_stats_table(frame, title=title, wide=wide))
         if out is not None:  # after printing: a late write failure loses nothing that was shown
             try:
-                write_atomic(out, lambda p: table.to_csv(p, index=False))
+                write_atomic(out, lambda p: frame.to_csv(p, index=False))
                 write_atomic(runs_file(out), lambda p: raw.to_csv(p, index=False))
             except RobotctlError as exc:
                 fail(f"--out: {exc}")
             if not as_json:
-                console.print(f"statistics: {out}  runs: {runs_file(out)}", highlight=False)
+                print_whole(f"statistics: {out}  runs: {runs_file(out)}")
     if stats.interrupted:
         err_console.print(f"[yellow]interrupted after {stats.done} of {stats.total} solves[/]", highlight=False)
         raise typer.Exit(EXIT_INTERRUPTED)
 
 
-def _stats_table(stats: pd.DataFrame, *, title: str) -> Table:
-    """The statistics as a rich table: a target's name and H, p on its first row only."""
+STATS_COLUMNS = {
+    "target": Column("target", justify="left"),
+    "method": Column("method", justify="left"),
+    "runs": Column("runs"),
+    "mean_residual_m": Column("mean res", "mean residual, m"),
+    "max_residual_m": Column("max res", "largest residual, m"),
+    "var_residual_m2": Column("variance (m²)", wide=True),
+    "mean_time_s": Column("time", "mean time per solve, s"),
+    "reached": Column("reached"),
+    "kruskal_h": Column("H", wide=True),
+    "kruskal_p": Column("p", "Kruskal-Wallis p of the residuals across the methods"),
+}
+"""The statistics table, by column of :data:`robotctl.ik.STAT_COLUMNS`."""
+
+
+def _stats_table(stats: pd.DataFrame, *, title: str, wide: bool = False) -> RenderableType:
+    """The statistics as a table: a target's name and H, p on its first row only."""
     from robotctl.ik import STAT_COLUMNS
 
-    table = Table(title=title)
-    headers = {
-        "target": "target",
-        "method": "method",
-        "runs": "runs",
-        "mean_residual_m": "mean residual (m)",
-        "max_residual_m": "max residual (m)",
-        "var_residual_m2": "variance (m²)",
-        "mean_time_s": "mean time (s)",
-        "reached": "reached",
-        "kruskal_h": "H",
-        "kruskal_p": "p",
-    }
-    for col in STAT_COLUMNS:
-        table.add_column(headers[col], justify="left" if col in ("target", "method") else "right")
+    rows = []
     previous = None
     for _, row in stats.iterrows():
         same = row["target"] == previous
@@ -406,5 +417,5 @@ def _stats_table(stats: pd.DataFrame, *, title: str) -> Table:
                 cells.append("nan" if v != v else f"{v:.3g}")
             else:
                 cells.append(str(v))
-        table.add_row(*cells, end_section=False)
-    return table
+        rows.append(cells)
+    return table([STATS_COLUMNS[c] for c in STAT_COLUMNS], rows, title=title, wide=wide)

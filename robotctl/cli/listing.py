@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.table import Table
+from rich.markup import escape
 
-from robotctl.cli.app import JSON, QUIET, app, console, fail, print_json
+from robotctl.cli.app import JSON, QUIET, Column, app, console, fail, print_json, table
 from robotctl.errors import RobotctlError
 
 TASKS = {
@@ -95,12 +95,9 @@ def list_names(
         for row in rows:
             print(f"{row['kind']}\t{row['name']}")
         return
-    table = Table(title="robotctl: built in")
-    for column in ("kind", "name", "details"):
-        table.add_column(column)
-    for row in rows:
-        table.add_row(row["kind"], row["name"], row["details"], end_section=False)
-    console.print(table, highlight=False, markup=False)
+    columns = [Column(c, justify="left") for c in ("kind", "name", "details")]
+    cells = [[escape(row[c]) for c in ("kind", "name", "details")] for row in rows]
+    console.print(table(columns, cells, title="robotctl: built in"), highlight=False)
 
 
 def _describe(model: str, *, as_json: bool, quiet: bool) -> None:
@@ -121,15 +118,15 @@ def _describe(model: str, *, as_json: bool, quiet: bool) -> None:
         for name in info["keyframes"]:
             print(f"keyframe\t{name}")
         return
-    table = Table(title=f"{info['robot']} ({info['path']}): controlled joints")
-    for column in ("joint", "actuator", "range (rad)", "torque limit (Nm)"):
-        table.add_column(column)
+    columns = [Column(c, justify="left") for c in ("joint", "actuator", "range (rad)", "torque limit (Nm)")]
+    cells = []
     for j in info["joints"]:
         lo, hi = j["lower"], j["upper"]
         span = "unlimited" if lo is None else f"[{lo:.6g}, {hi:.6g}]"
         limit = "none" if j["torque_limit_nm"] is None else f"{j['torque_limit_nm']:.6g} ({j['torque_limit_from']})"
-        table.add_row(j["name"], f"{j['actuator']} ({j['kind']})", span, limit)
-    console.print(table, highlight=False, markup=False)
+        cells.append([escape(c) for c in (j["name"], f"{j['actuator']} ({j['kind']})", span, limit)])
+    console.print(f"{info['robot']}: {info['path']}", highlight=False, markup=False, soft_wrap=True)
+    console.print(table(columns, cells, title="controlled joints"), highlight=False)
     ee = info["end_effector"]
     sites = ", ".join(f"{s} (end-effector)" if s == ee else s for s in info["sites"]) or "none"
     console.print(f"sites: {sites}", highlight=False, markup=False, soft_wrap=True)

@@ -6,22 +6,26 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
+from rich.console import RenderableType
 from rich.progress import TextColumn
-from rich.table import Table
 
 from robotctl.cli.app import (
     EXIT_INTERRUPTED,
     FORCE,
     JSON,
     QUIET,
+    WIDE,
+    Column,
     app,
     cell,
     console,
     err_console,
     fail,
     print_json,
+    print_whole,
     progress_bar,
     reserved_out,
+    table,
     worded,
 )
 from robotctl.errors import RobotctlError
@@ -32,20 +36,23 @@ if TYPE_CHECKING:
     from robotctl.runner import RunResult
     from robotctl.spec import Spec
 
-HEADLINE = {
-    "controller": "controller",
-    "l2_deg": "L2 (deg)",
-    "final_error_deg": "final (deg)",
-    "cartesian_error_m": "Cartesian (m)",
-    "max_cartesian_error_m": "max Cartesian (m)",
-    "rms_tracking_error_deg": "RMS tracking (deg)",
-    "max_tracking_error_deg": "max tracking (deg)",
-    "rms_path_error_m": "RMS path (m)",
-    "saturated_ticks": "saturated",
-    "atanh_clipped_ticks": "atanh clip",
-    "status": "status",
-    "verdict": "verdict",
+HEADLINE: dict[str, tuple[str, str, str]] = {
+    "controller": ("controller", "controller", ""),
+    "l2_deg": ("L2 (deg)", "L2", "L2 index (eq. 19), deg"),
+    "final_error_deg": ("final (deg)", "final", "||q~|| at the end, deg"),
+    "cartesian_error_m": ("Cartesian (m)", "cart", "end effector to target at the end, m"),
+    "max_cartesian_error_m": ("max Cartesian (m)", "max cart", "the largest over the segments, m"),
+    "rms_tracking_error_deg": ("RMS tracking (deg)", "RMS track", "RMS of ||q_ref - q||, deg"),
+    "max_tracking_error_deg": ("max tracking (deg)", "max track", "largest ||q_ref - q||, deg"),
+    "rms_path_error_m": ("RMS path (m)", "RMS path", "RMS distance of the end effector from its path, m"),
+    "saturated_ticks": ("saturated", "sat", "joint-ticks with the torque clipped to its limit"),
+    "atanh_clipped_ticks": ("atanh clip", "clip", "joint-ticks with atanh's argument clipped"),
+    "status": ("status", "status", ""),
+    "verdict": ("verdict", "verdict", ""),
 }
+"""Each headline column: its header with ``--wide``, its short header, and what the short one means."""
+
+TEXT_COLUMNS = ("controller", "status", "verdict")
 
 VERDICT_STYLE = {
     "settled": "green",
@@ -62,33 +69,41 @@ def headline_rows(frame: pd.DataFrame) -> pd.DataFrame:
     return frame[frame["segment"] == "mean"] if (frame["segment"] == "mean").any() else frame
 
 
-def metrics_table(frame: pd.DataFrame, *, title: str, clipping: bool = True) -> Table:
-    """The headline metrics as a rich table (the ``mean`` rows only, for multi-segment runs).
+def metrics_table(frame: pd.DataFrame, *, title: str, clipping: bool = True, wide: bool = False) -> RenderableType:
+    """The headline metrics as a table (the ``mean`` rows only, for multi-segment runs).
 
     Joint-space errors, the end-effector's distance from its Cartesian targets (``ik_waypoints``),
     the tracking errors of a moving reference (``trajectory``, transitions), saturated ticks, atanh's
-    clipped ticks (only with ``clipping``: some controller clips), status and verdict.
+    clipped ticks (only with ``clipping``: some controller clips) and the verdict (which says when a
+    run diverged or was interrupted); ``wide``: long headers, and the status too.
     """
     frame = headline_rows(frame)
-    cols = ["controller", "l2_deg", "final_error_deg"]
-    cols += [c for c in frame.columns if c.startswith("error_at_")]
+    times = [c for c in frame.columns if c.startswith("error_at_")]
+    cols = ["controller", "l2_deg", "final_error_deg", *times]
     cols += ["cartesian_error_m", "max_cartesian_error_m"]
     cols += ["rms_tracking_error_deg", "max_tracking_error_deg", "rms_path_error_m"]
     cols += ["saturated_ticks"]
     cols += ["atanh_clipped_ticks"] if clipping else []
     cols += ["status", "verdict"]
     cols = [c for c in cols if c in frame.columns]
-    table = Table(title=title)
+    at = {c: c.removeprefix("error_at_").removesuffix("_deg") for c in times}  # error_at_<t>s_deg: ||q~|| at t
+    columns = []
     for c in cols:
-        header = HEADLINE.get(c) or c.removeprefix("error_at_").removesuffix("_deg") + " (deg)"
-        table.add_column(header, justify="left" if c in ("controller", "status", "verdict") else "right")
+        long, short, legend = HEADLINE.get(c) or (f"{at[c]} (deg)", at[c], "")
+        name = ""
+        if times and c == times[0]:
+            name, legend = ", ".join(at.values()), "||q~|| at those times into a segment, deg"
+        header = long if wide else short
+        justify = "left" if c in TEXT_COLUMNS else "right"
+        columns.append(Column(header, "" if wide else legend, justify, wide=c == "status", legend_name=name))
+    rows = []
     for _, row in frame.iterrows():
         cells = [cell(row[c]) for c in cols]
         if "verdict" in cols:
             v = str(row["verdict"])
             cells[cols.index("verdict")] = f"[{VERDICT_STYLE.get(v, 'white')}]{v}[/]"
-        table.add_row(*cells)
-    return table
+        rows.append(cells)
+    return table(columns, rows, title=title, wide=wide)
 
 
 def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool) -> RunResult:
@@ -126,6 +141,7 @@ def run(
     ] = None,
     force: Annotated[bool, FORCE] = False,
     as_json: Annotated[bool, JSON] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
     no_rerun: Annotated[bool, typer.Option("--no-rerun", help="do not write run.rrd (the rerun recording)")] = False,
     spawn: Annotated[
@@ -178,9 +194,9 @@ def run(
     elif not quiet:
         clipping = any(c.clips for c in result.experiment.controllers.values())
         title = f"{loaded.name}: {loaded.description}".rstrip(": ")
-        console.print(metrics_table(result.metrics, title=title, clipping=clipping))
+        console.print(metrics_table(result.metrics, title=title, clipping=clipping, wide=wide))
     if not as_json:
-        console.print(f"run folder: {result.run_dir}")
+        print_whole(f"run folder: {result.run_dir}")
     for label, message in result.summary["messages"].items():
         err_console.print(f"[yellow]{label}:[/] {message}")
     if result.interrupted_by_user:

@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+from rich.console import RenderableType
 from rich.markup import escape
 from rich.progress import MofNCompleteColumn, ProgressColumn, Task, TimeElapsedColumn
-from rich.table import Table
 from rich.text import Text
 
 from robotctl.cli.app import (
@@ -24,7 +24,9 @@ from robotctl.cli.app import (
     FORCE,
     JSON,
     QUIET,
+    WIDE,
     Backend,
+    Column,
     app,
     cell,
     console,
@@ -32,7 +34,10 @@ from robotctl.cli.app import (
     fail,
     prepare_out,
     print_json,
+    print_whole,
     progress_bar,
+    table,
+    warning_line,
     worded,
 )
 from robotctl.errors import RobotctlError, SpecError
@@ -155,6 +160,7 @@ def sweep(
         typer.Option(help="a sweep folder of the same spec and options: run only its missing batches, then summarise"),
     ] = None,
     as_json: Annotated[bool, JSON] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Run every controller of SPEC over every variation its sweep names; write a sweep folder.
@@ -188,7 +194,7 @@ def sweep(
                       address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
     except RobotctlError as exc:
         fail(sweep_words(exc, given))
-    _report(result, command=command, as_json=as_json, quiet=quiet)
+    _report(result, command=command, as_json=as_json, quiet=quiet, wide=wide)
 
 
 def sweep_words(exc: RobotctlError, given: dict[str, Any]) -> str:
@@ -221,7 +227,7 @@ def _run(plan, args: dict, *, quiet: bool) -> SweepResult:  # noqa: ANN001 - a S
         return run_sweep(plan, progress=progress, **args)
 
 
-def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bool) -> None:
+def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bool, wide: bool) -> None:
     """The summary table (or JSON), the figures of the run, the folder; exit 130 if interrupted."""
     facts, folder = result.facts, result.folder
     overall = None if result.summary is None else _overall(result.summary)
@@ -237,7 +243,8 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
         )
     else:
         if not quiet and overall is not None:
-            console.print(overall_table(overall, title=f"{result.plan.spec.name}: {facts['samples']} samples"))
+            title = f"{result.plan.spec.name}: {facts['samples']} samples"
+            console.print(overall_table(overall, title=title, wide=wide))
         if not quiet:
             console.print(
                 f"{facts['runs']} runs of {facts['simulated_time_per_run_s']:g} s; {facts['units_run_now']} of "
@@ -252,7 +259,7 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
                 highlight=False,
                 soft_wrap=True,  # one line to copy, however long the paths
             )
-        console.print(f"sweep folder: {folder}")
+        print_whole(f"sweep folder: {folder}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
 
@@ -265,20 +272,35 @@ def _overall(summary: pd.DataFrame) -> pd.DataFrame:
     return summary.loc[keep, columns].reset_index(drop=True)
 
 
-def overall_table(overall: pd.DataFrame, *, title: str) -> Table:
-    """Per controller over all samples: runs, L2 mean with its 95 % interval, median, success rate with its interval."""
-    table = Table(title=title)
-    table.add_column("controller")
-    for header in ("runs", "L2 mean (deg)", "95 % CI", "L2 median (deg)", "settled", "95 % CI"):
-        table.add_column(header, justify="right")
+def overall_table(overall: pd.DataFrame, *, title: str, wide: bool = False) -> RenderableType:
+    """Per controller over all samples: runs, L2 mean with its 95 % interval, median, success rate with its
+    interval; an interval of the mean from fewer than :data:`~robotctl.sweep.summary.FEW_VALUES` values marked."""
+    from robotctl.sweep.report import FEW_MARK, FEW_NOTE
+    from robotctl.sweep.summary import FEW_VALUES
+
+    columns = [
+        Column("controller", justify="left"),
+        Column("runs"),
+        Column("L2 mean", "the mean L2 index (deg) and its 95 % bootstrap interval"),
+        Column("95 % CI"),
+        Column("median", "the median L2 index, deg", wide=True),
+        Column("settled", "the share of runs that settled and its 95 % Wilson interval"),
+        Column("95 % CI"),
+    ]
+    rows, rough = [], False
     for _, row in overall.iterrows():
-        table.add_row(
-            str(row["controller"]),
-            str(int(row["runs"])),
-            cell(float(row["mean"])),
-            f"[{cell(float(row['ci_low']))}, {cell(float(row['ci_high']))}]",
-            cell(float(row["median"])),
-            f"{100 * row['success_rate']:.1f} %",
-            f"[{100 * row['success_ci_low']:.1f}, {100 * row['success_ci_high']:.1f}] %",
+        few = int(row["n"]) < FEW_VALUES and row["ci_low"] == row["ci_low"]
+        rough = rough or few
+        rows.append(
+            [
+                str(row["controller"]),
+                str(int(row["runs"])),
+                cell(float(row["mean"])),
+                f"[{cell(float(row['ci_low']))}, {cell(float(row['ci_high']))}]" + (FEW_MARK if few else ""),
+                cell(float(row["median"])),
+                f"{100 * row['success_rate']:.1f} %",
+                f"[{100 * row['success_ci_low']:.1f}, {100 * row['success_ci_high']:.1f}] %",
+            ]
         )
-    return table
+    notes = [warning_line(FEW_NOTE)] if rough else []
+    return table(columns, [[escape(c) for c in r] for r in rows], title=title, wide=wide, notes=notes)

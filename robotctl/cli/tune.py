@@ -12,8 +12,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Group, RenderableType
 from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from rich.text import Text
 
 from robotctl.cli.app import (
     ADDRESS,
@@ -21,7 +22,9 @@ from robotctl.cli.app import (
     FORCE,
     JSON,
     QUIET,
+    WIDE,
     Backend,
+    Column,
     app,
     cell,
     console,
@@ -30,7 +33,10 @@ from robotctl.cli.app import (
     parse_names,
     prepare_out,
     print_json,
+    print_whole,
     progress_bar,
+    table,
+    warning_line,
     worded,
 )
 from robotctl.errors import RobotctlError
@@ -45,23 +51,56 @@ class Method(StrEnum):
     CMAES = "cmaes"
 
 
-def comparison_table(result, *, title: str) -> Table:  # noqa: ANN001 - a robotctl.tune.TuneResult
-    """Starting vs tuned gains under the same objective: gains, fitness, L2, saturation, status."""
-    table = Table(title=title)
-    table.add_column("gains")
-    gain_names = list(result.best["gains"])
-    for g in gain_names:
-        table.add_column(f"{g} ({', '.join(result.joint_names)})", justify="right")
-    for header in ("fitness", f"objective ({result.summary['objective']})", "L2 (deg)", "saturated", "status"):
-        table.add_column(header, justify="left" if header == "status" else "right")
-    for name, c in (("start", result.start), ("tuned", result.best)):
-        cells = [name]
-        cells += [", ".join(f"{v:.4g}" for v in c["gains"][g]) for g in gain_names]
-        cells += [cell(c["fitness"], 6), cell(c["objective"], 6), cell(c["l2_deg"], 6)]
-        sat = c["saturated_fraction"]
-        cells += ["nan" if sat != sat else f"{100 * sat:.2f} %", c["status"]]
-        table.add_row(*cells)
-    return table
+SHORT_JOINT_NAME = 9
+"""A joint name longer than this is a column ``j1``, ``j2``, ... of the gains table, named under it."""
+
+
+def comparison_table(result, *, title: str, wide: bool = False) -> RenderableType:  # noqa: ANN001 - a TuneResult
+    """Starting vs tuned under the same objective: fitness, objective, L2, saturation, status; then their gains,
+    one row per gain and candidate, one column per joint (``wide``: one table, a column per gain); the tuning's
+    warnings (:attr:`~robotctl.tune.TuneResult.warnings`) under it."""
+    objective = result.summary["objective"]
+    candidates = (("start", result.start), ("tuned", result.best))
+    if wide:
+        gain_names = list(result.best["gains"])
+        columns = [Column("gains", justify="left")]
+        columns += [Column(f"{g} ({', '.join(result.joint_names)})") for g in gain_names]
+        columns += [Column(h) for h in ("fitness", f"objective ({objective})", "L2 (deg)", "saturated")]
+        columns += [Column("status", justify="left")]
+        rows = [
+            [name, *(", ".join(f"{v:.4g}" for v in c["gains"][g]) for g in gain_names), *_scores(c, 6)]
+            for name, c in candidates
+        ]
+        return table(columns, rows, title=title, wide=True, notes=_warnings(result))
+    columns = [
+        Column("gains", justify="left"),
+        Column("fitness", "the objective plus the penalty for saturating"),
+        Column("objective", f"{objective}, without the penalty"),
+        Column("L2", "deg"),
+        Column("sat", "share of joint-ticks clipped"),
+        Column("status", justify="left"),
+    ]
+    scores = table(columns, [[name, *_scores(c, 4)] for name, c in candidates], title=title)
+    long = any(len(j) > SHORT_JOINT_NAME for j in result.joint_names)
+    joints = [f"j{i + 1}" if long else j for i, j in enumerate(result.joint_names)]
+    legend = ", ".join(f"{s} = {j}" for s, j in zip(joints, result.joint_names, strict=True)) if long else ""
+    gain_columns = [Column("gain", justify="left"), Column("", justify="left")]
+    gain_columns += [Column(j, legend if i == 0 else "", legend_name="joints") for i, j in enumerate(joints)]
+    gain_rows = [
+        [g, name, *(f"{v:.4g}" for v in c["gains"][g])] for g in result.best["gains"] for name, c in candidates
+    ]
+    return Group(scores, table(gain_columns, gain_rows, notes=_warnings(result)))
+
+
+def _scores(c: dict, digits: int) -> list[str]:
+    """A candidate's fitness, objective, L2 (to ``digits`` significant digits) and saturated fraction, status."""
+    sat = c["saturated_fraction"]
+    return [cell(c["fitness"], digits), cell(c["objective"], digits), cell(c["l2_deg"], digits),
+            "nan" if sat != sat else f"{100 * sat:.2f} %", c["status"]]  # fmt: skip
+
+
+def _warnings(result) -> list[Text]:  # noqa: ANN001 - a TuneResult
+    return [warning_line(w) for w in result.warnings]
 
 
 METHOD_METAVAR = f"<{'|'.join(Method)}>[,...]"
@@ -114,6 +153,7 @@ def tune(
     ] = None,
     force: Annotated[bool, FORCE] = False,
     as_json: Annotated[bool, JSON] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Tune one controller's gains by PSO / GA / GSO / CMA-ES without saturating the actuators; write tuned.yaml.
@@ -145,10 +185,10 @@ def tune(
         run = dict(workers=workers, address=address, out=out, force=force)
         if study:
             _study(loaded, methods=methods, repeats=repeats, plan_args=common, run_args=run, quiet=quiet,
-                   as_json=as_json)  # fmt: skip
+                   as_json=as_json, wide=wide)  # fmt: skip
         else:
             _single(loaded, method=None if methods is None else methods[0], args={**common, **run}, quiet=quiet,
-                    as_json=as_json)  # fmt: skip
+                    as_json=as_json, wide=wide)  # fmt: skip
     except RobotctlError as exc:
         fail(worded(exc))
 
@@ -157,7 +197,7 @@ def _on_interrupt() -> None:
     err_console.print("[yellow]Ctrl-C: stopping after this iteration (again to abort at once)[/]")
 
 
-def _single(loaded, *, method: str | None, args: dict, quiet: bool, as_json: bool) -> None:  # noqa: ANN001 - a Spec
+def _single(loaded, *, method: str | None, args: dict, quiet: bool, as_json: bool, wide: bool) -> None:  # noqa: ANN001
     """One tuning: the progress bar over its iterations, the comparison table, the files; exit 130 if interrupted."""
     from robotctl.tune import tune as tune_spec
 
@@ -186,22 +226,26 @@ def _single(loaded, *, method: str | None, args: dict, quiet: bool, as_json: boo
                 "tuned_spec": result.run_dir / "tuned.yaml",
                 "run_dir": result.run_dir,
                 "interrupted": result.interrupted,
+                "warnings": result.warnings,
             }
         )
         if result.interrupted:
             raise typer.Exit(EXIT_INTERRUPTED)
         return
-    if not quiet:
+    if quiet:
+        for w in result.warnings:  # the table's notes otherwise
+            err_console.print(warning_line(w), soft_wrap=True)
+    else:
         title = f"{loaded.name}: {result.method} on {result.controller}, objective {s['objective']}"
-        console.print(comparison_table(result, title=title))
+        console.print(comparison_table(result, title=title, wide=wide))
         console.print(
             f"{s['rollouts']} rollouts of {s['simulated_time_per_rollout_s']:g} s in {s['wall_time_s']:.1f} s "
             f"({s['rollouts_per_s']:.1f} rollouts/s, {s['backend']}, {s['workers']} workers)"
         )
     if s["start_outside_box"]:
         err_console.print("[yellow]warning:[/] the starting gains lie outside the search box (clipped when injected)")
-    console.print(f"tuned spec: {result.run_dir / 'tuned.yaml'}")
-    console.print(f"run folder: {result.run_dir}")
+    print_whole(f"tuned spec: {result.run_dir / 'tuned.yaml'}")
+    print_whole(f"run folder: {result.run_dir}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
 
@@ -215,6 +259,7 @@ def _study(
     run_args: dict,
     quiet: bool,
     as_json: bool,
+    wide: bool,
 ) -> None:
     """A study: checked first, a progress bar over all runs, the statistics tables; exit 130 if interrupted."""
     from robotctl.tune import study as studies
@@ -240,8 +285,8 @@ def _study(
         )
     else:
         if not quiet and len(result.runs):
-            console.print(study_table(result.stats, title=_study_title(result)))
-            console.print(pairwise_table(result.pairwise, title="pairwise Mann-Whitney U, Holm-adjusted p"))
+            console.print(study_table(result.stats, title=_study_title(result), wide=wide))
+            console.print(pairwise_table(result.pairwise, title="pairwise Mann-Whitney U, Holm-adjusted p", wide=wide))
             console.print(
                 f"{s['runs_done']} runs, {s['rollouts']} rollouts of {s['simulated_time_per_rollout_s']:g} s in "
                 f"{s['wall_time_s']:.1f} s ({s['backend']}, {s['workers']} workers)"
@@ -250,7 +295,7 @@ def _study(
             err_console.print(
                 f"[yellow]interrupted after {s['runs_done']} of {s['runs_planned']} runs[/]", highlight=False
             )
-        console.print(f"study folder: {result.study_dir}")
+        print_whole(f"study folder: {result.study_dir}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
 
@@ -264,62 +309,61 @@ def _study_title(result) -> str:  # noqa: ANN001 - a StudyResult
     )
 
 
-STUDY_HEADERS = {
-    "metric": "figure",
-    "method": "method",
-    "runs": "runs",
-    "mean": "mean",
-    "median": "median",
-    "min": "min",
-    "max": "max",
-    "var": "variance",
-    "feasible": "feasible",
-    "rollouts": "rollouts",
-    "kruskal_h": "H",
-    "kruskal_p": "p",
+STUDY_COLUMNS = {
+    "metric": Column("figure", justify="left"),
+    "method": Column("method", justify="left"),
+    "runs": Column("runs"),
+    "mean": Column("mean"),
+    "median": Column("median"),
+    "min": Column("min", wide=True),
+    "max": Column("max"),
+    "var": Column("variance", wide=True),
+    "feasible": Column("feas", "runs whose best clips no torque and ran to the end"),
+    "rollouts": Column("rollouts", wide=True),
+    "kruskal_h": Column("H", "Kruskal-Wallis across the methods", wide=True),
+    "kruskal_p": Column("p", "Kruskal-Wallis p across the methods"),
 }
-"""Headers of the study's statistics table (columns of :data:`robotctl.tune.study.STAT_COLUMNS`)."""
+"""The study's statistics table, by column of :data:`robotctl.tune.study.STAT_COLUMNS`."""
 
 
-def study_table(stats, *, title: str) -> Table:  # noqa: ANN001 - a pandas DataFrame
+def study_table(stats, *, title: str, wide: bool = False) -> RenderableType:  # noqa: ANN001 - a pandas DataFrame
     """The statistics per figure and method: the figure's name and Kruskal-Wallis H, p on its first row only."""
-    return _grouped_table(stats, STUDY_HEADERS, group="metric", once=("kruskal_h", "kruskal_p"), title=title)
+    return _grouped_table(stats, STUDY_COLUMNS, group="metric", once=("kruskal_h", "kruskal_p"), title=title,
+                          wide=wide)  # fmt: skip
 
 
-PAIRWISE_HEADERS = {
-    "metric": "figure",
-    "method_a": "a",
-    "method_b": "b",
-    "median_a": "median a",
-    "median_b": "median b",
-    "u": "U",
-    "p": "p",
-    "p_holm": "p (Holm)",
-    "significant": "< 0.05",
-    "p_a_lower": "P(a < b)",
+PAIRWISE_COLUMNS = {
+    "metric": Column("figure", justify="left"),
+    "method_a": Column("a", justify="left"),
+    "method_b": Column("b", justify="left"),
+    "median_a": Column("median a"),
+    "median_b": Column("median b"),
+    "u": Column("U", "Mann-Whitney U", wide=True),
+    "p": Column("p", wide=True),
+    "p_holm": Column("p (Holm)", "Mann-Whitney p, Holm-adjusted over the pairs"),
+    "significant": Column("< 0.05", wide=True),
+    "p_a_lower": Column("P(a < b)", "chance a run of a ends lower than one of b"),
 }
-"""Headers of the pairwise table (a subset of :data:`robotctl.tune.study.PAIRWISE_COLUMNS`)."""
+"""The pairwise table, by column of :data:`robotctl.tune.study.PAIRWISE_COLUMNS`."""
 
 
-def pairwise_table(pairs, *, title: str) -> Table:  # noqa: ANN001 - a pandas DataFrame
+def pairwise_table(pairs, *, title: str, wide: bool = False) -> RenderableType:  # noqa: ANN001 - a pandas DataFrame
     """Mann-Whitney U per pair of methods and figure, p and Holm-adjusted p."""
-    return _grouped_table(pairs, PAIRWISE_HEADERS, group="metric", once=(), title=title)
+    return _grouped_table(pairs, PAIRWISE_COLUMNS, group="metric", once=(), title=title, wide=wide)
 
 
-def _grouped_table(frame, headers: dict[str, str], *, group: str, once: tuple[str, ...], title: str) -> Table:  # noqa: ANN001
-    """A rich table of ``frame``'s ``headers`` columns; ``group`` and the ``once`` columns on a group's first row."""
+def _grouped_table(frame, columns: dict[str, Column], *, group: str, once: tuple[str, ...], title: str,  # noqa: ANN001
+                   wide: bool) -> RenderableType:  # fmt: skip
+    """A table of ``frame``'s ``columns``; ``group`` and the ``once`` columns on a group's first row only."""
     import numpy as np
 
-    table = Table(title=title)
-    text = {group, "method", "method_a", "method_b"}
-    for col, header in headers.items():
-        table.add_column(header, justify="left" if col in text else "right")
+    rows = []
     previous = None
     for _, row in frame.iterrows():
         same = row[group] == previous
         previous = row[group]
         cells = []
-        for col in headers:
+        for col in columns:
             v = row[col]
             if same and (col == group or col in once):
                 cells.append("")
@@ -329,5 +373,5 @@ def _grouped_table(frame, headers: dict[str, str], *, group: str, once: tuple[st
                 cells.append(cell(v, 4))
             else:
                 cells.append(str(v))
-        table.add_row(*cells, end_section=False)
-    return table
+        rows.append(cells)
+    return table(list(columns.values()), rows, title=title, wide=wide)

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from robotctl.cli.app import QUIET, app, console, fail, worded
+from robotctl.cli.app import QUIET, app, fail, print_whole, worded
 from robotctl.errors import RobotctlError
 
 
@@ -57,7 +57,7 @@ def view(
             if quiet:
                 print(address, flush=True)
             else:
-                console.print(f"web viewer: {address} (serving {rrd}; Ctrl-C to stop)", highlight=False)
+                print_whole(f"web viewer: {address} (serving {rrd}; Ctrl-C to stop)")
 
         code = recording.open_viewer(rrd, web=web, bind=bind, port=port, grpc_port=grpc_port, on_ready=announce)
     except recording.NoDisplayError as exc:
