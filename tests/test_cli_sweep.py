@@ -46,6 +46,18 @@ def test_vary_on_the_command_line_is_a_sweep_section(tmp_path: Path) -> None:
     assert sorted(library.rows["sensors.noise_std"].unique()) == [0.0, 1e-4]
 
 
+def test_an_interval_from_fewer_than_ten_samples_is_marked(tmp_path: Path) -> None:
+    spec = short_spec_file(tmp_path, "asinh.yaml", duration=0.25)
+    out = tmp_path / "few"
+    result = runner.invoke(app, ["sweep", str(spec), *VARY, "--workers", "1", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    said = " ".join(result.output.split())
+    assert "]* " in said  # the L2 interval of 4 samples
+    assert "warning: * an interval from fewer than 10 values: rough, it says little about the mean" in said
+    report = (out / "report.md").read_text()
+    assert "]\\*" in report and "\\* an interval from fewer than 10 values" in report
+
+
 @pytest.mark.parametrize(
     ("vary", "message"),
     [

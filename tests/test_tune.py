@@ -413,3 +413,34 @@ def test_tuning_a_tracking_law_scores_the_error_to_the_moving_reference_as_the_r
     metrics = run(exp, write=False).metrics.set_index("controller")
     assert scores.l2_deg[0] == pytest.approx(metrics.loc[label, "l2_deg"], rel=1e-12)
     assert scores.l2_deg[0] == pytest.approx(metrics.loc[label, "rms_tracking_error_deg"], rel=1e-12)
+
+
+def test_tuned_gains_that_still_saturate_say_so_in_the_table_and_in_tuned_yaml(tmp_path):
+    """The 5-DOF PID tuned by GSO (a short version of `robotctl tune configs/pid_arm5.yaml --method gso --seed 3`):
+    no candidate stays inside the torque limits, and the best one is the least-penalised, not feasible."""
+    from .conftest import short_spec_file
+
+    spec = short_spec_file(tmp_path, "pid_arm5.yaml", duration=0.5)
+    out = tmp_path / "t"
+    args = ["tune", str(spec), "--method", "gso", "--seed", "3", "--population", "6", "--iterations", "2"]
+    res = runner.invoke(app, [*args, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    said = " ".join(res.output.split())
+    assert "warning: the tuned gains still saturate 59.4 % of joint-ticks" in said
+    header = [line for line in (out / "tuned.yaml").read_text().splitlines() if line.startswith("#")]
+    assert any(line.startswith("# warning: the tuned gains still saturate 59.4 %") for line in header)
+    assert json.loads((out / "summary.json").read_text())["warnings"]
+    quiet = runner.invoke(app, [*args, "--out", str(tmp_path / "q"), "-q"])
+    assert "warning: the tuned gains still saturate" in quiet.output  # on stderr, beside the paths
+
+
+def test_tuned_gains_that_do_not_saturate_carry_no_warning(tmp_path):
+    result = tune(short_spec_file_path(tmp_path), method="pso", population=4, iterations=2, write=False)
+    assert result.best["saturated_fraction"] == 0 and result.best["status"] == "ok"
+    assert result.warnings == []
+
+
+def short_spec_file_path(tmp_path):
+    path = tmp_path / "asinh.yaml"
+    path.write_text(yaml.safe_dump(short_spec_data(duration=0.25)))
+    return path
