@@ -141,6 +141,55 @@ def test_ctrl_c_keeps_the_finished_runs(tmp_path):
     assert json.loads((tmp_path / "none" / "summary.json").read_text())["runs_done"] == 0
 
 
+def test_an_interrupted_study_resumes_to_the_tables_of_one_without_a_break(tmp_path):
+    sp = plan_study(short_spec(duration=0.25), methods=["pso", "cmaes"], repeats=2, **TINY)
+    whole = run_study(sp, out=tmp_path / "whole", workers=1)
+
+    def ctrl_c(what, done, total):
+        if 2 < done < 3 and "iteration 1" in what:  # during the third run
+            os.kill(os.getpid(), signal.SIGINT)
+
+    cut = run_study(sp, out=tmp_path / "cut", progress=ctrl_c, workers=1)
+    assert cut.interrupted and len(cut.runs) == 2
+    seen = []
+    resumed = run_study(sp, resume=tmp_path / "cut", workers=1, progress=lambda what, d, t: seen.append(what))
+    assert not resumed.interrupted and len(resumed.runs) == 4
+    assert [w for w in seen if "kept" in w] == ["pso 1/2 (kept)", "cmaes 1/2 (kept)"]
+    pd.testing.assert_frame_equal(values(resumed.runs), values(whole.runs))
+    for name in ("stats.csv", "pairwise.csv", "convergence.csv"):
+        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
+    assert json.loads((tmp_path / "cut" / "summary.json").read_text())["runs_done"] == 4
+
+
+def test_a_folder_of_another_study_or_none_is_refused_before_any_rollout(tmp_path):
+    spec = short_spec(duration=0.25)
+    sp = plan_study(spec, methods=["pso", "cmaes"], repeats=2, **TINY)
+    run_study(sp, out=tmp_path / "s", stop=lambda: True)
+    other = plan_study(spec, methods=["pso", "cmaes"], repeats=2, **{**TINY, "seed": 6})
+    with pytest.raises(study_module.StudyFolderError, match="the folder holds another study"):
+        run_study(other, resume=tmp_path / "s")
+    with pytest.raises(study_module.StudyFolderError, match=r"not a study folder \(no plan.json\)"):
+        run_study(sp, resume=tmp_path)
+    with pytest.raises(study_module.StudyFolderError, match="no such folder"):
+        run_study(sp, resume=tmp_path / "nowhere")
+
+
+def test_the_cli_prints_how_to_resume_and_resumes(tmp_path):
+    spec = short_file(tmp_path)
+    args = ["tune", spec, "-m", "pso,cmaes", "--repeats", "2", *TINY_ARGS]
+    folder = tmp_path / "s"
+    run_study(plan_study(spec, methods=["pso", "cmaes"], repeats=2, population=4, iterations=2),
+              out=folder, stop=lambda: True)  # nothing ran: every run is left to the resume  # fmt: skip
+    res = runner.invoke(app, [*args, "--resume", str(folder)])
+    assert res.exit_code == 0, res.output
+    assert len(pd.read_csv(folder / "runs.csv")) == 4
+    again = runner.invoke(app, [*args, "--seed", "9", "--resume", str(folder)])
+    assert again.exit_code == 2
+    assert again.output.strip().startswith(f"error: --resume {folder}: the folder holds another study")
+    single = runner.invoke(app, ["tune", spec, *TINY_ARGS, "--resume", str(folder)])
+    assert single.exit_code == 2 and "--resume: only a study resumes" in single.output
+
+
 def test_the_plan_is_checked_before_any_rollout():
     spec = short_spec(duration=0.25)
     with pytest.raises(UnknownNameError, match="unknown optimiser 'simplex'; known: cmaes, ga, gso, pso"):

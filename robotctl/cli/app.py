@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
@@ -37,6 +38,7 @@ from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 from robotctl.cli.progress import PlainProgress
 from robotctl.errors import RobotctlError
 from robotctl.execution import BACKENDS, ForkUnavailableError
+from robotctl.resume import ResumeError
 
 try:  # typer vendors click and bases its exceptions on TyperException
     from typer import TyperException as UsageErrors
@@ -205,6 +207,26 @@ def print_whole(text: str) -> None:
     console.print(text, highlight=False, markup=False, soft_wrap=True)
 
 
+def command_line(command: str, spec: str, options: dict[str, Any]) -> list[str]:
+    """``robotctl COMMAND SPEC`` with the ``options`` (name -> value, a list for a repeated option; None left out)
+    that decide what runs and where: the command that resumes a job."""
+    args = ["robotctl", command, spec]
+    for name, value in options.items():
+        for one in value if isinstance(value, list) else [value]:
+            if one is not None:
+                args += [f"--{name}", str(one)]
+    return args
+
+
+def print_resume(what: str, command: list[str], folder: Path) -> None:
+    """On stderr: ``what; resume with`` and, indented on one line to copy, ``command --resume folder``."""
+    err_console.print(
+        f"[yellow]{escape(what)}; resume with[/]\n  {escape(shlex.join([*command, '--resume', str(folder)]))}",
+        highlight=False,
+        soft_wrap=True,  # one line to copy, however long the paths
+    )
+
+
 def fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
     """Print ``error: message`` on stderr (:func:`print_error`) and exit with ``code`` (never returns)."""
     print_error(message)
@@ -219,6 +241,8 @@ def worded(exc: RobotctlError) -> str:
     """
     if isinstance(exc, ForkUnavailableError):
         return f"{exc}; use --workers 1 or --backend ray"
+    if isinstance(exc, ResumeError):  # a sweep's or a study's folder
+        return f"--resume {exc.folder}: {exc.reason}"
     return str(exc)
 
 

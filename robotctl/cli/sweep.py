@@ -29,11 +29,12 @@ from robotctl.cli.app import (
     Column,
     app,
     cell,
+    command_line,
     console,
-    err_console,
     fail,
     prepare_out,
     print_json,
+    print_resume,
     print_whole,
     progress_bar,
     table,
@@ -122,16 +123,6 @@ def sweep_spec(spec: str, vary: dict[str, dict[str, Any]], *, count: int | None,
     return from_dict(data, source=path)
 
 
-def command_line(spec: str, options: dict[str, Any]) -> list[str]:
-    """``robotctl sweep SPEC`` with the options that decide what runs and where (not --out, --force, -q)."""
-    args = ["robotctl", "sweep", spec]
-    for name, value in options.items():
-        for one in value if isinstance(value, list) else [value]:
-            if one is not None:
-                args += [f"--{name}", str(one)]
-    return args
-
-
 @app.command()
 def sweep(
     spec: Annotated[
@@ -189,7 +180,7 @@ def sweep(
             prepare_out(out, force=force)
         options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
                    "address": address}  # fmt: skip
-        command = command_line(spec, options)
+        command = command_line("sweep", spec, options)
         result = _run(plan, dict(out=out, force=force, resume=resume, backend=backend.value, workers=workers,
                       address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
     except RobotctlError as exc:
@@ -198,16 +189,15 @@ def sweep(
 
 
 def sweep_words(exc: RobotctlError, given: dict[str, Any]) -> str:
-    """A library error of the sweep in the command line's words: ``--vary`` for its keys, ``--resume`` for folders."""
+    """A library error of the sweep in the command line's words: ``--vary`` for its keys (``--resume`` for folders:
+    :func:`~robotctl.cli.app.worded`)."""
     from robotctl.sweep.driver import UnitsLost
-    from robotctl.sweep.plan import NoSweepError, SweepFolderError, VaryError
+    from robotctl.sweep.plan import NoSweepError, VaryError
 
     if isinstance(exc, VaryError) and exc.key in given:
         return f"{exc.where}: --vary {exc.key}: {exc.problem}"
     if isinstance(exc, NoSweepError):
         return f"{exc} (or --vary KEY=VALUES on the command line)"
-    if isinstance(exc, SweepFolderError):
-        return f"--resume {exc.folder}: {exc.reason}"
     if isinstance(exc, UnitsLost):
         return f"{exc} (--resume it to run the rest)"
     return worded(exc)
@@ -253,12 +243,7 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
             )
         if result.interrupted:
             done = len(result.rows["sample"].unique()) if len(result.rows) else 0
-            err_console.print(
-                f"[yellow]interrupted: {done} of {facts['samples']} samples kept; resume with[/]\n"
-                f"  {escape(shlex.join([*command, '--resume', str(folder)]))}",
-                highlight=False,
-                soft_wrap=True,  # one line to copy, however long the paths
-            )
+            print_resume(f"interrupted: {done} of {facts['samples']} samples kept", command, folder)
         print_whole(f"sweep folder: {folder}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)

@@ -27,19 +27,21 @@ from robotctl.cli.app import (
     Column,
     app,
     cell,
+    command_line,
     console,
     err_console,
     fail,
     parse_names,
     prepare_out,
     print_json,
+    print_resume,
     print_whole,
     progress_bar,
     table,
     warning_line,
     worded,
 )
-from robotctl.errors import RobotctlError
+from robotctl.errors import RobotctlError, SpecError
 
 
 class Method(StrEnum):
@@ -152,6 +154,14 @@ def tune(
         ),
     ] = None,
     force: Annotated[bool, FORCE] = False,
+    resume: Annotated[
+        Path | None,
+        typer.Option(
+            metavar="DIR",
+            help="a study folder of the same spec and options: keep its finished runs, run the others, then the "
+            "statistics",
+        ),
+    ] = None,
     as_json: Annotated[bool, JSON] = False,
     wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
@@ -164,7 +174,8 @@ def tune(
     figure and every run's folder in one study folder. The run folder is checked before the
     first rollout: one that already holds files is refused unless --force. --json prints the
     starting and tuned candidates (gains, fitness, objective, L2, saturated fraction, status), the
-    summary and the files as JSON on stdout (a study: its summary, runs and tables).
+    summary and the files as JSON on stdout (a study: its summary, runs and tables). A study
+    interrupted by Ctrl-C (exit 130) keeps its finished runs; --resume DIR runs the rest.
     """
     from robotctl.build import load
     from robotctl.spec import TuneSpec
@@ -177,6 +188,10 @@ def tune(
         settings = loaded.tune or TuneSpec()
         study = (methods is not None and len(methods) > 1) or repeats is not None
         study = study or (methods is None and settings.is_study)
+        if resume is not None and out is not None:
+            raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
+        if resume is not None and not study:
+            raise SpecError("--resume: only a study resumes (several methods or --repeats); one tuning runs again")
         if out is not None:
             prepare_out(out, force=force)
         common = dict(
@@ -184,8 +199,11 @@ def tune(
         )
         run = dict(workers=workers, address=address, out=out, force=force)
         if study:
-            _study(loaded, methods=methods, repeats=repeats, plan_args=common, run_args=run, quiet=quiet,
-                   as_json=as_json, wide=wide)  # fmt: skip
+            decides = dict(method=method, repeats=repeats, iterations=iterations, population=population, seed=seed,
+                           controller=controller, backend=backend.value, workers=workers, address=address)  # fmt: skip
+            command = command_line("tune", str(spec if spec is not None else DEFAULT_SPEC), decides)
+            _study(loaded, methods=methods, repeats=repeats, plan_args=common, run_args={**run, "resume": resume},
+                   quiet=quiet, as_json=as_json, wide=wide, command=command)  # fmt: skip
         else:
             _single(loaded, method=None if methods is None else methods[0], args={**common, **run}, quiet=quiet,
                     as_json=as_json, wide=wide)  # fmt: skip
@@ -260,6 +278,7 @@ def _study(
     quiet: bool,
     as_json: bool,
     wide: bool,
+    command: list[str],
 ) -> None:
     """A study: checked first, a progress bar over all runs, the statistics tables; exit 130 if interrupted."""
     from robotctl.tune import study as studies
@@ -291,10 +310,9 @@ def _study(
                 f"{s['runs_done']} runs, {s['rollouts']} rollouts of {s['simulated_time_per_rollout_s']:g} s in "
                 f"{s['wall_time_s']:.1f} s ({s['backend']}, {s['workers']} workers)"
             )
-        if result.interrupted:
-            err_console.print(
-                f"[yellow]interrupted after {s['runs_done']} of {s['runs_planned']} runs[/]", highlight=False
-            )
+        if result.interrupted and result.study_dir is not None:
+            what = f"interrupted after {s['runs_done']} of {s['runs_planned']} runs (the finished ones kept)"
+            print_resume(what, command, result.study_dir)
         print_whole(f"study folder: {result.study_dir}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)

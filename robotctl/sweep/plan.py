@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from robotctl.build import section_seeds
-from robotctl.errors import RobotctlError, SpecError
+from robotctl.errors import SpecError
+from robotctl.resume import ResumeError, check_fingerprint
 from robotctl.seeds import SWEEP, generator
 from robotctl.spec import Spec, VarySpec, spec_from_dict
 from robotctl.sweep import paths
@@ -49,12 +50,8 @@ class VaryError(SpecError):
         super().__init__(f"{where}: sweep.vary.{key}: {problem}")
 
 
-class SweepFolderError(RobotctlError):
+class SweepFolderError(ResumeError):
     """``folder`` cannot be continued as this sweep: ``reason`` says why (not a sweep folder, another sweep)."""
-
-    def __init__(self, folder: object, reason: str) -> None:
-        self.folder, self.reason = folder, reason
-        super().__init__(f"{folder}: {reason}")
 
 
 PER_ROLLOUT = (
@@ -267,9 +264,5 @@ def _validated(data: dict[str, Any], p: Parameter, value: Any) -> Any:
 
 def check_resumable(plan: SweepPlan, folder: object, recorded: str) -> None:
     """:class:`SweepFolderError` unless ``recorded`` (the sweep ``folder``'s fingerprint) is this plan's."""
-    if recorded != plan.fingerprint():
-        raise SweepFolderError(
-            folder,
-            "the folder holds another sweep (the spec or its samples changed since); resume with the spec it was "
-            "started with, or start a new folder",
-        )
+    changed = "the folder holds another sweep (the spec or its samples changed since)"
+    check_fingerprint(folder, {"fingerprint": recorded}, plan.fingerprint(), changed=changed, error=SweepFolderError)

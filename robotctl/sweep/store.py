@@ -10,18 +10,18 @@ sample order: the table does not depend on which unit finished first.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from robotctl.results import write_atomic, write_json
+from robotctl.results import write_atomic
+from robotctl.resume import MANIFEST, read_manifest, write_manifest
 from robotctl.sweep.plan import SweepFolderError
 
 if TYPE_CHECKING:
     import pandas as pd
 
 RESULTS = "sweep.parquet"
-PLAN = "plan.json"
+PLAN = MANIFEST
 
 
 def part_path(folder: Path, unit: int) -> Path:
@@ -30,17 +30,15 @@ def part_path(folder: Path, unit: int) -> Path:
 
 
 def write_plan(folder: Path, info: dict[str, Any]) -> None:
-    """``plan.json``: the fingerprint and what was planned."""
+    """``plan.json``: the fingerprint and what was planned (:func:`robotctl.resume.write_manifest`)."""
     (folder / RESULTS).mkdir(parents=True, exist_ok=True)
-    write_json(folder / PLAN, info)
+    write_manifest(folder, info)
 
 
 def read_plan(folder: Path) -> dict[str, Any]:
-    """The folder's ``plan.json``; :class:`~robotctl.sweep.plan.SweepFolderError` when it is not a sweep folder."""
-    path = folder / PLAN
-    if not path.is_file():
-        raise SweepFolderError(folder, f"not a sweep folder (no {PLAN})")
-    return json.loads(path.read_text())
+    """The folder's ``plan.json``; :class:`~robotctl.sweep.plan.SweepFolderError` when it is not a sweep folder
+    (:func:`robotctl.resume.read_manifest`)."""
+    return read_manifest(folder, what="sweep", error=SweepFolderError)
 
 
 def write_unit(folder: Path, unit: int, rows: pd.DataFrame) -> Path:

@@ -69,3 +69,47 @@ def write_tune_dir(result: TuneResult, out: str | Path | None = None, *, force: 
     result.summary = {**s, "warnings": result.warnings, "run_dir": str(run_dir), "files": list(FILES)}
     write_json(run_dir / "summary.json", result.summary)
     return run_dir
+
+
+SCORES_INFINITE_WHEN_MISSING = ("fitness",)
+"""The score fields JSON holds as null for an infinity (a diverged candidate's fitness); the others are NaN."""
+
+
+def read_tune_dir(run_dir: Path, spec: Spec, *, joint_names: tuple[str, ...]) -> TuneResult | None:
+    """The finished tuning written to ``run_dir`` by :func:`write_tune_dir` for ``spec`` (its tuned spec, history
+    and summary, the numbers as they were written), or None when the folder holds no finished tuning (none
+    written yet, or one cut short by Ctrl-C): what a resumed study takes instead of running it again.
+
+    ``joint_names`` are the tuned arm's. The optimiser's own records are not kept on disk (``records`` is empty).
+    """
+    import json
+    import math
+
+    import pandas as pd
+
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+        history = pd.read_csv(run_dir / "history.csv")
+        tuned = yaml.safe_load((run_dir / "tuned.yaml").read_text(encoding="utf-8"))
+    except (OSError, ValueError, yaml.YAMLError):
+        return None
+    if not isinstance(summary, dict) or summary.get("interrupted", True) or not isinstance(tuned, dict):
+        return None
+
+    def candidate(c: dict) -> dict:
+        nan = {k: (math.inf if k in SCORES_INFINITE_WHEN_MISSING else math.nan) for k in c if c[k] is None}
+        return {**c, **nan}
+
+    return TuneResult(
+        spec=spec,
+        tuned_spec=spec_from_dict(tuned),
+        controller=summary["controller"],
+        method=summary["method"],
+        joint_names=joint_names,
+        start=candidate(summary["start"]),
+        best=candidate(summary["best"]),
+        history=history,
+        records=[],
+        summary=summary,
+        run_dir=run_dir,
+    )

@@ -48,11 +48,20 @@ that a run of the first method ends lower than one of the second.
 **Ctrl-C** (or ``stop()``) ends the run in progress after its current iteration; the finished
 runs are kept and everything is written from them (the interrupted run's own folder is written
 too, marked ``interrupted``, and left out of the tables); the result says ``interrupted``.
+
+**Resume.** The study folder's ``plan.json`` (written before the first run) records the study's
+fingerprint (:meth:`StudyPlan.fingerprint`: the spec and everything that decides a run's numbers).
+``run_study(plan, resume=folder)`` checks it (:mod:`robotctl.resume`, as a sweep's folder is
+checked), takes every run whose folder holds a finished tuning as it was written
+(:func:`robotctl.tune.output.read_tune_dir`) and runs the others, the one cut short included: the
+tables equal those of the study run without a break (but for the wall times).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
@@ -67,12 +76,14 @@ from robotctl.errors import RobotctlError, SpecError, whole_number
 from robotctl.execution import checked_workers
 from robotctl.interrupts import SigintGuard
 from robotctl.optim import OPTIMISERS, OptimOptions, options_within, split_options
-from robotctl.results import EXPERIMENTS_DIR, new_folder, versions, write_atomic, write_json
+from robotctl.results import EXPERIMENTS_DIR, jsonable, new_folder, versions, write_atomic, write_json
+from robotctl.resume import ResumeError, check_fingerprint, read_manifest, write_manifest
 from robotctl.seeds import derived_seeds
 from robotctl.spec import Spec, TuneSpec, spec_from_dict
 from robotctl.stats import describe, kruskal_wallis, pairwise_mann_whitney
 from robotctl.tune.driver import DEFAULT_SPEC, TunePlan, budget, open_rollouts, plan, run_plan
 from robotctl.tune.objectives import READINGS
+from robotctl.tune.output import read_tune_dir
 from robotctl.tune.result import TuneResult
 
 if TYPE_CHECKING:
@@ -147,6 +158,11 @@ in the objective's reading (:data:`robotctl.tune.objectives.READINGS`), and the 
 feasible (0-1)."""
 
 FILES = ("runs.csv", "stats.csv", "pairwise.csv", "convergence.csv", "convergence.png", "summary.json")
+
+
+class StudyFolderError(ResumeError):
+    """``folder`` cannot be continued as this study: ``reason`` says why (not a study folder, another study)."""
+
 
 StudyProgress = Callable[[str, float, int], None]
 """``progress(what, done, total)``: ``what`` the run in progress ("gso 3/10, iteration 7"), ``done`` the runs
@@ -224,6 +240,26 @@ class StudyPlan:
             options=self.options[method],
             seed=self.seeds[repeat],
         )
+
+    def fingerprint(self) -> str:
+        """SHA-256 of what decides the study's numbers: the spec, the tuned controller, the methods with their
+        checked options, the seeds, the population and the iterations budget (not the backend nor the workers,
+        which change no number). A resumed study must have the one its folder recorded."""
+        what = {
+            "spec": self.base.spec.portable(),
+            "controller": self.base.label,
+            "methods": list(self.methods),
+            "options": {m: o.as_dict() for m, o in self.options.items()},
+            "seeds": list(self.seeds),
+            "population": self.population,
+            "iterations": self.iterations,
+        }
+        return hashlib.sha256(json.dumps(jsonable(what), sort_keys=True).encode()).hexdigest()
+
+    def manifest(self) -> dict[str, Any]:
+        """What the study folder's ``plan.json`` says: the fingerprint and the runs planned."""
+        runs = [self.run_name(r, m) for r, m in self.runs]
+        return {"fingerprint": self.fingerprint(), "name": self.base.spec.name, "study": True, "runs": runs}
 
     def budget_summary(self) -> dict[str, Any]:
         """The equal budget for summary.json: the rule, R, and per method its options and planned rollouts."""
@@ -331,6 +367,23 @@ def study_dir(spec: Spec, out: str | Path | None = None, *, force: bool = False)
     return new_folder(EXPERIMENTS_DIR / f"{spec.name}-study", out, force=force)
 
 
+def open_study_folder(sp: StudyPlan, *, out: str | Path | None, force: bool, resume: str | Path | None) -> Path:
+    """The study folder: ``resume`` checked to be this study's (:class:`StudyFolderError` else), or a new one
+    (``out``, else ``experiments/<name>-study/<stamp>/``) with its ``plan.json`` and ``spec.yaml`` written."""
+    if resume is not None:
+        if out is not None:
+            raise SpecError("out and resume: give one (resume continues the folder it names)")
+        folder = Path(resume)
+        info = read_manifest(folder, what="study", error=StudyFolderError)
+        changed = "the folder holds another study (the spec, the methods, the seeds or the budget changed since)"
+        check_fingerprint(folder, info, sp.fingerprint(), changed=changed, error=StudyFolderError)
+        return folder
+    folder = study_dir(sp.base.spec, out, force=force)
+    write_manifest(folder, sp.manifest())
+    write_atomic(folder / "spec.yaml", lambda p: p.write_text(sp.base.spec.to_yaml()))
+    return folder
+
+
 def run_study(
     sp: StudyPlan,
     *,
@@ -338,6 +391,7 @@ def run_study(
     address: str | None = None,
     out: str | Path | None = None,
     force: bool = False,
+    resume: str | Path | None = None,
     write: bool = True,
     progress: StudyProgress | None = None,
     stop: Callable[[], bool] | None = None,
@@ -347,12 +401,22 @@ def run_study(
     """Run every (repeat, method) of ``sp`` on one backend and compute (and with ``write``, write) the tables.
 
     ``stop()`` returning True, or Ctrl-C (with ``handle_sigint``; ``on_interrupt()`` is told), ends
-    the run in progress after its current iteration and the study with it; see the module docstring.
+    the run in progress after its current iteration and the study with it; ``resume``: a study
+    folder of this plan, whose finished runs are kept and the others run; see the module docstring.
     """
     workers_n = None if workers is None else checked_workers(workers)
-    folder = study_dir(sp.base.spec, out, force=force) if write else None
+    if resume is not None and not write:
+        raise SpecError("resume: a resumed study writes into the folder it continues (write=True)")
+    folder = open_study_folder(sp, out=out, force=force, resume=resume) if write else None
     guard = SigintGuard(second_interrupts=True, notify=on_interrupt, enabled=handle_sigint)
     started = _time.perf_counter()
+    joint_names = sp.base.experiment.robot.joint_names
+    kept: dict[tuple[int, str], TuneResult] = {}
+    if resume is not None and folder is not None:
+        for r, m in sp.runs:
+            res = read_tune_dir(folder / "runs" / sp.run_name(r, m), sp.run_plan(r, m).spec, joint_names=joint_names)
+            if res is not None:
+                kept[r, m] = res
     pool = open_rollouts(sp.base, workers=workers_n, address=address, write=write, methods=sp.methods)
     done: list[tuple[int, TuneResult]] = []
     partial: TuneResult | None = None
@@ -368,6 +432,11 @@ def run_study(
                     interrupted = True
                     break
                 what = f"{m} {r + 1}/{sp.repeats}"
+                if (r, m) in kept:  # finished before the study was resumed: as it was written
+                    done.append((r, kept[r, m]))
+                    if progress is not None:
+                        progress(f"{what} (kept)", k + 1, sp.total)
+                    continue
 
                 def iteration(rec: Any, i: int, n: int, what: str = what, k: int = k) -> None:
                     if progress is not None:
