@@ -7,6 +7,7 @@ the current tick; what was finished is still written and the result says it was 
 
 from __future__ import annotations
 
+import dataclasses
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -70,18 +71,25 @@ def run(
     progress: Progress | None = None,
     spawn: bool = False,
     force: bool = False,
+    rerun: bool | None = None,
 ) -> RunResult:
-    """Run every controller of ``spec`` (a :class:`Spec`, a YAML path, or a built experiment) and write the run folder.
+    """Run every controller of ``spec`` (a :class:`Spec`, a YAML path, a built-in experiment's name, or a built
+    experiment) and write the run folder: what ``robotctl run`` does, with its options and defaults.
 
     ``out`` overrides the run folder (a folder that already holds files is refused unless ``force``);
     ``write=False`` keeps everything in memory. ``spawn`` opens a rerun viewer and streams each
-    controller to it as soon as it has run (needs a display).
+    controller to it as soon as it has run (needs a display). ``rerun``: write ``run.rrd`` or not
+    (None: the spec's ``outputs.rerun``; ``robotctl run --no-rerun`` is False).
     """
     if isinstance(spec, Experiment):
         exp, spec = spec, spec.spec
     else:
         spec = load(spec)
-        exp = build(spec)  # every check happens here, before anything runs
+        exp = None
+    if rerun is not None and rerun != spec.outputs.rerun:
+        spec = spec.model_copy(update={"outputs": spec.outputs.model_copy(update={"rerun": rerun})})
+        exp = None if exp is None else dataclasses.replace(exp, spec=spec)
+    exp = build(spec) if exp is None else exp  # every check happens here, before anything runs
     if spawn:
         from robotctl.recording import require_display
 

@@ -128,7 +128,7 @@ def test_the_cli_reference_has_every_command_and_option() -> None:
             assert all(opt in text for opt in param.opts if opt.startswith("-"))
     prose = re.sub(r"```.*?```|`[^`]*`", "", text, flags=re.DOTALL)
     assert not re.search(r"<[A-Za-z]", prose), "a <placeholder> outside code would vanish as an HTML tag"
-    assert "&lt;stamp&gt;" in prose  # run --out's help: experiments/<name>/<stamp>/
+    assert "`experiments/<name>/<stamp>/`" in text  # run --out's help: its placeholders in code, kept
 
 
 def test_the_api_reference_documents_the_package_api() -> None:
@@ -137,6 +137,7 @@ def test_the_api_reference_documents_the_package_api() -> None:
     text = references().api_reference()
     for name in robotctl.__all__:
         obj = getattr(robotctl, name)
+        obj = getattr(obj, "command", obj)  # robotctl.tune, robotctl.sweep: packages whose call is the command's
         if isinstance(obj, type) or callable(obj):
             assert f"::: {obj.__module__}.{obj.__qualname__}\n" in text
             assert f"heading: 'robotctl.{name}'" in text

@@ -296,8 +296,12 @@ def test_cli_statistics_over_runs(tmp_path: Path) -> None:
     args += ["-O", "iterations=40", "-O", "ga_iterations=30", "-O", "pso_iterations=30", "--out", str(out)]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
-    for header in ("mean residual (m)", "max residual (m)", "variance (m²)", "mean time (s)", "H", "p"):
-        assert header in result.output
+    said = " ".join(result.output.split())
+    for header in ("mean res", "max res", "time", "reached", "p", "mean res: mean residual, m"):
+        assert header in said
+    wide = runner.invoke(app, [*args[:-2], "--wide"])
+    for header in ("variance (m²)", "H"):
+        assert header in wide.output
     stats = pd.read_csv(out)
     assert tuple(stats.columns) == STAT_COLUMNS
     assert len(stats) == 3 * 3  # (A, G, all) x (ga, pso, gso)
@@ -365,7 +369,7 @@ def test_cli_ctrl_c_in_statistics_keeps_the_finished_solves(tmp_path: Path) -> N
     assert tuple(stats.columns) == STAT_COLUMNS
     per_target = stats[stats["target"] != "all"]
     assert per_target["runs"].sum() == done
-    assert "mean residual (m)" in stdout and "interrupted after" in stdout  # the table of what finished
+    assert "mean res" in stdout and "interrupted after" in stdout  # the table of what finished
 
 
 def test_cli_ctrl_c_mid_target_gives_partial_statistics(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

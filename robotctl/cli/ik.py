@@ -45,8 +45,9 @@ from robotctl.cli.app import (
     table,
     worded,
 )
-from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
+from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_near, parse_options, parse_orientation
 from robotctl.errors import RobotctlError, SpecError
+from robotctl.ik import DEFAULT_NEAR
 
 if TYPE_CHECKING:
     import numpy as np
@@ -102,7 +103,7 @@ def ik(
             help="prefer the solution nearest this pose: a keyframe name, joint angles q1,q2,... (rad), or none "
             "(default: the home keyframe, else zero)",
         ),
-    ] = "home",
+    ] = DEFAULT_NEAR,
     method: Annotated[
         str,
         typer.Option(
@@ -180,7 +181,8 @@ def ik(
     as CSV. With -q a single solve prints only its angles (rad, one line), and statistics only the
     files written.
     """
-    from robotctl.ik import DEFAULT_ATTEMPTS
+    from robotctl.ik import DEFAULT_ATTEMPTS, solve_ik
+    from robotctl.ik.near import NearError
 
     n_runs = DEFAULT_RUNS if runs is None else runs
     try:
@@ -203,15 +205,17 @@ def ik(
             prepare_out(runs_file(out), force=force, file=True)
         solver = _solver(robot_name, fix or [], site)
         if single:
-            result = solver.solve(
+            result = solve_ik(
+                solver.robot,
                 points["target"],
                 method=methods[0],
                 seed=seed,
                 tol=tol,
                 refine=refine,
                 attempts=DEFAULT_ATTEMPTS if attempts is None else attempts,
+                fixed=solver.fixed,
                 options=options,
-                near=near_pose(near, solver.robot),
+                near=parse_near(near),
                 orientation=None if orientation is None else parse_orientation(orientation),
             )
             study = None
@@ -220,6 +224,9 @@ def ik(
             study = _study(
                 points, methods, runs=n_runs, seed=seed, tol=tol, refine=refine, attempts=once, options=options
             )
+    except NearError as exc:
+        fail(f"--near {near}: {exc.problem}")
+        return
     except RobotctlError as exc:
         fail(worded(exc))
         return

@@ -3,18 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from robotctl.errors import SpecError
 from robotctl.notation import parse_number
-
-if TYPE_CHECKING:
-    import numpy as np
-
-    from robotctl.robot import Robot
-
-DEFAULT_NEAR = "home"
-"""``--near``'s default: the model's ``home`` keyframe (zero when it has none)."""
 
 
 def parse_methods(text: str) -> list[str]:
@@ -75,35 +67,16 @@ def _key_values(
     return out
 
 
-def near_pose(text: str, robot: Robot) -> np.ndarray | None:
-    """``--near``: a keyframe name, ``q1,q2,...`` (rad, one per controlled joint, ``pi`` allowed) or ``none``.
-
-    The default ``home`` is the model's keyframe of that name, else zero. None: no preference.
-    """
-    import numpy as np
-
-    from robotctl.errors import RobotctlError
-
+def parse_near(text: str) -> str | list[float]:
+    """``--near``: a keyframe name or ``none`` (as it is), or ``q1,q2,...`` (rad, ``pi`` allowed) as the angles;
+    resolved against the robot by :func:`robotctl.ik.near.preferred_pose`."""
     text = text.strip()
-    if text.lower() == "none":
-        return None
     if "," in text or text[:1].isdigit() or text[:1] in "-+.(" or text.startswith("pi"):
         try:
-            values = [parse_number(v) for v in text.split(",")]
+            return [parse_number(v) for v in text.split(",")]
         except ValueError as exc:
             raise SpecError(f"--near {text!r}: {exc}") from None
-        if len(values) != robot.n_joints:
-            raise SpecError(
-                f"--near {text!r}: expected {robot.n_joints} angles (rad: {', '.join(robot.joint_names)}), "
-                f"got {len(values)}"
-            )
-        return np.array(values)
-    if text == DEFAULT_NEAR and DEFAULT_NEAR not in robot.keyframe_names:
-        return np.zeros(robot.n_joints)
-    try:
-        return robot.keyframe(text)
-    except RobotctlError as exc:
-        raise SpecError(f"--near: {exc}") from None
+    return text
 
 
 def parse_orientation(text: str) -> list[float]:

@@ -106,7 +106,7 @@ def metrics_table(frame: pd.DataFrame, *, title: str, clipping: bool = True, wid
     return table(columns, rows, title=title, wide=wide)
 
 
-def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool) -> RunResult:
+def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool, rerun: bool | None) -> RunResult:
     """Build ``spec``, print its check line (unless ``quiet``), run it under a progress bar."""
     from robotctl.build import build
     from robotctl.runner import run as run_spec
@@ -124,7 +124,7 @@ def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool)
                 tasks[label] = bar.add_task(label, total=total)
             bar.update(tasks[label], completed=done)
 
-        return run_spec(experiment, out=out, progress=progress, spawn=spawn, force=force)
+        return run_spec(experiment, out=out, progress=progress, spawn=spawn, force=force, rerun=rerun)
 
 
 @app.command()
@@ -168,11 +168,9 @@ def run(
             except NoDisplayError as exc:
                 fail(f"--spawn: {exc}: run without it and replay the run folder with `robotctl view --web RUN_FOLDER`")
         loaded = load(spec)
-        if no_rerun:
-            loaded.outputs.rerun = False
         option = "--out" if out is not None else f"{loaded.where}: outputs.dir"
         with reserved_out(run_dir_of(loaded, out), force=force, option=option):
-            result = _run(loaded, out=out, force=force, spawn=spawn, quiet=quiet)
+            result = _run(loaded, out=out, force=force, spawn=spawn, quiet=quiet, rerun=False if no_rerun else None)
     except RobotctlError as exc:
         fail(worded(exc))
         return

@@ -46,7 +46,6 @@ from robotctl.errors import RobotctlError, SpecError
 if TYPE_CHECKING:
     import pandas as pd
 
-    from robotctl.spec import Spec
     from robotctl.sweep.driver import SweepResult
 
 VARY_HELP = (
@@ -98,31 +97,6 @@ def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
     return key, parsed
 
 
-def sweep_spec(spec: str, vary: dict[str, dict[str, Any]], *, count: int | None, seed: int | None) -> Spec:
-    """The spec at ``spec`` (a path or a built-in name) with the command line's sweep settings written in.
-
-    ``vary``: the ``--vary`` entries (:func:`parse_vary`), which replace the spec's ``sweep.vary``.
-    """
-    from robotctl.build import from_dict
-    from robotctl.resources import spec_path
-    from robotctl.spec import read_yaml
-
-    path = spec_path(spec)
-    data = read_yaml(path)
-    if not isinstance(data, dict):
-        return from_dict(data, source=path)  # its own error: not a mapping
-    settings = dict(data.get("sweep") or {})
-    if vary:
-        settings["vary"] = vary
-    if count is not None:
-        settings["count"] = count
-    if seed is not None:
-        settings["seed"] = seed
-    if settings:
-        data["sweep"] = settings
-    return from_dict(data, source=path)
-
-
 @app.command()
 def sweep(
     spec: Annotated[
@@ -166,7 +140,7 @@ def sweep(
     figures, `report.md`, and rerun recordings of each controller's best and worst sample.
     Everything is checked before the first batch runs.
     """
-    from robotctl.sweep.plan import plan_sweep
+    from robotctl.sweep.plan import plan_sweep, with_sweep_settings
 
     quiet = quiet or as_json
     given: dict[str, dict[str, Any]] = {}
@@ -174,7 +148,7 @@ def sweep(
         if out is not None and resume is not None:
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
         given = dict(parse_vary(v) for v in vary or [])
-        loaded = sweep_spec(spec, given, count=count, seed=seed)
+        loaded = with_sweep_settings(spec, vary=given, count=count, seed=seed)
         plan = plan_sweep(loaded)
         if out is not None:
             prepare_out(out, force=force)

@@ -178,16 +178,14 @@ def tune(
     interrupted by Ctrl-C (exit 130) keeps its finished runs; --resume DIR runs the rest.
     """
     from robotctl.build import load
-    from robotctl.spec import TuneSpec
     from robotctl.tune import DEFAULT_SPEC
+    from robotctl.tune.study import wants_study
 
     quiet = quiet or as_json
     try:
         loaded = load(spec if spec is not None else DEFAULT_SPEC)
         methods = None if method is None else parse_names(method, option="--method", kind="optimiser", known=Method)
-        settings = loaded.tune or TuneSpec()
-        study = (methods is not None and len(methods) > 1) or repeats is not None
-        study = study or (methods is None and settings.is_study)
+        study = wants_study(loaded, methods=methods, repeats=repeats)
         if resume is not None and out is not None:
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
         if resume is not None and not study:

@@ -60,6 +60,10 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+DEFAULT_NEAR = "home"
+"""The preferred pose unless one is given (``robotctl ik --near``, ``solve_ik(near=...)``): the model's ``home``
+keyframe, zero where it has none (:func:`robotctl.ik.near.preferred_pose`)."""
+
 _EXPORTS = {
     "result": (
         "DEFAULT_TOL",
@@ -73,6 +77,7 @@ _EXPORTS = {
     ),
     "collision": ("Collisions", "CollisionFree", "Contact"),
     "options": ("METHODS", "SET3", "DlsOptions", "check_method", "method_options", "resolve_options"),
+    "near": ("NearError", "preferred_pose"),
     "solver": ("DEFAULT_ATTEMPTS", "REFINE_HANDOVER", "IkSolver", "solve_ik"),
     "dls": ("DampedLeastSquares",),
     "reachability": ("closest_point",),
@@ -85,10 +90,12 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in nam
 
 __all__ = [
     "DEFAULT_ATTEMPTS",
+    "DEFAULT_NEAR",
     "DEFAULT_TOL",
     "IN_COLLISION",
     "LIMITS",
     "METHODS",
+    "NearError",
     "NOT_CONVERGED",
     "REACHED",
     "REFINE_HANDOVER",
@@ -112,6 +119,7 @@ __all__ = [
     "method_options",
     "options_per_method",
     "parse_targets",
+    "preferred_pose",
     "resolve_options",
     "solve_ik",
     "statistics_table",
@@ -137,6 +145,7 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:
     from robotctl.ik.collision import CollisionFree, Collisions, Contact
     from robotctl.ik.dls import DampedLeastSquares
+    from robotctl.ik.near import NearError, preferred_pose
     from robotctl.ik.options import METHODS, SET3, DlsOptions, check_method, method_options, resolve_options
     from robotctl.ik.reachability import closest_point
     from robotctl.ik.result import (

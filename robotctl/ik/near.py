@@ -20,11 +20,19 @@ the nearest solution of all (a family no start leads to is not seen).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from robotctl.errors import SpecError
+from robotctl.ik import DEFAULT_NEAR
 from robotctl.ik.collision import CollisionFree
 from robotctl.ik.dls import DampedLeastSquares
 from robotctl.ik.options import SET3
+
+if TYPE_CHECKING:
+    from robotctl.robot import Robot
 
 NEAR_DAMPING = (1e-2, 1e-4)
 """Initial damping (m^2) of the descents from each start (a stretched arm needs the larger one)."""
@@ -148,3 +156,36 @@ def row_space_part(J: np.ndarray, v: np.ndarray) -> np.ndarray:
     _, s, vt = np.linalg.svd(J, full_matrices=False)
     rows = vt[s > RANK_RTOL * s[0]] if s.size and s[0] > 0 else vt[:0]
     return rows.T @ (rows @ v)
+
+
+class NearError(SpecError):
+    """The preferred pose cannot be had: ``problem`` says why (an unknown keyframe, angles of the wrong count)."""
+
+    def __init__(self, problem: str) -> None:
+        self.problem = problem
+        super().__init__(f"near: {problem}")
+
+
+def preferred_pose(near: str | Sequence[float] | np.ndarray | None, robot: Robot) -> np.ndarray | None:
+    """The pose ``near`` names for ``robot``, rad ``(n,)``: a keyframe's name (:data:`DEFAULT_NEAR` is the
+    ``home`` keyframe, else zero), one angle per controlled joint, or None / ``"none"``: no preference (None).
+
+    A keyframe the model lacks, or angles of the wrong count, is a :class:`NearError`.
+    """
+    from robotctl.errors import RobotctlError
+
+    if near is None or (isinstance(near, str) and near.strip().lower() == "none"):
+        return None
+    if isinstance(near, str):
+        name = near.strip()
+        if name == DEFAULT_NEAR and DEFAULT_NEAR not in robot.keyframe_names:
+            return np.zeros(robot.n_joints)
+        try:
+            return robot.keyframe(name)
+        except RobotctlError as exc:
+            raise NearError(str(exc)) from None
+    pose = np.asarray(near, dtype=float).reshape(-1)
+    if pose.size != robot.n_joints or not np.isfinite(pose).all():
+        joints = ", ".join(robot.joint_names)
+        raise NearError(f"expected {robot.n_joints} finite angles (rad: {joints}), got {len(pose)}: {pose.tolist()}")
+    return pose

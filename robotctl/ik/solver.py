@@ -18,9 +18,10 @@ import mujoco
 import numpy as np
 
 from robotctl.errors import ModelError, RobotctlError, SpecError, whole_number
+from robotctl.ik import DEFAULT_NEAR
 from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
-from robotctl.ik.near import nearest
+from robotctl.ik.near import nearest, preferred_pose
 from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, resolve_options
 from robotctl.ik.reachability import beyond_reach, judge, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
@@ -425,10 +426,36 @@ def solve_ik(
     seed: int = 0,
     tol: float = DEFAULT_TOL,
     refine: bool = False,
+    attempts: int = DEFAULT_ATTEMPTS,
     fixed: Mapping[str, float] | None = None,
     options: Mapping[str, Any] | None = None,
+    near: str | Sequence[float] | np.ndarray | None = DEFAULT_NEAR,
+    orientation: Sequence[float] | np.ndarray | None = None,
+    site: str | None = None,
 ) -> IkResult:
-    """One IK solve (builds an :class:`IkSolver`; keep one yourself to solve many targets)."""
+    """One IK solve: what ``robotctl ik --target X Y Z`` answers, with the same options and defaults.
+
+    ``robot``: a loaded arm, or a built-in name or MJCF path, loaded as ``robotctl ik`` loads it (its
+    servos count as joints, IK needs no torque; ``site``: the end-effector site, default
+    ``end_effector``, else ``attachment_site``). ``fixed``: the joints held, rad (None: the robot's
+    default, amiri_5dof's joint5 = 1.57; ``{}``: none; ``--fix joint=value`` adds to the default).
+    ``near``: the pose preferred among the solutions (:func:`~robotctl.ik.near.preferred_pose`: the
+    ``home`` keyframe by default, a keyframe's name, angles, or None). The rest as
+    :meth:`IkSolver.solve`; build an :class:`IkSolver` yourself to solve many targets.
+    """
     if isinstance(robot, str):
-        robot = Robot.load(robot)
-    return IkSolver(robot, fixed=fixed).solve(target, method=method, seed=seed, tol=tol, refine=refine, options=options)
+        robot = Robot.load(robot, actuators="kinematic", end_effector=site)
+    elif site is not None:
+        robot.site(site)  # NoSiteError names the model's sites
+        raise SpecError("site: give the site with the robot's name or path (a loaded robot has its end effector)")
+    return IkSolver(robot, fixed=fixed).solve(
+        target,
+        method=method,
+        seed=seed,
+        tol=tol,
+        refine=refine,
+        attempts=attempts,
+        options=options,
+        near=preferred_pose(near, robot),
+        orientation=orientation,
+    )

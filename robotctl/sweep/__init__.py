@@ -10,10 +10,15 @@ every sample (a combination of grid values, with random draws) runs every contro
 - :mod:`~robotctl.sweep.summary`, :mod:`~robotctl.sweep.figures`, :mod:`~robotctl.sweep.report`: what a person reads;
 - :mod:`~robotctl.sweep.driver`: :func:`sweep`, all of it: the units run on the execution layer
   (:mod:`robotctl.execution`: worker processes, Ray).
+
+The package itself is callable: ``robotctl.sweep(spec, ...)`` is :func:`robotctl.sweep.sweep`,
+``robotctl sweep`` as one call.
 """
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import Any
 
 __all__ = ["SweepResult", "plan_sweep", "sweep"]
@@ -29,3 +34,21 @@ def __getattr__(name: str) -> Any:
 
         return plan_sweep
     raise AttributeError(f"module 'robotctl.sweep' has no attribute {name!r}")
+
+
+class _CallablePackage(types.ModuleType):
+    """``robotctl.sweep`` is the package and the command's function at once: calling it calls
+    :func:`robotctl.sweep.driver.sweep` (a package attribute ``sweep`` would be replaced by the package)."""
+
+    @property
+    def command(self) -> Any:
+        """The function calling the package calls."""
+        from robotctl.sweep.driver import sweep
+
+        return sweep
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.command(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage

@@ -11,19 +11,20 @@ index of each controller, run again alone by :func:`robotctl.run`: its ``run.rrd
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from robotctl.build import Arm, load
+from robotctl.build import Arm
+from robotctl.errors import SpecError
 from robotctl.execution import WorkLost, checked_workers, open_backend
 from robotctl.results import EXPERIMENTS_DIR, prepare_folder, write_atomic, write_json
 from robotctl.spec import Spec, spec_from_dict
 from robotctl.sweep import store
 from robotctl.sweep.execute import parameter_columns, run_unit
-from robotctl.sweep.plan import SweepPlan, check_resumable, plan_sweep
+from robotctl.sweep.plan import SweepPlan, check_resumable, plan_sweep, with_sweep_settings
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -65,6 +66,9 @@ class SweepResult:
 def sweep(
     spec: Spec | SweepPlan | str | Path,
     *,
+    vary: Mapping[str, Any] | None = None,
+    count: int | None = None,
+    seed: int | None = None,
     out: str | Path | None = None,
     force: bool = False,
     resume: str | Path | None = None,
@@ -75,8 +79,11 @@ def sweep(
     progress: Progress | None = None,
     command: str | None = None,
 ) -> SweepResult:
-    """Run the sweep of ``spec`` (a Spec or YAML path with a ``sweep:`` section, or its plan); see the module docstring.
+    """Run the sweep of ``spec`` (a Spec, a YAML path or a built-in experiment's name with a ``sweep:`` section, or
+    its plan): what ``robotctl sweep`` does, with its options and defaults; see the module docstring.
 
+    ``vary``, ``count``, ``seed``: as ``--vary``, ``--count``, ``--seed``
+    (:func:`~robotctl.sweep.plan.with_sweep_settings`; not with a plan).
     ``resume``: a sweep folder of the same spec; only its missing units run. Ctrl-C keeps the
     finished units on disk: the result is marked interrupted and the summary is not written until
     a resumed run completes (Ctrl-C while the outputs are written: the same). A lost worker
@@ -85,9 +92,11 @@ def sweep(
     says the sweep was started (default: this call).
     """
     if isinstance(spec, SweepPlan):
+        if vary or count is not None or seed is not None:
+            raise SpecError("vary, count, seed: give them with the spec, not with its plan")
         plan, spec = spec, spec.spec
     else:
-        spec = load(spec)
+        spec = with_sweep_settings(spec, vary=vary, count=count, seed=seed)
         plan = plan_sweep(spec)
     first = Arm.of(plan.sample_spec(0))  # the joints' names (the columns) and the task's length
     folder = _folder(plan, first.nominal.joint_names, out=out, force=force, resume=resume)

@@ -21,12 +21,14 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robotctl.build import section_seeds
+from robotctl.build import from_dict, load, section_seeds
 from robotctl.errors import SpecError
 from robotctl.resume import ResumeError, check_fingerprint
 from robotctl.seeds import SWEEP, generator
@@ -266,3 +268,37 @@ def check_resumable(plan: SweepPlan, folder: object, recorded: str) -> None:
     """:class:`SweepFolderError` unless ``recorded`` (the sweep ``folder``'s fingerprint) is this plan's."""
     changed = "the folder holds another sweep (the spec or its samples changed since)"
     check_fingerprint(folder, {"fingerprint": recorded}, plan.fingerprint(), changed=changed, error=SweepFolderError)
+
+
+def with_sweep_settings(
+    spec: Spec | str | Path,
+    *,
+    vary: Mapping[str, Any] | None = None,
+    count: int | None = None,
+    seed: int | None = None,
+) -> Spec:
+    """``spec`` (a Spec, a YAML path or a built-in experiment's name) with sweep settings written in, as
+    ``robotctl sweep --vary KEY=VALUES --count N --seed S`` does: ``vary`` (field path -> a list of values, or a
+    mapping such as ``{"linspace": [0, 0.5, 21]}``) replaces the spec's ``sweep.vary``; ``count`` and ``seed``
+    replace its own; the rest of its ``sweep:`` section stays. Nothing given: the spec as it is."""
+    from robotctl.resources import spec_path
+    from robotctl.spec import read_yaml
+
+    if not vary and count is None and seed is None:
+        return load(spec)
+    if isinstance(spec, Spec):
+        data, source = spec.portable(), spec.source
+    else:
+        source = spec_path(spec)
+        data = read_yaml(source)
+        if not isinstance(data, dict):
+            return from_dict(data, source=source)  # its own error: not a mapping
+    settings = dict(data.get("sweep") or {})
+    if vary:
+        settings["vary"] = {k: {"values": list(v)} if isinstance(v, list | tuple) else dict(v) for k, v in vary.items()}
+    if count is not None:
+        settings["count"] = count
+    if seed is not None:
+        settings["seed"] = seed
+    data["sweep"] = settings
+    return from_dict(data, source=source)

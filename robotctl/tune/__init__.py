@@ -1,7 +1,9 @@
 """Gains by PSO / GA / GSO / CMA-ES under torque limits: batched rollouts -> fitness -> a tuned spec.
 
 ``tune(spec, method="pso")`` tunes one controller of a spec (its first, or ``controller=LABEL``)
-on the spec's own robot, task, timing and sensors, and writes a run folder. Modules:
+on the spec's own robot, task, timing and sensors, and writes a run folder. The package itself is
+callable: ``robotctl.tune(spec, ...)`` is ``robotctl tune`` as one call
+(:func:`robotctl.tune.command.tune`: one tuning, or a study). Modules:
 
 - :mod:`~robotctl.tune.problem`: the search space and box, rollouts -> penalised fitness, and the rollouts
   of a batch of candidates on the execution layer (:mod:`robotctl.execution`: ``local`` processes, ``ray``);
@@ -9,7 +11,8 @@ on the spec's own robot, task, timing and sensors, and writes a run folder. Modu
 - :mod:`~robotctl.tune.driver`: the checks, the optimiser run, Ctrl-C, the result;
 - :mod:`~robotctl.tune.output`: the tuned spec and the run folder;
 - :mod:`~robotctl.tune.study`: optimiser studies, several methods over repeated seeds at an equal
-  rollout budget, and their statistics (``plan_study``, ``run_study``).
+  rollout budget, and their statistics (``plan_study``, ``run_study``);
+- :mod:`~robotctl.tune.command`: the command's rule, one tuning or a study, as one call.
 
 Every rollout is bit-identical to ``robotctl run`` of the same gains; the same seed gives the same
 result on either backend and any number of workers.
@@ -17,6 +20,8 @@ result on either backend and any number of workers.
 
 from __future__ import annotations
 
+import sys
+import types
 from importlib import import_module
 from typing import Any
 
@@ -50,3 +55,21 @@ def __getattr__(name: str) -> Any:
     if name not in _EXPORTS:
         raise AttributeError(f"module 'robotctl.tune' has no attribute {name!r}")
     return getattr(import_module(f"robotctl.tune.{_EXPORTS[name]}"), name)
+
+
+class _CallablePackage(types.ModuleType):
+    """``robotctl.tune`` is the package and the command's function at once: calling it calls
+    :func:`robotctl.tune.command.tune` (a package attribute ``tune`` would be replaced by the package)."""
+
+    @property
+    def command(self) -> Any:
+        """The function calling the package calls."""
+        from robotctl.tune.command import tune
+
+        return tune
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.command(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage

@@ -276,6 +276,14 @@ class StudyPlan:
         }
 
 
+def wants_study(spec: Spec, *, methods: Sequence[str] | None, repeats: int | None) -> bool:
+    """Whether ``robotctl tune`` (and :func:`robotctl.tune.command.tune`) runs a study rather than one tuning:
+    several ``methods`` or ``repeats`` given, or, when neither says, the spec's ``tune:`` section asks for one."""
+    if (methods is not None and len(methods) > 1) or repeats is not None:
+        return True
+    return methods is None and spec.tune is not None and spec.tune.is_study
+
+
 def plan_study(
     spec: Spec | str | Path | None = None,
     *,
