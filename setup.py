@@ -1,8 +1,9 @@
-"""Build hook: a wheel carries the repository's ``mjcf/`` and ``configs/`` as package data.
+"""Build hook: a wheel carries the repository's ``mjcf/``, ``configs/`` and ``examples/`` as package data.
 
-The built-in robots and experiments live at the top of the repository (the layout the design
-names); a wheel copies them into ``robotctl/data/``, where :mod:`robotctl.resources` finds them
-with ``importlib.resources``. An editable install reads them where they are.
+The built-in robots, the experiments and the starter study (``robotctl init``) live at the top of
+the repository (the layout the design names); a wheel copies them into ``robotctl/data/``, where
+:mod:`robotctl.resources` finds them with ``importlib.resources``. An editable install reads them
+where they are.
 """
 
 import shutil
@@ -11,11 +12,11 @@ from pathlib import Path
 from setuptools import setup
 from setuptools.command.build_py import build_py
 
-BUILT_IN = ("mjcf", "configs")
+BUILT_IN = ("mjcf", "configs", "examples")
 
 
 class BuildWithData(build_py):
-    """``build_py`` that also copies the built-in robots and experiments into the package."""
+    """``build_py`` that also copies the built-in robots, experiments and the starter study into the package."""
 
     def run(self) -> None:
         super().run()

@@ -4,7 +4,7 @@
 
 Near q~ = 0 it is the PD of the first paper (slope Kp, Nm/rad); far from it the spring's torque
 tends to +-s (Nm), so a large step asks at most s + Kv |qdot| + |g| of the actuators. A spec names
-it by file and class, relative to the spec's folder:
+it by file and class, relative to the spec's folder (my_controller.yaml, beside this file):
 
     controllers:
       - kind: my_controller.py:SaturatedPD
@@ -13,6 +13,11 @@ it by file and class, relative to the spec's folder:
 robotctl validates the gains by :attr:`gain_names` (one value per joint, or one for all), tunes
 any of them (``robotctl tune``), checks the conditions its declared proportional and damping
 gains allow (``robotctl check``) and sweeps it (``robotctl sweep``), with no edit to robotctl.
+
+To write your own law, change :meth:`torque`: it gets one ``ctx`` per control tick, with arrays of
+shape ``(B, n)`` (B rollouts run together, n joints): ``ctx.error`` (q_ref - q_meas, rad),
+``ctx.qdot_est`` (rad/s), ``ctx.gravity`` (g(q_meas), Nm, when gravity compensation is on) and
+more (docs/guide/controllers.md). Declare the gains a spec must give in :attr:`gain_names`.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ class SaturatedPD(Controller):
     gain_names = ("kp", "kv", "s")
     proportional_gain = "kp"  # robotctl check: the proportional sampling limit applies to kp (slope at 0)
     damping_gain = "kv"  # and the derivative sampling limit to kv
-    description = "tau = s tanh(Kp q~ / s) - Kv qdot + g(q)   (examples/my_controller.py)"
+    description = "tau = s tanh(Kp q~ / s) - Kv qdot + g(q)   (my_controller.py)"
 
     def reset(self, ctx: ControlContext) -> None:
         """Bind the gains at the run's shape (B, n) once; nothing is allocated per tick."""
@@ -37,6 +42,8 @@ class SaturatedPD(Controller):
         self._spring = np.empty(ctx.shape)
 
     def torque(self, ctx: ControlContext) -> np.ndarray:
+        """The torque of this tick, Nm ``(B, n)``, computed in place (numpy's ``out`` arguments: no array is
+        made per tick); ``ctx.tau`` is the engine's buffer, returned."""
         spring, tau = self._spring, ctx.tau
         np.multiply(self._kp, ctx.error, spring)
         np.divide(spring, self._s, spring)

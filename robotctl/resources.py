@@ -1,8 +1,8 @@
-"""Where the built-in robots and experiments live, and both by name.
+"""Where the built-in robots, experiments and the starter study live, and the first two by name.
 
-In a source checkout (an editable install) they are the repository's top-level ``mjcf/`` and
-``configs/``; a wheel carries copies as package data in ``robotctl/data/`` (``setup.py``'s build
-step), found through ``importlib.resources``.
+In a source checkout (an editable install) they are the repository's top-level ``mjcf/``,
+``configs/`` and ``examples/``; a wheel carries copies as package data in ``robotctl/data/``
+(``setup.py``'s build step), found through ``importlib.resources``.
 """
 
 from __future__ import annotations
@@ -29,6 +29,12 @@ a folder of :data:`MJCF_DIR` that has one is a built-in robot."""
 
 CONFIGS_DIR = _built_in("configs")
 """The built-in experiment specs and target files."""
+
+EXAMPLES_DIR = _built_in("examples")
+"""The starter study ``robotctl init`` writes: a spec and the controller file beside it."""
+
+STARTER_FILES = ("my_controller.yaml", "my_controller.py")
+"""The starter study's files, in :data:`EXAMPLES_DIR`: the spec first."""
 
 
 def built_in_robots() -> tuple[str, ...]:

@@ -18,7 +18,7 @@ from .conftest import ROOT, short_spec_file
 
 runner = CliRunner()
 
-COMMANDS = ("run", "tune", "ik", "check", "list", "view", "sweep")
+COMMANDS = ("run", "tune", "ik", "check", "list", "view", "sweep", "init")
 
 
 def words(output: str) -> str:
@@ -288,7 +288,7 @@ def test_the_metrics_table_shows_cartesian_error_and_leaves_out_what_does_not_ap
     console.print(metrics_table(frame, title="t", clipping=True, wide=True))
     assert "atanh clip" in console.export_text()
     console.print(metrics_table(frame, title="t", clipping=True))
-    short = console.export_text()
+    short = " ".join(console.export_text().split())
     assert "cart: end effector to target at the end, m" in short and "clip: joint-ticks" in short
 
 

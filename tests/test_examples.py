@@ -1,14 +1,15 @@
-"""examples/: a controller written outside robotctl runs, tunes, checks and sweeps from a folder of its own.
+"""examples/, the starter study: a controller written outside robotctl runs, tunes, checks and sweeps from a
+folder of its own.
 
-The example law and its spec are copied to a temporary folder outside the repository (nothing of
-robotctl is edited) and driven through the CLI: ``robotctl run``, ``robotctl tune`` (a small swarm,
-two worker processes), ``robotctl check`` and ``robotctl sweep`` (two worker processes).
+``robotctl init`` writes the example law and its spec into a temporary folder outside the
+repository (nothing of robotctl is edited), and the CLI drives them: ``robotctl run``,
+``robotctl tune`` (a small swarm, two worker processes), ``robotctl check`` and ``robotctl sweep``
+(two worker processes).
 """
 
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -25,11 +26,11 @@ runner = CliRunner()
 
 @pytest.fixture
 def outside(tmp_path: Path, monkeypatch) -> Path:
-    """examples/my_controller.{py,yaml} in a folder of their own (0.3 s task), the working folder elsewhere."""
+    """The starter study (``robotctl init``: examples/my_controller.{py,yaml}) in a folder of its own (its task cut
+    to 0.3 s), the working folder elsewhere."""
     folder = tmp_path / "my_study"
-    folder.mkdir()
-    shutil.copy(ROOT / "examples" / "my_controller.py", folder)
-    data = yaml.safe_load((ROOT / "examples" / "my_controller.yaml").read_text())
+    assert runner.invoke(app, ["init", str(folder), "-q"]).exit_code == 0
+    data = yaml.safe_load((folder / "my_controller.yaml").read_text())
     data["task"]["duration"] = 0.3
     (folder / "my_controller.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     elsewhere = tmp_path / "elsewhere"
@@ -65,3 +66,33 @@ def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outsi
     rows = pd.read_csv(tmp_path / "sweep" / "rows.csv")
     mine = rows[rows["controller"] == "saturated_pd"]
     assert sorted(mine["robot.payload.mass"]) == [0.0, 0.2, 0.4] and (mine["status"] == "ok").all()
+
+
+def test_init_writes_the_starter_study_and_refuses_to_overwrite_it(tmp_path: Path) -> None:
+    folder = tmp_path / "study"
+    first = runner.invoke(app, ["init", str(folder)])
+    assert first.exit_code == 0, first.output
+    for name in ("my_controller.yaml", "my_controller.py"):
+        assert (folder / name).read_bytes() == (ROOT / "examples" / name).read_bytes()
+        assert f"wrote {folder / name}" in first.output
+    assert "robotctl run my_controller.yaml" in first.output
+    (folder / "my_controller.py").write_text("# my edits\n")
+    (folder / "notes.txt").write_text("mine")
+    again = runner.invoke(app, ["init", str(folder)])
+    assert again.exit_code == 2
+    assert (
+        again.output.strip() == f"error: init {folder / 'my_controller.yaml'}: the file exists; --force overwrites it"
+    )
+    assert (folder / "my_controller.py").read_text() == "# my edits\n"  # nothing was written
+    forced = runner.invoke(app, ["init", str(folder), "--force", "-q"])
+    assert forced.exit_code == 0 and forced.output.strip() == str(folder / "my_controller.yaml")
+    assert (folder / "my_controller.py").read_bytes() == (ROOT / "examples" / "my_controller.py").read_bytes()
+    assert (folder / "notes.txt").read_text() == "mine"  # other files are left alone
+
+
+def test_the_starter_spec_runs_from_its_own_folder(tmp_path: Path, monkeypatch) -> None:
+    folder = tmp_path / "study"
+    runner.invoke(app, ["init", str(folder), "-q"])
+    monkeypatch.chdir(folder)
+    checked = runner.invoke(app, ["check", "my_controller.yaml", "-q"])
+    assert checked.exit_code == 0 and checked.output.startswith("check: ")
