@@ -299,7 +299,7 @@ def _members(package: types.ModuleType, done: set[int]) -> list[str]:
     for name in sorted(getattr(package, "__all__", []), key=lambda n: (not isinstance(getattr(package, n), type), n)):
         obj = getattr(package, name)
         if isinstance(obj, types.ModuleType) and callable(obj):  # robotctl.tune, robotctl.sweep: the command's call
-            obj = obj.command
+            obj = obj.function
         if not (inspect.isclass(obj) or inspect.isfunction(obj)) or id(obj) in done:
             continue
         done.add(id(obj))

@@ -137,7 +137,7 @@ def test_the_api_reference_documents_the_package_api() -> None:
     text = references().api_reference()
     for name in robotctl.__all__:
         obj = getattr(robotctl, name)
-        obj = getattr(obj, "command", obj)  # robotctl.tune, robotctl.sweep: packages whose call is the command's
+        obj = getattr(obj, "function", obj)  # robotctl.tune, robotctl.sweep: packages whose call is the command's
         if isinstance(obj, type) or callable(obj):
             assert f"::: {obj.__module__}.{obj.__qualname__}\n" in text
             assert f"heading: 'robotctl.{name}'" in text

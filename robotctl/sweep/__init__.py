@@ -17,9 +17,9 @@ The package itself is callable: ``robotctl.sweep(spec, ...)`` is :func:`robotctl
 
 from __future__ import annotations
 
-import sys
-import types
 from typing import Any
+
+from robotctl.callables import make_callable
 
 __all__ = ["SweepResult", "plan_sweep", "sweep"]
 
@@ -36,19 +36,4 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'robotctl.sweep' has no attribute {name!r}")
 
 
-class _CallablePackage(types.ModuleType):
-    """``robotctl.sweep`` is the package and the command's function at once: calling it calls
-    :func:`robotctl.sweep.driver.sweep` (a package attribute ``sweep`` would be replaced by the package)."""
-
-    @property
-    def command(self) -> Any:
-        """The function calling the package calls."""
-        from robotctl.sweep.driver import sweep
-
-        return sweep
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        return self.command(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallablePackage
+make_callable(__name__, "robotctl.sweep.driver:sweep")  # robotctl.sweep(...) is the command's call

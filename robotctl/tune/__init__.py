@@ -20,10 +20,10 @@ result on either backend and any number of workers.
 
 from __future__ import annotations
 
-import sys
-import types
 from importlib import import_module
 from typing import Any
+
+from robotctl.callables import make_callable
 
 _EXPORTS = {
     "DEFAULT_ITERATIONS": "driver",
@@ -57,19 +57,4 @@ def __getattr__(name: str) -> Any:
     return getattr(import_module(f"robotctl.tune.{_EXPORTS[name]}"), name)
 
 
-class _CallablePackage(types.ModuleType):
-    """``robotctl.tune`` is the package and the command's function at once: calling it calls
-    :func:`robotctl.tune.command.tune` (a package attribute ``tune`` would be replaced by the package)."""
-
-    @property
-    def command(self) -> Any:
-        """The function calling the package calls."""
-        from robotctl.tune.command import tune
-
-        return tune
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        return self.command(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallablePackage
+make_callable(__name__, "robotctl.tune.command:tune")  # robotctl.tune(...) is the command's call
