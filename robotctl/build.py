@@ -605,6 +605,7 @@ def build(spec: Spec, *, arm: Arm | None = None) -> Experiment:
     for i, c in enumerate(spec.controllers):
         with problems.check():
             controllers[c.name] = build_one_controller(c, i, arm.nominal, spec)
+    check_tune_bounds(spec, arm.nominal, problems)
     problems.raise_if_any()
     robot = arm.nominal
     if spec.robot.gravity_model == "actual" and plant is not None:  # the controller knows the simulated arm
@@ -650,7 +651,19 @@ def model_problems(partial: PartialSpec) -> list[str]:
     for i, c in partial.controllers.items():
         with problems.check():
             build_one_controller(c, i, arm.nominal, spec)
+    if "tune" in valid:
+        check_tune_bounds(spec, arm.nominal, problems)
     return problems.problems
+
+
+def check_tune_bounds(spec: Spec, robot: Robot, problems: Problems) -> None:
+    """Record in ``problems`` every ``tune.bounds`` vector of the wrong length for ``robot`` (the search box itself
+    is the tuning's, :func:`robotctl.tune.problem.search_box`; its lengths are checked here, with the others)."""
+    bounds = spec.tune.bounds if spec.tune is not None else None
+    for gain, (lower, upper) in (bounds or {}).items():
+        for side, values in ((0, lower), (1, upper)):
+            with problems.check():
+                per_joint(values, f"tune.bounds.{gain}[{side}]", robot, spec)
 
 
 def load(spec: Spec | str | Path) -> Spec:

@@ -356,3 +356,13 @@ def test_limits_that_look_like_radians_read_as_degrees_get_the_compiler_hint(
     (line,) = problem_lines(path)
     assert "task.q_d: joint j1" in line and "is outside its limits" in line
     assert ('add <compiler angle="radian"/>' in line) is hint
+
+
+def test_a_tune_box_of_the_wrong_length_is_reported_with_the_other_problems(tmp_path: Path) -> None:
+    path = write_spec(
+        tmp_path,
+        "name: x\nrobot: reyes_3dof\ntask: {kind: setpoint, q_d: [0.5, 0.5], duration: 1}\ncontrollers:\n"
+        "  - kind: pd\n    gains: {kp: 1, kv: 1}\ntune: {bounds: {kp: [[0, 0], [1, 1, 1]]}}\n",
+    )
+    fields = [line.split(":")[0].strip() for line in problem_lines(path)[1:]]
+    assert fields == ["task.q_d", "tune.bounds.kp[0]"]
