@@ -225,7 +225,7 @@ def ik(
                 points, methods, runs=n_runs, seed=seed, tol=tol, refine=refine, attempts=once, options=options
             )
     except NearError as exc:
-        fail(f"--near {near}: {exc.problem}")
+        fail(f"--near {near!r}: {exc.problem}")
         return
     except RobotctlError as exc:
         fail(worded(exc))

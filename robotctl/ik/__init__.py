@@ -90,7 +90,6 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in nam
 
 __all__ = [
     "DEFAULT_ATTEMPTS",
-    "DEFAULT_NEAR",
     "DEFAULT_TOL",
     "IN_COLLISION",
     "LIMITS",

@@ -185,7 +185,8 @@ def preferred_pose(near: str | Sequence[float] | np.ndarray | None, robot: Robot
         except RobotctlError as exc:
             raise NearError(str(exc)) from None
     pose = np.asarray(near, dtype=float).reshape(-1)
-    if pose.size != robot.n_joints or not np.isfinite(pose).all():
-        joints = ", ".join(robot.joint_names)
-        raise NearError(f"expected {robot.n_joints} finite angles (rad: {joints}), got {len(pose)}: {pose.tolist()}")
+    if pose.size != robot.n_joints:
+        raise NearError(f"expected {robot.n_joints} angles (rad: {', '.join(robot.joint_names)}), got {pose.size}")
+    if not np.isfinite(pose).all():
+        raise NearError(f"expected finite angles (rad), got {pose.tolist()}")
     return pose
