@@ -11,8 +11,8 @@ it by file and class, relative to the spec's folder (my_controller.yaml, beside 
         gains: {kp: [...], kv: [...], s: [...]}
 
 robotctl validates the gains by :attr:`gain_names` (one value per joint, or one for all), tunes
-any of them (``robotctl tune``), checks the conditions its declared proportional and damping
-gains allow (``robotctl check``) and sweeps it (``robotctl sweep``), with no edit to robotctl.
+any of them (``robotctl tune``), checks the loop it closes (``robotctl check`` reads the law through
+its own code) and sweeps it (``robotctl sweep``), with no edit to robotctl.
 
 To write your own law, change :meth:`torque`: it gets one ``ctx`` per control tick, with arrays of
 shape ``(B, n)`` (B rollouts run together, n joints): ``ctx.error`` (q_ref - q_meas, rad),
@@ -31,8 +31,6 @@ class SaturatedPD(Controller):
     """tau = s tanh(Kp q~ / s) - Kv qdot + g(q); gains kp (Nm/rad), kv (Nm s/rad), s (Nm)."""
 
     gain_names = ("kp", "kv", "s")
-    proportional_gain = "kp"  # robotctl check: the proportional sampling limit applies to kp (slope at 0)
-    damping_gain = "kv"  # and the derivative sampling limit to kv
     description = "tau = s tanh(Kp q~ / s) - Kv qdot + g(q)   (my_controller.py)"
 
     def reset(self, ctx: ControlContext) -> None:

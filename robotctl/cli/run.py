@@ -56,9 +56,12 @@ TEXT_COLUMNS = ("controller", "status", "verdict")
 
 VERDICT_STYLE = {
     "settled": "green",
+    "tracking": "green",
     "not_settled": "yellow",
+    "lost": "yellow",
     "oscillating": "yellow",
     "saturated": "red",
+    "chattering": "red",
     "interrupted": "yellow",
     "diverged": "bold red",
 }
@@ -150,7 +153,7 @@ def run(
 ) -> None:
     """Run an experiment spec: every controller on the same task; write metrics and time series.
 
-    Before running, prints one line with the conditions of `robotctl check` that fail (not with --quiet
+    Before running, prints one line with what `robotctl check` predicts of each controller (not with --quiet
     or --json). The run folder is checked before anything runs: one that already holds files is
     refused unless --force. --json prints the table's rows (every metric column), the statuses and
     verdicts and the run folder as JSON on stdout.

@@ -35,12 +35,12 @@ class Controller(ABC):
 
     The contract, whole: a subclass sets :attr:`gain_names` (the gains a spec must give, e.g.
     ``("kp", "kv")``), :attr:`gravity_compensation_default`, :attr:`needs` (the context fields
-    computed on request), optionally what ``robotctl check`` reads (:attr:`proportional_gain`,
-    :attr:`damping_gain`, :attr:`gains_per_unit_inertia`) and :attr:`clips`, and implements
-    :meth:`torque`. The engine calls :meth:`reset` once before the first tick of every run, with the
-    run's context (its shape ``(B, n)`` and control period ``dt`` are then final), and
-    :meth:`torque` at every tick. The gains are checked against :attr:`gain_names` here, once
-    (:class:`GainsError`); a gravity option for a law without one is a :class:`GravityOptionError`.
+    computed on request) and :attr:`clips`, and implements :meth:`torque` (``robotctl check`` needs
+    nothing more: it differences the law's own code, :mod:`robotctl.analysis.law`). The engine
+    calls :meth:`reset` once before the first tick of every run, with the run's context (its shape
+    ``(B, n)`` and control period ``dt`` are then final), and :meth:`torque` at every tick. The
+    gains are checked against :attr:`gain_names` here, once (:class:`GainsError`); a gravity option
+    for a law without one is a :class:`GravityOptionError`.
 
     Gains are ``(n,)`` (the same for every rollout) or ``(B, n)`` (one row per rollout, e.g. the
     candidates of a tuning iteration, the samples of a sweep: :meth:`with_gains`).
@@ -53,15 +53,6 @@ class Controller(ABC):
     """Context fields of :data:`~robotctl.control.context.ON_REQUEST` the law reads (``"mass_matrix"``,
     ``"bias"`` at the measured state; ``"gravity_ref"``, ``"mass_matrix_ref"``, ``"bias_ref"`` at the
     reference): the engine computes them only for such a law."""
-    proportional_gain: ClassVar[str | None] = None
-    """The gain acting on the position error like a spring (Nm/rad at q~ = 0), if any: ``robotctl check``
-    applies the sampled-data limit of a proportional term to it."""
-    damping_gain: ClassVar[str | None] = None
-    """The gain acting on the velocity like a damper (Nm s/rad), if any: ``robotctl check`` applies the
-    sampled-data limit of a derivative term to it."""
-    gains_per_unit_inertia: ClassVar[bool] = False
-    """Whether those two gains are per unit inertia (1/s^2, 1/s: the law multiplies them by M(q), as computed
-    torque does), so that the sampled-data limits hold for them as for a joint of inertia 1."""
     clips: ClassVar[bool] = False
     """Whether the law clips its arguments to a domain (then :meth:`clipped_ticks` counts the ticks)."""
     description: ClassVar[str] = ""
