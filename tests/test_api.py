@@ -28,7 +28,8 @@ def command(*args: str) -> str:
 
 
 def test_run(tmp_path: Path) -> None:
-    spec = short_spec_file(tmp_path, "compare_setpoint.yaml", duration=0.3)
+    no_figures = {"timeseries": False, "figures": False, "report": False}
+    spec = short_spec_file(tmp_path, "compare_setpoint.yaml", duration=0.3, outputs=no_figures)
     command("run", str(spec), "--out", str(tmp_path / "cli"), "--no-rerun", "-q")
     result = robotctl.run(spec, out=tmp_path / "api", rerun=False)
     assert (tmp_path / "cli" / "metrics.csv").read_bytes() == (tmp_path / "api" / "metrics.csv").read_bytes()

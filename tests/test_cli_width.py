@@ -12,6 +12,7 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
+import robotctl
 from robotctl.cli import app
 from robotctl.cli.app import Column, table
 from robotctl.cli.progress import LINE as PROGRESS_LINE
@@ -51,7 +52,8 @@ def test_check_of_the_first_papers_comparison_fits_80_columns() -> None:
 
 
 def test_tune_sweep_ik_statistics_and_list_fit_80_columns(tmp_path: Path) -> None:
-    spec = short_spec_file(tmp_path, "compare_setpoint.yaml", duration=0.2)
+    no_files = {"timeseries": False, "rerun": False, "figures": False, "report": False}
+    spec = short_spec_file(tmp_path, "compare_setpoint.yaml", duration=0.2, outputs=no_files)
     tiny = ["--population", "3", "--iterations", "1"]
     outputs = [
         at_80(["tune", str(spec), "-c", "asinh", *tiny, "--out", str(tmp_path / "t")]),
@@ -74,15 +76,27 @@ def test_a_cell_too_wide_for_the_terminal_wraps_and_is_never_cut() -> None:
     assert "123456.789" in text
 
 
-def test_wide_shows_every_column_and_columns_is_honoured(tmp_path: Path) -> None:
-    spec = short_spec_file(tmp_path, "compare_setpoint.yaml", duration=0.2)
-    args = ["run", str(spec), "--no-rerun", "--force", "--out", str(tmp_path / "r")]
+def test_wide_shows_every_column_and_columns_is_honoured() -> None:
+    args = ["check", str(CONFIGS / "compare_setpoint.yaml")]
     short = runner.invoke(app, args, env={"COLUMNS": "200"}).output
     wide = runner.invoke(app, [*args, "--wide"], env={"COLUMNS": "200"}).output
-    assert "status" not in short and "status" in wide and "L2 (deg)" in wide
-    assert max(len(line) for line in wide.splitlines() if "L2 (deg)" in line) > 80  # 200 columns were used
+    assert "quantity" not in short and "quantity" in wide and "information" in wide
+    assert max(len(line) for line in wide.splitlines() if "quantity" in line) > 80  # 200 columns were used
     narrow = runner.invoke(app, [*args, "--wide"], env={"COLUMNS": "60"}).output
     assert_fits(narrow, 60)
+
+
+def test_the_run_table_shows_its_long_headers_and_the_status_with_wide() -> None:
+    from robotctl.cli.run import metrics_table
+
+    frame = robotctl.run(CONFIGS / "pd.yaml", write=False).metrics
+    console = Console(width=200, record=True)
+    console.print(metrics_table(frame, title="t", wide=True))
+    wide = console.export_text()
+    console.print(metrics_table(frame, title="t"))
+    short = console.export_text()
+    assert "L2 (deg)" in wide and "status" in wide
+    assert "L2 (deg)" not in short and "status" not in short and "L2: L2 index (eq. 19), deg" in short
 
 
 @pytest.mark.parametrize("columns", ["", "0", "wide"])
