@@ -160,7 +160,8 @@ def test_the_run_table_has_the_task_space_columns(tmp_path) -> None:
     path.write_text(json.dumps(data))  # JSON is YAML
     out = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "run")])
     assert out.exit_code == 0, out.output
-    assert "RMS position" in out.output and "lag (s)" in out.output
+    assert "RMS pos" in out.output and "lag" in out.output  # short headers, and what they mean below
+    assert "RMS pos: RMS distance of the end effector from its path point, m" in " ".join(out.output.split())
 
 
 PINNED = ROOT / "tests" / "pinned"

@@ -171,3 +171,29 @@ def test_an_experiment_with_a_file_law_travels_by_the_files_path(tmp_path: Path)
     a = exp.engine().run(mine, exp.schedule).trajectory(0)
     b = copy.engine().run(theirs, copy.schedule).trajectory(0)
     np.testing.assert_array_equal(a.tau_cmd, b.tau_cmd)
+
+
+GRAVITY_AT_THE_GOAL = """
+from robotctl.control import Controller
+
+
+class GoalGravityPD(Controller):
+    gain_names = ("k", "c")
+    gravity_compensation_default = None
+    needs = frozenset({"gravity_ref"})
+
+    def torque(self, ctx):
+        return self.gains["k"] * ctx.error - self.gains["c"] * ctx.qdot_est + ctx.gravity_ref
+"""
+
+
+def test_check_linearises_a_law_that_reads_the_reference_on_the_fields_it_runs_on(tmp_path: Path) -> None:
+    _law_file(tmp_path, GRAVITY_AT_THE_GOAL)
+    spec = _spec(tmp_path, "laws.py:GoalGravityPD")
+    from robotctl.analysis.check import check
+
+    report = check(spec)  # the probe fills ctx.gravity_ref as the engine does (it was None there before)
+    goal = next(p for p in report.predictions["mine"].poses if p.pose.goal)
+    np.testing.assert_allclose(np.diag(goal.law.stiffness), [30, 40, 4], rtol=1e-7)  # g(q_d) does not move with q
+    np.testing.assert_allclose(np.diag(goal.law.damping), [2, 2, 2], rtol=1e-7)
+    assert report.predictions["mine"].outcome in ("can_settle", "will_not_settle", "unstable")

@@ -25,11 +25,11 @@ from robotctl.analysis.loop import Mode
 from robotctl.analysis.massless import task_massless_l2
 from robotctl.analysis.prediction import CAN_SETTLE, STABLE, LoopAnalysis, Prediction, predict
 from robotctl.analysis.verdicts import VerdictRules
-from robotctl.build import Experiment, build
+from robotctl.build import Experiment, build, load
 from robotctl.control import Controller, ShapedPD
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
-from robotctl.spec import Spec, load_spec
+from robotctl.spec import Spec
 from robotctl.tasks import Schedule
 
 MODELLED_SEGMENTS = 3
@@ -194,5 +194,6 @@ def check_experiment(exp: Experiment) -> CheckReport:
 
 
 def check(spec: Spec | str | Path) -> CheckReport:
-    """Check a spec (a :class:`Spec` or a YAML path): load the robot, build the task, simulate nothing."""
-    return check_experiment(build(spec if isinstance(spec, Spec) else load_spec(spec)))
+    """Check a spec (a :class:`Spec`, a YAML path or a built-in experiment's name): load the robot, build the task,
+    simulate nothing: what ``robotctl check`` reports (a bad spec: all its problems, :func:`robotctl.build.load`)."""
+    return check_experiment(build(load(spec)))

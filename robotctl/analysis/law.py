@@ -2,10 +2,10 @@
 
 The law is any :class:`~robotctl.control.Controller` (a built-in or a user's): it is run on a
 copy of itself, on one context of ``1 + 4 n`` rows filled the way the engine fills it (the
-nominal model's g(q), M(q) and bias forces, and the end effector's pose, velocity and Jacobian,
-computed at each row's measured position and velocity estimate by the engine's own evaluators,
-:mod:`robotctl.sim.physics` and :mod:`robotctl.sim.task_space`; a Cartesian task's reference at the
-tick's time). Row 0 holds the operating
+nominal model's g(q), and every field the law asks for, by the engine's own evaluators through the
+engine's own binding, :mod:`robotctl.sim.requests`: M(q) and the bias forces at each row's measured
+state, g, M and the bias forces at the reference, the end effector's pose, velocity and Jacobian;
+a Cartesian task's reference at the tick's time). Row 0 holds the operating
 point; rows ``1 + 2 i`` and ``2 + 2 i`` move input ``i`` of ``u = (q_meas, qdot_est)`` (2 n inputs)
 by +-eps at the first tick only. Central differences of the torques at tick 0 give the law's
 direct Jacobian ``D = d tau / d u`` (``(n, 2 n)``); at the later ticks, where every row gets the
@@ -30,9 +30,8 @@ import numpy as np
 
 from robotctl.control import ControlContext, Controller
 from robotctl.robot import Robot
-from robotctl.sim.physics import Dynamics, Gravity
-from robotctl.sim.task_space import TASK_NEEDS, TaskSpace
-from robotctl.sim.task_space import bind as bind_task_space
+from robotctl.sim.physics import Gravity
+from robotctl.sim.requests import Evaluators, Requested
 from robotctl.tasks import Schedule
 
 HANKEL_BLOCKS = 6
@@ -110,15 +109,7 @@ class LawProbe:
         self.ctx = ControlContext(self.shape, dt=control_dt)
         self.gravity = Gravity(robot, rows) if self.controller.uses_gravity else None
         needs = self.controller.needs
-        self.dynamics = Dynamics(robot, rows, bias="bias" in needs) if needs & {"mass_matrix", "bias"} else None
-        if self.dynamics is not None:
-            self.ctx.mass_matrix = self.dynamics.mass_matrix if "mass_matrix" in needs else None
-            self.ctx.bias = self.dynamics.bias if "bias" in needs else None
-        self.task_space = (
-            TaskSpace(robot, rows, inverse_mass="inverse_mass_matrix" in needs) if needs & TASK_NEEDS else None
-        )
-        if self.task_space is not None:
-            bind_task_space(self.ctx, self.task_space, needs)
+        self.requested = Requested.of(Evaluators(robot, rows), needs, self.ctx)
         self.schedule = schedule if "task_space" in needs else None
         if self.schedule is not None:
             self.ctx.posture = np.ascontiguousarray(np.broadcast_to(schedule.q0, self.shape))
@@ -141,14 +132,8 @@ class LawProbe:
             self.gravity.q[...] = q_meas
             self.gravity.compute(None)
             ctx.gravity = self.gravity.g
-        if self.dynamics is not None:
-            self.dynamics.q[...] = q_meas
-            self.dynamics.v[...] = ctx.qdot_est
-            self.dynamics.compute(None)
-        if self.task_space is not None:
-            self.task_space.q[...] = q_meas
-            self.task_space.v[...] = ctx.qdot_est
-            self.task_space.compute(None)
+        if self.requested is not None:
+            self.requested.compute(q_meas, ctx.qdot_est, ctx.q_ref, ctx.qdot_ref, None)
         if self.schedule is not None:
             self._cartesian_reference(t)
         return np.array(self.controller.torque(ctx), dtype=float, copy=True)

@@ -6,9 +6,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
+from rich.console import RenderableType
 
-from robotctl.cli.app import JSON, QUIET, app, cell, console, fail, print_json, worded
+from robotctl.cli.app import JSON, QUIET, WIDE, Column, app, cell, console, fail, print_json, table, worded
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -18,46 +18,82 @@ EXIT_FAILED = 1
 
 OUTCOME_STYLE = {"can_settle": "green", "stable": "green", "will_not_settle": "yellow", "unstable": "bold red"}
 KIND_STYLE = {"prediction": "bold", "information": "", "explanation": "dim"}
+KIND_SHORT = {"prediction": "pred", "information": "info", "explanation": "expl"}
+"""A condition's kind as the 80-column table writes it (``--wide``: in full)."""
+
+PREDICTION_COLUMNS = (
+    Column("controller", justify="left"),
+    Column("prediction", justify="left"),
+    Column("radius", "the largest spectral radius of the sampled loop at a goal (< 1: stable)"),
+    Column("slowest mode at the goal", justify="left"),
+    Column("why", justify="left", wide=True),
+)
 
 
-def predictions_table(report: CheckReport) -> Table:
-    """One row per controller: the outcome, the largest spectral radius at a goal, and why."""
-    table = Table(title=f"{report.spec.name}: what each controller will do on {report.spec.robot.model}")
-    for header in ("controller", "prediction", "spectral radius", "slowest mode at the goal", "why"):
-        table.add_column(header, justify="right" if header == "spectral radius" else "left")
+def predictions_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
+    """One row per controller: the outcome, the largest spectral radius at a goal, the slowest mode; why (under the
+    table, or a column with ``wide``)."""
+    rows, notes = [], []
     for p in report.predictions.values():
         goals = [x for x in p.poses if x.pose.goal] or p.poses
         worst = max(goals, key=lambda x: x.radius)
         style = OUTCOME_STYLE.get(p.outcome, "white")
-        table.add_row(p.controller, f"[{style}]{p.outcome.replace('_', ' ')}[/]", cell(worst.radius, 6),
-                      worst.slowest.describe(), "; ".join(p.reasons))  # fmt: skip
-    return table
+        why = "; ".join(p.reasons)
+        rows.append([p.controller, f"[{style}]{p.outcome.replace('_', ' ')}[/]", cell(worst.radius, 6),
+                     worst.slowest.describe(), why])  # fmt: skip
+        if why and not wide:
+            notes.append(f"{p.controller}: {why}")
+    title = f"{report.spec.name}: what each controller will do on {report.spec.robot.model}"
+    return table(PREDICTION_COLUMNS, rows, title=title, wide=wide, notes=notes)
 
 
-def conditions_table(report: CheckReport) -> Table:
-    """Every condition: its kind, both sides with their numbers, and whether it holds."""
-    table = Table(title="conditions (prediction: what it rests on; information; explanation: idealised arms)")
-    for header in ("controller", "kind", "condition", "joint", "value", "", "bound", "result", "note"):
-        table.add_column(header, justify="right" if header in ("value", "bound") else "left")
+CONDITION_COLUMNS = (
+    Column("controller", justify="left"),
+    Column(
+        "kind",
+        "pred: a prediction rests on it; info: information; expl: an explanation (idealised arms)",
+        justify="left",
+    ),  # fmt: skip
+    Column("condition", justify="left"),
+    Column("joint", justify="left"),
+    Column("quantity", justify="left", wide=True),
+    Column("value"),
+    Column("bound", "the relation the value is held to"),
+    Column("result", justify="left"),
+    Column("note", justify="left", wide=True),
+)
+
+
+def conditions_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
+    """Every condition: its kind, both sides with their numbers, and whether it holds; under the table what each
+    condition compares and the notes of those that do not hold (``wide``: both in columns of their own)."""
+    rows = []
     for c in report.conditions:
         result = "[green]holds[/]" if c.holds else ("[bold red]fails[/]" if c.kind == "prediction" else "[yellow]no[/]")
-        kind = f"[{KIND_STYLE[c.kind]}]{c.kind}[/]" if KIND_STYLE[c.kind] else c.kind
-        table.add_row(
-            c.controller, kind, c.name, c.joint or "all", f"{c.quantity} = {cell(c.lhs)}", c.relation,
-            f"{c.bound} = {cell(c.rhs)}", result, c.note,
-        )  # fmt: skip
-    return table
+        name = c.kind if wide else KIND_SHORT.get(c.kind, c.kind)
+        kind = f"[{KIND_STYLE[c.kind]}]{name}[/]" if KIND_STYLE[c.kind] else name
+        rows.append([c.controller, kind, c.name, c.joint or "all", c.quantity, cell(c.lhs),
+                     f"{c.relation} {cell(c.rhs)}", result, c.note])  # fmt: skip
+    notes = []
+    if not wide:
+        compared = {c.name: f"{c.quantity} {c.relation} {c.bound}" for c in report.conditions}
+        notes = [f"{name}: {what}" for name, what in compared.items()]
+        notes += [f"{c.controller} {c.name} ({c.joint or 'all'}): {c.note}" for c in report.conditions
+                  if not c.holds and c.note]  # fmt: skip
+    title = "conditions (prediction: what it rests on; information; explanation: idealised arms)"
+    return table(CONDITION_COLUMNS, rows, title=title, wide=wide, notes=notes)
 
 
-def massless_table(report: CheckReport) -> Table:
+def massless_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
     """The massless L2 figure of each controller's gains, beside the paper's figure."""
-    table = Table(title="massless L2 (eq. 19 of each joint alone, massless and frictionless: not a bound for an arm)")
-    for header in ("controller", "massless L2 (deg)", "paper (deg)", ""):
-        table.add_column(header, justify="left" if header in ("controller", "") else "right")
+    columns = (Column("controller", justify="left"), Column("massless L2 (deg)"), Column("paper (deg)"),
+               Column("", justify="left"))  # fmt: skip
+    rows = []
     for b in report.massless:
         remark = "[yellow]the paper reports less[/]" if b.paper_below else ""
-        table.add_row(b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark)
-    return table
+        rows.append([b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark])
+    title = "massless L2 (eq. 19 of each joint alone, massless and frictionless: not a bound for an arm)"
+    return table(columns, rows, title=title, wide=wide)
 
 
 @app.command()
@@ -67,6 +103,7 @@ def check(
     strict: Annotated[
         bool, typer.Option("--strict", help="exit 1 when a controller is not predicted to settle (or stay stable)")
     ] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Predict what each controller of a spec will do on its arm before running: unstable, will not settle, can settle.
@@ -88,10 +125,10 @@ def check(
     if as_json:
         print_json(report.as_dict())
     elif not quiet:
-        console.print(predictions_table(report))
-        console.print(conditions_table(report))
+        console.print(predictions_table(report, wide=wide))
+        console.print(conditions_table(report, wide=wide))
         if report.massless:
-            console.print(massless_table(report))
+            console.print(massless_table(report, wide=wide))
     if not as_json:
         console.print(report.summary_line(), highlight=False, markup=False, soft_wrap=True)
     if strict and report.doubtful:

@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+from rich.console import RenderableType
 from rich.progress import MofNCompleteColumn
-from rich.table import Table
 
 from robotctl.cli.app import (
     ADDRESS,
@@ -32,17 +32,22 @@ from robotctl.cli.app import (
     FORCE,
     JSON,
     QUIET,
+    WIDE,
     Backend,
+    Column,
     app,
     console,
     err_console,
     fail,
     prepare_out,
+    print_whole,
     progress_bar,
+    table,
     worded,
 )
-from robotctl.cli.ik_options import fixed_joints, near_pose, parse_methods, parse_options, parse_orientation
+from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_near, parse_options, parse_orientation
 from robotctl.errors import RobotctlError, SpecError
+from robotctl.ik import DEFAULT_NEAR
 
 if TYPE_CHECKING:
     import numpy as np
@@ -63,7 +68,7 @@ NOT_CONVERGED_ADVICE = "; raise the budget or use --refine"
 def ik(
     target: Annotated[
         tuple[float, float, float] | None,
-        typer.Option("--target", help="target point x y z, m, world frame"),
+        typer.Option("--target", metavar="X Y Z", help="target point x y z, m, world frame"),
     ] = None,
     targets: Annotated[
         Path | None,
@@ -72,17 +77,20 @@ def ik(
     robot: Annotated[
         str | None,
         typer.Option(
-            "--robot", help="built-in robot or MJCF path (default: the targets file's robot, else amiri_5dof)"
+            "--robot",
+            metavar="NAME|FILE",
+            help="built-in robot or MJCF path (default: the targets file's robot, else amiri_5dof)",
         ),
     ] = None,
     site: Annotated[
         str | None,
-        typer.Option("--site", help="end-effector site (default: end_effector, else attachment_site)"),
+        typer.Option("--site", metavar="SITE", help="end-effector site (default: end_effector, else attachment_site)"),
     ] = None,
     orientation: Annotated[
         str | None,
         typer.Option(
             "--orientation",
+            metavar="W,X,Y,Z|R,P,Y",
             help="the site's goal orientation too: a quaternion w,x,y,z or roll,pitch,yaw (rad, extrinsic X-Y-Z), "
             "world frame (methods dls and auto)",
         ),
@@ -91,14 +99,18 @@ def ik(
         str,
         typer.Option(
             "--near",
+            metavar="POSE",
             help="prefer the solution nearest this pose: a keyframe name, joint angles q1,q2,... (rad), or none "
             "(default: the home keyframe, else zero)",
         ),
-    ] = "home",
+    ] = DEFAULT_NEAR,
     method: Annotated[
         str,
         typer.Option(
-            "--method", "-m", help="gso, ga, pso, cmaes, dls or auto; a comma list (ga,pso,gso) compares them"
+            "--method",
+            "-m",
+            metavar="METHOD[,...]",
+            help="gso, ga, pso, cmaes, dls or auto; a comma list (ga,pso,gso) compares them",
         ),
     ] = "gso",
     refine: Annotated[bool, typer.Option("--refine", help="finish with damped least-squares steps")] = False,
@@ -109,7 +121,9 @@ def ik(
     fix: Annotated[
         list[str] | None,
         typer.Option(
-            "--fix", help="hold a joint: joint=value (repeatable); 'none' frees the default (amiri_5dof: joint5=1.57)"
+            "--fix",
+            metavar="JOINT=VALUE",
+            help="hold a joint: joint=value (repeatable); 'none' frees the default (amiri_5dof: joint5=1.57)",
         ),
     ] = None,
     attempts: Annotated[
@@ -128,6 +142,7 @@ def ik(
         typer.Option(
             "--option",
             "-O",
+            metavar="KEY=VALUE",
             help=(
                 "method option key=value (repeatable), e.g. -O iterations=100, the budget of every method: "
                 "ga generations, pso iterations, gso half GA and half PSO (ga_iterations = iterations // 2, "
@@ -149,10 +164,11 @@ def ik(
     address: Annotated[str | None, ADDRESS] = None,
     out: Annotated[
         Path | None,
-        typer.Option("--out", "-o", help="statistics CSV (runs go to <stem>.runs.csv); statistics mode only"),
+        typer.Option("--out", "-o", help="statistics CSV (runs go to `<stem>.runs.csv`); statistics mode only"),
     ] = None,
     force: Annotated[bool, FORCE] = False,
     as_json: Annotated[bool, JSON] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Inverse kinematics: joint angles that put the end-effector on a target (eq. 17 minimised).
@@ -165,7 +181,8 @@ def ik(
     as CSV. With -q a single solve prints only its angles (rad, one line), and statistics only the
     files written.
     """
-    from robotctl.ik import DEFAULT_ATTEMPTS
+    from robotctl.ik import DEFAULT_ATTEMPTS, solve_ik
+    from robotctl.ik.near import NearError
 
     n_runs = DEFAULT_RUNS if runs is None else runs
     try:
@@ -188,15 +205,17 @@ def ik(
             prepare_out(runs_file(out), force=force, file=True)
         solver = _solver(robot_name, fix or [], site)
         if single:
-            result = solver.solve(
+            result = solve_ik(
+                solver.robot,
                 points["target"],
                 method=methods[0],
                 seed=seed,
                 tol=tol,
                 refine=refine,
                 attempts=DEFAULT_ATTEMPTS if attempts is None else attempts,
+                fixed=solver.fixed,
                 options=options,
-                near=near_pose(near, solver.robot),
+                near=parse_near(near),
                 orientation=None if orientation is None else parse_orientation(orientation),
             )
             study = None
@@ -205,6 +224,9 @@ def ik(
             study = _study(
                 points, methods, runs=n_runs, seed=seed, tol=tol, refine=refine, attempts=once, options=options
             )
+    except NearError as exc:
+        fail(f"--near {near!r}: {exc.problem}")
+        return
     except RobotctlError as exc:
         fail(worded(exc))
         return
@@ -217,8 +239,9 @@ def ik(
     except RobotctlError as exc:
         fail(worded(exc))
     _report_statistics(
-        stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json, quiet=quiet
-    )
+        stats, robot_name=solver.robot.name, seed=seed, tol=tol, refine=refine, out=out, as_json=as_json, quiet=quiet,
+        wide=wide,
+    )  # fmt: skip
 
 
 def runs_file(out: Path) -> Path:
@@ -234,7 +257,10 @@ def _targets(
 
     if targets is not None:
         return load_targets(targets), ((targets_robot(targets) or "amiri_5dof") if robot is None else robot)
-    return parse_targets({"target": list(target or ())}, where="--target"), robot or "amiri_5dof"
+    point = list(target or ())
+    if not all(math.isfinite(v) for v in point):
+        raise SpecError(f"--target {' '.join(f'{v:g}' for v in point)}: expected three finite numbers (x y z, m)")
+    return parse_targets({"target": point}, where="--target"), robot or "amiri_5dof"
 
 
 def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
@@ -287,14 +313,17 @@ def _print_result(result: IkResult, robot_name: str) -> None:
         f"{' + refine' if result.refined else ''}, seed {result.seed}",
         highlight=False,
     )
-    table = Table(show_header=True, header_style="bold")
-    table.add_column("joint")
-    table.add_column("angle (rad)", justify="right")
-    table.add_column("angle (deg)", justify="right")
-    table.add_column("")
-    for name, value in zip(result.joint_names, result.q, strict=True):
-        table.add_row(name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else "")
-    console.print(table)
+    columns = (
+        Column("joint", justify="left"),
+        Column("angle (rad)"),
+        Column("angle (deg)"),
+        Column("", justify="left"),
+    )
+    rows = [
+        [name, f"{value:.9f}", f"{math.degrees(value):.6f}", "fixed" if name in result.fixed else ""]
+        for name, value in zip(result.joint_names, result.q, strict=True)
+    ]
+    console.print(table(columns, rows))
     p = result.position
     if result.orientation_error is not None:
         console.print(f"orientation error {result.orientation_error:.3g} rad", highlight=False)
@@ -329,14 +358,15 @@ def _report_statistics(
     out: Path | None,
     as_json: bool,
     quiet: bool,
+    wide: bool = False,
 ) -> None:
     """Print and write (``--out``, each file atomically) the statistics; exit 130 if Ctrl-C cut them short."""
     from robotctl.results import write_atomic
 
-    table, raw = stats.table, stats.runs
-    if table is not None and raw is not None:
+    frame, raw = stats.table, stats.runs
+    if frame is not None and raw is not None:
         if as_json:
-            records = table.astype(object).where(table.notna(), None).to_dict(orient="records")
+            records = frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
             print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
         elif not quiet:
             how = (
@@ -345,39 +375,40 @@ def _report_statistics(
                 else f"{int(raw['run'].max()) + 1} runs per target and method"
             )
             title = f"IK on {robot_name}: {how}, seed {seed}, tol {tol:g} m{', refined' if refine else ''}"
-            console.print(_stats_table(table, title=title))
+            console.print(_stats_table(frame, title=title, wide=wide))
         if out is not None:  # after printing: a late write failure loses nothing that was shown
             try:
-                write_atomic(out, lambda p: table.to_csv(p, index=False))
+                write_atomic(out, lambda p: frame.to_csv(p, index=False))
                 write_atomic(runs_file(out), lambda p: raw.to_csv(p, index=False))
             except RobotctlError as exc:
                 fail(f"--out: {exc}")
             if not as_json:
-                console.print(f"statistics: {out}  runs: {runs_file(out)}", highlight=False)
+                print_whole(f"statistics: {out}  runs: {runs_file(out)}")
     if stats.interrupted:
         err_console.print(f"[yellow]interrupted after {stats.done} of {stats.total} solves[/]", highlight=False)
         raise typer.Exit(EXIT_INTERRUPTED)
 
 
-def _stats_table(stats: pd.DataFrame, *, title: str) -> Table:
-    """The statistics as a rich table: a target's name and H, p on its first row only."""
+STATS_COLUMNS = {
+    "target": Column("target", justify="left"),
+    "method": Column("method", justify="left"),
+    "runs": Column("runs"),
+    "mean_residual_m": Column("mean res", "mean residual, m"),
+    "max_residual_m": Column("max res", "largest residual, m"),
+    "var_residual_m2": Column("variance (m²)", wide=True),
+    "mean_time_s": Column("time", "mean time per solve, s"),
+    "reached": Column("reached"),
+    "kruskal_h": Column("H", wide=True),
+    "kruskal_p": Column("p", "Kruskal-Wallis p of the residuals across the methods"),
+}
+"""The statistics table, by column of :data:`robotctl.ik.STAT_COLUMNS`."""
+
+
+def _stats_table(stats: pd.DataFrame, *, title: str, wide: bool = False) -> RenderableType:
+    """The statistics as a table: a target's name and H, p on its first row only."""
     from robotctl.ik import STAT_COLUMNS
 
-    table = Table(title=title)
-    headers = {
-        "target": "target",
-        "method": "method",
-        "runs": "runs",
-        "mean_residual_m": "mean residual (m)",
-        "max_residual_m": "max residual (m)",
-        "var_residual_m2": "variance (m²)",
-        "mean_time_s": "mean time (s)",
-        "reached": "reached",
-        "kruskal_h": "H",
-        "kruskal_p": "p",
-    }
-    for col in STAT_COLUMNS:
-        table.add_column(headers[col], justify="left" if col in ("target", "method") else "right")
+    rows = []
     previous = None
     for _, row in stats.iterrows():
         same = row["target"] == previous
@@ -393,5 +424,5 @@ def _stats_table(stats: pd.DataFrame, *, title: str) -> Table:
                 cells.append("nan" if v != v else f"{v:.3g}")
             else:
                 cells.append(str(v))
-        table.add_row(*cells, end_section=False)
-    return table
+        rows.append(cells)
+    return table([STATS_COLUMNS[c] for c in STAT_COLUMNS], rows, title=title, wide=wide)

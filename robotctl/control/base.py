@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -62,7 +62,8 @@ class Controller(ABC):
     """Whether g(q_meas) is added unless the spec says; None: the law has no such option (its bias forces hold g)."""
     needs: ClassVar[frozenset[str]] = frozenset()
     """Context fields of :data:`~robotctl.control.context.ON_REQUEST` the law reads (``"mass_matrix"``,
-    ``"bias"``, ``"task_space"``, ``"inverse_mass_matrix"``): the engine computes them only for such a law."""
+    ``"bias"``, ``"task_space"``, ``"inverse_mass_matrix"`` at the measured state; ``"gravity_ref"``,
+    ``"mass_matrix_ref"``, ``"bias_ref"`` at the reference): the engine computes them only for such a law."""
     scalar_gains: ClassVar[frozenset[str]] = frozenset()
     """Gains that are one number for the whole law, not one per joint (a task-space stiffness, a damping ratio):
     a spec gives one value (broadcast to every joint like any gain), differing values per joint are refused
@@ -72,20 +73,30 @@ class Controller(ABC):
     description: ClassVar[str] = ""
 
     def __init__(self, gains: Mapping[str, np.ndarray], *, gravity_compensation: bool | None = None) -> None:
-        missing = [g for g in self.gain_names if g not in gains]
-        extra = [g for g in gains if g not in self.gain_names]
-        if missing or extra:
-            raise GainsError(type(self).__name__, self.gain_names, missing, extra)
+        self.check_gain_names(gains)
         self.gains = {k: np.asarray(gains[k], dtype=float) for k in self.gain_names}
         for k in self.scalar_gains:
             values = self.gains[k]
             if values.size and np.any(values != values[..., :1]):
                 raise ScalarGainError(type(self).__name__, k, values)
-        if self.gravity_compensation_default is None and gravity_compensation is not None:
-            raise GravityOptionError(type(self).__name__)
+        self.check_gravity_option(gravity_compensation)
         self.gravity_compensation = bool(
             self.gravity_compensation_default if gravity_compensation is None else gravity_compensation
         )
+
+    @classmethod
+    def check_gain_names(cls, names: Mapping[str, object] | Sequence[str]) -> None:
+        """:class:`GainsError` unless ``names`` (the gains given) are exactly :attr:`gain_names`."""
+        missing = [g for g in cls.gain_names if g not in names]
+        extra = [g for g in names if g not in cls.gain_names]
+        if missing or extra:
+            raise GainsError(cls.__name__, cls.gain_names, missing, extra)
+
+    @classmethod
+    def check_gravity_option(cls, gravity_compensation: bool | None) -> None:
+        """:class:`GravityOptionError` when a gravity option is given to a law without one."""
+        if cls.gravity_compensation_default is None and gravity_compensation is not None:
+            raise GravityOptionError(cls.__name__)
 
     @property
     def gravity_option(self) -> bool | None:

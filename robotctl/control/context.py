@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-ON_REQUEST = ("mass_matrix", "bias", "task_space", "inverse_mass_matrix")
-"""Context fields computed only for controllers that name them in :attr:`Controller.needs` (MuJoCo calls per tick).
+ON_REQUEST = ("mass_matrix", "bias", "task_space", "inverse_mass_matrix", "gravity_ref", "mass_matrix_ref", "bias_ref")
+"""Context fields computed only for controllers that name them in :attr:`Controller.needs` (MuJoCo calls per tick):
+the nominal model's M, M^-1 and bias forces and the end effector at the measured state, and its g, M and bias
+forces at the reference.
 
 ``task_space`` stands for the end effector's fields (:data:`TASK_SPACE_FIELDS`) and the Cartesian
 reference's (:data:`TASK_REFERENCE_FIELDS`), which only a ``cartesian`` task has."""
@@ -46,6 +48,13 @@ class ControlContext:
         inverse_mass_matrix: M(q_meas)^-1, 1/(kg m^2), ``(B, n, n)``: from MuJoCo's factorisation of the
             nominal model's inertia (``mj_solveM``; uncontrolled joints, if any, move freely under it);
             only for a controller whose :attr:`Controller.needs` names ``"inverse_mass_matrix"``, else None.
+        gravity_ref: g(q_ref), Nm: the nominal model's gravity torque at the reference position
+            (a PD + g(q_d) law's feed-forward); only for a controller whose :attr:`Controller.needs`
+            names ``"gravity_ref"``, else None.
+        mass_matrix_ref: M(q_ref), kg m^2, ``(B, n, n)``; only with ``"mass_matrix_ref"`` in
+            :attr:`Controller.needs`, else None.
+        bias_ref: the bias forces at (q_ref, qdot_ref), Nm, C(q_ref, qdot_ref) qdot_ref + g(q_ref);
+            only with ``"bias_ref"`` in :attr:`Controller.needs`, else None.
         tau: a ``(B, n)`` buffer a controller may write its torque into and return (the engine's
             command buffer, the actuators' controls themselves): returning it saves a copy.
 
@@ -67,7 +76,8 @@ class ControlContext:
 
     __slots__ = (
         "dt", "t", "q_ref", "qdot_ref", "qddot_ref", "q_meas", "qdot_est", "error", "error_and_qdot", "gravity",
-        "mass_matrix", "bias", "inverse_mass_matrix", "tau", *TASK_SPACE_FIELDS, *TASK_REFERENCE_FIELDS,
+        "mass_matrix", "bias", "inverse_mass_matrix", "gravity_ref", "mass_matrix_ref", "bias_ref", "tau",
+        *TASK_SPACE_FIELDS, *TASK_REFERENCE_FIELDS,
     )  # fmt: skip
 
     def __init__(self, shape: tuple[int, int], *, dt: float, gravity: np.ndarray | None = None) -> None:
@@ -85,6 +95,9 @@ class ControlContext:
         self.inverse_mass_matrix: np.ndarray | None = None
         for name in (*TASK_SPACE_FIELDS, *TASK_REFERENCE_FIELDS):
             setattr(self, name, None)
+        self.gravity_ref: np.ndarray | None = None
+        self.mass_matrix_ref: np.ndarray | None = None
+        self.bias_ref: np.ndarray | None = None
         self.tau = np.zeros(shape)
 
     @property

@@ -10,11 +10,16 @@ every sample (a combination of grid values, with random draws) runs every contro
 - :mod:`~robotctl.sweep.summary`, :mod:`~robotctl.sweep.figures`, :mod:`~robotctl.sweep.report`: what a person reads;
 - :mod:`~robotctl.sweep.driver`: :func:`sweep`, all of it: the units run on the execution layer
   (:mod:`robotctl.execution`: worker processes, Ray).
+
+The package itself is callable: ``robotctl.sweep(spec, ...)`` is :func:`robotctl.sweep.sweep`,
+``robotctl sweep`` as one call.
 """
 
 from __future__ import annotations
 
 from typing import Any
+
+from robotctl.callables import make_callable
 
 __all__ = ["SweepResult", "plan_sweep", "sweep"]
 
@@ -29,3 +34,6 @@ def __getattr__(name: str) -> Any:
 
         return plan_sweep
     raise AttributeError(f"module 'robotctl.sweep' has no attribute {name!r}")
+
+
+make_callable(__name__, "robotctl.sweep.driver:sweep")  # robotctl.sweep(...) is the command's call
