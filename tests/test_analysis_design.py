@@ -124,7 +124,7 @@ def test_check_design_prints_the_design_and_runs_nothing(tmp_path: Path) -> None
     path.write_text(yaml.safe_dump(arm_spec("redundant_arm_7dof", "asinh", {"auto": {"damping_ratio": 0.9}})))
     table = runner.invoke(app, ["check", "--design", str(path)])
     assert table.exit_code == 0, table.output
-    assert "gains designed from the model" in table.output and "rest band (deg)" in table.output
+    assert "gains designed from the model" in table.output and "rest deg" in table.output
     designs = json.loads(runner.invoke(app, ["check", "--design", str(path), "--json"]).output)
     assert [d["controller"] for d in designs] == ["asinh"] and len(designs[0]["joints"]) == 7
     assert designs[0]["stability_with_margin"] < 1.0

@@ -18,7 +18,7 @@ from .conftest import ROOT, short_spec_file
 
 runner = CliRunner()
 
-COMMANDS = ("run", "tune", "ik", "check", "list", "view", "sweep")
+COMMANDS = ("run", "tune", "ik", "check", "list", "view", "sweep", "init")
 
 
 def words(output: str) -> str:
@@ -280,10 +280,89 @@ def test_the_metrics_table_shows_cartesian_error_and_leaves_out_what_does_not_ap
         }
     )
     console = Console(width=200, record=True)
-    console.print(metrics_table(frame, title="t", clipping=False))
+    console.print(metrics_table(frame, title="t", clipping=False, wide=True))
     text = console.export_text()
     assert "Cartesian (m)" in text and "max Cartesian (m)" in text and "0.02" in text
     assert "atanh clip" not in text
     assert "36584" in text and "e+04" not in text
-    console.print(metrics_table(frame, title="t", clipping=True))
+    console.print(metrics_table(frame, title="t", clipping=True, wide=True))
     assert "atanh clip" in console.export_text()
+    console.print(metrics_table(frame, title="t", clipping=True))
+    short = " ".join(console.export_text().split())
+    assert "cart: end effector to target at the end, m" in short and "clip: joint-ticks" in short
+
+
+MANY_MISTAKES = (
+    "name: x\nrobot: reyes_3dof\ntask: {kind: setpoint, q_d: [0.5, 0.5], duration: 1}\ncontrollers:\n"
+    "  - kind: pd\n    gains: {kp: [40, 50, 5], kv: [-1, 31, 2.8]}\n    gravity_compensaton: true\n"
+)
+
+
+@pytest.mark.parametrize("command", ["run", "check", "tune", "sweep"])
+def test_every_command_that_reads_a_spec_lists_all_its_problems_at_once(command: str, tmp_path: Path) -> None:
+    path = tmp_path / "many.yaml"
+    path.write_text(MANY_MISTAKES)
+    result = runner.invoke(app, [command, str(path)])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert lines[0] == f"error: {path}: 3 problems"
+    assert [line.split(":")[0].strip() for line in lines[1:]] == [
+        "task.q_d",
+        "controllers[0].gains",
+        "controllers[0].gravity_compensaton",
+    ]
+
+
+def test_list_robot_knows_every_built_in_robot_by_name() -> None:
+    from robotctl.robot import BUILTIN_ROBOTS
+
+    assert {"reyes_3dof", "amiri_5dof", "servo_arm_6dof"} <= set(BUILTIN_ROBOTS)
+    for name in BUILTIN_ROBOTS:
+        result = runner.invoke(app, ["list", "--robot", name, "--json"])
+        assert result.exit_code == 0, result.output
+        assert json.loads(result.output)["robot"] == name
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_shows_its_placeholders_and_no_type_noise(command: str) -> None:
+    """``<name>`` in a help text survives the markup; arguments read SPEC, flags show no ``<bool>``."""
+    import re
+
+    from typer.main import get_command
+
+    cmd = get_command(app).commands[command]
+    shown = runner.invoke(app, [command, "-h"], env={"COLUMNS": "250"}).output
+    texts = [cmd.help or ""] + [p.help or "" for p in cmd.params]
+    for placeholder in {t for text in texts for t in re.findall(r"<[a-z_]+>", text)}:
+        assert placeholder in shown, placeholder
+    assert "<bool>" not in shown
+    usage = next(line for line in shown.splitlines() if "Usage:" in line)
+    assert "{" not in usage and "}" not in usage
+    for argument in (p for p in cmd.params if p.param_type_name == "argument"):
+        assert argument.name.upper() in usage
+
+
+def test_the_target_metavar_is_the_form_the_parser_takes() -> None:
+    shown = runner.invoke(app, ["ik", "-h"], env={"COLUMNS": "250"}).output
+    assert "--target X Y Z" in " ".join(shown.replace("│", " ").split())
+    assert runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "-q"]).exit_code == 0
+    commas = runner.invoke(app, ["ik", "--target", "0.15,0.10,0.30"])
+    assert commas.exit_code == 2
+    assert commas.output.strip() == "error: Option '--target' requires 3 arguments. (`robotctl ik -h` for help)"
+
+
+@pytest.mark.parametrize(
+    ("args", "line"),
+    [
+        (["ik", "--target", "1", "2", "nan"], "error: --target 1 2 nan: expected three finite numbers (x y z, m)"),
+        (
+            ["tune", "--workers", "0"],
+            "error: Invalid value for '--workers': Input should be greater than or equal to 1 "
+            "(`robotctl tune -h` for help)",
+        ),
+    ],
+)
+def test_bad_values_are_one_line_naming_the_flag_once(args: list[str], line: str) -> None:
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert result.output.strip() == line

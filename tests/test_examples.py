@@ -1,16 +1,17 @@
-"""examples/: a controller written outside robotctl runs, tunes, checks and sweeps from a folder of its own.
+"""examples/, the starter study: a controller written outside robotctl runs, tunes, checks and sweeps from a
+folder of its own.
 
-Each example law and its spec are copied to a temporary folder outside the repository (nothing of
-robotctl is edited) and driven through the CLI: ``robotctl run``, ``robotctl tune`` (a small swarm,
-two worker processes), ``robotctl check`` and ``robotctl sweep`` (two worker processes): the joint-space
-saturated PD (``my_controller``) and the task-space Cartesian impedance law (``cartesian_impedance``).
+The starter study that ``robotctl init`` writes (the saturated PD of ``examples/my_controller.py``) and the
+task-space Cartesian impedance law (``examples/cartesian_impedance.py``, copied) sit in temporary folders
+outside the repository (nothing of robotctl is edited), and the CLI drives them: ``robotctl run``,
+``robotctl tune`` (a small swarm, two worker processes), ``robotctl check`` and ``robotctl sweep`` (two
+worker processes).
 """
 
 from __future__ import annotations
 
 import json
 import shutil
-from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -25,25 +26,25 @@ from .conftest import ROOT
 runner = CliRunner()
 
 
-def copied_outside(tmp_path: Path, monkeypatch, example: str, shorten: Callable[[dict], None]) -> Path:
-    """examples/<example>.{py,yaml} in a folder of their own (the task shortened), the working folder elsewhere."""
-    folder = tmp_path / f"study_{example}"
-    folder.mkdir()
-    shutil.copy(ROOT / "examples" / f"{example}.py", folder)
-    data = yaml.safe_load((ROOT / "examples" / f"{example}.yaml").read_text())
-    shorten(data["task"])
-    (folder / f"{example}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-    elsewhere = tmp_path / "elsewhere"
-    elsewhere.mkdir()
-    monkeypatch.chdir(elsewhere)
-    assert ROOT not in folder.resolve().parents
-    return folder / f"{example}.yaml"
+def elsewhere(tmp_path: Path, monkeypatch, spec: Path) -> Path:
+    """``spec`` (in a folder of its own, outside the repository), the working folder elsewhere."""
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert ROOT not in spec.resolve().parents
+    return spec
 
 
 @pytest.fixture
 def outside(tmp_path: Path, monkeypatch) -> Path:
-    """examples/my_controller.{py,yaml} outside the repository, a 0.3 s task."""
-    return copied_outside(tmp_path, monkeypatch, "my_controller", lambda task: task.update(duration=0.3))
+    """The starter study (``robotctl init``: examples/my_controller.{py,yaml}) in a folder of its own (its task cut
+    to 0.3 s), the working folder elsewhere."""
+    folder = tmp_path / "my_study"
+    assert runner.invoke(app, ["init", str(folder), "-q"]).exit_code == 0
+    data = yaml.safe_load((folder / "my_controller.yaml").read_text())
+    data["task"]["duration"] = 0.3
+    (folder / "my_controller.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    return elsewhere(tmp_path, monkeypatch, folder / "my_controller.yaml")
 
 
 def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outside: Path, tmp_path: Path) -> None:
@@ -81,11 +82,14 @@ def test_run_tune_check_and_sweep_a_controller_from_a_file_beside_the_spec(outsi
 def impedance_outside(tmp_path: Path, monkeypatch) -> Path:
     """examples/cartesian_impedance.{py,yaml} outside the repository, a 2 cm circle in 0.4 s."""
 
-    def shorten(task: dict) -> None:
-        task["path"]["circle"]["radius"] = 0.02
-        task["timing"] = {"profile": "quintic", "duration": 0.4}
-
-    return copied_outside(tmp_path, monkeypatch, "cartesian_impedance", shorten)
+    folder = tmp_path / "study_cartesian_impedance"
+    folder.mkdir()
+    shutil.copy(ROOT / "examples" / "cartesian_impedance.py", folder)
+    data = yaml.safe_load((ROOT / "examples" / "cartesian_impedance.yaml").read_text())
+    data["task"]["path"]["circle"]["radius"] = 0.02
+    data["task"]["timing"] = {"profile": "quintic", "duration": 0.4}
+    (folder / "cartesian_impedance.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    return elsewhere(tmp_path, monkeypatch, folder / "cartesian_impedance.yaml")
 
 
 def test_a_task_space_law_from_a_file_runs_tunes_checks_and_sweeps(impedance_outside: Path, tmp_path: Path) -> None:
@@ -114,3 +118,33 @@ def test_a_task_space_law_from_a_file_runs_tunes_checks_and_sweeps(impedance_out
     mine = rows[rows["controller"] == "impedance"].sort_values("robot.payload.mass")
     assert list(mine["robot.payload.mass"]) == [0.0, 0.1, 0.2] and (mine["status"] == "ok").all()
     assert mine["rms_position_error_m"].is_monotonic_increasing  # a payload the compensation does not know sags it
+
+
+def test_init_writes_the_starter_study_and_refuses_to_overwrite_it(tmp_path: Path) -> None:
+    folder = tmp_path / "study"
+    first = runner.invoke(app, ["init", str(folder)])
+    assert first.exit_code == 0, first.output
+    for name in ("my_controller.yaml", "my_controller.py"):
+        assert (folder / name).read_bytes() == (ROOT / "examples" / name).read_bytes()
+        assert f"wrote {folder / name}" in first.output
+    assert "robotctl run my_controller.yaml" in first.output
+    (folder / "my_controller.py").write_text("# my edits\n")
+    (folder / "notes.txt").write_text("mine")
+    again = runner.invoke(app, ["init", str(folder)])
+    assert again.exit_code == 2
+    assert (
+        again.output.strip() == f"error: init {folder / 'my_controller.yaml'}: the file exists; --force overwrites it"
+    )
+    assert (folder / "my_controller.py").read_text() == "# my edits\n"  # nothing was written
+    forced = runner.invoke(app, ["init", str(folder), "--force", "-q"])
+    assert forced.exit_code == 0 and forced.output.strip() == str(folder / "my_controller.yaml")
+    assert (folder / "my_controller.py").read_bytes() == (ROOT / "examples" / "my_controller.py").read_bytes()
+    assert (folder / "notes.txt").read_text() == "mine"  # other files are left alone
+
+
+def test_the_starter_spec_runs_from_its_own_folder(tmp_path: Path, monkeypatch) -> None:
+    folder = tmp_path / "study"
+    runner.invoke(app, ["init", str(folder), "-q"])
+    monkeypatch.chdir(folder)
+    checked = runner.invoke(app, ["check", "my_controller.yaml", "-q"])
+    assert checked.exit_code == 0 and checked.output.startswith("check: ")

@@ -295,7 +295,7 @@ def test_cli_writes_a_tuned_spec_that_run_accepts(tmp_path, monkeypatch):
         ["tune", "specs/mine.yaml", "--method", "pso", "--population", "4", "--iterations", "2", "--out", str(out)],
     )
     assert res.exit_code == 0, res.output
-    assert "tuned" in res.output and "L2 (deg)" in res.output
+    assert "tuned" in res.output and "L2: deg" in res.output
     tuned = out / "tuned.yaml"
     loaded = load_spec(tuned)
     assert loaded.name == "asinh-tuned" and os.path.isabs(loaded.robot.model)
@@ -460,3 +460,34 @@ def robotctl_run(spec, gains):
     data = spec.model_dump(mode="json")
     data["controllers"][0]["gains"] = gains
     return robotctl.run(spec_from_dict(data), write=False)
+
+
+def test_tuned_gains_that_still_saturate_say_so_in_the_table_and_in_tuned_yaml(tmp_path):
+    """The 5-DOF PID tuned by GSO (a short version of `robotctl tune configs/pid_arm5.yaml --method gso --seed 3`):
+    no candidate stays inside the torque limits, and the best one is the least-penalised, not feasible."""
+    from .conftest import short_spec_file
+
+    spec = short_spec_file(tmp_path, "pid_arm5.yaml", duration=0.5)
+    out = tmp_path / "t"
+    args = ["tune", str(spec), "--method", "gso", "--seed", "3", "--population", "6", "--iterations", "2"]
+    res = runner.invoke(app, [*args, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    said = " ".join(res.output.split())
+    assert "warning: the tuned gains still saturate 59.4 % of joint-ticks" in said
+    header = [line for line in (out / "tuned.yaml").read_text().splitlines() if line.startswith("#")]
+    assert any(line.startswith("# warning: the tuned gains still saturate 59.4 %") for line in header)
+    assert json.loads((out / "summary.json").read_text())["warnings"]
+    quiet = runner.invoke(app, [*args, "--out", str(tmp_path / "q"), "-q"])
+    assert "warning: the tuned gains still saturate" in quiet.output  # on stderr, beside the paths
+
+
+def test_tuned_gains_that_do_not_saturate_carry_no_warning(tmp_path):
+    result = tune(short_spec_file_path(tmp_path), method="pso", population=4, iterations=2, write=False)
+    assert result.best["saturated_fraction"] == 0 and result.best["status"] == "ok"
+    assert result.warnings == []
+
+
+def short_spec_file_path(tmp_path):
+    path = tmp_path / "asinh.yaml"
+    path.write_text(yaml.safe_dump(short_spec_data(duration=0.25)))
+    return path

@@ -449,7 +449,9 @@ def designed_spec(spec: Spec, *, stability: Stability = sampled_loop) -> tuple[S
     """``spec`` with every ``gains: auto`` replaced by designed gains, and the designs by controller label.
 
     A spec without ``auto`` comes back as it is. The experiment is built once with placeholder
-    gains (ones) for the designed controllers, which the design does not read.
+    gains (ones) for the designed controllers, which the design does not read; a law that cannot be
+    designed keeps its ``auto``, so that :func:`~robotctl.build.build` reports it with every other
+    problem of the spec.
     """
     designed = [i for i, c in enumerate(spec.controllers) if c.designed]
     if not designed:
@@ -457,20 +459,17 @@ def designed_spec(spec: Spec, *, stability: Stability = sampled_loop) -> tuple[S
     data = spec.model_dump(mode="json")
     for i in designed:
         try:
-            names = controller_class(spec.controllers[i].kind, base_dir=spec.folder).gain_names
-        except (SpecError, KeyError):
-            build(spec)  # the kind's own error, worded by build
-            raise
-        data["controllers"][i]["gains"] = {g: [1.0] for g in names}
+            cls = controller_class(spec.controllers[i].kind, base_dir=spec.folder)
+        except (SpecError, KeyError):  # the kind's own error, worded by build with the others
+            continue
+        if cls.designable():
+            data["controllers"][i]["gains"] = {g: [1.0] for g in cls.gain_names}
     exp = build(spec_from_dict(data, source=spec.source))
     designs = {}
     for i in designed:
         c = spec.controllers[i]
         options = c.gains.auto if isinstance(c.gains, AutoGains) else AutoGainsOptions()
-        try:
-            designs[c.name] = design(exp, c.name, options, stability=stability)
-        except GainDesignError as exc:
-            raise SpecError(f"{spec.where}: controllers[{i}].gains: auto: {exc}") from None
+        designs[c.name] = design(exp, c.name, options, stability=stability)  # build refused an undesignable law
         data["controllers"][i]["gains"] = designs[c.name].gains
     return spec_from_dict(data, source=spec.source), designs
 

@@ -4,27 +4,41 @@ Every command module (:mod:`robotctl.cli`) imports its app and shared options fr
 registers itself on :data:`app`; nothing here imports a command module. A planned failure
 (:class:`~robotctl.errors.RobotctlError`) becomes one line on stderr and exit code 2; Ctrl-C during
 a long job writes what was finished and exits 130.
+
+Output width: every table fits 80 columns (:func:`table`: short headers explained under the table,
+numbers to 4 significant digits; ``--wide`` shows every column). The consoles are as wide as
+``COLUMNS`` says when it is set (a terminal or not), else as the terminal, else (output piped to a
+file or a log) :data:`PIPED_WIDTH` columns, so that lines a terminal would wrap stay whole in logs.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import re
+import shlex
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import Annotated, Any, Literal, NoReturn
 
 import typer
-from rich.console import Console
+from rich import box
+from rich.console import Console, Group, RenderableType
+from rich.constrain import Constrain
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
-from typer.core import TyperGroup
+from rich.table import Table
+from rich.text import Text
+from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 
 from robotctl.cli.progress import PlainProgress
 from robotctl.errors import RobotctlError
 from robotctl.execution import BACKENDS, ForkUnavailableError
+from robotctl.resume import ResumeError
 
 try:  # typer vendors click and bases its exceptions on TyperException
     from typer import TyperException as UsageErrors
@@ -32,7 +46,29 @@ except ImportError:  # pragma: no cover - a typer on the click package
     from click import ClickException as UsageErrors
 
 
-class OneLineErrors(TyperGroup):
+class PlainMetavars:
+    """Help that shows what to type: an argument by its name in capitals (``SPEC``; ``[SPEC]`` when optional, in
+    the usage line too), a flag without a type (no ``<bool>``); an option's metavar as given, else its type."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        params = super().get_params(ctx)  # type: ignore[misc]
+        for param in params:
+            if isinstance(param, TyperOption) and param.is_flag and param.metavar is None:
+                param.metavar = ""
+            elif isinstance(param, TyperArgument) and param.metavar is None:
+                param.metavar = param.name.upper()
+        return params
+
+    def collect_usage_pieces(self, ctx: Any) -> list[str]:
+        pieces = super().collect_usage_pieces(ctx)  # type: ignore[misc]
+        return [re.sub(r"^\{(.+)\}", r"\1", piece) for piece in pieces]  # a required argument: SPEC, not {SPEC}
+
+
+class PlainHelp(PlainMetavars, TyperCommand):
+    """Every command's class (:class:`PlainMetavars`)."""
+
+
+class OneLineErrors(PlainMetavars, TyperGroup):
     """The app's command group: a usage error (an option's bad value, an unknown option or command) is one
     ``error:`` line on stderr and exit code 2, as a :class:`~robotctl.errors.RobotctlError` is, instead of
     typer's boxed panel."""
@@ -45,6 +81,7 @@ class OneLineErrors(TyperGroup):
         standalone_mode: bool = True,
         **extra: Any,
     ) -> Any:
+        fit_consoles()
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         try:
@@ -54,6 +91,10 @@ class OneLineErrors(TyperGroup):
                 sys.exit(exc.exit_code)
             context = getattr(exc, "ctx", None)
             command = "robotctl" if context is None else context.command_path
+            if context is None or context.command is self:  # an option of a command the parser had not entered
+                given = list(sys.argv[1:] if args is None else args)
+                named = next((a for a in given if a in self.commands), None)
+                command = "robotctl" if named is None else f"robotctl {named}"
             print_error(f"{exc.format_message()} (`{command} -h` for help)")
             sys.exit(exc.exit_code)
         except typer.Abort:
@@ -62,7 +103,15 @@ class OneLineErrors(TyperGroup):
         sys.exit(code if isinstance(code, int) else 0)
 
 
-app = typer.Typer(
+class App(typer.Typer):
+    """The Typer app whose commands are :class:`PlainHelp` commands."""
+
+    def command(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs.setdefault("cls", PlainHelp)
+        return super().command(*args, **kwargs)
+
+
+app = App(
     cls=OneLineErrors,
     name="robotctl",
     no_args_is_help=True,
@@ -70,9 +119,28 @@ app = typer.Typer(
     rich_markup_mode="markdown",
     context_settings={"help_option_names": ["-h", "--help"]},
 )
-# Piped output (files, CI logs, tests) gets wide tables instead of rich's 80-column default.
-console = Console(width=None if sys.stdout.isatty() else 200)
-err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 200)
+PIPED_WIDTH = 200
+"""Columns of the output when it is not a terminal and ``COLUMNS`` is not set."""
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+def console_width(stream: Any) -> int | None:
+    """How wide the output on ``stream`` is: ``COLUMNS`` when set, else None (the terminal's) for a terminal,
+    else :data:`PIPED_WIDTH`."""
+    columns = os.environ.get("COLUMNS", "").strip()
+    if columns.isdigit() and int(columns) > 0:
+        return int(columns)
+    return None if stream.isatty() else PIPED_WIDTH
+
+
+def fit_consoles() -> None:
+    """Set both consoles' width for this invocation (:func:`console_width`; read when a command starts, since
+    the environment and the streams are the caller's then)."""
+    console.width = console_width(sys.stdout)  # type: ignore[assignment] - None: the terminal's
+    err_console.width = console_width(sys.stderr)  # type: ignore[assignment]
+
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
@@ -83,6 +151,9 @@ QUIET = typer.Option("--quiet", "-q", help="no progress bar and no tables: only 
 JSON = typer.Option("--json", help="machine-readable output on stdout: the same facts as the tables")
 """The ``--json`` of the commands that print tables."""
 
+
+WIDE = typer.Option("--wide", help="every column in the tables (the default ones fit 80 columns)")
+"""The ``--wide`` of the commands that print tables."""
 
 FORCE = typer.Option("--force", help="write into an --out folder (or over an --out file) that already exists")
 """The ``--force`` of the commands that take ``--out``."""
@@ -130,6 +201,32 @@ def print_error(message: str) -> None:
     err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
 
 
+def print_whole(text: str) -> None:
+    """``text`` on stdout as one line, literally: a path or a command to copy is never broken (a terminal may
+    still wrap it on screen)."""
+    console.print(text, highlight=False, markup=False, soft_wrap=True)
+
+
+def command_line(command: str, spec: str, options: dict[str, Any]) -> list[str]:
+    """``robotctl COMMAND SPEC`` with the ``options`` (name -> value, a list for a repeated option; None left out)
+    that decide what runs and where: the command that resumes a job."""
+    args = ["robotctl", command, spec]
+    for name, value in options.items():
+        for one in value if isinstance(value, list) else [value]:
+            if one is not None:
+                args += [f"--{name}", str(one)]
+    return args
+
+
+def print_resume(what: str, command: list[str], folder: Path) -> None:
+    """On stderr: ``what; resume with`` and, indented on one line to copy, ``command --resume folder``."""
+    err_console.print(
+        f"[yellow]{escape(what)}; resume with[/]\n  {escape(shlex.join([*command, '--resume', str(folder)]))}",
+        highlight=False,
+        soft_wrap=True,  # one line to copy, however long the paths
+    )
+
+
 def fail(message: str, code: int = EXIT_ERROR) -> NoReturn:
     """Print ``error: message`` on stderr (:func:`print_error`) and exit with ``code`` (never returns)."""
     print_error(message)
@@ -144,6 +241,8 @@ def worded(exc: RobotctlError) -> str:
     """
     if isinstance(exc, ForkUnavailableError):
         return f"{exc}; use --workers 1 or --backend ray"
+    if isinstance(exc, ResumeError):  # a sweep's or a study's folder
+        return f"--resume {exc.folder}: {exc.reason}"
     return str(exc)
 
 
@@ -236,3 +335,55 @@ def cell(value: object, digits: int = 4) -> str:
             return "nan"
         return str(int(value)) if value.is_integer() and abs(value) < 1e12 else f"{value:.{digits}g}"
     return str(value)
+
+
+LEGEND_WIDTH = 80
+"""Columns at most of the lines under a table (its legend and notes), however wide the console."""
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of a :func:`table`: its ``header``, what it means (``legend``, said under the table when the
+    column is shown), its alignment, and whether only ``--wide`` shows it."""
+
+    header: str
+    legend: str = ""
+    justify: Literal["left", "right"] = "right"
+    wide: bool = False
+    legend_name: str = ""  # the legend's name for it (several columns explained at once), else the header
+
+
+def table(
+    columns: Sequence[Column],
+    rows: Sequence[Sequence[Any]],
+    *,
+    title: str | None = None,
+    wide: bool = False,
+    notes: Sequence[str | Text] = (),
+) -> RenderableType:
+    """The one table style of the commands: the ``title`` on a line above; compact, so that the default columns
+    fit 80 columns, every cell whole (a cell too wide for a narrow terminal wraps, it is never cut); the legend
+    of the shown columns' abbreviations and then ``notes`` under it, one line each.
+
+    ``rows`` hold one cell per column (text, rich markup, or a renderable); ``wide`` shows the
+    columns marked ``wide`` too; ``notes`` are plain text (a :class:`~rich.text.Text` for style).
+    """
+    shown = [i for i, c in enumerate(columns) if wide or not c.wide]
+    grid = Table(box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, collapse_padding=True)
+    for i in shown:
+        grid.add_column(columns[i].header, justify=columns[i].justify, overflow="fold")
+    for row in rows:
+        grid.add_row(*(row[i] for i in shown))
+    legend = "; ".join(
+        f"{columns[i].legend_name or columns[i].header}: {columns[i].legend}" for i in shown if columns[i].legend
+    )
+    under: list[RenderableType] = [Text(legend, style="dim")] if legend else []
+    under += [note if isinstance(note, Text) else Text(note) for note in notes]
+    under = [Constrain(u, width=LEGEND_WIDTH) for u in under]
+    above = [Text(title, style="bold")] if title else []  # a line of its own: wrapped at the console's width
+    return Group(*above, grid, *under) if above or under else grid
+
+
+def warning_line(message: str) -> Text:
+    """``warning: message``, the word in yellow, the message literal (for a table's notes)."""
+    return Text.assemble(("warning:", "yellow"), " ", message)

@@ -6,9 +6,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
+from rich.console import RenderableType
 
-from robotctl.cli.app import JSON, QUIET, app, cell, console, fail, print_json, worded
+from robotctl.cli.app import JSON, QUIET, WIDE, Column, app, cell, console, fail, print_json, table, worded
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -19,68 +19,110 @@ EXIT_FAILED = 1
 
 OUTCOME_STYLE = {"can_settle": "green", "stable": "green", "will_not_settle": "yellow", "unstable": "bold red"}
 KIND_STYLE = {"prediction": "bold", "information": "", "explanation": "dim"}
+KIND_SHORT = {"prediction": "pred", "information": "info", "explanation": "expl"}
+"""A condition's kind as the 80-column table writes it (``--wide``: in full)."""
+
+PREDICTION_COLUMNS = (
+    Column("controller", justify="left"),
+    Column("prediction", justify="left"),
+    Column("radius", "the largest spectral radius of the sampled loop at a goal (< 1: stable)"),
+    Column("slowest mode at the goal", justify="left"),
+    Column("why", justify="left", wide=True),
+)
 
 
-def predictions_table(report: CheckReport) -> Table:
-    """One row per controller: the outcome, the largest spectral radius at a goal, and why."""
-    table = Table(title=f"{report.spec.name}: what each controller will do on {report.spec.robot.model}")
-    for header in ("controller", "prediction", "spectral radius", "slowest mode at the goal", "why"):
-        table.add_column(header, justify="right" if header == "spectral radius" else "left")
+def predictions_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
+    """One row per controller: the outcome, the largest spectral radius at a goal, the slowest mode; why (under the
+    table, or a column with ``wide``)."""
+    rows, notes = [], []
     for p in report.predictions.values():
         goals = [x for x in p.poses if x.pose.goal] or p.poses
         worst = max(goals, key=lambda x: x.radius)
         style = OUTCOME_STYLE.get(p.outcome, "white")
-        table.add_row(p.controller, f"[{style}]{p.outcome.replace('_', ' ')}[/]", cell(worst.radius, 6),
-                      worst.slowest.describe(), "; ".join(p.reasons))  # fmt: skip
-    return table
+        why = "; ".join(p.reasons)
+        rows.append([p.controller, f"[{style}]{p.outcome.replace('_', ' ')}[/]", cell(worst.radius, 6),
+                     worst.slowest.describe(), why])  # fmt: skip
+        if why and not wide:
+            notes.append(f"{p.controller}: {why}")
+    title = f"{report.spec.name}: what each controller will do on {report.spec.robot.model}"
+    return table(PREDICTION_COLUMNS, rows, title=title, wide=wide, notes=notes)
 
 
-def conditions_table(report: CheckReport) -> Table:
-    """Every condition: its kind, both sides with their numbers, and whether it holds."""
-    table = Table(title="conditions (prediction: what it rests on; information; explanation: idealised arms)")
-    for header in ("controller", "kind", "condition", "joint", "value", "", "bound", "result", "note"):
-        table.add_column(header, justify="right" if header in ("value", "bound") else "left")
+CONDITION_COLUMNS = (
+    Column("controller", justify="left"),
+    Column(
+        "kind",
+        "pred: a prediction rests on it; info: information; expl: an explanation (idealised arms)",
+        justify="left",
+    ),  # fmt: skip
+    Column("condition", justify="left"),
+    Column("joint", justify="left"),
+    Column("quantity", justify="left", wide=True),
+    Column("value"),
+    Column("bound", "the relation the value is held to"),
+    Column("result", justify="left"),
+    Column("note", justify="left", wide=True),
+)
+
+
+def conditions_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
+    """Every condition: its kind, both sides with their numbers, and whether it holds; under the table what each
+    condition compares and the notes of those that do not hold (``wide``: both in columns of their own)."""
+    rows = []
     for c in report.conditions:
         result = "[green]holds[/]" if c.holds else ("[bold red]fails[/]" if c.kind == "prediction" else "[yellow]no[/]")
-        kind = f"[{KIND_STYLE[c.kind]}]{c.kind}[/]" if KIND_STYLE[c.kind] else c.kind
-        table.add_row(
-            c.controller, kind, c.name, c.joint or "all", f"{c.quantity} = {cell(c.lhs)}", c.relation,
-            f"{c.bound} = {cell(c.rhs)}", result, c.note,
-        )  # fmt: skip
-    return table
+        name = c.kind if wide else KIND_SHORT.get(c.kind, c.kind)
+        kind = f"[{KIND_STYLE[c.kind]}]{name}[/]" if KIND_STYLE[c.kind] else name
+        rows.append([c.controller, kind, c.name, c.joint or "all", c.quantity, cell(c.lhs),
+                     f"{c.relation} {cell(c.rhs)}", result, c.note])  # fmt: skip
+    notes = []
+    if not wide:
+        compared = {c.name: f"{c.quantity} {c.relation} {c.bound}" for c in report.conditions}
+        notes = [f"{name}: {what}" for name, what in compared.items()]
+        notes += [f"{c.controller} {c.name} ({c.joint or 'all'}): {c.note}" for c in report.conditions
+                  if not c.holds and c.note]  # fmt: skip
+    title = "conditions (prediction: what it rests on; information; explanation: idealised arms)"
+    return table(CONDITION_COLUMNS, rows, title=title, wide=wide, notes=notes)
 
 
-def massless_table(report: CheckReport) -> Table:
+def massless_table(report: CheckReport, *, wide: bool = False) -> RenderableType:
     """The massless L2 figure of each controller's gains, beside the paper's figure."""
-    table = Table(title="massless L2 (eq. 19 of each joint alone, massless and frictionless: not a bound for an arm)")
-    for header in ("controller", "massless L2 (deg)", "paper (deg)", ""):
-        table.add_column(header, justify="left" if header in ("controller", "") else "right")
+    columns = (Column("controller", justify="left"), Column("massless L2 (deg)"), Column("paper (deg)"),
+               Column("", justify="left"))  # fmt: skip
+    rows = []
     for b in report.massless:
         remark = "[yellow]the paper reports less[/]" if b.paper_below else ""
-        table.add_row(b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark)
-    return table
+        rows.append([b.controller, cell(b.l2_deg), "" if b.paper_l2_deg is None else cell(b.paper_l2_deg), remark])
+    title = "massless L2 (eq. 19 of each joint alone, massless and frictionless: not a bound for an arm)"
+    return table(columns, rows, title=title, wide=wide)
 
 
-def design_table(design: GainDesign) -> Table:
+def design_table(design: GainDesign, *, wide: bool = False) -> RenderableType:
     """One controller's designed gains: per joint its bandwidth and what set it, the gains, and what the model says."""
-    table = Table(title=f"{design.label} ({design.kind}): gains designed from the model")
-    headers = ["joint", "bandwidth (Hz)", "set by", *design.gains, "clips (ms)", "rest band (deg)", "band (deg)"]
-    for header in headers:
-        table.add_column(header, justify="left" if header in ("joint", "set by") else "right")
+    columns = [
+        Column("joint", justify="left"),
+        Column("Hz", "the closed-loop bandwidth"),
+        Column("set by", justify="left"),
+        *(Column(g) for g in design.gains),
+        Column("clips ms", "how long the modelled step clips the torque"),
+        Column("rest deg", "where dry friction can hold the joint from the goal, at most"),
+        Column("band deg", "the settling band"),
+    ]
+    rows = []
     for j, joint in enumerate(design.joints):
         gains = [cell(values[j]) for values in design.gains.values()]
-        table.add_row(joint.joint, cell(joint.bandwidth_hz), joint.limited_by, *gains, cell(joint.saturation_ms),
-                      cell(joint.rest_band_deg), cell(joint.band_deg))  # fmt: skip
-    return table
+        rows.append([joint.joint, cell(joint.bandwidth_hz), joint.limited_by, *gains, cell(joint.saturation_ms),
+                     cell(joint.rest_band_deg), cell(joint.band_deg)])  # fmt: skip
+    return table(columns, rows, title=f"{design.label} ({design.kind}): gains designed from the model", wide=wide)
 
 
-def _print_designs(spec: Path, *, as_json: bool, quiet: bool) -> None:
+def _print_designs(spec: Path, *, as_json: bool, quiet: bool, wide: bool) -> None:
     """``--design``: the designed gains of every ``gains: auto`` controller; nothing runs."""
     from robotctl.analysis.design import GAIN_MARGIN, designed_spec
-    from robotctl.spec import load_spec
+    from robotctl.build import load
 
     try:
-        _, designs = designed_spec(load_spec(spec))
+        _, designs = designed_spec(load(spec))
     except RobotctlError as exc:
         fail(worded(exc))
         return
@@ -92,7 +134,7 @@ def _print_designs(spec: Path, *, as_json: bool, quiet: bool) -> None:
         return
     for design in designs.values():
         if not quiet:
-            console.print(design_table(design))
+            console.print(design_table(design, wide=wide))
         stable, side = ("stable", "<") if design.stability < 1.0 else ("NOT stable", ">=")
         console.print(
             f"{design.label}: the loop with every gain times {GAIN_MARGIN:g} is {stable} (spectral radius "
@@ -109,6 +151,7 @@ def check(
     strict: Annotated[
         bool, typer.Option("--strict", help="exit 1 when a controller is not predicted to settle (or stay stable)")
     ] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
     design: Annotated[
         bool, typer.Option("--design", help="print the gains designed for each 'gains: auto' controller, and stop")
@@ -127,7 +170,7 @@ def check(
     from robotctl.analysis.check import check as check_spec
 
     if design:
-        _print_designs(spec, as_json=as_json, quiet=quiet)
+        _print_designs(spec, as_json=as_json, quiet=quiet, wide=wide)
         return
     try:
         report = check_spec(spec)
@@ -137,10 +180,10 @@ def check(
     if as_json:
         print_json(report.as_dict())
     elif not quiet:
-        console.print(predictions_table(report))
-        console.print(conditions_table(report))
+        console.print(predictions_table(report, wide=wide))
+        console.print(conditions_table(report, wide=wide))
         if report.massless:
-            console.print(massless_table(report))
+            console.print(massless_table(report, wide=wide))
     if not as_json:
         console.print(report.summary_line(), highlight=False, markup=False, soft_wrap=True)
     if strict and report.doubtful:

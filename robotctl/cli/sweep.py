@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+from rich.console import RenderableType
 from rich.markup import escape
 from rich.progress import MofNCompleteColumn, ProgressColumn, Task, TimeElapsedColumn
-from rich.table import Table
 from rich.text import Text
 
 from robotctl.cli.app import (
@@ -24,15 +24,21 @@ from robotctl.cli.app import (
     FORCE,
     JSON,
     QUIET,
+    WIDE,
     Backend,
+    Column,
     app,
     cell,
+    command_line,
     console,
-    err_console,
     fail,
     prepare_out,
     print_json,
+    print_resume,
+    print_whole,
     progress_bar,
+    table,
+    warning_line,
     worded,
 )
 from robotctl.errors import RobotctlError, SpecError
@@ -40,7 +46,6 @@ from robotctl.errors import RobotctlError, SpecError
 if TYPE_CHECKING:
     import pandas as pd
 
-    from robotctl.spec import Spec
     from robotctl.sweep.driver import SweepResult
 
 VARY_HELP = (
@@ -92,40 +97,6 @@ def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
     return key, parsed
 
 
-def sweep_spec(spec: str, vary: dict[str, dict[str, Any]], *, count: int | None, seed: int | None) -> Spec:
-    """The spec at ``spec`` (a path or a built-in name) with the command line's sweep settings written in.
-
-    ``vary``: the ``--vary`` entries (:func:`parse_vary`), which replace the spec's ``sweep.vary``.
-    """
-    from robotctl.resources import spec_path
-    from robotctl.spec import read_yaml, spec_from_dict
-
-    path = spec_path(spec)
-    data = read_yaml(path)
-    if not isinstance(data, dict):
-        return spec_from_dict(data, source=path)  # its own error: not a mapping
-    settings = dict(data.get("sweep") or {})
-    if vary:
-        settings["vary"] = vary
-    if count is not None:
-        settings["count"] = count
-    if seed is not None:
-        settings["seed"] = seed
-    if settings:
-        data["sweep"] = settings
-    return spec_from_dict(data, source=path)
-
-
-def command_line(spec: str, options: dict[str, Any]) -> list[str]:
-    """``robotctl sweep SPEC`` with the options that decide what runs and where (not --out, --force, -q)."""
-    args = ["robotctl", "sweep", spec]
-    for name, value in options.items():
-        for one in value if isinstance(value, list) else [value]:
-            if one is not None:
-                args += [f"--{name}", str(one)]
-    return args
-
-
 @app.command()
 def sweep(
     spec: Annotated[
@@ -154,6 +125,7 @@ def sweep(
         typer.Option(help="a sweep folder of the same spec and options: run only its missing batches, then summarise"),
     ] = None,
     as_json: Annotated[bool, JSON] = False,
+    wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
 ) -> None:
     """Run every controller of SPEC over every variation its sweep names; write a sweep folder.
@@ -168,7 +140,7 @@ def sweep(
     figures, `report.md`, and rerun recordings of each controller's best and worst sample.
     Everything is checked before the first batch runs.
     """
-    from robotctl.sweep.plan import plan_sweep
+    from robotctl.sweep.plan import plan_sweep, with_sweep_settings
 
     quiet = quiet or as_json
     given: dict[str, dict[str, Any]] = {}
@@ -176,31 +148,30 @@ def sweep(
         if out is not None and resume is not None:
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
         given = dict(parse_vary(v) for v in vary or [])
-        loaded = sweep_spec(spec, given, count=count, seed=seed)
+        loaded = with_sweep_settings(spec, vary=given, count=count, seed=seed)
         plan = plan_sweep(loaded)
         if out is not None:
             prepare_out(out, force=force)
         options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
                    "address": address}  # fmt: skip
-        command = command_line(spec, options)
+        command = command_line("sweep", spec, options)
         result = _run(plan, dict(out=out, force=force, resume=resume, backend=backend.value, workers=workers,
                       address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
     except RobotctlError as exc:
         fail(sweep_words(exc, given))
-    _report(result, command=command, as_json=as_json, quiet=quiet)
+    _report(result, command=command, as_json=as_json, quiet=quiet, wide=wide)
 
 
 def sweep_words(exc: RobotctlError, given: dict[str, Any]) -> str:
-    """A library error of the sweep in the command line's words: ``--vary`` for its keys, ``--resume`` for folders."""
+    """A library error of the sweep in the command line's words: ``--vary`` for its keys (``--resume`` for folders:
+    :func:`~robotctl.cli.app.worded`)."""
     from robotctl.sweep.driver import UnitsLost
-    from robotctl.sweep.plan import NoSweepError, SweepFolderError, VaryError
+    from robotctl.sweep.plan import NoSweepError, VaryError
 
     if isinstance(exc, VaryError) and exc.key in given:
         return f"{exc.where}: --vary {exc.key}: {exc.problem}"
     if isinstance(exc, NoSweepError):
         return f"{exc} (or --vary KEY=VALUES on the command line)"
-    if isinstance(exc, SweepFolderError):
-        return f"--resume {exc.folder}: {exc.reason}"
     if isinstance(exc, UnitsLost):
         return f"{exc} (--resume it to run the rest)"
     return worded(exc)
@@ -220,7 +191,7 @@ def _run(plan, args: dict, *, quiet: bool) -> SweepResult:  # noqa: ANN001 - a S
         return run_sweep(plan, progress=progress, **args)
 
 
-def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bool) -> None:
+def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bool, wide: bool) -> None:
     """The summary table (or JSON), the figures of the run, the folder; exit 130 if interrupted."""
     facts, folder = result.facts, result.folder
     overall = None if result.summary is None else _overall(result.summary)
@@ -236,7 +207,8 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
         )
     else:
         if not quiet and overall is not None:
-            console.print(overall_table(overall, title=f"{result.plan.spec.name}: {facts['samples']} samples"))
+            title = f"{result.plan.spec.name}: {facts['samples']} samples"
+            console.print(overall_table(overall, title=title, wide=wide))
         if not quiet:
             console.print(
                 f"{facts['runs']} runs of {facts['simulated_time_per_run_s']:g} s; {facts['units_run_now']} of "
@@ -245,13 +217,8 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
             )
         if result.interrupted:
             done = len(result.rows["sample"].unique()) if len(result.rows) else 0
-            err_console.print(
-                f"[yellow]interrupted: {done} of {facts['samples']} samples kept; resume with[/]\n"
-                f"  {escape(shlex.join([*command, '--resume', str(folder)]))}",
-                highlight=False,
-                soft_wrap=True,  # one line to copy, however long the paths
-            )
-        console.print(f"sweep folder: {folder}")
+            print_resume(f"interrupted: {done} of {facts['samples']} samples kept", command, folder)
+        print_whole(f"sweep folder: {folder}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
 
@@ -264,20 +231,35 @@ def _overall(summary: pd.DataFrame) -> pd.DataFrame:
     return summary.loc[keep, columns].reset_index(drop=True)
 
 
-def overall_table(overall: pd.DataFrame, *, title: str) -> Table:
-    """Per controller over all samples: runs, L2 mean with its 95 % interval, median, success rate with its interval."""
-    table = Table(title=title)
-    table.add_column("controller")
-    for header in ("runs", "L2 mean (deg)", "95 % CI", "L2 median (deg)", "settled", "95 % CI"):
-        table.add_column(header, justify="right")
+def overall_table(overall: pd.DataFrame, *, title: str, wide: bool = False) -> RenderableType:
+    """Per controller over all samples: runs, L2 mean with its 95 % interval, median, success rate with its
+    interval; an interval of the mean from fewer than :data:`~robotctl.sweep.summary.FEW_VALUES` values marked."""
+    from robotctl.sweep.report import FEW_MARK, FEW_NOTE
+    from robotctl.sweep.summary import FEW_VALUES
+
+    columns = [
+        Column("controller", justify="left"),
+        Column("runs"),
+        Column("L2 mean", "the mean L2 index (deg) and its 95 % bootstrap interval"),
+        Column("95 % CI"),
+        Column("median", "the median L2 index, deg", wide=True),
+        Column("settled", "the share of runs that settled and its 95 % Wilson interval"),
+        Column("95 % CI"),
+    ]
+    rows, rough = [], False
     for _, row in overall.iterrows():
-        table.add_row(
-            str(row["controller"]),
-            str(int(row["runs"])),
-            cell(float(row["mean"])),
-            f"[{cell(float(row['ci_low']))}, {cell(float(row['ci_high']))}]",
-            cell(float(row["median"])),
-            f"{100 * row['success_rate']:.1f} %",
-            f"[{100 * row['success_ci_low']:.1f}, {100 * row['success_ci_high']:.1f}] %",
+        few = int(row["n"]) < FEW_VALUES and row["ci_low"] == row["ci_low"]
+        rough = rough or few
+        rows.append(
+            [
+                str(row["controller"]),
+                str(int(row["runs"])),
+                cell(float(row["mean"])),
+                f"[{cell(float(row['ci_low']))}, {cell(float(row['ci_high']))}]" + (FEW_MARK if few else ""),
+                cell(float(row["median"])),
+                f"{100 * row['success_rate']:.1f} %",
+                f"[{100 * row['success_ci_low']:.1f}, {100 * row['success_ci_high']:.1f}] %",
+            ]
         )
-    return table
+    notes = [warning_line(FEW_NOTE)] if rough else []
+    return table(columns, [[escape(c) for c in r] for r in rows], title=title, wide=wide, notes=notes)

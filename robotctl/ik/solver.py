@@ -18,10 +18,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from robotctl.end_effector import EndEffectorChoice
 from robotctl.errors import ModelError, RobotctlError, SpecError, whole_number
+from robotctl.ik import DEFAULT_NEAR
 from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
-from robotctl.ik.near import nearest
+from robotctl.ik.near import nearest, preferred_pose
 from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, resolve_options
 from robotctl.ik.reachability import beyond_reach, judge, search, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
@@ -433,10 +435,44 @@ def solve_ik(
     seed: int = 0,
     tol: float = DEFAULT_TOL,
     refine: bool = False,
+    attempts: int = DEFAULT_ATTEMPTS,
     fixed: Mapping[str, float] | None = None,
     options: Mapping[str, Any] | None = None,
+    near: str | Sequence[float] | np.ndarray | None = DEFAULT_NEAR,
+    orientation: Sequence[float] | np.ndarray | None = None,
+    site: str | None = None,
+    body: str | None = None,
+    offset: Sequence[float] | None = None,
 ) -> IkResult:
-    """One IK solve (builds an :class:`IkSolver`; keep one yourself to solve many targets)."""
+    """One IK solve: what ``robotctl ik --target X Y Z`` answers, with the same options and defaults.
+
+    ``robot``: a loaded arm, or a built-in name or MJCF path, loaded as ``robotctl ik`` loads it (its
+    servos count as joints, IK needs no torque). Its end effector: ``site``, or ``body`` with an
+    ``offset`` (m, in the body's frame), else the default rule (a site ``end_effector``, else
+    ``attachment_site``, else the last body of the controlled chain). ``fixed``: the joints held, rad (None: the robot's
+    default, amiri_5dof's joint5 = 1.57; ``{}``: none; ``--fix joint=value`` adds to the default).
+    ``near``: the pose preferred among the solutions (:func:`~robotctl.ik.near.preferred_pose`: the
+    ``home`` keyframe by default, a keyframe's name, angles, or None). The rest as
+    :meth:`IkSolver.solve`; build an :class:`IkSolver` yourself to solve many targets.
+    """
     if isinstance(robot, str):
-        robot = Robot.load(robot)
-    return IkSolver(robot, fixed=fixed).solve(target, method=method, seed=seed, tol=tol, refine=refine, options=options)
+        chosen = site is not None or body is not None or offset is not None
+        choice = EndEffectorChoice(site=site, body=body, offset=tuple(offset or (0.0, 0.0, 0.0))) if chosen else None
+        robot = Robot.load(robot, actuators="kinematic", end_effector=choice)
+    elif site is not None or body is not None or offset is not None:
+        if site is not None:
+            robot.site(site)  # NoFrameError names the model's sites
+        raise SpecError(
+            "site, body, offset: give the end effector with the robot's name or path (a loaded robot has its own)"
+        )
+    return IkSolver(robot, fixed=fixed).solve(
+        target,
+        method=method,
+        seed=seed,
+        tol=tol,
+        refine=refine,
+        attempts=attempts,
+        options=options,
+        near=preferred_pose(near, robot),
+        orientation=orientation,
+    )

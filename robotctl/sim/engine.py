@@ -11,10 +11,11 @@ numbers do not depend on the company it runs in. At every control tick ``k`` (``
    derivatives qdot_ref, qddot_ref (zeros for a reference that only holds set-points), q_meas,
    qdot_est, q~ = q_ref - q_meas and, if it uses it, the nominal model's g(q_meas); a controller
    that declares it (:attr:`~robotctl.control.Controller.needs`) also gets the nominal model's
-   M(q_meas) and bias forces at (q_meas, qdot_est) (:class:`~robotctl.sim.physics.Dynamics`), and
-   the task-space context: the end effector's pose, velocity and Jacobian, M(q_meas)^-1 and the
-   Cartesian reference (:class:`~robotctl.sim.task_space.TaskSpace`), each computed for such a law
-   alone: a law that declares nothing costs nothing more;
+   M(q_meas) and bias forces at (q_meas, qdot_est) (:class:`~robotctl.sim.physics.Dynamics`),
+   g, M and the bias forces at the reference (q_ref, qdot_ref), and the task-space context: the end
+   effector's pose, velocity and Jacobian, M(q_meas)^-1 and the Cartesian reference
+   (:class:`~robotctl.sim.task_space.TaskSpace`), each computed for such a law alone
+   (:mod:`robotctl.sim.requests`): a law that declares nothing costs nothing more;
 4. its torque is clipped to the actuator limits and held (zero-order hold) for the
    ``dt / physics_dt`` physics steps until the next tick; with a control delay of ``d`` ticks
    (``delay_ticks``) the torque computed at tick ``k`` is the one applied at tick ``k + d``, and
@@ -54,10 +55,9 @@ from robotctl.logs import Status, Trajectory
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim.divergence import Divergence, DivergenceCheck
-from robotctl.sim.physics import Dynamics, Gravity, make_physics
+from robotctl.sim.physics import Gravity, make_physics
+from robotctl.sim.requests import Evaluators, Requested
 from robotctl.sim.rollouts import Rollouts
-from robotctl.sim.task_space import TASK_NEEDS, TaskSpace
-from robotctl.sim.task_space import bind as bind_task_space
 from robotctl.tasks import Schedule
 from robotctl.timing import substeps_of
 
@@ -107,26 +107,14 @@ class Engine:
         physics_models = [m for m, _ in adopted] if adopted else None
         self.physics = make_physics(robot, self.size, threads=threads, models=physics_models)
         self._gravity: tuple[Gravity, Gravity] | None = None
-        self._dynamics: dict[bool, Dynamics] = {}
-        self._task_space: dict[bool, TaskSpace] = {}
+        self.evaluators = Evaluators(robot, self.size)
+        """The nominal model's evaluators of the context fields laws ask for (:mod:`robotctl.sim.requests`)."""
 
     def gravity_slots(self) -> tuple[Gravity, Gravity]:
         """Two evaluators of the nominal model's g(q) for B rollouts (this tick's and the last one's)."""
         if self._gravity is None:
             self._gravity = (Gravity(self.robot, self.size), Gravity(self.robot, self.size))
         return self._gravity
-
-    def dynamics(self, *, bias: bool) -> Dynamics:
-        """The evaluator of the nominal model's M(q) (and, with ``bias``, its bias forces) for B rollouts."""
-        if bias not in self._dynamics:
-            self._dynamics[bias] = Dynamics(self.robot, self.size, bias=bias)
-        return self._dynamics[bias]
-
-    def task_space(self, *, inverse_mass: bool) -> TaskSpace:
-        """The evaluator of the end effector's pose, velocity and Jacobian (and, with ``inverse_mass``, M(q)^-1)."""
-        if inverse_mass not in self._task_space:
-            self._task_space[inverse_mass] = TaskSpace(self.robot, self.size, inverse_mass=inverse_mass)
-        return self._task_space[inverse_mass]
 
     def run(
         self, controller: Controller, schedule: Schedule | Sequence[Schedule], *, progress: Progress | None = None
@@ -245,14 +233,8 @@ class _Run:
         self.inv_dt = np.full(self.shape, 1.0 / dt)
         self.ctx = ControlContext(self.shape, dt=dt)
         needs = controller.needs
-        self.dynamics = engine.dynamics(bias="bias" in needs) if needs & {"mass_matrix", "bias"} else None
-        if self.dynamics is not None:
-            self.ctx.mass_matrix = self.dynamics.mass_matrix if "mass_matrix" in needs else None
-            self.ctx.bias = self.dynamics.bias if "bias" in needs else None
-        self.task_space, self.cartesian = None, None
-        if needs & TASK_NEEDS:
-            self.task_space = engine.task_space(inverse_mass="inverse_mass_matrix" in needs)
-            bind_task_space(self.ctx, self.task_space, needs)
+        self.requested = Requested.of(engine.evaluators, needs, self.ctx)
+        self.cartesian = None
         if "task_space" in needs:
             self.cartesian = _cartesian_references(schedule, dt, B)
             self.ctx.posture = q0
@@ -309,8 +291,7 @@ class _Run:
         qt, vt = physics.q, physics.v
         noisy, delay, applied = self.noise is not None, self.delay, self.applied
         noise = self.noise[start:stop] if noisy else self.time[start:stop]  # (a placeholder without noise)
-        dynamics, moving, task_space = self.dynamics, self.rates is not None, self.task_space
-        cartesian = None
+        requested, moving, cartesian = self.requested, self.rates is not None, None
         if self.cartesian is not None:
             cartesian = zip(*(repeat(None) if a is None else a[start:stop] for a in self.cartesian), strict=False)
         rates = zip(self.rates[0][start:stop], self.rates[1][start:stop], strict=True) if moving else None
@@ -347,14 +328,8 @@ class _Run:
                         ctx.gravity = slot.g
                 if moving:
                     ctx.qdot_ref, ctx.qddot_ref = next(rates)
-                if dynamics is not None:
-                    np.copyto(dynamics.q, qm)
-                    np.copyto(dynamics.v, qdot)
-                    dynamics.compute(ids)
-                if task_space is not None:
-                    np.copyto(task_space.q, qm)
-                    np.copyto(task_space.v, qdot)
-                    task_space.compute(ids)
+                if requested is not None:
+                    requested.compute(qm, qdot, rk, ctx.qdot_ref, ids)
                 if cartesian is not None:
                     ctx.x_ref, ctx.quat_ref, ctx.xdot_ref, ctx.xddot_ref = next(cartesian)
                 ctx.t, ctx.q_ref, ctx.q_meas = t, rk, qm

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from robotctl.analysis.design import designed_spec
-from robotctl.build import Experiment, build
+from robotctl.build import Experiment, build, load
 from robotctl.errors import RobotctlError, SpecError, UnknownNameError
 from robotctl.execution import BACKENDS, checked_workers, open_backend
 from robotctl.interrupts import SigintGuard
@@ -39,7 +39,7 @@ from robotctl.optim import (
 from robotctl.prefetch import prefetch
 from robotctl.resources import CONFIGS_DIR
 from robotctl.results import prepare_folder, versions
-from robotctl.spec import Spec, TuneSpec, load_spec
+from robotctl.spec import Spec, TuneSpec
 from robotctl.tune.output import tuned_spec_of, write_tune_dir
 from robotctl.tune.problem import CandidateRollouts, Scores, TuneProblem, make_problem
 from robotctl.tune.result import TuneResult
@@ -100,7 +100,7 @@ def plan(
     ``tune.method`` names several methods is a study (:mod:`robotctl.tune.study`): here it needs
     ``method``.
     """
-    spec = spec if isinstance(spec, Spec) else load_spec(DEFAULT_SPEC if spec is None else spec)
+    spec = load(DEFAULT_SPEC if spec is None else spec)
     spec = designed_spec(spec)[0]  # gains: auto: the tuning starts from the designed gains, its box around them
     settings = spec.tune or TuneSpec()
     if method is None:
