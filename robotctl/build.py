@@ -104,7 +104,7 @@ def section_seeds(spec: Spec) -> Seeds:
     def own(seed: int | None) -> int:
         return spec.seed if seed is None else seed
 
-    task = spec.task
+    task = getattr(spec, "task", None)  # a partial spec (robotctl.spec.PartialSpec) whose task did not validate: none
     return Seeds(
         spec=spec.seed,
         task=own(task.seed if isinstance(task, RandomSetpointsTask) else None),
@@ -597,10 +597,7 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
     if isinstance(c.gains, AutoGains):  # what the design will need of the law, then the refusal to build undesigned
         if not cls.designable():
             problems.add(f"controllers[{index}].gains: auto: {GainDesignError(cls.__name__)}")
-        try:
-            cls.check_gravity_option(c.gravity_compensation)
-        except SpecError as exc:
-            problems.add(f"controllers[{index}].gravity_compensation: {exc}")
+        _check_gravity_option(cls, c, index, problems)
         problems.raise_if_any()
         raise UndesignedGainsError(
             f"{where}.gains: auto: designed gains are made before the experiment is built "
@@ -615,10 +612,7 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
             cls.check_gain_names(c.gains)
         except SpecError as exc:
             problems.add(f"controllers[{index}].gains: {exc}")
-        try:
-            cls.check_gravity_option(c.gravity_compensation)
-        except SpecError as exc:
-            problems.add(f"controllers[{index}].gravity_compensation: {exc}")
+        _check_gravity_option(cls, c, index, problems)
         problems.raise_if_any()
     try:
         return cls(gains, gravity_compensation=c.gravity_compensation)
@@ -626,6 +620,14 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         raise SpecError(f"{where}.gravity_compensation: {exc}") from None
     except SpecError as exc:
         raise SpecError(f"{where}.gains: {exc}") from None
+
+
+def _check_gravity_option(cls: type[Controller], c: ControllerSpec, index: int, problems: Problems) -> None:
+    """Record in ``problems`` a gravity option ``controllers[index]`` gives a law without one."""
+    try:
+        cls.check_gravity_option(c.gravity_compensation)
+    except SpecError as exc:
+        problems.add(f"controllers[{index}].gravity_compensation: {exc}")
 
 
 def build(spec: Spec, *, arm: Arm | None = None) -> Experiment:

@@ -175,3 +175,35 @@ def test_a_tuning_starts_from_the_designed_gains_in_a_box_around_them() -> None:
         np.testing.assert_array_equal(tuning.problem.start[g], values)
     np.testing.assert_allclose(tuning.problem.lower, 0.1 * np.concatenate([start["kp"], start["kv"]]))
     np.testing.assert_allclose(tuning.problem.upper, 10 * np.concatenate([start["kp"], start["kv"]]))
+
+
+def test_gains_auto_goes_through_the_specs_problems_in_one_pass(tmp_path: Path) -> None:
+    """A law that cannot be designed is one of the spec's problems, listed with the others; a designable auto is
+    no problem of a spec whose schema fails elsewhere (its design comes once the spec is whole)."""
+    law = tmp_path / "law.py"
+    law.write_text(
+        "from robotctl.control import Controller\n"
+        "class Plain(Controller):\n"
+        "    gain_names = ('k',)\n"
+        "    def torque(self, ctx):\n"
+        "        return self.gains['k'] * ctx.error\n"
+    )
+    data = arm_spec("gripper_arm_6dof")
+    data["task"]["q_d_offset"] = [0.1, 0.2]  # 6 joints
+    data["controllers"] = [{"kind": f"{law}:Plain", "gains": "auto"}, {"kind": "pd", "gains": "auto"}]
+    path = tmp_path / "two.yaml"
+    path.write_text(yaml.safe_dump(data))
+    for args in (["check", str(path)], ["run", str(path), "--out", str(tmp_path / "run")], ["check", "--design",
+                                                                                              str(path)]):  # fmt: skip
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2, result.output
+        assert "2 problems" in result.output and "task.q_d_offset" in result.output, result.output
+        assert "controllers[0].gains: auto: Plain does not say how to design its gains" in result.output
+        assert "controllers[1]" not in result.output and "Traceback" not in result.output
+    assert not (tmp_path / "run").exists()
+    data = arm_spec("gripper_arm_6dof")
+    data["task"]["durtion"] = 1.0
+    path.write_text(yaml.safe_dump(data))
+    result = runner.invoke(app, ["check", str(path)])
+    assert result.exit_code == 2 and "task.durtion" in result.output and "duration" in result.output, result.output
+    assert "controllers" not in result.output, result.output

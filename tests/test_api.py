@@ -77,3 +77,29 @@ def test_solve_ik() -> None:
     servo = json.loads(command("ik", "--robot", "servo_arm_6dof", "--target", "0.3", "0.1", "0.4", "--json"))
     servo_api = robotctl.solve_ik("servo_arm_6dof", [0.3, 0.1, 0.4])  # its servos count as joints, as in the CLI
     assert list(servo["q"].values()) == servo_api.q.tolist()
+
+
+def test_check_and_run_design_gains_auto_as_the_commands_do(tmp_path: Path) -> None:
+    import yaml
+
+    from .conftest import arm_spec
+
+    spec = tmp_path / "auto.yaml"
+    spec.write_text(yaml.safe_dump(arm_spec("redundant_arm_7dof", duration=0.3)))
+    assert json.loads(command("check", str(spec), "--json")) == json.loads(json.dumps(robotctl.check(spec).as_dict()))
+    command("run", str(spec), "--out", str(tmp_path / "cli"), "-q")
+    result = robotctl.run(spec, out=tmp_path / "api")
+    assert (tmp_path / "cli" / "metrics.csv").read_bytes() == (tmp_path / "api" / "metrics.csv").read_bytes()
+    assert (tmp_path / "cli" / "spec.yaml").read_text() == (tmp_path / "api" / "spec.yaml").read_text()
+    assert result.experiment.designs["pd"]["gains"] == yaml.safe_load((tmp_path / "api" / "spec.yaml").read_text())[
+        "controllers"][0]["gains"]  # fmt: skip
+
+
+def test_solve_ik_at_a_body_end_effector() -> None:
+    """The arm with no site, its end effector a body with an offset: --body and --offset, and body= and offset=."""
+    target = ["0.4", "0.1", "0.5"]
+    cli = json.loads(command("ik", "--robot", "redundant_arm_7dof", "--target", *target, "--body", "link7",
+                             "--offset", "0", "0", "0.1", "--json"))  # fmt: skip
+    api = robotctl.solve_ik("redundant_arm_7dof", [0.4, 0.1, 0.5], body="link7", offset=[0, 0, 0.1])
+    assert list(cli["q"].values()) == api.q.tolist() and cli["verdict"] == api.verdict == "reached"
+    assert api.end_effector.kind == "body" and api.end_effector.offset == (0.0, 0.0, 0.1)
