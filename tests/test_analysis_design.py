@@ -141,8 +141,9 @@ def test_a_given_bandwidth_is_every_joints(tmp_path: Path) -> None:
     assert {j.limited_by for j in d.joints} == {"bandwidth_hz"}
 
 
-def test_a_law_without_a_design_is_refused_and_one_with_a_design_is_designed(tmp_path: Path) -> None:
-    law = tmp_path / "law.py"
+def plain_law(folder: Path) -> Path:
+    """A user's law file whose class ``Plain`` does not say how to design its gains."""
+    law = folder / "law.py"
     law.write_text(
         "from robotctl.control import Controller\n"
         "class Plain(Controller):\n"
@@ -150,6 +151,11 @@ def test_a_law_without_a_design_is_refused_and_one_with_a_design_is_designed(tmp
         "    def torque(self, ctx):\n"
         "        return self.gains['k'] * ctx.error\n"
     )
+    return law
+
+
+def test_a_law_without_a_design_is_refused_and_one_with_a_design_is_designed(tmp_path: Path) -> None:
+    law = plain_law(tmp_path)
     data = {**arm_spec("gripper_arm_6dof"), "controllers": [{"kind": f"{law}:Plain", "gains": "auto"}]}
     with pytest.raises(SpecError, match=r"controllers\[0\]\.gains: auto: Plain does not say how to design its gains"):
         designed_spec(spec_from_dict(data))
@@ -180,14 +186,7 @@ def test_a_tuning_starts_from_the_designed_gains_in_a_box_around_them() -> None:
 def test_gains_auto_goes_through_the_specs_problems_in_one_pass(tmp_path: Path) -> None:
     """A law that cannot be designed is one of the spec's problems, listed with the others; a designable auto is
     no problem of a spec whose schema fails elsewhere (its design comes once the spec is whole)."""
-    law = tmp_path / "law.py"
-    law.write_text(
-        "from robotctl.control import Controller\n"
-        "class Plain(Controller):\n"
-        "    gain_names = ('k',)\n"
-        "    def torque(self, ctx):\n"
-        "        return self.gains['k'] * ctx.error\n"
-    )
+    law = plain_law(tmp_path)
     data = arm_spec("gripper_arm_6dof")
     data["task"]["q_d_offset"] = [0.1, 0.2]  # 6 joints
     data["controllers"] = [{"kind": f"{law}:Plain", "gains": "auto"}, {"kind": "pd", "gains": "auto"}]
