@@ -44,6 +44,7 @@ from robotctl.control.loading import absolute_kind, build_controller, controller
 from robotctl.errors import ModelError, SpecError, UnknownNameError
 from robotctl.robot import NoSiteError, Robot
 from robotctl.sensors import Encoders
+from robotctl.sim.faults import is_built_in, raised
 from robotctl.spec import (
     ControllerSpec,
     IkWaypointsTask,
@@ -446,6 +447,10 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         raise SpecError(f"{where}.gravity_compensation: {exc}") from None
     except SpecError as exc:
         raise SpecError(f"{where}.gains: {exc}") from None
+    except Exception as exc:  # a user law's constructor: its fault, named in one line
+        if is_built_in(cls):
+            raise
+        raise SpecError(f"{where}.kind: {c.kind}: {cls.__name__}(...) {raised(exc, cls)}") from None
 
 
 def build(spec: Spec, *, arm: Arm | None = None) -> Experiment:

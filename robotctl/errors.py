@@ -66,6 +66,18 @@ class ModelError(RobotctlError):
         self.field = field
 
 
+class RunFailedError(RobotctlError):
+    """A run whose results the command needs failed: controller ``label``'s law raised or returned what cannot be
+    applied (``message``, from :mod:`robotctl.sim.faults`). Not bad input: the CLI exits 1, not 2."""
+
+    def __init__(self, label: str, message: str) -> None:
+        self.label, self.message = label, message
+        super().__init__(label, message)  # both, so that the error crosses to and from worker processes
+
+    def __str__(self) -> str:
+        return f"controller {self.label}: {self.message}"
+
+
 def first_line(exc: BaseException, default: str = "") -> str:
     """The first non-empty line of an exception's message (for one-line errors), else ``default``."""
     text = str(exc).strip()

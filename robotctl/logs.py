@@ -12,7 +12,8 @@ class Status(StrEnum):
     """How a rollout ended; the value is what tables and ``summary.json`` say."""
 
     OK = "ok"
-    DIVERGED = "diverged"
+    DIVERGED = "diverged"  # the physics or the torque blew up (a MuJoCo warning, a non-finite torque)
+    FAILED = "failed"  # a user law raised or returned what cannot be applied (robotctl.sim.faults)
     INTERRUPTED = "interrupted"
     NOT_RUN = "not run"
 

@@ -11,7 +11,7 @@ import math
 import os
 import platform
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -129,8 +129,14 @@ def write_atomic(path: Path, write: Callable[[Path], object]) -> Path:
     except OSError as exc:
         raise OutputError(path, f"cannot write it ({exc.strerror or exc})") from None
     finally:
-        tmp.unlink(missing_ok=True)
+        _remove_quietly(tmp)
     return path
+
+
+def _remove_quietly(path: Path) -> None:
+    """Remove ``path`` if it is there; a failure to (a read-only folder) never hides the error being raised."""
+    with suppress(OSError):
+        path.unlink(missing_ok=True)
 
 
 def new_folder(base: Path, out: str | Path | None = None, *, force: bool = False) -> Path:

@@ -155,7 +155,7 @@ class _NanAfter(Controller):
         return np.full(ctx.shape, np.nan if self.k > 100 else 0.0)
 
 
-def test_nan_torque_stops_the_run_and_keeps_what_was_computed() -> None:
+def test_a_user_laws_nan_torque_stops_the_run_and_keeps_what_was_computed() -> None:
     robot = Robot.load("reyes_3dof")
     traj = simulate(
         robot,
@@ -164,8 +164,8 @@ def test_nan_torque_stops_the_run_and_keeps_what_was_computed() -> None:
         control_dt=0.0025,
         encoders=Encoders(None),
     )
-    assert traj.status == Status.DIVERGED
-    assert "diverged at t = 0.2500 s" in traj.message
+    assert traj.status == Status.FAILED  # a user law's non-finite torque is its fault, not a divergence
+    assert "failed at tick 100 (t = 0.2500 s)" in traj.message and "non-finite torque (nan)" in traj.message
     assert len(traj.time) == 100  # ticks 0-99; tick 100's NaN torque is not kept
     assert np.isfinite(traj.q_true).all() and np.isfinite(traj.tau_cmd).all()
 

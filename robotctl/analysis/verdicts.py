@@ -2,7 +2,7 @@
 
 In order of severity (a segment gets the first that applies, the run the worst of its segments):
 
-- ``diverged``, ``interrupted``: the engine's status;
+- ``failed``, ``diverged``, ``interrupted``: the engine's status (a user law's fault, a divergence, Ctrl-C);
 - ``saturated``: more than ``saturated_fraction`` of the segment's joint-ticks clipped;
 - ``oscillating``: in the last ``oscillation_window`` of the segment some joint's error changed
   sign more than ``oscillation_sign_changes`` times (samples inside the settling band are skipped,
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-SEVERITY = ("settled", "not_settled", "oscillating", "saturated", "interrupted", "diverged")
+SEVERITY = ("settled", "not_settled", "oscillating", "saturated", "interrupted", "diverged", "failed")
 """Verdicts from the mildest to the worst."""
 
 
@@ -41,7 +41,7 @@ def segment_verdict(
     max_changes: int,
 ) -> str:
     """The verdict of one segment; errors in rad, the band in rad, fractions in [0, 1]."""
-    if status in ("diverged", "interrupted"):
+    if status in ("failed", "diverged", "interrupted"):
         return status
     if saturated_fraction > saturation_limit:
         return "saturated"

@@ -3,14 +3,20 @@
 Every command module (:mod:`robotctl.cli`) imports its app and shared options from here and
 registers itself on :data:`app`; nothing here imports a command module. A planned failure
 (:class:`~robotctl.errors.RobotctlError`) becomes one line on stderr and exit code 2; Ctrl-C during
-a long job writes what was finished and exits 130.
+a long job writes what was finished and exits 130. The exit codes, whole (:func:`outcome_code`
+decides the first two):
+
+- 0: every run finished, whatever its verdict (settled or not, saturated, some diverged);
+- 1: a run failed (a user law raised or returned what cannot be applied), or every run diverged;
+- 2: bad input (a spec, an option, a model, a folder), refused before anything ran;
+- 130: interrupted (Ctrl-C); what had finished is kept.
 """
 
 from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from enum import StrEnum
 from pathlib import Path
@@ -23,7 +29,7 @@ from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeR
 from typer.core import TyperGroup
 
 from robotctl.cli.progress import PlainProgress
-from robotctl.errors import RobotctlError
+from robotctl.errors import RobotctlError, RunFailedError
 from robotctl.execution import BACKENDS, ForkUnavailableError
 
 try:  # typer vendors click and bases its exceptions on TyperException
@@ -74,6 +80,8 @@ app = typer.Typer(
 console = Console(width=None if sys.stdout.isatty() else 200)
 err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 200)
 
+EXIT_OK = 0
+EXIT_RUN_FAILED = 1
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
 
@@ -116,6 +124,21 @@ def main(
     Built-in experiments run by name from any folder (`robotctl run compare_setpoint`); `robotctl list`
     names them. Every command takes -q; run, tune, sweep, list, check and ik take --json.
     """
+
+
+def outcome_code(statuses: Iterable[str]) -> int:
+    """The exit code of finished runs by their statuses: :data:`EXIT_RUN_FAILED` when one failed or every
+    one diverged, else :data:`EXIT_OK` (no runs: OK)."""
+    found = [str(s) for s in statuses]
+    if "failed" in found or (found and all(s == "diverged" for s in found)):
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def error_code(exc: RobotctlError) -> int:
+    """The exit code of a library error: :data:`EXIT_RUN_FAILED` for a run that failed (a user law's fault), else
+    :data:`EXIT_ERROR` (bad input)."""
+    return EXIT_RUN_FAILED if isinstance(exc, RunFailedError) else EXIT_ERROR
 
 
 def print_json(data: Any) -> None:

@@ -19,6 +19,7 @@ from robotctl.cli.app import (
     console,
     err_console,
     fail,
+    outcome_code,
     print_json,
     progress_bar,
     reserved_out,
@@ -54,6 +55,7 @@ VERDICT_STYLE = {
     "saturated": "red",
     "interrupted": "yellow",
     "diverged": "bold red",
+    "failed": "bold red",
 }
 
 
@@ -136,7 +138,9 @@ def run(
 
     Before running, prints one line with the conditions of `robotctl check` that fail (not with --quiet
     or --json). The run folder is checked before anything runs: one that already holds files is
-    refused unless --force. --json prints the table's rows (every metric column), the statuses and
+    refused unless --force. Exit code 0 when every controller's run finished (whatever its verdict), 1
+    when one failed (its law raised or returned what cannot be applied) or every one diverged, 2 for
+    bad input, 130 when interrupted. --json prints the table's rows (every metric column), the statuses and
     verdicts and the run folder as JSON on stdout.
     """
     from robotctl.results import run_dir_of
@@ -187,3 +191,6 @@ def run(
         err_console.print("[yellow]interrupted:[/] what had finished was written; the rest did not run")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
+    code = outcome_code(result.statuses.values())
+    if code:
+        raise typer.Exit(code)

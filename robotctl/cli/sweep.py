@@ -30,6 +30,7 @@ from robotctl.cli.app import (
     console,
     err_console,
     fail,
+    outcome_code,
     prepare_out,
     print_json,
     progress_bar,
@@ -254,6 +255,31 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
         console.print(f"sweep folder: {folder}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
+    statuses = _report_failures(result.rows)
+    code = outcome_code(statuses)
+    if code:
+        raise typer.Exit(code)
+
+
+def _report_failures(rows: pd.DataFrame) -> list[str]:
+    """Every run's status (one per sample and controller); one stderr line per controller whose runs failed."""
+    from robotctl.sweep.summary import final_rows
+
+    if not len(rows):
+        return []
+    runs = final_rows(rows)
+    failed = runs[runs["status"] == "failed"]
+    for label, mine in failed.groupby("controller", sort=False):
+        first = mine.iloc[0]
+        total = int((runs["controller"] == label).sum())
+        message = first.get("message", "")
+        err_console.print(
+            f"[yellow]{escape(str(label))}:[/] failed in {len(mine)} of {total} samples; sample "
+            f"{int(first['sample'])}: {escape(str(message))}",
+            highlight=False,
+            soft_wrap=True,
+        )
+    return [str(s) for s in runs["status"]]
 
 
 def _overall(summary: pd.DataFrame) -> pd.DataFrame:

@@ -26,11 +26,12 @@ from robotctl.cli.app import (
     cell,
     console,
     err_console,
+    error_code,
     fail,
     parse_names,
-    prepare_out,
     print_json,
     progress_bar,
+    reserved_out,
     worded,
 )
 from robotctl.errors import RobotctlError
@@ -136,20 +137,19 @@ def tune(
         settings = loaded.tune or TuneSpec()
         study = (methods is not None and len(methods) > 1) or repeats is not None
         study = study or (methods is None and settings.is_study)
-        if out is not None:
-            prepare_out(out, force=force)
         common = dict(
             iterations=iterations, population=population, seed=seed, backend=backend.value, controller=controller
         )
         run = dict(workers=workers, address=address, out=out, force=force)
-        if study:
-            _study(loaded, methods=methods, repeats=repeats, plan_args=common, run_args=run, quiet=quiet,
-                   as_json=as_json)  # fmt: skip
-        else:
-            _single(loaded, method=None if methods is None else methods[0], args={**common, **run}, quiet=quiet,
-                    as_json=as_json)  # fmt: skip
+        with reserved_out(out, force=force):  # a tuning that fails before writing leaves no folder
+            if study:
+                _study(loaded, methods=methods, repeats=repeats, plan_args=common, run_args=run, quiet=quiet,
+                       as_json=as_json)  # fmt: skip
+            else:
+                _single(loaded, method=None if methods is None else methods[0], args={**common, **run},
+                        quiet=quiet, as_json=as_json)  # fmt: skip
     except RobotctlError as exc:
-        fail(worded(exc))
+        fail(worded(exc), error_code(exc))
 
 
 def _on_interrupt() -> None:

@@ -1,6 +1,7 @@
 """The one divergence rule of the engine: where a rollout stopped being trustworthy.
 
-A rollout diverges at the first tick whose commanded torque is not finite, or during whose
+A rollout diverges at the first tick whose commanded torque is not finite (the message says which
+values: ``inf``, ``-inf``, ``nan``), or during whose
 physics steps MuJoCo raised a warning (bad position, velocity or acceleration, after which it
 resets the state; a full contact or constraint buffer; a bad control). The check runs once per
 chunk of ticks, never inside the tick loop: a chunk with no new warning and only finite torques
@@ -16,16 +17,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robotctl.sim.faults import non_finite
 from robotctl.sim.physics import Physics, warning_names
 
 
 @dataclass(frozen=True)
 class Divergence:
-    """Rollout ``member`` diverged; ``rows`` of its log are valid; ``message`` says when and why."""
+    """Rollout ``member`` diverged at tick ``tick``; ``rows`` of its log are valid; ``message`` says when and why.
+
+    ``non_finite``: the values of the torque that was not finite at ``tick`` (``inf``, ``nan``...) when
+    that was the cause, None when a MuJoCo warning was.
+    """
 
     member: int
     rows: int
     message: str
+    tick: int = 0
+    non_finite: str | None = None
 
 
 class DivergenceCheck:
@@ -74,17 +82,19 @@ class DivergenceCheck:
         interrupted: bool,
     ) -> Divergence | None:
         not_finite = np.flatnonzero(~finite)
-        end = start + int(not_finite[0]) if not_finite.size else stop  # ticks before the first NaN torque
+        end = start + int(not_finite[0]) if not_finite.size else stop  # ticks before the first non-finite torque
         raised = warnings - self.baseline[i]
-        bad = end
+        bad, cause = end, None
         if raised.any() and end > start:
             hit = self.physics.replay(i, self._state[i], self.applied[start:end, i], self.substeps)
             if hit is not None:
-                bad = start + hit
+                bad, cause = start + hit[0], ", ".join(warning_names(hit[1]))
         if bad >= stop:  # counters rose, yet the replay saw nothing in the kept ticks
             if interrupted:
                 return None
-            bad = stop - 1
-        rows = bad + int(np.isfinite(tau_cmd[bad, i]).all())  # a tick with a NaN torque is not kept
-        names = ", ".join(warning_names(raised)) or "NaN torque"
-        return Divergence(i, rows, f"diverged at t = {self.time[bad]:.4f} s ({names})")
+            bad, cause = stop - 1, ", ".join(warning_names(raised))
+        torque = tau_cmd[bad, i]
+        rows = bad + int(np.isfinite(torque).all())  # a tick with a non-finite torque is not kept
+        values = None if cause is not None else non_finite(torque)
+        cause = cause if cause is not None else f"non-finite torque: {values}"
+        return Divergence(i, rows, f"diverged at t = {self.time[bad]:.4f} s ({cause})", tick=bad, non_finite=values)

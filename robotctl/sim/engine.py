@@ -25,6 +25,10 @@ One more sample is taken at ``t_K = T`` (measured and computed, not applied), so
 Divergence (a non-finite torque, or a MuJoCo warning) is checked per rollout every
 :data:`CHUNK_TICKS` ticks by one :class:`~robotctl.sim.divergence.DivergenceCheck`, which locates
 the exact tick; a diverged rollout stops stepping and keeps its rows up to its last good tick.
+A law robotctl does not ship is checked as it runs (:mod:`robotctl.sim.faults`): an exception in
+its ``reset`` or ``torque``, an output that is not a real ``(B, n)`` array, or a non-finite torque
+stops its rollouts at that tick with status ``failed`` and a message naming its file, class, tick
+and what was wrong; the laws robotctl ships pay nothing for it.
 Ctrl-C stops every rollout at the current tick, keeps what was finished, and marks them
 interrupted. Nothing in the tick loop allocates: every array is a preallocated buffer of one
 shape ``(B, n)``, so each numpy call costs its minimum (about 0.2 us).
@@ -51,6 +55,7 @@ from robotctl.logs import Status, Trajectory
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim.divergence import Divergence, DivergenceCheck
+from robotctl.sim.faults import LawFault, checked_reset, checked_torque, failure_message, is_built_in
 from robotctl.sim.physics import Dynamics, Gravity, make_physics
 from robotctl.sim.rollouts import Rollouts
 from robotctl.tasks import Schedule
@@ -222,7 +227,16 @@ class _Run:
         self.ctx.tau = ctrl if self.direct_ctrl else np.zeros(self.shape)
         self.physics.start(q0)
         self.check = DivergenceCheck(self.physics, time=self.time, substeps=engine.substeps, applied=self.applied)
-        controller.reset(self.ctx)
+        self.user_law = not is_built_in(controller)
+        self.torque = checked_torque(controller, self.shape) if self.user_law else controller.torque
+        self.fault: LawFault | None = None  # what the user law did wrong, once it did
+        if not self.user_law:
+            controller.reset(self.ctx)
+        else:
+            try:
+                checked_reset(controller, self.ctx)
+            except LawFault as fault:
+                self.fault = fault
 
     def execute(self, progress: Progress | None) -> Rollouts:
         """Every chunk of ticks, then the closing sample; Ctrl-C and divergence end rollouts early.
@@ -231,6 +245,8 @@ class _Run:
         divergence check, during the closing sample) it keeps the ticks already checked.
         """
         K, k = self.K, 0  # k: ticks run and checked
+        if self.fault is not None:  # the law's reset failed: nothing ran
+            return self._failed(0)
         with np.errstate(all="ignore"):  # a diverging rollout may overflow; its rows are dropped
             try:
                 # the "previous" measurement of tick 0 is its own, so its velocity estimate is 0
@@ -240,14 +256,17 @@ class _Run:
                     stop = min(k + CHUNK_TICKS, K)
                     self.check.chunk_starts()
                     done = self._ticks(k, stop)
-                    self._diverged(self.check.check(k, done, self.tau_cmd, self.active, interrupted=done < stop))
+                    cut = done < stop and self.fault is None  # Ctrl-C, perhaps after tick done's physics
+                    self._diverged(self.check.check(k, done, self.tau_cmd, self.active, interrupted=cut))
+                    if self.fault is not None:
+                        return self._failed(done)
                     if done < stop:
                         return self._interrupted(done)
                     k = stop
                     if progress is not None:
                         progress(k, K)
                 if self.active.any() and self._ticks(K, K + 1, closing=True) == K:
-                    return self._interrupted(K)
+                    return self._failed(K) if self.fault is not None else self._interrupted(K)
             except KeyboardInterrupt:
                 return self._interrupted(k)
         return self._rollouts()
@@ -257,7 +276,7 @@ class _Run:
 
         ``closing``: the sample at t = T, measured and computed but never applied.
         """
-        ctx, torque, inv_dt, physics, ids = self.ctx, self.controller.torque, self.inv_dt, self.physics, self.ids
+        ctx, torque, inv_dt, physics, ids = self.ctx, self.torque, self.inv_dt, self.physics, self.ids
         error, qdot, tau_buffer = ctx.error, ctx.qdot_est, ctx.tau
         qm, prev = self.measured[start % 2], self.measured[1 - start % 2]
         slot, slot_prev = (self.slots[start % 2], self.slots[1 - start % 2]) if self.slots else (None, None)
@@ -327,14 +346,32 @@ class _Run:
                 qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
         except KeyboardInterrupt:
             return k
+        except LawFault as fault:  # a user law's (checked_torque): tick k is not kept
+            self.fault = fault
+            return k
         return stop
 
     def _diverged(self, found: list[Divergence]) -> None:
+        """Mark the rollouts that diverged; a user law's non-finite torque is its fault (``failed``)."""
         for d in found:
-            self.status[d.member], self.rows[d.member], self.messages[d.member] = Status.DIVERGED, d.rows, d.message
+            if d.non_finite is not None and self.user_law:
+                fault = LawFault("torque", f"returned a non-finite torque ({d.non_finite})")
+                message = failure_message(self.controller, fault, tick=d.tick, t=self.time[d.tick])
+                status = Status.FAILED
+            else:
+                status, message = Status.DIVERGED, d.message
+            self.status[d.member], self.rows[d.member], self.messages[d.member] = status, d.rows, message
             self.active[d.member] = False
         if found:
             self.ids = np.flatnonzero(self.active)
+
+    def _failed(self, k: int) -> Rollouts:
+        """The user law failed at tick ``k``: every rollout still running stops there, its ticks before kept."""
+        assert self.fault is not None
+        message = failure_message(self.controller, self.fault, tick=k, t=self.time[k])
+        for i in np.flatnonzero(self.active):
+            self.status[i], self.rows[i], self.messages[i] = Status.FAILED, k, message
+        return self._rollouts()
 
     def _interrupted(self, k: int) -> Rollouts:
         for i in np.flatnonzero(self.active):

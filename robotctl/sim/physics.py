@@ -119,12 +119,13 @@ class Physics:
         """Write ``tau`` (``(B, n)``) to the controls of the robot's actuators."""
         self._ctrl_all[:, self.robot.actuator_index] = tau
 
-    def replay(self, i: int, state: np.ndarray, controls: np.ndarray, substeps: int) -> int | None:
+    def replay(self, i: int, state: np.ndarray, controls: np.ndarray, substeps: int) -> tuple[int, np.ndarray] | None:
         """Re-run simulation ``i`` from ``state`` under ``controls`` (``(ticks, n)`` Nm, one row a tick,
         clamped by MuJoCo as in the run).
 
-        Returns the first tick after whose physics steps a MuJoCo warning had been raised, or None.
-        The physics is bit-identical to the run's, so the tick is exactly where the run failed.
+        Returns the first tick after whose physics steps a MuJoCo warning had been raised, with the
+        warning counters then (``(NWARN,)``), or None. The physics is bit-identical to the run's, so
+        the tick is exactly where the run failed.
         """
         m = self.model(i)
         d = mujoco.MjData(m)
@@ -134,7 +135,7 @@ class Physics:
             d.ctrl[ai] = tau
             mujoco.mj_step(m, d, substeps)
             if d.warning.number.any():
-                return tick
+                return tick, d.warning.number.copy()
         return None
 
 

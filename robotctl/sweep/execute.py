@@ -36,6 +36,9 @@ if TYPE_CHECKING:
 SAMPLE, UNIT = "sample", "unit"
 """The columns that name a row's sample and unit (then ``controller``, ``segment``, the parameters, the metrics)."""
 
+MESSAGE = "message"
+"""The last column: the engine's message of a run that failed, diverged or was interrupted (else empty)."""
+
 
 def group_spec(plan: SweepPlan, unit: Unit) -> Spec:
     """The unit's shared spec: its first sample's, with every per-rollout field as the sweep's spec has it."""
@@ -70,7 +73,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
     """Every controller of the sweep on every sample of ``unit``: the metrics rows of :mod:`robotctl.metrics`.
 
     Columns: ``sample``, ``unit``, ``controller``, ``segment``, one per parameter (a value per
-    joint as ``<key>.<joint>``), then the metrics of ``metrics.csv``.
+    joint as ``<key>.<joint>``), then the metrics of ``metrics.csv`` and ``message`` (:data:`MESSAGE`).
     """
     import pandas as pd
 
@@ -104,6 +107,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
                 ee_position=ee_position,
             )
             frame = run_metrics(traj, sample.schedule, label=label, ms=ms)
+            frame[MESSAGE] = traj.message  # why a run failed or diverged (empty when it finished)
             rows_of.append(np.full(len(frame), i))
             frames.append(frame)
     return _with_parameters(pd.concat(frames, ignore_index=True), np.concatenate(rows_of), plan, unit, robot)

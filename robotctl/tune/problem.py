@@ -35,7 +35,7 @@ import numpy as np
 
 from robotctl.build import Experiment, per_joint
 from robotctl.control import Controller
-from robotctl.errors import SpecError
+from robotctl.errors import RunFailedError, SpecError
 from robotctl.execution import Backend
 from robotctl.logs import Status
 from robotctl.sim import Engine, Rollouts
@@ -146,8 +146,16 @@ class TuneProblem:
         return self.experiment.engine(size)
 
     def evaluate(self, X: np.ndarray, engine: Engine) -> Scores:
-        """Roll out the candidates X (B, dim) on ``engine`` (size B) and score them."""
-        return self.score(engine.run(self.controller(X), self.schedule))
+        """Roll out the candidates X (B, dim) on ``engine`` (size B) and score them.
+
+        A rollout whose law failed (:data:`~robotctl.logs.Status.FAILED`: it raised or returned what cannot be
+        applied) is no candidate to score but a fault of the law: :class:`~robotctl.errors.RunFailedError`.
+        """
+        res = engine.run(self.controller(X), self.schedule)
+        failed = np.flatnonzero(res.status == Status.FAILED)
+        if failed.size:
+            raise RunFailedError(self.label, res.messages[int(failed[0])])
+        return self.score(res)
 
     def score(self, res: Rollouts) -> Scores:
         """Objective, L2 index, saturated fraction and penalised fitness of every rollout."""
