@@ -95,9 +95,12 @@ def model_defaults(path: Path) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {key: {} for key in MODEL_DEFAULTS}
     if not file.is_file():
         return out
-    import yaml
+    from robotctl.plain_yaml import YamlError, parse
 
-    data = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
+    try:
+        data = parse(file.read_text(encoding="utf-8"), where=str(file)) or {}
+    except YamlError as exc:
+        raise ModelError(str(exc)) from None
     unknown = sorted(set(data) - set(MODEL_DEFAULTS)) if isinstance(data, dict) else ["(not a mapping)"]
     if unknown:
         raise ModelError(f"{file}: {unknown[0]}: unknown key; known: {', '.join(MODEL_DEFAULTS)}")

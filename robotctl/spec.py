@@ -33,6 +33,7 @@ from pydantic import (
     model_validator,
 )
 
+from robotctl import plain_yaml
 from robotctl.errors import SpecError
 from robotctl.notation import parse_number
 from robotctl.timing import TimingError, substeps_of
@@ -749,18 +750,16 @@ def spec_from_dict(data: Any, *, source: Path | None = None) -> Spec:
 
 
 def read_yaml(path: str | Path, *, what: str = "spec") -> Any:
-    """The parsed content of a YAML file; a missing file or bad YAML is a one-line SpecError."""
+    """The plain data of a YAML file (:func:`robotctl.plain_yaml.parse`); a missing file, bad YAML or a value that is
+    not plain data is a one-line SpecError."""
     path = Path(path)
     if not path.is_file():
         raise SpecError(f"{path}: no such {what} file")
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SpecError(f"{path}: cannot read the {what} file: {exc.__class__.__name__}: {exc}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise SpecError(f"{path}: not valid YAML{at}: {getattr(exc, 'problem', exc)}") from None
+    return plain_yaml.parse(text, where=str(path))
 
 
 def load_spec(path: str | Path) -> Spec:

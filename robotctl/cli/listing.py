@@ -21,17 +21,16 @@ TASKS = {
 
 def registry_rows() -> list[dict[str, str]]:
     """Every built-in thing as ``{kind, name, details}``: robots, experiments, controllers, tasks, optimisers."""
-    import yaml
-
     from robotctl.control import CONTROLLERS
     from robotctl.control.loading import controller_class, controller_entry_points
     from robotctl.optim import OPTIMISERS
     from robotctl.resources import built_in_experiments
     from robotctl.robot import BUILTIN_ROBOTS
+    from robotctl.spec import read_yaml
 
     rows = [{"kind": "robot", "name": n, "details": f"mjcf/{n}/scene.xml"} for n in BUILTIN_ROBOTS]
     for name, path in built_in_experiments().items():
-        description = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("description", "")
+        description = (read_yaml(path) or {}).get("description", "")
         rows.append({"kind": "experiment", "name": name, "details": f"configs/{path.name}: {description}"})
     for name in CONTROLLERS.names():
         rows.append({"kind": "controller", "name": name, "details": controller_details(CONTROLLERS.get(name))})

@@ -63,22 +63,19 @@ class RateColumn(ProgressColumn):
 def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
     """``KEY=VALUES`` -> ``(key, vary mapping)``: a YAML list means ``values``; checked as ``sweep.vary`` entries are.
 
-    A missing ``=``, bad YAML or a value of the wrong shape is a one-line :class:`SpecError`
-    naming ``--vary`` and the key.
+    A missing ``=``, bad YAML, a value that is not plain data (:mod:`robotctl.plain_yaml`) or of the
+    wrong shape is a one-line :class:`SpecError` naming ``--vary`` and the key.
     """
-    import yaml
     from pydantic import ValidationError
 
+    from robotctl import plain_yaml
     from robotctl.spec import VarySpec, spec_error_from_validation
 
     key, sep, value = text.partition("=")
     key = key.strip()
     if not sep or not key:
         raise SpecError(f"--vary {text!r}: expected KEY=VALUES, e.g. robot.payload.mass='{{linspace: [0, 0.5, 21]}}'")
-    try:
-        parsed = yaml.safe_load(value)
-    except yaml.YAMLError as exc:
-        raise SpecError(f"--vary {key}: not valid YAML: {getattr(exc, 'problem', exc)}: {value!r}") from None
+    parsed = plain_yaml.parse(value, where=f"--vary {key}")
     if isinstance(parsed, list):
         parsed = {"values": parsed}
     if not isinstance(parsed, dict):

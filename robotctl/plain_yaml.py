@@ -1,0 +1,126 @@
+"""YAML as plain data: the one reader of every YAML robotctl reads (specs, ``--vary`` values, target files).
+
+A spec is plain data: mappings, lists, text, numbers, booleans and null. :func:`parse` reads YAML
+with PyYAML's safe loader and refuses, each as one line naming where (the file, and the line and
+column or the path of keys):
+
+- values that are not plain data: dates and timestamps (``2024-01-01``), binary (``!!binary``),
+  sets (``!!set``), ordered maps and pairs (``!!omap``, ``!!pairs``); quote a date to have text;
+- an alias that refers to its own anchor (``&a [*a]``: a value that contains itself), which has
+  no end;
+- a document whose aliases expand to more than :data:`MAX_NODES` values (a few lines of aliases
+  can stand for billions of values).
+
+Aliases that do not recurse stay allowed (``gains: &g {...}`` then ``gains: *g``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+
+from robotctl.errors import SpecError
+
+MAX_NODES = 1_000_000
+"""Values (mappings, lists and scalars, aliases counted each time they are used) a YAML document may hold."""
+
+NOT_PLAIN = {
+    "tag:yaml.org,2002:timestamp": "a date or time",
+    "tag:yaml.org,2002:binary": "binary data",
+    "tag:yaml.org,2002:set": "a set",
+    "tag:yaml.org,2002:omap": "an ordered map",
+    "tag:yaml.org,2002:pairs": "a list of pairs",
+}
+"""The tags PyYAML's safe loader would turn into something other than plain data, and how a message names them."""
+
+
+class YamlError(SpecError):
+    """YAML that is not plain data, or not YAML: ``where`` it was read from, ``at`` (a line and column, or a path of
+    keys; empty when unknown) and ``problem``."""
+
+    def __init__(self, where: str, at: str, problem: str) -> None:
+        self.where, self.at, self.problem = where, at, problem
+        super().__init__(f"{where}: {at + ': ' if at else ''}{problem}")
+
+
+class _NotPlain(yaml.YAMLError):
+    def __init__(self, node: yaml.Node, what: str) -> None:
+        self.node, self.what = node, what
+
+
+class PlainLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses the tags of :data:`NOT_PLAIN` where they are met."""
+
+
+def _refuse(loader: PlainLoader, node: yaml.Node) -> None:
+    raise _NotPlain(node, NOT_PLAIN[node.tag])
+
+
+for _tag in NOT_PLAIN:
+    PlainLoader.add_constructor(_tag, _refuse)
+
+
+def _line(mark: Any) -> str:
+    return f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+
+
+def parse(text: str, *, where: str) -> Any:
+    """The plain data of the YAML ``text`` (see the module docstring); a :class:`YamlError` naming ``where`` else."""
+    try:
+        data = yaml.load(text, Loader=PlainLoader)  # noqa: S506 - a safe loader that refuses more
+    except _NotPlain as exc:
+        start, end = exc.node.start_mark, exc.node.end_mark
+        shown = " ".join(text[start.index : end.index].split()) if start and end else exc.what
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise YamlError(
+            where, _line(exc.node.start_mark), f"{exc.what} ({shown}) is not plain data; quote it to have text"
+        ) from None
+    except yaml.YAMLError as exc:
+        at = _line(getattr(exc, "problem_mark", None))
+        problem = getattr(exc, "problem", None) or exc
+        raise YamlError(where, "", f"not valid YAML{' at ' + at if at else ''}: {problem}") from None
+    except RecursionError:
+        raise YamlError(where, "", "nested too deeply to read") from None
+    try:
+        check(data, where=where)
+    except RecursionError:
+        raise YamlError(where, "", "nested too deeply to read") from None
+    return data
+
+
+def check(data: Any, *, where: str) -> None:
+    """:class:`YamlError` when ``data`` contains itself or expands to more than :data:`MAX_NODES` values."""
+    sizes: dict[int, int] = {}  # id of a mapping or list -> the values it expands to (memoised: linear time)
+    path: list[str] = []
+    on_path: set[int] = set()
+
+    def size(node: Any) -> int:
+        if not isinstance(node, dict | list):
+            return 1
+        key = id(node)
+        if key in on_path:
+            raise YamlError(where, _path(path), "an alias refers to its own anchor (a value that contains itself)")
+        if key in sizes:
+            return sizes[key]
+        on_path.add(key)
+        total = 1
+        items = node.items() if isinstance(node, dict) else enumerate(node)
+        for k, child in items:
+            path.append(f"[{k}]" if isinstance(node, list) else str(k))
+            total += size(child)
+            path.pop()
+            if total > MAX_NODES:
+                raise YamlError(where, _path(path), f"more than {MAX_NODES:,} values once its aliases are expanded")
+        on_path.discard(key)
+        sizes[key] = total
+        return total
+
+    size(data)
+
+
+def _path(parts: list[str]) -> str:
+    out = ""
+    for part in parts:
+        out += part if part.startswith("[") or not out else f".{part}"
+    return out or "(top level)"

@@ -1,0 +1,97 @@
+"""YAML that is not plain data is one line wherever robotctl reads YAML: specs, --vary values, target files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from robotctl.cli import app
+from robotctl.plain_yaml import MAX_NODES, YamlError, parse
+
+from .conftest import CONFIGS
+
+runner = CliRunner()
+
+NOT_PLAIN = {
+    "&a [*a]": "[0]: an alias refers to its own anchor (a value that contains itself)",
+    "{values: &x [1, *x]}": "values[1]: an alias refers to its own anchor",
+    "[2024-01-01]": "line 1, column 2: a date or time (2024-01-01) is not plain data; quote it to have text",
+    "[2001-12-14t21:59:43.10-05:00]": "a date or time (2001-12-14t21:59:43.10-05:00) is not plain data",
+    "!!binary aGVsbG8=": "binary data (!!binary aGVsbG8=) is not plain data",
+    "!!set {a, b}": "a set (!!set {a, b}) is not plain data",
+    "!!omap [a: 1]": "an ordered map (!!omap [a: 1]) is not plain data",
+    "!!pairs [a: 1]": "a list of pairs (!!pairs [a: 1]) is not plain data",
+    "[1, 2": "not valid YAML at line 1, column 6",
+}
+
+
+@pytest.mark.parametrize("value", sorted(NOT_PLAIN))
+def test_a_vary_value_that_is_not_plain_data_is_one_line_and_leaves_no_folder(tmp_path: Path, value: str) -> None:
+    out = tmp_path / "sweep"
+    result = runner.invoke(
+        app, ["sweep", str(CONFIGS / "pd.yaml"), "-V", f"robot.payload.mass={value}", "-o", str(out)]
+    )
+    assert result.exit_code == 2 and result.exception is None or isinstance(result.exception, SystemExit)
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error: --vary robot.payload.mass: ") and result.stderr.count("\n") == 1
+    assert NOT_PLAIN[value] in result.stderr
+    assert not out.exists()
+
+
+def spec_text(**top: str) -> str:
+    base = yaml.safe_load((CONFIGS / "pd.yaml").read_text())
+    base["task"]["duration"] = 0.05
+    return yaml.safe_dump(base, sort_keys=False) + "".join(f"{k}: {v}\n" for k, v in top.items())
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ({"start": "2024-01-01"}, "column 8: a date or time (2024-01-01) is not plain data; quote it to have text"),
+        ({"metrics": "&m {extra: [*m]}"}, "metrics.extra[0]: an alias refers to its own anchor"),
+        ({"seed": "!!binary aGVsbG8="}, "binary data (!!binary aGVsbG8=) is not plain data"),
+    ],
+)
+def test_a_spec_that_is_not_plain_data_is_one_line_for_run_check_tune_and_sweep(
+    tmp_path: Path, extra: dict[str, str], message: str
+) -> None:
+    path = tmp_path / "spec.yaml"
+    path.write_text(spec_text(**extra))
+    for command in ("run", "check", "tune", "sweep"):
+        out = tmp_path / command
+        args = [command, str(path)] + (["-o", str(out)] if command != "check" else [])
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2, (command, result.output)
+        assert result.stderr.startswith(f"error: {path}: ") and result.stderr.count("\n") == 1, (command, result.stderr)
+        assert message in result.stderr
+        assert not out.exists()
+
+
+def test_aliases_that_do_not_recurse_stay_allowed(tmp_path: Path) -> None:
+    data = parse("gains: &g {kp: 1, kv: 2}\nother: *g\nlist: &l [1, 2]\nboth: [*l, *l]\n", where="x")
+    assert data["other"] == {"kp": 1, "kv": 2} and data["both"] == [[1, 2], [1, 2]]
+
+
+def test_aliases_that_expand_to_too_many_values_are_refused_without_expanding_them() -> None:
+    lines = ["a0: &a0 [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]"]
+    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 9)]  # 10^9 values
+    with pytest.raises(YamlError, match=f"more than {MAX_NODES:,} values once its aliases are expanded"):
+        parse("\n".join(lines), where="laughs.yaml")
+
+
+def test_a_targets_file_that_is_not_plain_data_is_one_line(tmp_path: Path) -> None:
+    targets = tmp_path / "targets.yaml"
+    targets.write_text("targets: &t {A: [0.1, 0.2, 0.3], B: *t}\n")
+    result = runner.invoke(app, ["ik", "--targets", str(targets)])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.count("\n") == 1 and "targets.B: an alias refers to its own anchor" in result.stderr
+
+
+def test_yaml_nested_deeper_than_python_reads_is_one_line(tmp_path: Path) -> None:
+    path = tmp_path / "deep.yaml"
+    path.write_text("name: deep\nrobot: " + "[" * 20000 + "]" * 20000 + "\n")
+    result = runner.invoke(app, ["run", str(path)])
+    assert result.exit_code == 2 and result.stderr == f"error: {path}: nested too deeply to read\n"
