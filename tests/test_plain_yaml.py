@@ -12,6 +12,7 @@ from robotctl.cli import app
 from robotctl.plain_yaml import MAX_NODES, YamlError, parse
 
 from .conftest import CONFIGS
+from .refusals import assert_refused
 
 runner = CliRunner()
 
@@ -34,11 +35,8 @@ def test_a_vary_value_that_is_not_plain_data_is_one_line_and_leaves_no_folder(tm
     result = runner.invoke(
         app, ["sweep", str(CONFIGS / "pd.yaml"), "-V", f"robot.payload.mass={value}", "-o", str(out)]
     )
-    assert result.exit_code == 2 and result.exception is None or isinstance(result.exception, SystemExit)
-    assert result.exit_code == 2
-    assert result.stderr.startswith("error: --vary robot.payload.mass: ") and result.stderr.count("\n") == 1
-    assert NOT_PLAIN[value] in result.stderr
-    assert not out.exists()
+    assert_refused(result, says=NOT_PLAIN[value], absent=[out])
+    assert result.stderr.startswith("error: --vary robot.payload.mass: ")
 
 
 def spec_text(**top: str) -> str:
