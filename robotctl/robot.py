@@ -224,6 +224,7 @@ class Robot:
         act_names = [actuator_name(m, a) for a in controlled]
         if len(set(joints)) != len(joints):
             raise ModelError(f"robot {model!r}: more than one actuator drives the same joint")
+        _refuse_what_cannot_run(m, controlled, joints, f"robot {model!r} ({path})")
         limits = np.array(
             [
                 _torque_limit(m, a, n, unlimited=actuators == "kinematic")
@@ -424,6 +425,55 @@ def _reject_servos(m: mujoco.MjModel, model: str, path: Path) -> None:
         "(or robot.torque_limits)",
         field="robot.actuators",
     )
+
+
+def _refuse_what_cannot_run(m: mujoco.MjModel, controlled: list[int], joints: list[int], where: str) -> None:
+    """A :class:`ModelError` for what robotctl cannot run as a fixed-base arm, or would silently ignore:
+
+    - a free or ball joint in the arm (the tree of bodies that holds the controlled joints: a floating base,
+      a ball wrist); the dynamics, kinematics and IK of robotctl are those of hinge and slide joints. Free
+      bodies elsewhere in the scene (an object on a table) are simulated as MuJoCo simulates them;
+    - an actuator without a joint transmission (a tendon, a site, a slider-crank, a body): robotctl
+      commands joints only;
+    - an actuator on a joint robotctl does not control whose force at control 0 is zero (a motor on a
+      slide joint, a second motor on a controlled joint): it would never act. A servo that holds its
+      joint at control 0 (a position or velocity feedback: a gripper's position servo, a servo beside
+      the motors with ``robot.actuators: as_is``) is part of the plant and stays.
+    """
+    arm = {int(m.body_rootid[m.jnt_bodyid[j]]) for j in joints}
+    free, ball = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+    for j in range(m.njnt):
+        kind = int(m.jnt_type[j])
+        if kind in (free, ball) and m.body_rootid[m.jnt_bodyid[j]] in arm:
+            word = "free joint (a floating base)" if kind == free else "ball joint"
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+            raise ModelError(
+                f"{where}: joint {name!r} is a {word}; robotctl runs fixed-base arms of hinge and slide joints"
+            )
+    owner = {j: a for a, j in zip(controlled, joints, strict=True)}
+    for a in range(m.nu):
+        if a in controlled:
+            continue
+        name = actuator_name(m, a)
+        trn = mujoco.mjtTrn(int(m.actuator_trntype[a]))
+        if trn != mujoco.mjtTrn.mjTRN_JOINT:
+            kind = trn.name.removeprefix("mjTRN_").lower().replace("jointinparent", "joint-in-parent")
+            raise ModelError(
+                f"{where}: actuator {name!r} has a {kind} transmission; robotctl commands joint actuators only"
+            )
+        biased = int(m.actuator_biastype[a]) != int(mujoco.mjtBias.mjBIAS_NONE)
+        holds = biased and np.any(m.actuator_biasprm[a, 1:3] != 0)
+        if not holds:
+            j = int(m.actuator_trnid[a, 0])
+            joint = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+            why = (
+                f"which actuator {actuator_name(m, owner[j])!r} controls" if j in owner
+                else "which robotctl does not control (it drives hinge joints by torque motors)"
+            )  # fmt: skip
+            raise ModelError(
+                f"{where}: actuator {name!r} drives joint {joint!r}, {why}: it would never be commanded "
+                "(a servo that holds its joint stays)"
+            )
 
 
 def _given_limits(
