@@ -37,7 +37,7 @@ from mujoco import batch as mjbatch
 from robotctl.build import load_robot, simulated_models
 from robotctl.spec import load_spec
 from robotctl.sweep import plan_sweep, sweep
-from robotctl.sweep.execute import unit_experiments
+from robotctl.sweep.plan import unit_experiments
 from robotctl.sweep.plan import SweepPlan, Unit
 
 ROOT = Path(__file__).resolve().parents[1]

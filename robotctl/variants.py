@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from robotctl.errors import ModelError
+from robotctl.errors import ModelError, first_line
 from robotctl.robot import Robot, drive_by_torque
 
 PAYLOAD_BODY = "robotctl_payload"
@@ -124,7 +124,7 @@ class ModelVariants:
         try:
             m = self.spec.compile()
         except ValueError as exc:
-            raise ModelError(f"robot {self.robot.name!r}: a variant does not compile: {exc}") from None
+            raise ModelError(f"robot {self.robot.name!r}: a variant does not compile: {first_line(exc)}") from None
         m.opt.timestep = self.robot.model.opt.timestep
         drive_by_torque(m, self.robot.actuator_ids, self.robot.torque_limits)
         return m

@@ -16,8 +16,9 @@ import pytest
 
 from robotctl.errors import RobotctlError
 from robotctl.report import REPORT_FILE
+from robotctl.spec import VarySpec
 from robotctl.sweep import figures, report, summary
-from robotctl.sweep.summary import SweepParameter
+from robotctl.sweep.parameters import Parameter
 
 JOINTS = ("base", "shoulder", "elbow")
 LAWS = {"pd": (10.0, 4.0), "asinh": (6.0, 20.0), "atanh": (19.0, 1.0)}
@@ -25,8 +26,17 @@ LAWS = {"pd": (10.0, 4.0), "asinh": (6.0, 20.0), "atanh": (19.0, 1.0)}
 PAYLOADS = np.linspace(0.0, 0.5, 21)
 DRAWS = 20
 SEED = 7
-PAYLOAD = SweepParameter("robot.payload.mass", ("robot.payload.mass",), grid=True)
-FRICTION = SweepParameter("robot.frictionloss", tuple(f"robot.frictionloss.{j}" for j in JOINTS), grid=False)
+LISTED, DRAWN = VarySpec(values=[0.0]), VarySpec(uniform=([0.0], [1.0]))
+"""How a parameter of these tests varies: a grid of listed values, or random draws."""
+
+
+def parameter(key: str, columns: tuple[str, ...], *, grid: bool, scale: bool = False) -> Parameter:
+    vary = (LISTED if grid else DRAWN).model_copy(update={"scale": scale})
+    return Parameter(key, vary, columns=columns)
+
+
+PAYLOAD = parameter("robot.payload.mass", ("robot.payload.mass",), grid=True)
+FRICTION = parameter("robot.frictionloss", tuple(f"robot.frictionloss.{j}" for j in JOINTS), grid=False)
 PARAMETERS = [PAYLOAD, FRICTION]
 
 
@@ -59,12 +69,12 @@ def synthetic_rows(*, seed: int = 0, laws: dict[str, tuple[float, float]] = LAWS
     return pd.DataFrame.from_records(records)
 
 
-def two_grid_rows() -> tuple[pd.DataFrame, list[SweepParameter]]:
+def two_grid_rows() -> tuple[pd.DataFrame, list[Parameter]]:
     """Rows of a 3-payload x 2-delay grid (with the friction draws pooled) and their parameters."""
     rows = synthetic_rows()
     rows = rows[rows[PAYLOAD.key].isin(PAYLOADS[[0, 10, 20]])].copy()
     rows["sim.delay_ticks"] = rows["sample"] % 2
-    delay = SweepParameter("sim.delay_ticks", ("sim.delay_ticks",), grid=True)
+    delay = parameter("sim.delay_ticks", ("sim.delay_ticks",), grid=True)
     return rows, [PAYLOAD, delay, FRICTION]
 
 
@@ -229,7 +239,7 @@ def test_one_value_has_no_interval_equal_values_a_point_and_neither_warns():
     )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        got = summary.summary_table(frame, [SweepParameter("x", ("x",), grid=True)], seed=0)
+        got = summary.summary_table(frame, [parameter("x", ("x",), grid=True)], seed=0)
     l2 = pick(got, parameter="x", metric="l2_deg").set_index("label")
     assert np.isnan(l2.loc["0", ["ci_low", "ci_high"]].to_numpy(dtype=float)).all()
     assert tuple(l2.loc["1", ["ci_low", "mean", "ci_high"]]) == (5.0, 5.0, 5.0)
@@ -252,8 +262,8 @@ def test_text_and_vector_grid_values_are_labelled_in_order(rows):
     frame["robot.gravity_model"] = np.where(frame["sample"] % 2, "actual", "nominal")
     for k, j in enumerate(JOINTS):
         frame[f"gain.kp.{j}"] = np.where(frame["sample"] % 3 == 0, 1.0 + k, 2.0 + k)
-    model = SweepParameter("robot.gravity_model", ("robot.gravity_model",), grid=True)
-    gains = SweepParameter("gain.kp", tuple(f"gain.kp.{j}" for j in JOINTS), grid=True)
+    model = parameter("robot.gravity_model", ("robot.gravity_model",), grid=True)
+    gains = parameter("gain.kp", tuple(f"gain.kp.{j}" for j in JOINTS), grid=True)
     got = summary.summary_table(frame, [model, gains], seed=0)
     text = pick(got, controller="pd", parameter=model.key, metric="l2_deg")
     vector = pick(got, controller="pd", parameter=gains.key, metric="l2_deg")
@@ -266,11 +276,11 @@ def test_text_and_vector_grid_values_are_labelled_in_order(rows):
 
 def test_units_by_key():
     assert summary.unit_of(PAYLOAD) == "kg"
-    assert summary.unit_of(SweepParameter("sensors.noise_std", ("sensors.noise_std",), grid=True)) == "rad"
-    assert summary.unit_of(SweepParameter("sim.delay_ticks", ("sim.delay_ticks",), grid=True)) == "ticks"
-    assert summary.unit_of(SweepParameter("robot.scale.mass", ("robot.scale.mass",), grid=True)) == "factor"
-    assert summary.unit_of(SweepParameter("robot.damping", ("robot.damping",), grid=True, scale=True)) == "factor"
-    assert summary.unit_of(SweepParameter("controllers.pd.gains.kp", ("c",), grid=True)) == ""
+    assert summary.unit_of(parameter("sensors.noise_std", ("sensors.noise_std",), grid=True)) == "rad"
+    assert summary.unit_of(parameter("sim.delay_ticks", ("sim.delay_ticks",), grid=True)) == "ticks"
+    assert summary.unit_of(parameter("robot.scale.mass", ("robot.scale.mass",), grid=True)) == "factor"
+    assert summary.unit_of(parameter("robot.damping", ("robot.damping",), grid=True, scale=True)) == "factor"
+    assert summary.unit_of(parameter("controllers.pd.gains.kp", ("c",), grid=True)) == ""
 
 
 def test_sixty_three_intervals_take_well_under_a_second():

@@ -166,30 +166,54 @@ def sweep(
     figures, `report.md`, and rerun recordings of each controller's best and worst sample.
     Everything is checked before the first batch runs.
     """
-    from robotctl.sweep.plan import plan_sweep
-
     quiet = quiet or as_json
     given: dict[str, dict[str, Any]] = {}
+    options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
+               "address": address}  # fmt: skip
+    command = command_line(spec, options)
     try:
         if out is not None and resume is not None:
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
         given = dict(parse_vary(v) for v in vary or [])
         loaded = sweep_spec(spec, given, count=count, seed=seed)
-        plan = plan_sweep(loaded)
+        plan = _plan(loaded, quiet=quiet)
         if out is not None:
             prepare_out(out, force=force)
-        options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
-                   "address": address}  # fmt: skip
-        command = command_line(spec, options)
         result = _run(plan, dict(out=out, force=force, resume=resume, backend=backend.value, workers=workers,
                       address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
     except RobotctlError as exc:
-        fail(sweep_words(exc, given))
+        fail(sweep_words(exc, given, command=command))
+    except KeyboardInterrupt:  # while planning or opening the folder: the units' own Ctrl-C is the driver's
+        fail("interrupted before the first batch ran; nothing to resume", EXIT_INTERRUPTED)
     _report(result, command=command, as_json=as_json, quiet=quiet)
 
 
-def sweep_words(exc: RobotctlError, given: dict[str, Any]) -> str:
-    """A library error of the sweep in the command line's words: ``--vary`` for its keys, ``--resume`` for folders."""
+PLANNING_PROGRESS = 1000
+"""Samples from which planning (checking every sample's spec, then resolving it against its robot) shows progress."""
+
+
+def _plan(spec: Spec, *, quiet: bool):  # noqa: ANN202 - a SweepPlan
+    """The sweep's plan, every sample checked (:func:`robotctl.sweep.plan.plan_sweep`), under a progress bar for a
+    large one."""
+    from robotctl.sweep.plan import plan_sweep
+
+    with progress_bar(MofNCompleteColumn(), TimeElapsedColumn(), quiet=quiet) as bar:
+        task: list[int] = []
+
+        def progress(what: str, done: int, total: int) -> None:
+            if total < PLANNING_PROGRESS:
+                return
+            description = f"planning: {'checking the specs' if what == 'samples' else 'resolving the models'}"
+            if not task:
+                task.append(bar.add_task(description, total=total))
+            bar.update(task[0], completed=done, description=description)
+
+        return plan_sweep(spec, progress=progress)
+
+
+def sweep_words(exc: RobotctlError, given: dict[str, Any], *, command: list[str] | None = None) -> str:
+    """A library error of the sweep in the command line's words: ``--vary`` for its keys, ``--resume`` for folders
+    (with ``command``, the command line that starts the sweep over in that folder)."""
     from robotctl.sweep.driver import UnitsLost
     from robotctl.sweep.plan import NoSweepError, SweepFolderError, VaryError
 
@@ -198,7 +222,10 @@ def sweep_words(exc: RobotctlError, given: dict[str, Any]) -> str:
     if isinstance(exc, NoSweepError):
         return f"{exc} (or --vary KEY=VALUES on the command line)"
     if isinstance(exc, SweepFolderError):
-        return f"--resume {exc.folder}: {exc.reason}"
+        again = ""
+        if command is not None and exc.damaged:
+            again = f"; to start over there: {shlex.join([*command, '--out', str(exc.folder), '--force'])}"
+        return f"--resume {exc.folder}: {exc.reason}{again}"
     if isinstance(exc, UnitsLost):
         return f"{exc} (--resume it to run the rest)"
     return worded(exc)

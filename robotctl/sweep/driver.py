@@ -90,8 +90,7 @@ def sweep(
         spec = spec if isinstance(spec, Spec) else load_spec(spec)
         plan = plan_sweep(spec)
     first = Arm.of(plan.sample_spec(0))  # the joints' names (the columns) and the task's length
-    folder = _folder(plan, first.nominal.joint_names, out=out, force=force, resume=resume)
-    done = store.done_units(folder)
+    folder, done = _folder(plan, first.nominal.joint_names, out=out, force=force, resume=resume)
     todo = [u for u in plan.units if u.index not in done]
     finished = already = sum(len(u.samples) for u in plan.units if u.index in done)
     if progress is not None:
@@ -142,12 +141,14 @@ def _backend(plan: SweepPlan, todo: list, *, backend: str, workers: int | None, 
 
 def _folder(
     plan: SweepPlan, joints: tuple[str, ...], *, out: str | Path | None, force: bool, resume: str | Path | None
-) -> Path:
-    """The sweep folder: a resumed one (checked to be this sweep's), or a new one with the plan written."""
+) -> tuple[Path, set[int]]:
+    """The sweep folder and its finished units: a resumed one (checked to be this sweep's, every part file
+    checked: :func:`~robotctl.sweep.store.checked_units`), or a new one with the plan written (into a folder
+    that holds an older sweep, with ``force``: its part files go)."""
     if resume is not None:
         folder = Path(resume)
-        check_resumable(plan, folder, store.read_plan(folder).get("fingerprint", ""))
-        return folder
+        check_resumable(plan, folder, store.read_plan(folder)["fingerprint"])
+        return folder, store.checked_units(folder, plan)
     if out is None:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
         out, i = EXPERIMENTS_DIR / f"{plan.spec.name}-sweep" / stamp, 1
@@ -155,9 +156,10 @@ def _folder(
             i += 1
             out = EXPERIMENTS_DIR / f"{plan.spec.name}-sweep" / f"{stamp}-{i}"
     folder = prepare_folder(out, force=force)
+    store.clear_parts(folder)
     write_atomic(folder / "spec.yaml", lambda p: p.write_text(plan.spec.to_yaml()))
     store.write_plan(folder, plan_info(plan, joints))
-    return folder
+    return folder, set()
 
 
 def plan_info(plan: SweepPlan, joints: tuple[str, ...]) -> dict[str, Any]:
@@ -172,8 +174,8 @@ def plan_info(plan: SweepPlan, joints: tuple[str, ...]) -> dict[str, Any]:
         "parameters": [
             {
                 "key": p.key,
-                "grid": not p.vary.random,
-                "scale": p.vary.scale,
+                "grid": p.grid,
+                "scale": p.scale,
                 "columns": [c for c in first if c == p.key or c.startswith(f"{p.key}.")],
             }
             for p in plan.parameters
@@ -188,13 +190,11 @@ def write_outputs(result: SweepResult, *, command: str | None = None) -> list[Pa
     """
     from robotctl.sweep.figures import write_figures
     from robotctl.sweep.report import write_report
-    from robotctl.sweep.summary import SweepParameter, summary_table, write_summary
+    from robotctl.sweep.summary import summary_table, write_summary
 
     folder, rows, plan = result.folder, result.rows, result.plan
     info = store.read_plan(folder)
-    parameters = [
-        SweepParameter(p["key"], tuple(p["columns"]), p["grid"], scale=p["scale"]) for p in info["parameters"]
-    ]
+    parameters = [p.with_columns(tuple(q["columns"])) for p, q in zip(plan.parameters, info["parameters"], strict=True)]
     seed = plan.seed
     files = [write_atomic(folder / "rows.csv", lambda p: rows.to_csv(p, index=False))]
     result.summary = summary = summary_table(rows, parameters, seed=seed)

@@ -19,54 +19,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robotctl.analysis.lyapunov import rollout_kinetic_energy, spring_energy
-from robotctl.build import Arm, Experiment, batch_engine, build, load_robot, payload_site, simulated_models
+from robotctl.build import batch_engine, simulated_models
 from robotctl.control import ShapedPD
-from robotctl.errors import SpecError
 from robotctl.kinematics import ee_position_function
 from robotctl.logs import Status
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.robot import Robot
-from robotctl.spec import Spec, spec_from_dict
-from robotctl.sweep import paths
-from robotctl.sweep.plan import PER_ROLLOUT, PLANT, SweepPlan, Unit
+from robotctl.sweep.plan import SweepPlan, Unit, unit_experiments
+from robotctl.sweep.store import SAMPLE, UNIT
 
 if TYPE_CHECKING:
     import pandas as pd
 
-SAMPLE, UNIT = "sample", "unit"
-"""The columns that name a row's sample and unit (then ``controller``, ``segment``, the parameters, the metrics)."""
 
 MESSAGE = "message"
 """The last column: the engine's message of a run that failed, diverged or was interrupted (else empty)."""
-
-
-def group_spec(plan: SweepPlan, unit: Unit) -> Spec:
-    """The unit's shared spec: its first sample's, with every per-rollout field as the sweep's spec has it."""
-    data = plan.sample_data(unit.samples[0])
-    own = PER_ROLLOUT if (data["robot"].get("gravity_model") != "actual") else PER_ROLLOUT[len(PLANT) :]
-    for loc in own:
-        ours = paths.get(data, loc[:-1]) if len(loc) > 1 else data
-        theirs = paths.get(plan.base, loc[:-1]) if len(loc) > 1 else plan.base
-        if isinstance(ours, dict):
-            if isinstance(theirs, dict) and loc[-1] in theirs:
-                ours[loc[-1]] = theirs[loc[-1]]
-            else:
-                ours.pop(loc[-1], None)
-    for controller, original in zip(data["controllers"], plan.base["controllers"], strict=True):
-        controller["gains"] = original["gains"]
-    return spec_from_dict(data, source=plan.spec.source)
-
-
-def unit_experiments(plan: SweepPlan, unit: Unit) -> list[Experiment]:
-    """Every sample of ``unit`` resolved (:func:`robotctl.build.build`) on the unit's one :class:`Arm`."""
-    specs = [plan.sample_spec(i) for i in unit.samples]
-    shared = group_spec(plan, unit)
-    robot = load_robot(shared)
-    sites = {payload_site(s, robot) for s in specs} - {None}
-    if len(sites) > 1:
-        raise SpecError(f"{shared.where}: sweep: robot.payload.site: one site for every sample, found {sorted(sites)}")
-    arm = Arm(shared, robot, payload_site=next(iter(sites), None))
-    return [build(spec, arm=arm) for spec in specs]
 
 
 def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:

@@ -30,7 +30,8 @@ import numpy as np
 import pandas as pd
 
 from robotctl.plots import DPI, controller_color, layers, line_style, safe_name, save_png
-from robotctl.sweep.summary import SweepParameter, controllers_of, final_rows, grid_grouping, summary_table, unit_of
+from robotctl.sweep.parameters import Parameter
+from robotctl.sweep.summary import controllers_of, final_rows, grid_grouping, summary_table, unit_of
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -59,12 +60,12 @@ L2_LABEL = "L2 index (deg)"
 SUCCESS_LABEL = "settled (%)"
 
 
-def parameter_file(parameter: SweepParameter) -> str:
+def parameter_file(parameter: Parameter) -> str:
     """The file name of a parameter's figure."""
     return f"vary_{safe_name(parameter.key)}.png"
 
 
-def axis_label(parameter: SweepParameter, column: str) -> str:
+def axis_label(parameter: Parameter, column: str) -> str:
     """``column (unit)``, or the column alone when the unit is unknown."""
     unit = unit_of(parameter)
     return f"{column} ({unit})" if unit else column
@@ -145,7 +146,7 @@ def _legend(fig: Figure, labels: Sequence[str], extra: Sequence[tuple[str, str]]
     fig.legend(handles, texts, loc="outside lower center", ncols=min(len(texts), 6), fontsize="small", frameon=False)
 
 
-def parameter_figure(summary: pd.DataFrame, parameter: SweepParameter, *, controllers: Sequence[str]) -> Figure:
+def parameter_figure(summary: pd.DataFrame, parameter: Parameter, *, controllers: Sequence[str]) -> Figure:
     """L2 index and success rate against one parameter: 2 rows of panels, one column per summary ``column``."""
     from matplotlib.figure import Figure
 
@@ -169,7 +170,7 @@ def parameter_figure(summary: pd.DataFrame, parameter: SweepParameter, *, contro
     return fig
 
 
-def mean_l2_grid(runs: pd.DataFrame, first: SweepParameter, second: SweepParameter, controller: str) -> np.ndarray:
+def mean_l2_grid(runs: pd.DataFrame, first: Parameter, second: Parameter, controller: str) -> np.ndarray:
     """Mean finite L2 index (deg) of ``controller``'s runs at each pair of values, ``(k_first, k_second)``;
     NaN where no run has an L2."""
     a, b = grid_grouping(runs, first), grid_grouping(runs, second)
@@ -179,7 +180,7 @@ def mean_l2_grid(runs: pd.DataFrame, first: SweepParameter, second: SweepParamet
     return table.reindex(index=range(len(a.labels)), columns=range(len(b.labels))).to_numpy(dtype=float)
 
 
-def heatmap_figure(runs: pd.DataFrame, first: SweepParameter, second: SweepParameter) -> Figure:
+def heatmap_figure(runs: pd.DataFrame, first: Parameter, second: Parameter) -> Figure:
     """Mean L2 index per pair of values of two grid parameters (``first`` on y), one panel per controller."""
     from matplotlib import colormaps
     from matplotlib.colors import Normalize
@@ -218,7 +219,7 @@ def _annotate(ax: Axes, grid: np.ndarray, norm: Normalize) -> None:
         ax.text(j, i, text, ha="center", va="center", fontsize="x-small", color=color)
 
 
-def write_figures(folder: Path, rows: pd.DataFrame, parameters: list[SweepParameter], *, seed: int) -> list[Path]:
+def write_figures(folder: Path, rows: pd.DataFrame, parameters: list[Parameter], *, seed: int) -> list[Path]:
     """Write the sweep's figures into ``folder``; returns their paths (box plots, one per parameter, heat map)."""
     folder = Path(folder)
     runs = final_rows(rows)

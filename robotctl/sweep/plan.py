@@ -21,16 +21,29 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from robotctl.build import section_seeds
-from robotctl.errors import RobotctlError, SpecError
+from robotctl.build import Arm, Experiment, build, load_robot, payload_site, section_seeds
+from robotctl.errors import ModelError, RobotctlError, SpecError, first_line
 from robotctl.seeds import SWEEP, generator
-from robotctl.spec import Spec, VarySpec, spec_from_dict
+from robotctl.spec import Spec, spec_from_dict
 from robotctl.sweep import paths
+from robotctl.sweep.parameters import Parameter
+
+MAX_SAMPLES = 100_000
+"""Samples a sweep may have (grid points times ``sweep.count``; a ``linspace`` at most as many values):
+checked before anything is drawn or allocated."""
+
+Progress = Callable[[str, int, int], None]
+"""``progress(what, done, total)`` while a sweep is planned: ``what`` is ``"samples"``, then ``"models"``."""
+
+PROGRESS_EVERY = 100
+"""Samples between two calls of a planning :data:`Progress`."""
 
 
 class NoSweepError(SpecError):
@@ -50,10 +63,12 @@ class VaryError(SpecError):
 
 
 class SweepFolderError(RobotctlError):
-    """``folder`` cannot be continued as this sweep: ``reason`` says why (not a sweep folder, another sweep)."""
+    """``folder`` cannot be continued as this sweep: ``reason`` says why (not a sweep folder, another sweep, a
+    damaged or foreign file in it). ``damaged``: the folder is this sweep's, a file of it is damaged (starting
+    over there is the way on)."""
 
-    def __init__(self, folder: object, reason: str) -> None:
-        self.folder, self.reason = folder, reason
+    def __init__(self, folder: object, reason: str, *, damaged: bool = False) -> None:
+        self.folder, self.reason, self.damaged = folder, reason, damaged
         super().__init__(f"{folder}: {reason}")
 
 
@@ -83,15 +98,6 @@ NOT_RUN = (("description",), ("outputs",), ("sweep",), ("tune",))
 
 
 @dataclass(frozen=True)
-class Parameter:
-    """One varied field: its path as written in ``sweep.vary``, where it lands, how it varies."""
-
-    key: str
-    locations: tuple[paths.Location, ...]
-    vary: VarySpec
-
-
-@dataclass(frozen=True)
 class Unit:
     """Samples run together: one batch of the engine, one file of results."""
 
@@ -109,7 +115,6 @@ class SweepPlan:
     units: list[Unit]
     seed: int  # of the random draws and of the summary's intervals: sweep.seed, else the spec's
     base: dict[str, Any] = field(repr=False)
-    _specs: dict[int, Spec] = field(default_factory=dict, repr=False)
 
     @property
     def size(self) -> int:
@@ -125,11 +130,8 @@ class SweepPlan:
         return data
 
     def sample_spec(self, i: int) -> Spec:
-        """Sample ``i``'s spec (validated; cached)."""
-        spec = self._specs.get(i)
-        if spec is None:
-            spec = self._specs[i] = spec_from_dict(self.sample_data(i), source=self.spec.source)
-        return spec
+        """Sample ``i``'s spec, validated (made anew at each call: a plan never holds every sample's spec)."""
+        return spec_from_dict(self.sample_data(i), source=self.spec.source)
 
     def fingerprint(self) -> str:
         """SHA-256 of what the sweep runs (the spec and every sample's values): a resumed sweep must match it."""
@@ -137,11 +139,16 @@ class SweepPlan:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def plan_sweep(spec: Spec) -> SweepPlan:
+def plan_sweep(spec: Spec, *, progress: Progress | None = None) -> SweepPlan:
     """Check the spec's ``sweep:`` section and plan every sample; :class:`SpecError` naming the field.
 
     A spec without a sweep is a :class:`NoSweepError`; an entry of ``sweep.vary`` that names no field
-    or cannot scale the spec's value a :class:`VaryError` (its ``key`` says which).
+    or cannot scale the spec's value a :class:`VaryError` (its ``key`` says which); more than
+    :data:`MAX_SAMPLES` samples a :class:`SweepSizeError`, before any is drawn. Every sample's spec is
+    validated, then resolved against its robot as its unit will run it (:func:`check_models`: the
+    robot, its payload site, per-joint vectors, set-points within the joint limits, the model
+    variants compiled), so that nothing the sweep runs can be refused after its folder is made.
+    ``progress`` is told how far planning is.
     """
     where = spec.where
     if spec.sweep is None:
@@ -153,7 +160,7 @@ def plan_sweep(spec: Spec) -> SweepPlan:
     parameters = []
     for key, vary in sweep.vary.items():
         try:
-            parameters.append(Parameter(key, tuple(paths.locations(key, base)), vary))
+            parameters.append(Parameter(key, vary, locations=tuple(paths.locations(key, base))))
         except paths.PathError as exc:
             raise VaryError(where, key, exc.problem) from None
     randoms = [p for p in parameters if p.vary.random]
@@ -161,6 +168,7 @@ def plan_sweep(spec: Spec) -> SweepPlan:
         raise SpecError(
             f"{where}: sweep.count: {sweep.count} draws of nothing random; add a uniform or normal entry to vary"
         )
+    check_size(parameters, sweep.count, where)
     grid = [_grid_values(p, where) for p in parameters if not p.vary.random]
     combos = list(itertools.product(*grid)) if grid else [()]
     size = len(combos) * sweep.count
@@ -176,8 +184,33 @@ def plan_sweep(spec: Spec) -> SweepPlan:
             row.update({k: v[i] for k, v in draws.items()})
             values.append({p.key: row[p.key] for p in parameters})
     plan = SweepPlan(spec=spec, parameters=parameters, values=values, units=[], seed=seed, base=base)
-    plan.units = _units(plan, where)
+    plan.units = _units(plan, where, progress)
+    check_models(plan, progress)
     return plan
+
+
+class SweepSizeError(SpecError):
+    """The sweep of ``where`` would have ``size`` samples (or a ``linspace`` of ``key`` that many values), more
+    than :data:`MAX_SAMPLES`."""
+
+    def __init__(self, where: str, size: int, how: str, key: str | None = None) -> None:
+        self.where, self.size, self.key = where, size, key
+        field = f"sweep.vary.{key}: linspace" if key is not None else "sweep"
+        super().__init__(f"{where}: {field}: {size:,} {how}; a sweep has at most {MAX_SAMPLES:,} samples")
+
+
+def check_size(parameters: list[Parameter], count: int, where: str) -> None:
+    """:class:`SweepSizeError` when a linspace, or the grid times ``count`` draws, exceeds :data:`MAX_SAMPLES`."""
+    sizes = []
+    for p in parameters:
+        if p.vary.linspace is not None and p.vary.linspace[2] > MAX_SAMPLES:
+            raise SweepSizeError(where, p.vary.linspace[2], "values", key=p.key)
+        if p.grid:
+            sizes.append(p.vary.linspace[2] if p.vary.linspace is not None else len(p.vary.values or ()))
+    size = math.prod(sizes) * count  # Python integers: no overflow
+    if size > MAX_SAMPLES:
+        grid = " x ".join(f"{n:,}" for n in sizes) or "1"
+        raise SweepSizeError(where, size, f"samples ({grid} grid points x {count:,} draws each)")
 
 
 def _grid_values(p: Parameter, where: str) -> list[Any]:
@@ -238,16 +271,24 @@ def group_key(data: dict[str, Any]) -> str:
     return json.dumps(shared, sort_keys=True)
 
 
-def _units(plan: SweepPlan, where: str) -> list[Unit]:
+def sample_error(plan: SweepPlan, i: int, exc: RobotctlError) -> SpecError:
+    """Sample ``i``'s problem ``exc`` (a spec's, without its file; or the model's) as one line naming the sample
+    and its values."""
+    keys = ", ".join(f"{k} = {v!r}" for k, v in plan.values[i].items())
+    problem = first_line(exc) if isinstance(exc, ModelError) else str(exc).split(": ", 1)[-1].splitlines()[0]
+    return SpecError(f"{plan.spec.where}: sweep: sample {i} ({keys}): {problem}")
+
+
+def _units(plan: SweepPlan, where: str, progress: Progress | None = None) -> list[Unit]:
     """Every sample validated (its values then as validated); batches of one group, ``sweep.batch`` samples at most."""
     groups: dict[str, list[int]] = {}
     for i in range(plan.size):
+        if progress is not None and i % PROGRESS_EVERY == 0:
+            progress("samples", i, plan.size)
         try:
             data = plan.sample_spec(i).model_dump(mode="json")
         except SpecError as exc:
-            keys = ", ".join(f"{k} = {v!r}" for k, v in plan.values[i].items())
-            problem = str(exc).split(": ", 1)[-1].splitlines()[0]
-            raise SpecError(f"{where}: sweep: sample {i} ({keys}): {problem}") from None
+            raise sample_error(plan, i, exc) from None
         plan.values[i] = {p.key: _validated(data, p, plan.values[i][p.key]) for p in plan.parameters}
         groups.setdefault(group_key(data), []).append(i)
     size = plan.spec.sweep.batch if plan.spec.sweep is not None else 1
@@ -263,6 +304,63 @@ def _validated(data: dict[str, Any], p: Parameter, value: Any) -> Any:
     if isinstance(validated, list) and len(validated) == 1 and not isinstance(value, list):
         return validated[0]  # one number for every joint, as it was given
     return value if validated is None else validated
+
+
+def group_spec(plan: SweepPlan, unit: Unit) -> Spec:
+    """The unit's shared spec: its first sample's, with every per-rollout field as the sweep's spec has it."""
+    data = plan.sample_data(unit.samples[0])
+    own = PER_ROLLOUT if (data["robot"].get("gravity_model") != "actual") else PER_ROLLOUT[len(PLANT) :]
+    for loc in own:
+        ours = paths.get(data, loc[:-1]) if len(loc) > 1 else data
+        theirs = paths.get(plan.base, loc[:-1]) if len(loc) > 1 else plan.base
+        if isinstance(ours, dict):
+            if isinstance(theirs, dict) and loc[-1] in theirs:
+                ours[loc[-1]] = theirs[loc[-1]]
+            else:
+                ours.pop(loc[-1], None)
+    for controller, original in zip(data["controllers"], plan.base["controllers"], strict=True):
+        controller["gains"] = original["gains"]
+    return spec_from_dict(data, source=plan.spec.source)
+
+
+def unit_experiments(plan: SweepPlan, unit: Unit) -> list[Experiment]:
+    """Every sample of ``unit`` resolved (:func:`robotctl.build.build`) on the unit's one :class:`~robotctl.build.Arm`.
+
+    A sample the arm refuses (a payload site it lacks, a set-point outside the joint limits, a model
+    variant MuJoCo cannot compile) is a :class:`SpecError` naming the sample and its values.
+    """
+    shared = group_spec(plan, unit)
+    robot = load_robot(shared)
+    specs, sites = [], {}
+    for i in unit.samples:
+        spec = plan.sample_spec(i)
+        try:
+            sites[i] = payload_site(spec, robot)
+        except SpecError as exc:
+            raise sample_error(plan, i, exc) from None
+        specs.append(spec)
+    named = set(sites.values()) - {None}
+    if len(named) > 1:
+        raise SpecError(f"{shared.where}: sweep: robot.payload.site: one site for every sample, found {sorted(named)}")
+    arm = Arm(shared, robot, payload_site=next(iter(named), None))
+    experiments = []
+    for i, spec in zip(unit.samples, specs, strict=True):
+        try:
+            experiments.append(build(spec, arm=arm))
+        except (SpecError, ModelError) as exc:
+            raise sample_error(plan, i, exc) from None
+    return experiments
+
+
+def check_models(plan: SweepPlan, progress: Progress | None = None) -> None:
+    """Resolve every sample against its unit's arm (:func:`unit_experiments`), the checks of a run before it runs;
+    a sample refused is a :class:`SpecError` naming it."""
+    done = 0
+    for unit in plan.units:
+        if progress is not None:
+            progress("models", done, plan.size)
+        unit_experiments(plan, unit)
+        done += len(unit.samples)
 
 
 def check_resumable(plan: SweepPlan, folder: object, recorded: str) -> None:

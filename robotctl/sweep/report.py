@@ -24,11 +24,11 @@ import numpy as np
 import pandas as pd
 
 from robotctl.report import REPORT_FILE, fmt, markdown_table
+from robotctl.sweep.parameters import Parameter
 from robotctl.sweep.summary import (
     ALL,
     SUCCESS,
     SUMMARY_FILE,
-    SweepParameter,
     controllers_of,
     final_rows,
     unit_of,
@@ -97,7 +97,7 @@ def extremes(runs: pd.DataFrame, label: str) -> tuple[int, int] | None:
     return mine["l2_deg"].idxmin(), failed[0] if len(failed) else mine["l2_deg"].idxmax()
 
 
-def extremes_table(runs: pd.DataFrame, parameters: Sequence[SweepParameter]) -> str:
+def extremes_table(runs: pd.DataFrame, parameters: Sequence[Parameter]) -> str:
     """Each controller's best and worst sample (:func:`extremes`), with their verdicts and parameter values."""
     columns = [c for p in parameters for c in p.columns]
     body = []
@@ -112,7 +112,7 @@ def extremes_table(runs: pd.DataFrame, parameters: Sequence[SweepParameter]) -> 
     return markdown_table(body, headers, align="ll" + "r" * 2 + "l" + "r" * len(columns))
 
 
-def parameter_table(summary: pd.DataFrame, parameter: SweepParameter, column: str, controllers: Sequence[str]) -> str:
+def parameter_table(summary: pd.DataFrame, parameter: Parameter, column: str, controllers: Sequence[str]) -> str:
     """One row per value (or bin) of ``column``: each controller's mean L2 [95 % CI], then each one's success %."""
     rows = l2_rows(summary, parameter.key, column)
     labels = rows.drop_duplicates("level").set_index("level")["label"]
@@ -246,7 +246,7 @@ def overall_text(summary: pd.DataFrame, controllers: Sequence[str]) -> str:
     return text
 
 
-def column_text(summary: pd.DataFrame, parameter: SweepParameter, column: str, controllers: Sequence[str]) -> str:
+def column_text(summary: pd.DataFrame, parameter: Parameter, column: str, controllers: Sequence[str]) -> str:
     """Who is best where along one parameter column: lowest mean L2 and highest success rate, stretch by stretch."""
     rows = l2_rows(summary, parameter.key, column)
     table = wide(rows, controllers)
@@ -259,7 +259,7 @@ def column_text(summary: pd.DataFrame, parameter: SweepParameter, column: str, c
     return f"Against `{column}` ({what}), the lowest mean L2: {l2_text}. The highest success rate: {success_text}."
 
 
-def findings(summary: pd.DataFrame, parameters: Sequence[SweepParameter], controllers: Sequence[str]) -> list[str]:
+def findings(summary: pd.DataFrame, parameters: Sequence[Parameter], controllers: Sequence[str]) -> list[str]:
     """The paragraphs of the findings: overall, then per parameter column (only with several controllers)."""
     out = [overall_text(summary, controllers)]
     if len(controllers) > 1:
@@ -270,7 +270,7 @@ def findings(summary: pd.DataFrame, parameters: Sequence[SweepParameter], contro
 def write_report(
     folder: Path,
     rows: pd.DataFrame,
-    parameters: list[SweepParameter],
+    parameters: list[Parameter],
     *,
     name: str,
     description: str,

@@ -60,6 +60,7 @@ import pandas as pd
 from robotctl.analysis.verdicts import SEVERITY
 from robotctl.errors import RobotctlError
 from robotctl.seeds import generator
+from robotctl.sweep.parameters import Parameter
 
 SUMMARY_FILE = "summary.csv"
 
@@ -125,26 +126,7 @@ FACTOR = "factor"
 """The unit of a scale factor (dimensionless)."""
 
 
-@dataclass(frozen=True)
-class SweepParameter:
-    """One varied parameter of a sweep, as its rows hold it."""
-
-    key: str
-    """The spec path as the user wrote it, e.g. ``robot.payload.mass``."""
-    columns: tuple[str, ...]
-    """Its column(s) in the rows: ``(key,)``, or ``(key.<joint>, ...)`` for a per-joint value."""
-    grid: bool
-    """True: listed values (``values``, ``linspace``); False: random draws (``uniform``, ``normal``)."""
-    scale: bool = False
-    """True: the values are factors on the spec's own value (``scale: true``)."""
-
-    @property
-    def summary_columns(self) -> tuple[str, ...]:
-        """Its ``column`` values in the summary: the key of a grid parameter, each column of a random one."""
-        return (self.key,) if self.grid else self.columns
-
-
-def unit_of(parameter: SweepParameter) -> str:
+def unit_of(parameter: Parameter) -> str:
     """The unit of a parameter's values: ``factor`` for a scale (``scale: true`` or ``robot.scale.*``), else
     by the key's last part (:data:`UNITS`), else ``""``."""
     parts = parameter.key.split(".")
@@ -215,7 +197,7 @@ def all_grouping(runs: pd.DataFrame) -> Grouping:
     return Grouping(ALL, "", ALL, np.zeros(len(runs), dtype=int), ("all samples",), _nan(1), _nan(1), _nan(1))
 
 
-def grid_grouping(runs: pd.DataFrame, parameter: SweepParameter) -> Grouping:
+def grid_grouping(runs: pd.DataFrame, parameter: Parameter) -> Grouping:
     """One group per listed value of a grid parameter (its columns together), in ascending order."""
     columns = list(parameter.columns)
     by = runs.groupby(columns, sort=True)
@@ -243,7 +225,7 @@ def bin_of(values: np.ndarray, edges: np.ndarray) -> np.ndarray:
     return np.clip(np.searchsorted(edges, values, side="right") - 1, 0, len(edges) - 2)
 
 
-def random_grouping(runs: pd.DataFrame, parameter: SweepParameter, column: str) -> Grouping:
+def random_grouping(runs: pd.DataFrame, parameter: Parameter, column: str) -> Grouping:
     """Quantile bins (:func:`quantile_edges`) of one column of a random parameter, over one draw per sample."""
     draws = runs.drop_duplicates("sample")[column].to_numpy(dtype=float)
     edges = quantile_edges(draws)
@@ -254,7 +236,7 @@ def random_grouping(runs: pd.DataFrame, parameter: SweepParameter, column: str) 
     return Grouping(parameter.key, column, "random", group, labels, means.to_numpy(dtype=float), edges[:-1], edges[1:])
 
 
-def groupings_of(runs: pd.DataFrame, parameters: Sequence[SweepParameter]) -> list[Grouping]:
+def groupings_of(runs: pd.DataFrame, parameters: Sequence[Parameter]) -> list[Grouping]:
     """All samples first, then each parameter in the given order (a random one column by column)."""
     out = [all_grouping(runs)]
     for p in parameters:
@@ -338,7 +320,7 @@ def group_records(group: pd.DataFrame, grouping: Grouping, level: int, *, contro
     return records
 
 
-def summary_table(rows: pd.DataFrame, parameters: list[SweepParameter], *, seed: int) -> pd.DataFrame:
+def summary_table(rows: pd.DataFrame, parameters: list[Parameter], *, seed: int) -> pd.DataFrame:
     """The summary of a sweep's ``rows`` (see the module docstring): controllers, groups, metrics as rows."""
     runs = final_rows(rows)
     groupings = groupings_of(runs, parameters)
