@@ -13,8 +13,11 @@ _UNARY = {ast.UAdd: operator.pos, ast.USub: operator.neg}
 def parse_number(text: str) -> float:
     """Evaluate a number written as arithmetic on ``pi`` (``"pi/4"``, ``"-0.5*pi"``, ``"1e-3"``).
 
-    Only numbers, ``pi``, ``+ - * /`` and parentheses are allowed; anything else raises ValueError.
+    Only numbers, ``pi``, ``+ - * /`` and parentheses are allowed, and the value must be finite
+    (``1e309`` or ``1e308 * 10`` overflow); anything else raises ValueError.
     """
+
+    shown = repr(text if len(text) <= 40 else text[:37] + "...")
 
     def ev(node: ast.AST) -> float:
         if isinstance(node, ast.Expression):
@@ -27,9 +30,14 @@ def parse_number(text: str) -> float:
             return _BINARY[type(node.op)](ev(node.left), ev(node.right))
         if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
             return _UNARY[type(node.op)](ev(node.operand))
-        raise ValueError(f"{text!r} is not a number (allowed: numbers, pi, + - * / and parentheses)")
+        raise ValueError(f"{shown} is not a number (allowed: numbers, pi, + - * / and parentheses)")
 
     try:
-        return ev(ast.parse(text.strip(), mode="eval"))
-    except (SyntaxError, ZeroDivisionError) as exc:
-        raise ValueError(f"{text!r} is not a number ({exc.__class__.__name__})") from None
+        value = ev(ast.parse(text.strip(), mode="eval"))
+    except (SyntaxError, ZeroDivisionError, RecursionError, MemoryError) as exc:
+        raise ValueError(f"{shown} is not a number ({exc.__class__.__name__})") from None
+    except OverflowError:
+        value = math.inf
+    if not math.isfinite(value):
+        raise ValueError(f"{shown} is not a finite number (it overflows floating point)")
+    return value

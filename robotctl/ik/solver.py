@@ -29,6 +29,9 @@ from robotctl.optim import OPTIMISERS, MethodOptions
 from robotctl.robot import Robot
 from robotctl.seeds import derived_seeds, generator
 
+MAX_COORDINATE = 1e6
+"""m: the largest coordinate of a target (1000 km; beyond it the residual's square would leave floating point)."""
+
 DEFAULT_ATTEMPTS = 3
 """Runs of a method per solve at most: a run that ends above tol is repeated with a fresh seed."""
 
@@ -255,8 +258,10 @@ class IkSolver:
         """The checked request of :meth:`solve`: (target (3,), seed, the method's options)."""
         check_method(method)
         target = np.asarray(target, dtype=float).reshape(-1)
-        if target.shape != (3,) or not np.isfinite(target).all():
-            raise SpecError(f"IK target: expected three finite numbers (x, y, z in m), got {target.tolist()}")
+        if target.shape != (3,) or not (np.abs(target) <= MAX_COORDINATE).all():
+            raise SpecError(
+                f"IK target: expected three numbers within +-{MAX_COORDINATE:g} m (x, y, z), got {target.tolist()}"
+            )
         if not (tol >= 0 and math.isfinite(tol)):
             raise SpecError(f"IK tol: expected a finite number >= 0, got {tol!r}")
         whole_number(attempts, what="IK attempts", minimum=1)
@@ -407,13 +412,14 @@ def goal_quaternion(values: Sequence[float] | np.ndarray, method: str) -> np.nda
     if method not in ("dls", "auto"):
         raise SpecError(f"IK orientation: only the dls and auto methods solve orientation targets, not {method}")
     v = np.asarray(values, dtype=float).reshape(-1)
-    if v.size not in (3, 4) or not np.isfinite(v).all() or (v.size == 4 and np.linalg.norm(v) == 0):
+    if v.size not in (3, 4) or not np.isfinite(v).all() or (v.size == 4 and not v.any()):
         raise SpecError(f"IK orientation: expected a quaternion w x y z or roll pitch yaw (rad), got {v.tolist()}")
     quat = np.zeros(4)
     if v.size == 3:
         mujoco.mju_euler2Quat(quat, v, "XYZ")
     else:
-        quat[:] = v / np.linalg.norm(v)
+        scaled = v / np.abs(v).max()  # a quaternion's length is not part of it: no overflow for huge components
+        quat[:] = scaled / np.linalg.norm(scaled)
     return quat
 
 

@@ -73,7 +73,7 @@ def parse_targets(raw: Any, *, where: str) -> dict[str, np.ndarray]:
             xyz = np.array([parse_number(v) if isinstance(v, str) else float(v) for v in point], float)
             if isinstance(point[0], bool) or not np.isfinite(xyz).all():
                 raise ValueError("expected three finite numbers")
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise SpecError(f"{where}.{name}: {exc}, got {point!r}") from None
         out[str(name)] = xyz
     return out

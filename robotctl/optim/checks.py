@@ -6,12 +6,20 @@ import math
 
 import numpy as np
 
-from robotctl.errors import RobotctlError, whole_number
+from robotctl.errors import BadValueError, RobotctlError, whole_number
+
+MAX_COUNT = 1_000_000
+"""The largest population and number of iterations an optimiser takes (a budget beyond it is refused before
+anything is allocated for it)."""
 
 
-def check_int(name: str, value: object, minimum: int) -> int:
-    """``value`` as an int >= minimum (:func:`robotctl.errors.whole_number`, naming the option)."""
-    return whole_number(value, what=f"optimiser option {name}", minimum=minimum)
+def check_int(name: str, value: object, minimum: int, *, maximum: int | None = None) -> int:
+    """``value`` as an int >= minimum (:func:`robotctl.errors.whole_number`, naming the option), and <= ``maximum``
+    when given."""
+    n = whole_number(value, what=f"optimiser option {name}", minimum=minimum)
+    if maximum is not None and n > maximum:
+        raise BadValueError(f"optimiser option {name}", value, f"an integer from {minimum} to {maximum:,}")
+    return n
 
 
 def check_float(name: str, value: object, low: float, high: float = math.inf, *, open_low: bool = False) -> float:

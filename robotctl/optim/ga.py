@@ -35,7 +35,7 @@ from robotctl.optim.base import (
     Phase,
     register_optimiser,
 )
-from robotctl.optim.checks import check_float, check_int, check_pair
+from robotctl.optim.checks import MAX_COUNT, check_float, check_int, check_pair
 from robotctl.optim.options import OptimOptions
 
 
@@ -207,7 +207,7 @@ class GaOptions(GeneticOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self._set(iterations=check_int("iterations", self.iterations, 0))
+        self._set(iterations=check_int("iterations", self.iterations, 0, maximum=MAX_COUNT))
         self._check_genetic()
 
     @property

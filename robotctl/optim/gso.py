@@ -48,7 +48,7 @@ from robotctl.optim.base import (
     Phase,
     register_optimiser,
 )
-from robotctl.optim.checks import check_float, check_int, check_pair
+from robotctl.optim.checks import MAX_COUNT, check_float, check_int, check_pair
 from robotctl.optim.ga import GeneticOptions, genetic_phase
 from robotctl.optim.pso import SwarmPhase
 
@@ -101,8 +101,8 @@ class GsoOptions(GeneticOptions):
     def __post_init__(self) -> None:
         super().__post_init__()
         self._set(
-            ga_iterations=check_int("ga_iterations", self.ga_iterations, 0),
-            pso_iterations=check_int("pso_iterations", self.pso_iterations, 0),
+            ga_iterations=check_int("ga_iterations", self.ga_iterations, 0, maximum=MAX_COUNT),
+            pso_iterations=check_int("pso_iterations", self.pso_iterations, 0, maximum=MAX_COUNT),
         )
         self._check_genetic()
         self._set(
@@ -118,7 +118,7 @@ class GsoOptions(GeneticOptions):
     @classmethod
     def split_budget(cls, iterations: object) -> dict[str, int]:
         """``iterations`` = n as n // 2 GA generations and n - n // 2 PSO iterations (the second paper's halves)."""
-        n = check_int("iterations", iterations, 0)
+        n = check_int("iterations", iterations, 0, maximum=MAX_COUNT)
         return {"ga_iterations": n // 2, "pso_iterations": n - n // 2}
 
     @property

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar, Self
 
 from robotctl.errors import RobotctlError, SpecError
-from robotctl.optim.checks import check_int
+from robotctl.optim.checks import MAX_COUNT, check_int
 
 BUDGET = "iterations"
 """The option name every method takes: its whole iteration budget (see :meth:`MethodOptions.split_budget`)."""
@@ -164,7 +164,7 @@ class OptimOptions(MethodOptions):
     """Candidates evaluated per iteration (particles, individuals); >= 2."""
 
     def __post_init__(self) -> None:
-        self._set(population=check_int("population", self.population, 2))
+        self._set(population=check_int("population", self.population, 2, maximum=MAX_COUNT))
 
     @property
     def evaluations(self) -> int:
@@ -190,7 +190,7 @@ class WholePopulationOptions(OptimOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self._set(iterations=check_int("iterations", self.iterations, 0))
+        self._set(iterations=check_int("iterations", self.iterations, 0, maximum=MAX_COUNT))
 
     @property
     def total_iterations(self) -> int:

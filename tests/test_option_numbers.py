@@ -1,0 +1,78 @@
+"""Numbers that are not finite, overflow, or ask for more than can be allocated are refused before use, in one line."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from robotctl.cli import app
+from robotctl.ik.solver import goal_quaternion
+from robotctl.notation import parse_number
+
+from .conftest import CONFIGS
+from .refusals import assert_refused
+
+runner = CliRunner()
+TARGET = ["--target", "0.1", "0.2", "0.3"]
+
+
+@pytest.mark.parametrize("text", ["1e309", "2*1e308", "1e308*10-1e308*10", "1" + "0" * 400])
+def test_a_number_that_overflows_is_not_a_number(text: str) -> None:
+    with pytest.raises(ValueError, match="is not a finite number"):
+        parse_number(text)
+
+
+REFUSED = {
+    "a target beyond floating point's squares": (
+        ["--target", "1e308", "0", "0"],
+        "IK target: expected three numbers within +-1e+06 m (x, y, z), got [1e+308, 0.0, 0.0]",
+    ),
+    "an infinite target": (["--target", "inf", "0", "0"], "--target.target: expected three finite numbers"),
+    "a NaN tolerance": ([*TARGET, "--tol", "nan"], "--tol: expected a finite number >= 0, got nan"),
+    "an orientation that overflows": (
+        [*TARGET, "-m", "dls", "--orientation", "2*1e308,0,0"],
+        "--orientation '2*1e308,0,0': '2*1e308' is not a finite number (it overflows floating point)",
+    ),
+    "a held joint that overflows": ([*TARGET, "--fix", "joint5=1e999"], "'1e999' is not a finite number"),
+    "a budget no memory holds": (
+        [*TARGET, "--option", f"iterations={10**50}"],
+        f"optimiser option iterations: expected an integer from 0 to 1,000,000, got {10**50}",
+    ),
+    "a population no memory holds": (
+        [*TARGET, "-m", "pso", "--option", "population=1000000000"],
+        "optimiser option population: expected an integer from 2 to 1,000,000, got 1000000000",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(REFUSED))
+def test_ik_refuses_numbers_it_cannot_use(case: str) -> None:
+    options, says = REFUSED[case]
+    assert_refused(runner.invoke(app, ["ik", *options]), says=says)
+
+
+def test_a_huge_but_finite_quaternion_is_a_direction_and_raises_no_overflow() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quat = goal_quaternion([1e308, 1e308, 0.0, 0.0], "dls")
+    np.testing.assert_allclose(quat, [2**-0.5, 2**-0.5, 0.0, 0.0])
+
+
+def test_a_targets_file_with_a_number_that_overflows_is_one_line(tmp_path: Path) -> None:
+    path = tmp_path / "targets.yaml"
+    path.write_text(f"targets:\n  A: [{10**400}, 0, 0]\n")
+    assert_refused(runner.invoke(app, ["ik", "--targets", str(path)]), says="targets.A: int too large")
+
+
+def test_a_spec_number_that_overflows_is_one_line_naming_the_field(tmp_path: Path) -> None:
+    data = yaml.safe_load((CONFIGS / "pd.yaml").read_text())
+    data["task"]["duration"] = "1e308*10"
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data))
+    result = runner.invoke(app, ["run", str(path), "-o", str(tmp_path / "run")])
+    assert_refused(result, says="task.duration: '1e308*10' is not a finite number", absent=[tmp_path / "run"])
