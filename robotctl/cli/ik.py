@@ -181,11 +181,8 @@ def ik(
             raise SpecError("--workers, --backend, --address: the statistics' solves run there; one solve runs here")
         if orientation is not None and not single:
             raise SpecError("--orientation: for one --target only (statistics are position targets)")
-        if out is not None:
-            if single:
-                raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
-            prepare_out(out, force=force, file=True)
-            prepare_out(runs_file(out), force=force, file=True)
+        if out is not None and single:
+            raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
         solver = _solver(robot_name, fix or [], site)
         if single:
             result = solver.solve(
@@ -205,6 +202,9 @@ def ik(
             study = _study(
                 points, methods, runs=n_runs, seed=seed, tol=tol, refine=refine, attempts=once, options=options
             )
+            if out is not None:  # everything else checked: a refusal above leaves no folder for it
+                prepare_out(out, force=force, file=True)
+                prepare_out(runs_file(out), force=force, file=True)
     except RobotctlError as exc:
         fail(worded(exc))
         return
