@@ -27,8 +27,10 @@ def test_each_rule_and_its_order() -> None:
     assert verdict(saturated_fraction=0.2, changes=np.array([9, 9, 9])) == "saturated"
     assert verdict(status="diverged", saturated_fraction=0.9) == "diverged"
     assert verdict(status="interrupted") == "interrupted"
+    assert verdict(status="failed", saturated_fraction=0.9) == "failed"
     assert worst(["settled", "saturated", "not_settled"]) == "saturated"
-    assert SEVERITY[0] == "settled" and SEVERITY[-1] == "diverged"
+    assert worst(["diverged", "failed", "interrupted"]) == "failed"
+    assert SEVERITY[0] == "settled" and SEVERITY[-1] == "failed"
 
 
 def test_sign_changes_skip_the_band() -> None:

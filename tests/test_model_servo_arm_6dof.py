@@ -131,3 +131,19 @@ def test_a_sweep_row_is_the_run_of_its_sample_alone(tmp_path: Path) -> None:
         pd.testing.assert_frame_equal(alone, mine, check_dtype=False, rtol=0, atol=0)
     heavy = result.rows[result.rows["sample"] == 1]["l2_deg"].to_numpy()
     assert not np.array_equal(heavy, result.rows[result.rows["sample"] == 0]["l2_deg"].to_numpy())
+
+
+def test_torque_limits_replace_the_servos_forcerange_in_the_simulated_variant_too() -> None:
+    """With a payload the plant is a variant of the arm, compiled again from its file: robot.torque_limits must
+    win over the servos' forcerange there as in the nominal arm (the controller's limits are the plant's)."""
+    from robotctl.build import build
+    from robotctl.spec import spec_from_dict
+
+    given = [50.0, 50.0, 30.0, 5.0, 5.0, 5.0]  # each below the servo's forcerange (80, 80, 40, 8, 8, 8)
+    robot = {**SPEC["robot"], "torque_limits": given, "payload": {"mass": 0.2}}
+    exp = build(spec_from_dict({**SPEC, "robot": robot}))
+    assert exp.plant_model is not None  # the payload: a variant, compiled from the MJCF
+    assert [c.source for c in exp.robot.conversions] == ["robot.torque_limits"] * 6
+    assert [c.limit for c in exp.robot.conversions] == given
+    np.testing.assert_array_equal(exp.robot.torque_limits, given)
+    np.testing.assert_array_equal(exp.engine().torque_limits, [given])  # (B, n): the variant's own limits
