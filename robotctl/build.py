@@ -63,6 +63,7 @@ from robotctl.tasks import (
     setpoint,
     sine_trajectory,
 )
+from robotctl.timing import TaskLengthError, check_task_length
 from robotctl.variants import ModelEdits, ModelVariants
 
 if TYPE_CHECKING:
@@ -339,8 +340,29 @@ class Arm:
         return self._schedules[key]
 
 
+def task_length(spec: Spec) -> tuple[float, str]:
+    """How long the spec's task lasts, s, as its fields say before anything is built, and the field that says it."""
+    task = spec.task
+    if isinstance(task, SetpointTask):
+        return float(task.duration), "task.duration"
+    if isinstance(task, RandomSetpointsTask):
+        return float(task.count) * float(task.hold), "task.count x task.hold"
+    if isinstance(task, TrajectoryTask):
+        return (float(task.duration), "task.duration") if task.waypoints is None else (
+            float(task.waypoints.times[-1]), "task.waypoints.times")  # fmt: skip
+    targets = task.targets if isinstance(task.targets, dict | list) else None  # a file: its count is read later
+    count = len(targets) if targets is not None else 1
+    return count * (float(task.hold) + float(task.transition)), "task.hold + task.transition"
+
+
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
-    """The task's reference schedule, with joint-limit checks on every set-point."""
+    """The task's reference schedule, with joint-limit checks on every set-point; a task longer than
+    :data:`robotctl.timing.MAX_TICKS` ticks is refused before anything is drawn or allocated."""
+    duration, field = task_length(spec)
+    try:
+        check_task_length(duration, spec.sim.control_dt, field=field)
+    except TaskLengthError as exc:
+        raise SpecError(f"{spec.where}: {exc}") from None
     task = spec.task
     if isinstance(task, TrajectoryTask):
         sched = trajectory_schedule(task, robot, spec)
@@ -366,6 +388,10 @@ def build_schedule(spec: Spec, robot: Robot) -> Schedule:
         sched = waypoint_schedule(spec, robot, q0, seed=section_seeds(spec).ik)
     else:  # pragma: no cover - the spec's discriminated union admits no other kind
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
+    try:
+        check_task_length(sched.duration, spec.sim.control_dt, field=field)  # an ik_waypoints file's targets
+    except TaskLengthError as exc:
+        raise SpecError(f"{spec.where}: {exc}") from None
     _check_on_the_tick_grid(sched, spec)
     _check_limits(q0[None], "task.q0", robot, spec)
     _check_limits(sched.q_d_matrix(), "task set-points", robot, spec)

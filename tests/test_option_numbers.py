@@ -76,3 +76,38 @@ def test_a_spec_number_that_overflows_is_one_line_naming_the_field(tmp_path: Pat
     path.write_text(yaml.safe_dump(data))
     result = runner.invoke(app, ["run", str(path), "-o", str(tmp_path / "run")])
     assert_refused(result, says="task.duration: '1e308*10' is not a finite number", absent=[tmp_path / "run"])
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        (
+            {"task": {"kind": "setpoint", "q0": 0, "q_d": 0.1, "duration": 1e30}},
+            "task.duration: a task of 1e+30 s is 4e+32",
+        ),
+        (
+            {"task": {"kind": "random_setpoints", "count": 10**12, "hold": 1.0}},
+            "task.count x task.hold: a task of 1e+12 s is 4e+14 control ticks of 0.0025 s; at most 2,000,000",
+        ),
+        ({"sim": {"physics_dt": 1e-300, "control_dt": 0.0025}}, "at most 100,000 physics steps per control tick"),
+    ],
+)
+def test_a_task_too_long_to_log_is_refused_before_anything_is_allocated(
+    tmp_path: Path, change: dict, says: str
+) -> None:
+    data = yaml.safe_load((CONFIGS / "pd.yaml").read_text()) | change
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert_refused(runner.invoke(app, ["run", str(path), "-o", str(tmp_path / "run")]), says=says,
+                   absent=[tmp_path / "run"])  # fmt: skip
+
+
+def test_a_sweep_batch_too_large_to_log_is_refused_naming_the_batch(tmp_path: Path) -> None:
+    data = yaml.safe_load((CONFIGS / "pd.yaml").read_text())
+    data["task"]["duration"] = 4000.0  # 1,600,000 ticks
+    data["sweep"] = {"vary": {"seed": {"values": list(range(30))}}, "batch": 30}
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data))
+    result = runner.invoke(app, ["sweep", str(path), "-o", str(tmp_path / "sw")])
+    assert_refused(result, says="sweep.batch: 30 samples of 1,600,001 ticks x 3 joints log 432,000,270 numbers at once",
+                   absent=[tmp_path / "sw"])  # fmt: skip

@@ -42,6 +42,12 @@ checked before anything is drawn or allocated."""
 Progress = Callable[[str, int, int], None]
 """``progress(what, done, total)`` while a sweep is planned: ``what`` is ``"samples"``, then ``"models"``."""
 
+MAX_BATCH_VALUES = 300_000_000
+"""Numbers the engine logs for one unit at most (2.4 GB of float64): :data:`LOGGED` per tick, rollout and joint."""
+
+LOGGED = 3
+"""Per-joint arrays the engine logs per tick and rollout: true positions and velocities, commanded torques."""
+
 PROGRESS_EVERY = 100
 """Samples between two calls of a planning :data:`Progress`."""
 
@@ -354,12 +360,20 @@ def unit_experiments(plan: SweepPlan, unit: Unit) -> list[Experiment]:
 
 def check_models(plan: SweepPlan, progress: Progress | None = None) -> None:
     """Resolve every sample against its unit's arm (:func:`unit_experiments`), the checks of a run before it runs;
-    a sample refused is a :class:`SpecError` naming it."""
+    a sample refused is a :class:`SpecError` naming it, a unit whose logs would exceed :data:`MAX_BATCH_VALUES`
+    one naming ``sweep.batch``."""
     done = 0
     for unit in plan.units:
         if progress is not None:
             progress("models", done, plan.size)
-        unit_experiments(plan, unit)
+        first = unit_experiments(plan, unit)[0]
+        ticks, joints = first.schedule.n_ticks(first.control_dt) + 1, first.robot.n_joints
+        values = LOGGED * len(unit.samples) * ticks * joints
+        if values > MAX_BATCH_VALUES:
+            raise SpecError(
+                f"{plan.spec.where}: sweep.batch: {len(unit.samples)} samples of {ticks:,} ticks x {joints} joints "
+                f"log {values:,} numbers at once; at most {MAX_BATCH_VALUES:,}: lower sweep.batch"
+            )
         done += len(unit.samples)
 
 
