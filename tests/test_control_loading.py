@@ -137,8 +137,8 @@ def test_a_user_laws_gains_are_checked_like_a_built_ins(tmp_path: Path) -> None:
 
 
 def test_a_law_asking_for_an_unknown_context_field_is_refused(tmp_path: Path) -> None:
-    _law_file(tmp_path, LAW.replace('damping_gain = "c"', 'needs = frozenset({"jacobian"})'))
-    with pytest.raises(SpecError, match="needs jacobian: unknown; a controller may need mass_matrix, bias"):
+    _law_file(tmp_path, LAW.replace('damping_gain = "c"', 'needs = frozenset({"jacobian", "coriolis"})'))
+    with pytest.raises(SpecError, match="needs coriolis, jacobian: unknown; a controller may need mass_matrix, bias"):
         build(load_spec(_spec(tmp_path, "laws.py:Spring")))
 
 
@@ -168,3 +168,15 @@ def test_an_experiment_with_a_file_law_travels_by_the_files_path(tmp_path: Path)
     a = exp.engine().run(mine, exp.schedule).trajectory(0)
     b = copy.engine().run(theirs, copy.schedule).trajectory(0)
     np.testing.assert_array_equal(a.tau_cmd, b.tau_cmd)
+
+
+def test_two_files_of_the_same_name_in_two_folders_are_two_modules(tmp_path: Path) -> None:
+    """laws.py beside one spec and laws.py beside another: each spec gets its own file's law, also when pickled."""
+    _law_file(tmp_path / "a")
+    _law_file(tmp_path / "b", LAW.replace('"""tau = k q~ - c qdot (no gravity)."""', 'scale = 2.0').replace(
+        'return self.gains["k"] * ctx.error', 'return self.scale * self.gains["k"] * ctx.error'))  # fmt: skip
+    first = controller_class(absolute_kind("laws.py:Spring", tmp_path / "a"))
+    second = controller_class(absolute_kind("laws.py:Spring", tmp_path / "b"))
+    assert first is not second and first.__module__ != second.__module__
+    assert not hasattr(first, "scale") and second.scale == 2.0
+    assert pickle.loads(pickle.dumps(first)) is first and pickle.loads(pickle.dumps(second)) is second
