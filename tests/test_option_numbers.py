@@ -111,3 +111,11 @@ def test_a_sweep_batch_too_large_to_log_is_refused_naming_the_batch(tmp_path: Pa
     result = runner.invoke(app, ["sweep", str(path), "-o", str(tmp_path / "sw")])
     assert_refused(result, says="sweep.batch: 30 samples of 1,600,001 ticks x 3 joints log 432,000,270 numbers at once",
                    absent=[tmp_path / "sw"])  # fmt: skip
+
+
+def test_a_targets_files_coordinates_may_be_written_as_arithmetic(tmp_path: Path) -> None:
+    from robotctl.ik.targets import parse_targets
+
+    points = parse_targets({"A": ["0.1", "pi/20", "2*0.07"], "B": [0.1, 0.2, 0.3]}, where="targets")
+    np.testing.assert_array_equal(points["A"], [0.1, np.pi / 20, 2 * 0.07])
+    np.testing.assert_array_equal(points["B"], [0.1, 0.2, 0.3])

@@ -37,7 +37,7 @@ def finished(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
                 "name": "folders",
                 "robot": "reyes_3dof",
                 "task": {"kind": "setpoint", "q0": 0, "q_d": 0.3, "duration": 0.05},
-                "controllers": [{"kind": "pd", "gains": {"kp": 40.0, "kv": 20.0}}],
+                "controllers": [{"kind": "pd", "label": "mine", "gains": {"kp": 40.0, "kv": 20.0}}],
                 "sweep": {"vary": {"robot.payload.mass": {"values": [0, 0.1, 0.2, 0.3]}}, "batch": 1, "record": False},
             }
         )
@@ -137,8 +137,12 @@ def test_a_folder_that_is_not_a_sweep_or_another_sweep_is_refused_without_a_star
     finished: tuple[Path, Path], tmp_path: Path
 ) -> None:
     spec, original = finished
-    assert_refused(resume(spec, tmp_path), says="not a sweep folder (no plan.json)")
-    assert_refused(resume(spec, tmp_path / "nowhere"), says="no such folder")
+    result = resume(spec, tmp_path)
+    assert_refused(result, says="not a sweep folder (no plan.json)")
+    assert result.stderr == f"error: --resume {tmp_path}: not a sweep folder (no plan.json)\n"
+    result = resume(spec, tmp_path / "nowhere")
+    assert_refused(result, says="no such folder")
+    assert result.stderr == f"error: --resume {tmp_path / 'nowhere'}: no such folder\n"
     other = tmp_path / "other.yaml"
     data = yaml.safe_load(spec.read_text())
     data["sweep"]["vary"]["robot.payload.mass"]["values"][-1] = 0.4
