@@ -54,6 +54,7 @@ from robotctl.control.loading import absolute_kind, build_controller, controller
 from robotctl.errors import ModelError, Problems, SpecError, SpecProblems, UnknownNameError
 from robotctl.robot import NoSiteError, Robot
 from robotctl.sensors import Encoders
+from robotctl.sim.faults import is_built_in, raised
 from robotctl.spec import (
     CartesianTask,
     ControllerSpec,
@@ -76,6 +77,7 @@ from robotctl.tasks import (
     setpoint,
     sine_trajectory,
 )
+from robotctl.timing import TaskLengthError, check_task_length
 from robotctl.variants import ModelEdits, ModelVariants
 
 if TYPE_CHECKING:
@@ -101,7 +103,7 @@ def section_seeds(spec: Spec) -> Seeds:
     def own(seed: int | None) -> int:
         return spec.seed if seed is None else seed
 
-    task = spec.task
+    task = getattr(spec, "task", None)  # a partial spec (robotctl.spec.PartialSpec) whose task did not validate: none
     return Seeds(
         spec=spec.seed,
         task=own(task.seed if isinstance(task, RandomSetpointsTask) else None),
@@ -383,14 +385,36 @@ class Arm:
         return self._schedules[key]
 
 
+def task_length(spec: Spec) -> tuple[float, str]:
+    """How long the spec's task lasts, s, as its fields say before anything is built, and the field that says it."""
+    task = spec.task
+    if isinstance(task, SetpointTask):
+        return float(task.duration), "task.duration"
+    if isinstance(task, RandomSetpointsTask):
+        return float(task.count) * float(task.hold), "task.count x task.hold"
+    if isinstance(task, TrajectoryTask):
+        return (float(task.duration), "task.duration") if task.waypoints is None else (
+            float(task.waypoints.times[-1]), "task.waypoints.times")  # fmt: skip
+    if isinstance(task, CartesianTask):  # at least the given traversal time; the path's length is known once converted
+        return task.repeat * (float(task.timing.duration or 0.0) + float(task.hold)), "task.timing"
+    targets = task.targets if isinstance(task.targets, dict | list) else None  # a file: its count is read later
+    count = len(targets) if targets is not None else 1
+    return count * (float(task.hold) + float(task.transition)), "task.hold + task.transition"
+
+
 def build_schedule(spec: Spec, robot: Robot) -> Schedule:
-    """The task's reference schedule, with joint-limit checks on every set-point (every problem at once)."""
+    """The task's reference schedule, with joint-limit checks on every set-point (every problem at once); a task
+    longer than :data:`robotctl.timing.MAX_TICKS` ticks is refused before anything is drawn or allocated."""
     return _schedule(spec, robot, on_grid=True, solve=True)
 
 
 def _schedule(spec: Spec, robot: Robot, *, on_grid: bool, solve: bool) -> Schedule | None:
-    """:func:`build_schedule`; ``on_grid``: check the segments against the control period (``sim`` is valid);
-    ``solve``: solve an ``ik_waypoints`` task's targets (else None is returned after its q0 is checked)."""
+    """:func:`build_schedule`; ``on_grid``: check the segments against the control period and the task's length
+    in ticks (``sim`` is valid); ``solve``: solve an ``ik_waypoints`` task's targets (else None is returned after
+    its q0 is checked)."""
+    duration, field = task_length(spec)
+    if on_grid:
+        _check_task_length(duration, spec, field=field)
     task = spec.task
     if isinstance(task, TrajectoryTask):
         sched = trajectory_schedule(task, robot, spec, on_grid=on_grid)
@@ -442,6 +466,7 @@ def _schedule(spec: Spec, robot: Robot, *, on_grid: bool, solve: bool) -> Schedu
         raise SpecError(f"{spec.where}: task.kind: unsupported {task.kind!r}")
     with problems.check():
         if on_grid:
+            _check_task_length(sched.duration, spec, field=field)  # an ik_waypoints file's targets, a path
             _check_on_the_tick_grid(sched, spec)
     if not isinstance(task, SetpointTask):  # a set-point's limits were checked above
         with problems.check():
@@ -488,6 +513,14 @@ def trajectory_schedule(task: TrajectoryTask, robot: Robot, spec: Spec, *, on_gr
         _check_limits(q0[None], "task.q0", robot, spec)
     problems.raise_if_any()
     return sched
+
+
+def _check_task_length(duration: float, spec: Spec, *, field: str) -> None:
+    """:func:`robotctl.timing.check_task_length` of ``duration`` s at the spec's control period, as a spec error."""
+    try:
+        check_task_length(duration, spec.sim.control_dt, field=field)
+    except TaskLengthError as exc:
+        raise SpecError(f"{spec.where}: {exc}") from None
 
 
 def _check_on_the_tick_grid(sched: Schedule, spec: Spec) -> None:
@@ -592,6 +625,10 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         raise SpecError(f"{where}.gravity_compensation: {exc}") from None
     except SpecError as exc:
         raise SpecError(f"{where}.gains: {exc}") from None
+    except Exception as exc:  # a user law's constructor: its fault, named in one line
+        if is_built_in(cls):
+            raise
+        raise SpecError(f"{where}.kind: {c.kind}: {cls.__name__}(...) {raised(exc, cls)}") from None
 
 
 def build(spec: Spec, *, arm: Arm | None = None) -> Experiment:

@@ -125,10 +125,12 @@ def test_the_order_of_the_rules_and_of_severity() -> None:
     chatter = 1.0 + 2.0 * (-1.0) ** np.arange(len(t) - 1)
     assert verdict(t, e, torque=chatter, status="diverged")[0] == "diverged"
     assert verdict(t, e, torque=chatter, status="interrupted")[0] == "interrupted"
+    assert verdict(t, e, torque=chatter, status="failed")[0] == "failed"  # a user law's fault
     assert verdict(t, e, torque=5.0 + 2.0 * (-1.0) ** np.arange(len(t) - 1))[0] == "chattering"
     assert segment_verdict("ok", None, RULES) == "not_settled"
     assert worst(["settled", "chattering", "not_settled"]) == "chattering"
-    assert SEVERITY[0] == "settled" and SEVERITY[-1] == "diverged"
+    assert worst(["diverged", "failed", "interrupted"]) == "failed"
+    assert SEVERITY[0] == "settled" and SEVERITY[-1] == "failed"
 
 
 def test_compare_setpoints_verdicts_are_its_windows_numbers() -> None:

@@ -136,8 +136,10 @@ def test_a_user_laws_gains_are_checked_like_a_built_ins(tmp_path: Path) -> None:
 
 
 def test_a_law_asking_for_an_unknown_context_field_is_refused(tmp_path: Path) -> None:
-    _law_file(tmp_path, LAW.replace('description = "', 'needs = frozenset({"jacobian"})\n    description = "'))
-    with pytest.raises(SpecError, match="needs jacobian: unknown; a controller may need mass_matrix, bias"):
+    _law_file(
+        tmp_path, LAW.replace('description = "', 'needs = frozenset({"jacobian", "coriolis"})\n    description = "')
+    )
+    with pytest.raises(SpecError, match="needs coriolis, jacobian: unknown; a controller may need mass_matrix, bias"):
         build(load_spec(_spec(tmp_path, "laws.py:Spring")))
 
 
@@ -197,3 +199,15 @@ def test_check_linearises_a_law_that_reads_the_reference_on_the_fields_it_runs_o
     np.testing.assert_allclose(np.diag(goal.law.stiffness), [30, 40, 4], rtol=1e-7)  # g(q_d) does not move with q
     np.testing.assert_allclose(np.diag(goal.law.damping), [2, 2, 2], rtol=1e-7)
     assert report.predictions["mine"].outcome in ("can_settle", "will_not_settle", "unstable")
+
+
+def test_two_files_of_the_same_name_in_two_folders_are_two_modules(tmp_path: Path) -> None:
+    """laws.py beside one spec and laws.py beside another: each spec gets its own file's law, also when pickled."""
+    _law_file(tmp_path / "a")
+    _law_file(tmp_path / "b", LAW.replace('"""tau = k q~ - c qdot (no gravity)."""', 'scale = 2.0').replace(
+        'return self.gains["k"] * ctx.error', 'return self.scale * self.gains["k"] * ctx.error'))  # fmt: skip
+    first = controller_class(absolute_kind("laws.py:Spring", tmp_path / "a"))
+    second = controller_class(absolute_kind("laws.py:Spring", tmp_path / "b"))
+    assert first is not second and first.__module__ != second.__module__
+    assert not hasattr(first, "scale") and second.scale == 2.0
+    assert pickle.loads(pickle.dumps(first)) is first and pickle.loads(pickle.dumps(second)) is second
