@@ -14,17 +14,18 @@ import json
 from pathlib import Path
 from typing import Any
 
-from robotctl.errors import RobotctlError
+from robotctl.errors import RobotctlError, first_line
 from robotctl.results import write_json
 
 MANIFEST = "plan.json"
 
 
 class ResumeError(RobotctlError):
-    """``folder`` cannot be continued as this job: ``reason`` says why (not such a folder, another job)."""
+    """``folder`` cannot be continued as this job: ``reason`` says why (not such a folder, another job, a damaged
+    file). ``damaged``: the folder is this job's but a file of it is damaged (starting over there is the way on)."""
 
-    def __init__(self, folder: object, reason: str) -> None:
-        self.folder, self.reason = folder, reason
+    def __init__(self, folder: object, reason: str, *, damaged: bool = False) -> None:
+        self.folder, self.reason, self.damaged = folder, reason, damaged
         super().__init__(f"{folder}: {reason}")
 
 
@@ -35,7 +36,7 @@ def write_manifest(folder: Path, info: dict[str, Any]) -> None:
 
 def read_manifest(folder: str | Path, *, what: str, error: type[ResumeError] = ResumeError) -> dict[str, Any]:
     """The manifest of ``folder``, a ``what`` folder ("sweep", "study"); an ``error`` when the folder is missing,
-    is not a folder, has no manifest or one that cannot be read."""
+    is not a folder, has no manifest, or one that cannot be read (``damaged``)."""
     folder = Path(folder)
     if not folder.exists():
         raise error(folder, "no such folder")
@@ -47,9 +48,9 @@ def read_manifest(folder: str | Path, *, what: str, error: type[ResumeError] = R
     try:
         info = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise error(folder, f"{MANIFEST} cannot be read: {type(exc).__name__}: {exc}") from None
+        raise error(folder, f"{MANIFEST} is damaged: {type(exc).__name__}: {first_line(exc)}", damaged=True) from None
     if not isinstance(info, dict):
-        raise error(folder, f"{MANIFEST} is not a {what}'s manifest")
+        raise error(folder, f"{MANIFEST} is damaged: not a {what}'s manifest (a JSON object)", damaged=True)
     return info
 
 

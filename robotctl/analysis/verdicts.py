@@ -5,7 +5,7 @@ of a shorter segment). Each rule reads only the window, so a verdict does not de
 run went on before it; the figures each rule used go into the metrics (:class:`WindowFigures`).
 A segment gets the first verdict that applies; a run the worst of its segments (:data:`SEVERITY`).
 
-- ``diverged``, ``interrupted``: the engine's status.
+- ``failed``, ``diverged``, ``interrupted``: the engine's status (a user law's fault, a divergence, Ctrl-C).
 - ``chattering``: some joint's applied torque flips on more than ``chatter_share`` of the window's
   ticks: a flip is a tick where the torque's step reverses direction, both steps larger than
   ``chatter_step`` of the joint's limit, or where clipping starts or stops.
@@ -37,6 +37,7 @@ import numpy as np
 
 SEVERITY = (
     "settled", "tracking", "not_settled", "lost", "oscillating", "saturated", "chattering", "interrupted", "diverged",
+    "failed",
 )  # fmt: skip
 """Verdicts from the mildest to the worst."""
 
@@ -178,7 +179,7 @@ def window_figures(
 
 def segment_verdict(status: str, figures: WindowFigures | None, rules: VerdictRules) -> str:
     """The verdict of one segment from its engine status and its window figures (None: too few samples)."""
-    if status in ("diverged", "interrupted"):
+    if status in ("failed", "diverged", "interrupted"):
         return status
     if figures is None:
         return "not_settled"
@@ -219,7 +220,7 @@ def task_space_window(
 def task_space_verdict(verdict: str, window: TaskSpaceWindow) -> str:
     """A cartesian segment's verdict: the joint-space ``verdict``'s diverged, interrupted, chattering or saturated
     stand; otherwise tracking / lost (the path moving) or settled / not_settled (holding) by ``window``."""
-    if verdict in ("diverged", "interrupted", "chattering", "saturated"):
+    if verdict in ("failed", "diverged", "interrupted", "chattering", "saturated"):
         return verdict
     inside = window.max_error <= window.limit
     if window.moving:

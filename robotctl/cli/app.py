@@ -3,7 +3,13 @@
 Every command module (:mod:`robotctl.cli`) imports its app and shared options from here and
 registers itself on :data:`app`; nothing here imports a command module. A planned failure
 (:class:`~robotctl.errors.RobotctlError`) becomes one line on stderr and exit code 2; Ctrl-C during
-a long job writes what was finished and exits 130.
+a long job writes what was finished and exits 130. The exit codes, whole (:func:`outcome_code`
+decides the first two):
+
+- 0: every run finished, whatever its verdict (settled or not, saturated, some diverged);
+- 1: a run failed (a user law raised or returned what cannot be applied), or every run diverged;
+- 2: bad input (a spec, an option, a model, a folder), refused before anything ran;
+- 130: interrupted (Ctrl-C); what had finished is kept.
 
 Output width: every table fits 80 columns (:func:`table`: short headers explained under the table,
 numbers to 4 significant digits; ``--wide`` shows every column). The consoles are as wide as
@@ -18,7 +24,7 @@ import os
 import re
 import shlex
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from enum import StrEnum
@@ -36,7 +42,7 @@ from rich.text import Text
 from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 
 from robotctl.cli.progress import PlainProgress
-from robotctl.errors import RobotctlError
+from robotctl.errors import RobotctlError, RunFailedError
 from robotctl.execution import BACKENDS, ForkUnavailableError
 from robotctl.resume import ResumeError
 
@@ -142,6 +148,8 @@ def fit_consoles() -> None:
     err_console.width = console_width(sys.stderr)  # type: ignore[assignment]
 
 
+EXIT_OK = 0
+EXIT_RUN_FAILED = 1
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
 
@@ -187,6 +195,21 @@ def main(
     Built-in experiments run by name from any folder (`robotctl run compare_setpoint`); `robotctl list`
     names them. Every command takes -q; run, tune, sweep, list, check and ik take --json.
     """
+
+
+def outcome_code(statuses: Iterable[str]) -> int:
+    """The exit code of finished runs by their statuses: :data:`EXIT_RUN_FAILED` when one failed or every
+    one diverged, else :data:`EXIT_OK` (no runs: OK)."""
+    found = [str(s) for s in statuses]
+    if "failed" in found or (found and all(s == "diverged" for s in found)):
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def error_code(exc: RobotctlError) -> int:
+    """The exit code of a library error: :data:`EXIT_RUN_FAILED` for a run that failed (a user law's fault), else
+    :data:`EXIT_ERROR` (bad input)."""
+    return EXIT_RUN_FAILED if isinstance(exc, RunFailedError) else EXIT_ERROR
 
 
 def print_json(data: Any) -> None:

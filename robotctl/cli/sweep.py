@@ -31,7 +31,9 @@ from robotctl.cli.app import (
     cell,
     command_line,
     console,
+    err_console,
     fail,
+    outcome_code,
     prepare_out,
     print_json,
     print_resume,
@@ -46,6 +48,7 @@ from robotctl.errors import RobotctlError, SpecError
 if TYPE_CHECKING:
     import pandas as pd
 
+    from robotctl.spec import Spec
     from robotctl.sweep.driver import SweepResult
 
 VARY_HELP = (
@@ -67,22 +70,19 @@ class RateColumn(ProgressColumn):
 def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
     """``KEY=VALUES`` -> ``(key, vary mapping)``: a YAML list means ``values``; checked as ``sweep.vary`` entries are.
 
-    A missing ``=``, bad YAML or a value of the wrong shape is a one-line :class:`SpecError`
-    naming ``--vary`` and the key.
+    A missing ``=``, bad YAML, a value that is not plain data (:mod:`robotctl.plain_yaml`) or of the
+    wrong shape is a one-line :class:`SpecError` naming ``--vary`` and the key.
     """
-    import yaml
     from pydantic import ValidationError
 
+    from robotctl import plain_yaml
     from robotctl.spec import VarySpec, spec_error_from_validation
 
     key, sep, value = text.partition("=")
     key = key.strip()
     if not sep or not key:
         raise SpecError(f"--vary {text!r}: expected KEY=VALUES, e.g. robot.payload.mass='{{linspace: [0, 0.5, 21]}}'")
-    try:
-        parsed = yaml.safe_load(value)
-    except yaml.YAMLError as exc:
-        raise SpecError(f"--vary {key}: not valid YAML: {getattr(exc, 'problem', exc)}: {value!r}") from None
+    parsed = plain_yaml.parse(value, where=f"--vary {key}")
     if isinstance(parsed, list):
         parsed = {"values": parsed}
     if not isinstance(parsed, dict):
@@ -140,38 +140,68 @@ def sweep(
     figures, `report.md`, and rerun recordings of each controller's best and worst sample.
     Everything is checked before the first batch runs.
     """
-    from robotctl.sweep.plan import plan_sweep, with_sweep_settings
+    from robotctl.sweep.plan import with_sweep_settings
 
     quiet = quiet or as_json
     given: dict[str, dict[str, Any]] = {}
+    options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
+               "address": address}  # fmt: skip
+    command = command_line("sweep", spec, options)
     try:
         if out is not None and resume is not None:
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
         given = dict(parse_vary(v) for v in vary or [])
         loaded = with_sweep_settings(spec, vary=given, count=count, seed=seed)
-        plan = plan_sweep(loaded)
+        plan = _plan(loaded, quiet=quiet)
         if out is not None:
             prepare_out(out, force=force)
-        options = {"vary": vary or [], "count": count, "seed": seed, "backend": backend.value, "workers": workers,
-                   "address": address}  # fmt: skip
-        command = command_line("sweep", spec, options)
         result = _run(plan, dict(out=out, force=force, resume=resume, backend=backend.value, workers=workers,
                       address=address, command=shlex.join(command)), quiet=quiet)  # fmt: skip
     except RobotctlError as exc:
-        fail(sweep_words(exc, given))
+        fail(sweep_words(exc, given, command=command))
+    except KeyboardInterrupt:  # while planning or opening the folder: the units' own Ctrl-C is the driver's
+        fail("interrupted before the first batch ran; nothing to resume", EXIT_INTERRUPTED)
     _report(result, command=command, as_json=as_json, quiet=quiet, wide=wide)
 
 
-def sweep_words(exc: RobotctlError, given: dict[str, Any]) -> str:
-    """A library error of the sweep in the command line's words: ``--vary`` for its keys (``--resume`` for folders:
-    :func:`~robotctl.cli.app.worded`)."""
+PLANNING_PROGRESS = 1000
+"""Samples from which planning (checking every sample's spec, then resolving it against its robot) shows progress."""
+
+
+def _plan(spec: Spec, *, quiet: bool):  # noqa: ANN202 - a SweepPlan
+    """The sweep's plan, every sample checked (:func:`robotctl.sweep.plan.plan_sweep`), under a progress bar for a
+    large one."""
+    from robotctl.sweep.plan import plan_sweep
+
+    with progress_bar(MofNCompleteColumn(), TimeElapsedColumn(), quiet=quiet) as bar:
+        task: list[int] = []
+
+        def progress(what: str, done: int, total: int) -> None:
+            if total < PLANNING_PROGRESS:
+                return
+            description = f"planning: {'checking the specs' if what == 'samples' else 'resolving the models'}"
+            if not task:
+                task.append(bar.add_task(description, total=total))
+            bar.update(task[0], completed=done, description=description)
+
+        return plan_sweep(spec, progress=progress)
+
+
+def sweep_words(exc: RobotctlError, given: dict[str, Any], *, command: list[str] | None = None) -> str:
+    """A library error of the sweep in the command line's words: ``--vary`` for its keys, ``--resume`` for folders
+    (with ``command``, the command line that starts the sweep over in that folder)."""
     from robotctl.sweep.driver import UnitsLost
-    from robotctl.sweep.plan import NoSweepError, VaryError
+    from robotctl.sweep.plan import NoSweepError, SweepFolderError, VaryError
 
     if isinstance(exc, VaryError) and exc.key in given:
         return f"{exc.where}: --vary {exc.key}: {exc.problem}"
     if isinstance(exc, NoSweepError):
         return f"{exc} (or --vary KEY=VALUES on the command line)"
+    if isinstance(exc, SweepFolderError):
+        again = ""
+        if command is not None and exc.damaged:
+            again = f"; to start over there: {shlex.join([*command, '--out', str(exc.folder), '--force'])}"
+        return f"--resume {exc.folder}: {exc.reason}{again}"
     if isinstance(exc, UnitsLost):
         return f"{exc} (--resume it to run the rest)"
     return worded(exc)
@@ -221,6 +251,31 @@ def _report(result: SweepResult, *, command: list[str], as_json: bool, quiet: bo
         print_whole(f"sweep folder: {folder}")
     if result.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
+    statuses = _report_failures(result.rows)
+    code = outcome_code(statuses)
+    if code:
+        raise typer.Exit(code)
+
+
+def _report_failures(rows: pd.DataFrame) -> list[str]:
+    """Every run's status (one per sample and controller); one stderr line per controller whose runs failed."""
+    from robotctl.sweep.summary import final_rows
+
+    if not len(rows):
+        return []
+    runs = final_rows(rows)
+    failed = runs[runs["status"] == "failed"]
+    for label, mine in failed.groupby("controller", sort=False):
+        first = mine.iloc[0]
+        total = int((runs["controller"] == label).sum())
+        message = first.get("message", "")
+        err_console.print(
+            f"[yellow]{escape(str(label))}:[/] failed in {len(mine)} of {total} samples; sample "
+            f"{int(first['sample'])}: {escape(str(message))}",
+            highlight=False,
+            soft_wrap=True,
+        )
+    return [str(s) for s in runs["status"]]
 
 
 def _overall(summary: pd.DataFrame) -> pd.DataFrame:

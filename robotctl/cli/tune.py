@@ -30,13 +30,14 @@ from robotctl.cli.app import (
     command_line,
     console,
     err_console,
+    error_code,
     fail,
     parse_names,
-    prepare_out,
     print_json,
     print_resume,
     print_whole,
     progress_bar,
+    reserved_out,
     table,
     warning_line,
     worded,
@@ -190,23 +191,23 @@ def tune(
             raise SpecError("--out and --resume: give one (--resume continues the folder it names)")
         if resume is not None and not study:
             raise SpecError("--resume: only a study resumes (several methods or --repeats); one tuning runs again")
-        if out is not None:
-            prepare_out(out, force=force)
         common = dict(
             iterations=iterations, population=population, seed=seed, backend=backend.value, controller=controller
         )
         run = dict(workers=workers, address=address, out=out, force=force)
-        if study:
-            decides = dict(method=method, repeats=repeats, iterations=iterations, population=population, seed=seed,
-                           controller=controller, backend=backend.value, workers=workers, address=address)  # fmt: skip
-            command = command_line("tune", str(spec if spec is not None else DEFAULT_SPEC), decides)
-            _study(loaded, methods=methods, repeats=repeats, plan_args=common, run_args={**run, "resume": resume},
-                   quiet=quiet, as_json=as_json, wide=wide, command=command)  # fmt: skip
-        else:
-            _single(loaded, method=None if methods is None else methods[0], args={**common, **run}, quiet=quiet,
-                    as_json=as_json, wide=wide)  # fmt: skip
+        with reserved_out(out, force=force):  # a tuning that fails before writing leaves no folder
+            if study:
+                decides = dict(method=method, repeats=repeats, iterations=iterations, population=population,
+                               seed=seed, controller=controller, backend=backend.value, workers=workers,
+                               address=address)  # fmt: skip
+                command = command_line("tune", str(spec if spec is not None else DEFAULT_SPEC), decides)
+                _study(loaded, methods=methods, repeats=repeats, plan_args=common, run_args={**run, "resume": resume},
+                       quiet=quiet, as_json=as_json, wide=wide, command=command)  # fmt: skip
+            else:
+                _single(loaded, method=None if methods is None else methods[0], args={**common, **run}, quiet=quiet,
+                        as_json=as_json, wide=wide)  # fmt: skip
     except RobotctlError as exc:
-        fail(worded(exc))
+        fail(worded(exc), error_code(exc))
 
 
 def _on_interrupt() -> None:
