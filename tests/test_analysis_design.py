@@ -206,3 +206,40 @@ def test_gains_auto_goes_through_the_specs_problems_in_one_pass(tmp_path: Path) 
     result = runner.invoke(app, ["check", str(path)])
     assert result.exit_code == 2 and "task.durtion" in result.output and "duration" in result.output, result.output
     assert "controllers" not in result.output, result.output
+
+
+def test_a_user_law_that_faults_in_the_designs_run_is_named_and_nothing_runs(tmp_path: Path) -> None:
+    """The design calls the law's own code (its model of a step, the sampled loop, runs of the task): a law that
+    raises there is named, with its exception and line, and nothing runs."""
+    law = tmp_path / "law.py"
+    law.write_text(
+        "import numpy as np\n"
+        "from robotctl.control.regulators import PD\n"
+        "class Fragile(PD):\n"
+        "    def torque(self, ctx):\n"
+        "        if np.abs(ctx.error).max() > 0.1:\n"
+        "            raise RuntimeError('too far from the goal')\n"
+        "        return super().torque(ctx)\n"
+    )
+    data = {**arm_spec("gripper_arm_6dof"), "controllers": [{"kind": f"{law}:Fragile", "gains": "auto"}]}
+    path = tmp_path / "fragile.yaml"
+    path.write_text(yaml.safe_dump(data))
+    result = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "run")])
+    assert result.exit_code == 2, result.output
+    said = "controllers[0].gains: auto: the design could not evaluate Fragile: raised RuntimeError: too far from"
+    assert said in result.output and "line 6 of law.py" in result.output, result.output
+    assert "Traceback" not in result.output
+    listing = tmp_path / "listing.py"
+    listing.write_text(
+        "from robotctl.control.regulators import PD\n"
+        "class Fragile(PD):\n"
+        "    def torque(self, ctx):\n"
+        "        return super().torque(ctx).tolist()  # numbers, but not the array the engine applies\n"
+    )
+    data["controllers"][0]["kind"] = f"{listing}:Fragile"
+    path.write_text(yaml.safe_dump(data))
+    result = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "run")])
+    assert result.exit_code == 2, result.output
+    assert "controllers[0].gains: auto: the design's run of the task failed: failed at tick 0" in result.output
+    assert "Fragile.torque returned a list" in result.output and "Traceback" not in result.output, result.output
+    assert not (tmp_path / "run").exists()

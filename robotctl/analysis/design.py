@@ -54,7 +54,9 @@ from robotctl.analysis.prediction import task_poses as check_poses
 from robotctl.build import Experiment, build
 from robotctl.control import ControlContext, Controller, DesignTarget, GainDesignError
 from robotctl.control.loading import controller_class
-from robotctl.errors import SpecError
+from robotctl.errors import RobotctlError, SpecError
+from robotctl.logs import Status
+from robotctl.sim.faults import is_built_in, raised
 from robotctl.spec import AutoGains, AutoGainsOptions, Spec, spec_from_dict
 
 Stability = Callable[[Experiment], Callable[[Controller], float]]
@@ -289,6 +291,7 @@ class _Designer:
             raise GainDesignError(self.cls.__name__)
         self.gravity = exp.controllers[label].gravity_option
         self.arm = arm_over_task(exp)
+        self.field = f"controllers[{list(exp.controllers).index(label)}].gains: auto"  # the spec's, in errors
 
     def controller(self, omega: np.ndarray, scale: float = 1.0) -> Controller:
         arm = self.arm
@@ -336,7 +339,9 @@ class _Designer:
         run of the task on the simulated arm (the engine); infinite when the run diverges."""
         exp = self.exp
         traj = exp.engine().run(self.controller(omega), exp.schedule).trajectory(0)
-        if traj.status != "ok":
+        if traj.status == Status.FAILED:  # a user law's fault: no gains make it run
+            raise SpecError(f"{exp.spec.where}: {self.field}: the design's run of the task failed: {traj.message}")
+        if traj.status != Status.OK:
             return np.full(omega.size, math.inf)
         clipped = traj.tau_cmd != traj.tau_applied
         late = np.zeros(omega.size)
@@ -469,7 +474,14 @@ def designed_spec(spec: Spec, *, stability: Stability = sampled_loop) -> tuple[S
     for i in designed:
         c = spec.controllers[i]
         options = c.gains.auto if isinstance(c.gains, AutoGains) else AutoGainsOptions()
-        designs[c.name] = design(exp, c.name, options, stability=stability)  # build refused an undesignable law
+        law = type(exp.controllers[c.name])  # designable: build refused any other
+        try:
+            designs[c.name] = design(exp, c.name, options, stability=stability)
+        except Exception as exc:  # a user law's own code raised where the design called it
+            if isinstance(exc, RobotctlError) or is_built_in(law):
+                raise
+            where = f"{spec.where}: controllers[{i}].gains: auto"
+            raise SpecError(f"{where}: the design could not evaluate {law.__name__}: {raised(exc, law)}") from None
         data["controllers"][i]["gains"] = designs[c.name].gains
     return spec_from_dict(data, source=spec.source), designs
 
