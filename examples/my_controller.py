@@ -12,7 +12,8 @@ it by file and class, relative to the spec's folder (my_controller.yaml, beside 
 
 robotctl validates the gains by :attr:`gain_names` (one value per joint, or one for all), tunes
 any of them (``robotctl tune``), checks the loop it closes (``robotctl check`` reads the law through
-its own code) and sweeps it (``robotctl sweep``), with no edit to robotctl.
+its own code), sweeps it (``robotctl sweep``) and, since it says how (:meth:`SaturatedPD.design_gains`),
+designs them (``gains: auto``), with no edit to robotctl.
 
 To write your own law, change :meth:`torque`: it gets one ``ctx`` per control tick, with arrays of
 shape ``(B, n)`` (B rollouts run together, n joints): ``ctx.error`` (q_ref - q_meas, rad),
@@ -24,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robotctl.control import ControlContext, Controller
+from robotctl.control import ControlContext, Controller, DesignTarget
 
 
 class SaturatedPD(Controller):
@@ -32,6 +33,13 @@ class SaturatedPD(Controller):
 
     gain_names = ("kp", "kv", "s")
     description = "tau = s tanh(Kp q~ / s) - Kv qdot + g(q)   (my_controller.py)"
+
+    @classmethod
+    def design_gains(cls, target: DesignTarget) -> dict[str, np.ndarray]:
+        """A PD's near the goal (Kp = m omega^2, Kv = 2 zeta m omega); the spring's torque at most what the
+        actuator has left beside gravity (s = the budget)."""
+        m, w = target.inertia, target.omega
+        return {"kp": m * w**2, "kv": 2.0 * target.damping_ratio * m * w, "s": np.asarray(target.budget, float)}
 
     def reset(self, ctx: ControlContext) -> None:
         """Bind the gains at the run's shape (B, n) once; nothing is allocated per tick."""

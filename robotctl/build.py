@@ -36,6 +36,7 @@ that sample's spec run alone by construction.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -49,13 +50,15 @@ import mujoco
 import numpy as np
 
 from robotctl.control import Controller
-from robotctl.control.base import GravityOptionError
+from robotctl.control.base import GainDesignError, GravityOptionError
 from robotctl.control.loading import absolute_kind, build_controller, controller_class
+from robotctl.end_effector import EndEffectorChoice, NoFrameError
 from robotctl.errors import ModelError, Problems, SpecError, SpecProblems, UnknownNameError
-from robotctl.robot import NoSiteError, Robot
+from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim.faults import is_built_in, raised
 from robotctl.spec import (
+    AutoGains,
     CartesianTask,
     ControllerSpec,
     IkWaypointsTask,
@@ -136,6 +139,9 @@ class Experiment:
     kinds: Mapping[str, str]  # label -> the controller's kind, a file's path absolute
     seeds: Seeds
     plant_model: mujoco.MjModel | None = None
+    designs: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
+    """The gains designed for the controllers whose spec said ``gains: auto``, by label: what the design found
+    (:meth:`robotctl.analysis.design.GainDesign.as_dict`); empty when no gains were designed."""
 
     @property
     def plant(self) -> Robot:
@@ -254,6 +260,16 @@ def pose(values: list[float] | str, field: str, robot: Robot, spec: Spec) -> np.
         raise SpecError(f"{spec.where}: {field}: {exc}") from None
 
 
+def end_effector_choice(spec: Spec) -> EndEffectorChoice | None:
+    """The spec's ``robot.end_effector`` as an :class:`EndEffectorChoice` (None: the default rule)."""
+    ee = spec.robot.end_effector
+    if ee is None:
+        return None
+    if isinstance(ee, str):
+        return EndEffectorChoice(site=ee)
+    return EndEffectorChoice(site=ee.site, body=ee.body, offset=tuple(ee.offset))
+
+
 def load_robot(spec: Spec, problems: Problems | None = None) -> Robot:
     """The spec's robot with its friction overrides and physics step applied.
 
@@ -271,7 +287,7 @@ def load_robot(spec: Spec, problems: Problems | None = None) -> Robot:
             physics_dt=spec.sim.physics_dt,
             actuators=r.actuators,
             torque_limits=r.torque_limits,
-            end_effector=r.end_effector,
+            end_effector=end_effector_choice(spec),
         )
     except (ModelError, UnknownNameError) as exc:
         raise SpecError(f"{spec.where}: {getattr(exc, 'field', None) or 'robot.model'}: {exc}") from None
@@ -310,16 +326,17 @@ def model_edits(spec: Spec, robot: Robot) -> ModelEdits:
 def payload_site(spec: Spec, robot: Robot) -> str | None:
     """The site the spec's payload sits at: ``robot.payload.site``, else the end effector's; None without a payload.
 
-    A site the robot lacks (or no end effector to default to) is a :class:`SpecError` naming ``robot.payload.site``.
+    For a body end effector that is the site robotctl added to it. A site the robot lacks is a
+    :class:`SpecError` naming ``robot.payload.site``.
     """
     payload = spec.robot.payload
     if payload is None:
         return None
+    if payload.site is None:
+        return mujoco.mj_id2name(robot.model, mujoco.mjtObj.mjOBJ_SITE, robot.end_effector.site)
     try:
-        if payload.site is None:
-            return robot.required_end_effector().name
-        robot.site(payload.site)
-    except NoSiteError as exc:
+        robot.site(payload.site, field="robot.payload.site")
+    except NoFrameError as exc:
         raise SpecError(f"{spec.where}: robot.payload.site: {exc}") from None
     return payload.site
 
@@ -591,6 +608,11 @@ def build_encoders(spec: Spec, robot: Robot) -> Encoders:
     return Encoders(per_rev, noise_std=noise, noise_seed=section_seeds(spec).noise)
 
 
+class UndesignedGainsError(SpecError):
+    """A controller's ``gains: auto`` reached :func:`build` undesigned (its law can be designed, the design comes first:
+    :func:`robotctl.analysis.design.designed_spec`)."""
+
+
 def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec) -> Controller:
     """The controller of ``controllers[index]``: its kind resolved (a file relative to the spec's folder), its
     gains per joint of ``robot``, checked against the law's declared gains, and its gravity option."""
@@ -605,6 +627,15 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
             f"controllers[{index}].kind: {c.kind} needs the task-space context, which only a cartesian task has "
             f"(task.kind: {spec.task.kind})"
         )
+    if isinstance(c.gains, AutoGains):  # what the design will need of the law, then the refusal to build undesigned
+        if not cls.designable():
+            problems.add(f"controllers[{index}].gains: auto: {GainDesignError(cls.__name__)}")
+        _check_gravity_option(cls, c, index, problems)
+        problems.raise_if_any()
+        raise UndesignedGainsError(
+            f"{where}.gains: auto: designed gains are made before the experiment is built "
+            "(robotctl.analysis.design.designed_spec; robotctl run, check, tune and sweep do it)"
+        )
     gains: dict[str, np.ndarray] = {}
     for k, v in c.gains.items():
         with problems.check():
@@ -614,10 +645,7 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
             cls.check_gain_names(c.gains)
         except SpecError as exc:
             problems.add(f"controllers[{index}].gains: {exc}")
-        try:
-            cls.check_gravity_option(c.gravity_compensation)
-        except SpecError as exc:
-            problems.add(f"controllers[{index}].gravity_compensation: {exc}")
+        _check_gravity_option(cls, c, index, problems)
         problems.raise_if_any()
     try:
         return cls(gains, gravity_compensation=c.gravity_compensation)
@@ -629,6 +657,14 @@ def build_one_controller(c: ControllerSpec, index: int, robot: Robot, spec: Spec
         if is_built_in(cls):
             raise
         raise SpecError(f"{where}.kind: {c.kind}: {cls.__name__}(...) {raised(exc, cls)}") from None
+
+
+def _check_gravity_option(cls: type[Controller], c: ControllerSpec, index: int, problems: Problems) -> None:
+    """Record in ``problems`` a gravity option ``controllers[index]`` gives a law without one."""
+    try:
+        cls.check_gravity_option(c.gravity_compensation)
+    except SpecError as exc:
+        problems.add(f"controllers[{index}].gravity_compensation: {exc}")
 
 
 def build(spec: Spec, *, arm: Arm | None = None) -> Experiment:
@@ -699,7 +735,7 @@ def model_problems(partial: PartialSpec) -> list[str]:
         with problems.check():
             build_encoders(spec, arm.nominal)
     for i, c in partial.controllers.items():
-        with problems.check():
+        with problems.check(), contextlib.suppress(UndesignedGainsError):  # designable: designed later
             build_one_controller(c, i, arm.nominal, spec)
     if "tune" in valid:
         check_tune_bounds(spec, arm.nominal, problems)

@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from robotctl.analysis.design import build_designed
 from robotctl.analysis.lyapunov import lyapunov
-from robotctl.build import Experiment, build, load
+from robotctl.build import Experiment, load
 from robotctl.end_effector import ee_pose_function
 from robotctl.interrupts import SigintGuard
 from robotctl.kinematics import ee_position_function
@@ -94,7 +95,9 @@ def run(
     if rerun is not None and rerun != spec.outputs.rerun:
         spec = spec.model_copy(update={"outputs": spec.outputs.model_copy(update={"rerun": rerun})})
         exp = None if exp is None else dataclasses.replace(exp, spec=spec)
-    exp = build(spec) if exp is None else exp  # every check happens here, before anything runs
+    if exp is None:  # every check, and the design of gains: auto, before anything runs
+        exp = build_designed(spec)
+        spec = exp.spec
     if spawn:
         from robotctl.recording import require_display
 
@@ -173,6 +176,8 @@ def _finish(
         "verdict": _verdicts(metrics),
         "messages": {k: t.message for k, t in trajectories.items() if t.message},
     }
+    if exp.designs:  # gains: auto: what the design found (the gains themselves are in spec.yaml)
+        summary["designed_gains"] = {label: dict(d) for label, d in exp.designs.items()}
     if exp.robot.conversions:  # robot.actuators: torque: the servos turned into torque motors at load
         summary["model_edits"] = [c.describe() for c in exp.robot.conversions]
     conversion = exp.schedule.conversion

@@ -91,7 +91,7 @@ class ModelVariants:
         return self.spec.body(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.jnt_bodyid[joint_id])))
 
     def _add_payload_body(self, site_name: str) -> mujoco.MjsBody:
-        self.robot.site(site_name)  # NoSiteError listing the sites
+        self.robot.site(site_name, field="robot.payload.site")  # NoFrameError listing the sites
         site = self.spec.site(site_name)
         body = site.parent.add_body(name=PAYLOAD_BODY, pos=site.pos, quat=site.quat)
         body.explicitinertial = True

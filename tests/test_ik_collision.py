@@ -66,11 +66,16 @@ def test_a_target_only_colliding_poses_reach_is_in_collision_with_the_pairs_name
     answer = json.loads(result.output)
     assert answer["verdict"] == "in_collision" and not answer["reached"]
     assert answer["message"].startswith("in collision: every pose found that reaches the target collides")
-    assert any(pair.startswith("link1_column - ") for pair in answer["collisions"])
     robot = Robot.load("amiri_5dof")
     q = np.array(list(answer["q"].values()))
     np.testing.assert_allclose(site(robot, q), [0.0, 0.0, 0.05], atol=1e-8)  # the pose reaches the target ...
-    assert ("link1_column", "link5_jaw_b") in mujoco_penetrations(robot, q)  # ... inside the column
+    pairs = [(c["geom1"], c["geom2"]) for c in answer["contacts"]]
+    assert ("link1_column", "link5_jaw_b") in pairs  # ... inside the column, as MuJoCo finds it
+    assert sorted(pairs) == sorted(set(mujoco_penetrations(robot, q)))
+    free = np.array(list(answer["closest_q"].values()))  # and the closest collision-free point, with its pose
+    assert mujoco_penetrations(robot, free) == []
+    np.testing.assert_allclose(site(robot, free), answer["closest_point"], atol=1e-12)
+    assert answer["closest_distance_m"] == pytest.approx(np.linalg.norm(site(robot, free) - [0, 0, 0.05]))
     table = runner.invoke(app, ["ik", "--target", "0", "0", "0.05"])
     assert table.exit_code == 1 and "in collision" in table.output and "reached:" not in table.output
 
@@ -112,3 +117,25 @@ def test_near_prefers_the_arm_in_front_of_a_target_in_front_of_it() -> None:
     assert json.loads(home.output)["q"] == a["q"]  # home is q = 0
     bad = runner.invoke(app, ["ik", "--target", "0.15", "0.10", "0.30", "--near", "0,1"])
     assert bad.exit_code == 2 and "--near '0,1': expected 5 angles" in bad.output
+
+
+def test_the_in_collision_answer_does_not_hang_on_the_last_bits(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On the column's axis every yaw is as good: which pose and which closest point come back must not flip when
+    the target and the preferred pose move by 1e-12, nor with numpy's linear solver in place of MuJoCo's."""
+    from robotctl.ik import dls as dls_module
+
+    solver = IkSolver(Robot.load("amiri_5dof"))
+    home, target = solver.robot.keyframe("home"), np.array([0.0, 0.0, 0.05])
+    rng = np.random.default_rng(3)
+    answers = [solver.solve(target, near=home)]
+    for _ in range(2):
+        answers.append(
+            solver.solve(target + 1e-12 * rng.standard_normal(3), near=home + 1e-12 * rng.standard_normal(5))
+        )
+    monkeypatch.setattr(dls_module, "solve_damped", lambda A, e: np.linalg.solve(A, e))
+    answers.append(solver.solve(target, near=home))
+    first = answers[0]
+    assert first.verdict == "in_collision" and first.closest_q is not None
+    for other in answers[1:]:
+        assert other.verdict == "in_collision"
+        assert np.linalg.norm(other.q - first.q) < 1e-6 and np.linalg.norm(other.closest_q - first.closest_q) < 1e-6

@@ -11,6 +11,7 @@
   continuous-arm explanations);
 - :mod:`~robotctl.analysis.massless`: the massless L2 figure of each joint alone;
 - :mod:`~robotctl.analysis.arm`: what the conditions read of an arm over a task (inertia, friction, gravity);
+- :mod:`~robotctl.analysis.design`: gains designed from the model (``gains: auto``);
 - :mod:`~robotctl.analysis.lyapunov`: V along a run, from MuJoCo's mass matrix;
 - :mod:`~robotctl.analysis.verdicts`: the verdicts over a segment's final window.
 

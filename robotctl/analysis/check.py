@@ -25,7 +25,7 @@ from robotctl.analysis.loop import Mode
 from robotctl.analysis.massless import task_massless_l2
 from robotctl.analysis.prediction import CAN_SETTLE, STABLE, LoopAnalysis, Prediction, predict
 from robotctl.analysis.verdicts import VerdictRules
-from robotctl.build import Experiment, build, load
+from robotctl.build import Experiment, load
 from robotctl.control import Controller, ShapedPD
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
@@ -195,5 +195,8 @@ def check_experiment(exp: Experiment) -> CheckReport:
 
 def check(spec: Spec | str | Path) -> CheckReport:
     """Check a spec (a :class:`Spec`, a YAML path or a built-in experiment's name): load the robot, build the task,
-    simulate nothing: what ``robotctl check`` reports (a bad spec: all its problems, :func:`robotctl.build.load`)."""
-    return check_experiment(build(load(spec)))
+    design ``gains: auto`` (:func:`robotctl.analysis.design.build_designed`: the design runs the task), simulate
+    nothing else: what ``robotctl check`` reports (a bad spec: all its problems, :func:`robotctl.build.load`)."""
+    from robotctl.analysis.design import build_designed
+
+    return check_experiment(build_designed(load(spec)))

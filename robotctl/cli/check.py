@@ -13,6 +13,7 @@ from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
     from robotctl.analysis.check import CheckReport
+    from robotctl.analysis.design import GainDesign
 
 EXIT_FAILED = 1
 
@@ -96,6 +97,53 @@ def massless_table(report: CheckReport, *, wide: bool = False) -> RenderableType
     return table(columns, rows, title=title, wide=wide)
 
 
+def design_table(design: GainDesign, *, wide: bool = False) -> RenderableType:
+    """One controller's designed gains: per joint its bandwidth and what set it, the gains, and what the model says."""
+    columns = [
+        Column("joint", justify="left"),
+        Column("Hz", "the closed-loop bandwidth"),
+        Column("set by", justify="left"),
+        *(Column(g) for g in design.gains),
+        Column("clips ms", "how long the modelled step clips the torque"),
+        Column("rest deg", "where dry friction can hold the joint from the goal, at most"),
+        Column("band deg", "the settling band"),
+    ]
+    rows = []
+    for j, joint in enumerate(design.joints):
+        gains = [cell(values[j]) for values in design.gains.values()]
+        rows.append([joint.joint, cell(joint.bandwidth_hz), joint.limited_by, *gains, cell(joint.saturation_ms),
+                     cell(joint.rest_band_deg), cell(joint.band_deg)])  # fmt: skip
+    return table(columns, rows, title=f"{design.label} ({design.kind}): gains designed from the model", wide=wide)
+
+
+def _print_designs(spec: Path, *, as_json: bool, quiet: bool, wide: bool) -> None:
+    """``--design``: the designed gains of every ``gains: auto`` controller; nothing runs."""
+    from robotctl.analysis.design import GAIN_MARGIN, designed_spec
+    from robotctl.build import load
+
+    try:
+        _, designs = designed_spec(load(spec))
+    except RobotctlError as exc:
+        fail(worded(exc))
+        return
+    if as_json:
+        print_json([d.as_dict() for d in designs.values()])
+        return
+    if not designs:
+        console.print("no controller of the spec says gains: auto; nothing to design", highlight=False)
+        return
+    for design in designs.values():
+        if not quiet:
+            console.print(design_table(design, wide=wide))
+        stable, side = ("stable", "<") if design.stability < 1.0 else ("NOT stable", ">=")
+        console.print(
+            f"{design.label}: the loop with every gain times {GAIN_MARGIN:g} is {stable} (spectral radius "
+            f"{design.stability:.4f} {side} 1)", highlight=False,
+        )  # fmt: skip
+        for note in design.notes:
+            console.print(f"[yellow]{design.label}: {note}[/]", highlight=False, soft_wrap=True)
+
+
 @app.command()
 def check(
     spec: Annotated[Path, typer.Argument(help="YAML experiment spec", dir_okay=False)],
@@ -105,6 +153,9 @@ def check(
     ] = False,
     wide: Annotated[bool, WIDE] = False,
     quiet: Annotated[bool, QUIET] = False,
+    design: Annotated[
+        bool, typer.Option("--design", help="print the gains designed for each 'gains: auto' controller, and stop")
+    ] = False,
 ) -> None:
     """Predict what each controller of a spec will do on its arm before running: unstable, will not settle, can settle.
 
@@ -113,10 +164,14 @@ def check(
     backward-difference velocity, delay, the law's own Jacobian), its spectral radius and modes;
     where dry friction lets each joint rest; a model of each set-point segment read by the verdicts'
     rules. Exit 0 with the predictions shown, 1 with --strict when a controller is not predicted to
-    settle (on a moving reference: to stay stable), 2 when the spec is bad.
+    settle (on a moving reference: to stay stable), 2 when the spec is bad. The gains of a controller
+    that says gains: auto are designed first (--design prints them, and why, without the check).
     """
     from robotctl.analysis.check import check as check_spec
 
+    if design:
+        _print_designs(spec, as_json=as_json, quiet=quiet, wide=wide)
+        return
     try:
         report = check_spec(spec)
     except RobotctlError as exc:

@@ -45,7 +45,14 @@ from robotctl.cli.app import (
     table,
     worded,
 )
-from robotctl.cli.ik_options import fixed_joints, parse_methods, parse_near, parse_options, parse_orientation
+from robotctl.cli.ik_options import (
+    end_effector_choice,
+    fixed_joints,
+    parse_methods,
+    parse_near,
+    parse_options,
+    parse_orientation,
+)
 from robotctl.errors import RobotctlError, SpecError
 from robotctl.ik import DEFAULT_NEAR
 
@@ -53,15 +60,13 @@ if TYPE_CHECKING:
     import numpy as np
     import pandas as pd
 
+    from robotctl.end_effector import EndEffectorChoice
     from robotctl.ik import IkResult, IkSolver, IkStatistics, IkStatisticsResult
 
 EXIT_NOT_REACHED = 1
 
 DEFAULT_RUNS = 10
 """Solves per target and method in statistics mode unless ``--runs`` says otherwise."""
-
-NOT_CONVERGED_ADVICE = "; raise the budget or use --refine"
-"""Appended to a single solve's ``not_converged`` message (the target is reachable, the method fell short)."""
 
 
 @app.command()
@@ -84,7 +89,22 @@ def ik(
     ] = None,
     site: Annotated[
         str | None,
-        typer.Option("--site", metavar="SITE", help="end-effector site (default: end_effector, else attachment_site)"),
+        typer.Option(
+            "--site",
+            metavar="SITE",
+            help="end-effector site (default: end_effector, else attachment_site, else the last body of the "
+            "controlled chain)",
+        ),
+    ] = None,
+    body: Annotated[
+        str | None,
+        typer.Option("--body", metavar="BODY", help="end-effector body instead of a site (its origin, or --offset)"),
+    ] = None,
+    offset: Annotated[
+        tuple[float, float, float] | None,
+        typer.Option(
+            "--offset", metavar="X Y Z", help="with --body: the end effector's point x y z, m, in the body's frame"
+        ),
     ] = None,
     orientation: Annotated[
         str | None,
@@ -200,7 +220,7 @@ def ik(
             raise SpecError("--orientation: for one --target only (statistics are position targets)")
         if out is not None and single:
             raise SpecError("--out: a single solve writes no table; give --runs or several methods for statistics")
-        solver = _solver(robot_name, fix or [], site)
+        solver = _solver(robot_name, fix or [], end_effector_choice(site, body, offset))
         if single:
             result = solve_ik(
                 solver.robot,
@@ -263,16 +283,17 @@ def _targets(
     return parse_targets({"target": point}, where="--target"), robot or "amiri_5dof"
 
 
-def _solver(robot_name: str, fix: list[str], site: str | None) -> IkSolver:
-    """The solver of ``robot_name``'s ``--site`` (servos count as joints: IK needs no torque) with ``--fix`` held."""
+def _solver(robot_name: str, fix: list[str], end_effector: EndEffectorChoice | None) -> IkSolver:
+    """The solver of ``robot_name``'s end effector (servos count as joints: IK needs no torque) with ``--fix`` held."""
+    from robotctl.end_effector import NoFrameError
     from robotctl.ik import IkSolver
-    from robotctl.robot import NoSiteError, Robot
+    from robotctl.robot import Robot
 
     try:
-        arm = Robot.load(robot_name, actuators="kinematic", end_effector=site)
-        return IkSolver(arm, fixed=fixed_joints(fix, arm.ik_held_joints))
-    except NoSiteError as exc:
-        raise SpecError(f"--site: {exc}") from None
+        arm = Robot.load(robot_name, actuators="kinematic", end_effector=end_effector)
+    except NoFrameError as exc:
+        raise SpecError(f"--{exc.kind}: {exc}") from None
+    return IkSolver(arm, fixed=fixed_joints(fix, arm.ik_held_joints))
 
 
 def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -> IkStatistics:
@@ -286,17 +307,10 @@ def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -
         raise exc.within("--option") from None
 
 
-def _message(result: IkResult) -> str:
-    """The result's message, with what to do about a method that fell short of a reachable target."""
-    from robotctl.ik import NOT_CONVERGED
-
-    return result.message + (NOT_CONVERGED_ADVICE if result.verdict == NOT_CONVERGED else "")
-
-
 def _report_one(result: IkResult, robot_name: str, *, as_json: bool, quiet: bool) -> None:
     """Print one solve (JSON, the angles alone with ``quiet``, or a table); exit 1 when the target was not reached."""
     if as_json:
-        print(json.dumps({"robot": robot_name, **result.as_dict(), "message": _message(result)}))
+        print(json.dumps({"robot": robot_name, **result.as_dict()}))
     elif quiet:
         print(" ".join(repr(float(v)) for v in result.q))
     else:
@@ -308,8 +322,9 @@ def _report_one(result: IkResult, robot_name: str, *, as_json: bool, quiet: bool
 def _print_result(result: IkResult, robot_name: str) -> None:
     """The angles table, the end-effector position, residual and time, and the verdict's message."""
     t = result.target
+    ee = "" if result.end_effector is None else f", end effector {result.end_effector.describe()}"
     console.print(
-        f"target ({t[0]:.6g}, {t[1]:.6g}, {t[2]:.6g}) m on {robot_name}: {result.method}"
+        f"target ({t[0]:.6g}, {t[1]:.6g}, {t[2]:.6g}) m on {robot_name}{ee}: {result.method}"
         f"{' + refine' if result.refined else ''}, seed {result.seed}",
         highlight=False,
     )
@@ -336,7 +351,7 @@ def _print_result(result: IkResult, robot_name: str) -> None:
         highlight=False,
     )
     style = "green" if result.reached else "yellow"
-    console.print(f"[{style}]{_message(result)}[/]", highlight=False, soft_wrap=True)
+    console.print(f"[{style}]{result.message}[/]", highlight=False, soft_wrap=True)
 
 
 def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool, **where: Any) -> IkStatisticsResult:

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from robotctl.errors import SpecError
 from robotctl.notation import parse_number
+
+if TYPE_CHECKING:
+    from robotctl.end_effector import EndEffectorChoice
 
 
 def parse_methods(text: str) -> list[str]:
@@ -77,6 +80,21 @@ def parse_near(text: str) -> str | list[float]:
         except ValueError as exc:
             raise SpecError(f"--near {text!r}: {exc}") from None
     return text
+
+
+def end_effector_choice(
+    site: str | None, body: str | None, offset: tuple[float, float, float] | None
+) -> EndEffectorChoice | None:
+    """``--site``, ``--body`` and ``--offset`` as the end effector to load (None: the default rule)."""
+    from robotctl.end_effector import EndEffectorChoice
+
+    if site is not None and body is not None:
+        raise SpecError("--site, --body: give one of them (a site, or a body with an optional --offset)")
+    if offset is not None and body is None:
+        raise SpecError("--offset: for a --body end effector (a site is a point already)")
+    if site is None and body is None:
+        return None
+    return EndEffectorChoice(site=site, body=body, offset=offset or (0.0, 0.0, 0.0))
 
 
 def parse_orientation(text: str) -> list[float]:

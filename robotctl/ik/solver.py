@@ -4,7 +4,8 @@
 the batched forward kinematics the optimisers minimise, the reach sphere, the damped
 least-squares engine); :meth:`IkSolver.solve` solves one target: the early exit for a target
 beyond the reach, up to ``attempts`` runs of the method (each optionally refined), the dls
-rescue of ``refine=True``, then the verdict (:mod:`robotctl.ik.reachability`).
+rescue of ``refine=True``, the search that keeps what it finds (``diagnose``), the ``near``
+choice, then the verdict (:mod:`robotctl.ik.reachability`).
 """
 
 from __future__ import annotations
@@ -17,13 +18,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from robotctl.end_effector import EndEffectorChoice
 from robotctl.errors import ModelError, RobotctlError, SpecError, whole_number
 from robotctl.ik import DEFAULT_NEAR
 from robotctl.ik.collision import CollisionFree, Collisions, penalised
 from robotctl.ik.dls import REFINE_STEPS, DampedLeastSquares
 from robotctl.ik.near import nearest, preferred_pose
 from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, resolve_options
-from robotctl.ik.reachability import beyond_reach, judge, unreachable
+from robotctl.ik.reachability import beyond_reach, judge, search, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
 from robotctl.optim import OPTIMISERS, MethodOptions
@@ -62,7 +64,7 @@ class IkSolver:
     """
 
     def __init__(self, robot: Robot, *, fixed: Mapping[str, float] | None = None) -> None:
-        site = robot.required_end_effector().site  # NoSiteError: the model has none of the default sites
+        site = robot.end_effector.site
         self.robot = robot
         self.fixed = self._checked_fixed(robot.ik_held_joints if fixed is None else fixed)
         held = {robot.joint_index(n) for n in self.fixed}
@@ -158,10 +160,13 @@ class IkSolver:
         (derived from ``seed``) up to this many runs in all (the optimisers' runs after one that
         collided minimise the distance plus a penetration penalty); the best is kept, time and nfev
         count every run. ``options`` override the method's :data:`~robotctl.ik.options.SET3`
-        defaults (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose=False`` a result
-        above ``tol`` gets the verdict ``not_converged`` without the multi-start search that tells
-        the limits from the method (statistics runs). ``near`` (every controlled joint, rad, ``(n,)``):
-        prefer, among the collision-free solutions found, one near this pose (:func:`~robotctl.ik.near.nearest`).
+        defaults (:func:`~robotctl.ik.options.resolve_options`). With ``diagnose`` (one solve) a
+        method that falls short is followed by a multi-start damped least-squares search whose
+        collision-free pose within ``tol`` is the answer (:attr:`IkResult.found_by`), and which
+        tells the limits from a collision; with ``diagnose=False`` a result above ``tol`` gets the
+        verdict ``not_converged`` without it (statistics runs: what the method alone reached).
+        ``near`` (every controlled joint, rad, ``(n,)``): prefer, among the collision-free solutions
+        found, the nearest to this pose (:func:`~robotctl.ik.near.nearest`).
         ``orientation``: the site's goal orientation too, a unit quaternion (w, x, y, z) or roll, pitch,
         yaw (rad, extrinsic X-Y-Z), world frame (dls and auto only); the residual is then
         ``sqrt(position error^2 + angle error^2)`` (m and rad) and both errors are reported.
@@ -201,40 +206,44 @@ class IkSolver:
             "reach": self.reach,
             "centre": self.centre.copy(),
             "fixed": dict(self.fixed),
+            "end_effector": self.robot.end_effector,
         }
-        if beyond_reach(self, distance, tol):
-            return unreachable(self, target, base, seed=seed)
-        t0 = time.perf_counter()
         guard = CollisionFree(self.collisions)
-        q, r, collided, nfev, iterations, used = self._attempts(
+        if beyond_reach(self, distance, tol):
+            return unreachable(self, target, base, seed=seed, guard=guard, near=near_free)
+        t0 = time.perf_counter()
+        label = f"{method}{' + refine' if refine else ''}"
+        q, r, collided, nfev, iterations, used, run = self._attempts(
             method, target, seed=seed, tol=tol, refine=refine, opts=opts, attempts=attempts, guard=guard, near=near_free
         )
+        found_by = label if run == 1 else f"{label}, run {run} of {used}"
         rescued = False
         if refine and (r > tol or collided) and method not in ("dls", "auto"):
             q, r, rescued, n_k, it_k = self._rescue(target, q, r, seed=seed, tol=tol, guard=guard)
             collided = collided and not rescued
             nfev, iterations = nfev + n_k, iterations + it_k
+            found_by = f"damped least squares from random starts, after the runs of {label} ended above tol"
+        searched = None
+        if diagnose and (r > tol or collided):  # keep what the search finds: a free pose within tol is the answer
+            why = "reached the target in collision" if collided else "ended above tol"
+            calls0 = self.fk_calls
+            searched = search(self, target, q, seed=seed, tol=tol, guard=guard, near=near_free)
+            nfev += self.fk_calls - calls0
+            if searched[1] <= tol and guard.free(searched[0]):
+                q, r, collided = searched[0], searched[1], False
+                found_by = f"a damped least-squares search after every run of {label} {why}"
         if near_free is not None and r <= tol and not collided:
-            q = nearest(self.dls, q, target, near_free, tol=tol, guard=guard)
+            q = nearest(self.dls, q, target, near_free, tol=tol, guard=guard, seed=seed)
             if refine:  # the nearer solution is within tol; refinement polishes it to rounding as it did the first
                 q2, r2 = self.refine(q, target)
                 q = q2 if r2 <= tol and guard.free(q2) else q
         elapsed = time.perf_counter() - t0
-        p = self.position(q)
-        r = self.residual(q, target)
-        common = {**base, "q": self.full(q), "position": p, "residual": r, "time_s": elapsed, "nfev": nfev}
-        common.update(iterations=iterations, attempts=used, rescued=rescued)
-        goal = self.dls.orientation
-        if goal is not None:
-            common.update(
-                orientation=goal.copy(), orientation_error=float(np.linalg.norm(self.dls.error(q, target)[3:]))
-            )
-        if near_free is not None:
-            common["near_distance"] = float(np.linalg.norm(q - near_free))
-        label = f"{method}{' + refine' if refine else ''}"
+        common = {**base, "residual": self.residual(q, target), "time_s": elapsed, "nfev": nfev}
+        common.update(iterations=iterations, attempts=used, rescued=rescued, found_by=found_by)
         return judge(
-            self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label, guard=guard, collided=collided
-        )
+            self, target, q, common, tol=tol, diagnose=diagnose, seed=seed, label=label, guard=guard,
+            collided=collided, searched=searched, near=near_free,
+        )  # fmt: skip
 
     def _checked_near(self, near: np.ndarray) -> np.ndarray:
         """The free joints (m,) of a preferred pose of every controlled joint (n,), clipped into the box."""
@@ -280,14 +289,14 @@ class IkSolver:
         attempts: int,
         guard: CollisionFree,
         near: np.ndarray | None,
-    ) -> tuple[np.ndarray, float, bool, int, int, int]:
+    ) -> tuple[np.ndarray, float, bool, int, int, int, int]:
         """Up to ``attempts`` runs, until one ends within ``tol`` without collision.
 
-        Returns (best q, its residual, whether it collides, nfev, iterations, runs): the best is a
-        collision-free answer within ``tol`` if any run found one, else the closest answer above
-        ``tol``, else (every run reached the target in collision) the first colliding one.
+        Returns (best q, its residual, whether it collides, nfev, iterations, runs, the best one's run
+        (1-based)): the best is a collision-free answer within ``tol`` if any run found one, else the
+        closest answer above ``tol``, else (every run reached the target in collision) the first colliding one.
         """
-        best: tuple[np.ndarray, float, bool] | None = None
+        best: tuple[np.ndarray, float, bool, int] | None = None
         nfev = iterations = used = 0
         for k in range(attempts):
             attempt_seed = seed if k == 0 else derived_seeds(seed, k + 1)[k]
@@ -306,12 +315,12 @@ class IkSolver:
             nfev, iterations, used = nfev + n_k, iterations + it_k, k + 1
             collides = r <= tol and not guard(q)
             if best is None or (best[2], best[1]) > (collides, r):
-                best = (q, r, collides)
+                best = (q, r, collides, k + 1)
             if best[1] <= tol and not best[2]:
                 break
         if best is None:  # attempts >= 1 is checked before
             raise RobotctlError(f"IK attempts: expected an integer >= 1, got {attempts!r}")
-        return best[0], best[1], best[2], nfev, iterations, used
+        return best[0], best[1], best[2], nfev, iterations, used, best[3]
 
     def _attempt(
         self,
@@ -438,22 +447,30 @@ def solve_ik(
     near: str | Sequence[float] | np.ndarray | None = DEFAULT_NEAR,
     orientation: Sequence[float] | np.ndarray | None = None,
     site: str | None = None,
+    body: str | None = None,
+    offset: Sequence[float] | None = None,
 ) -> IkResult:
     """One IK solve: what ``robotctl ik --target X Y Z`` answers, with the same options and defaults.
 
     ``robot``: a loaded arm, or a built-in name or MJCF path, loaded as ``robotctl ik`` loads it (its
-    servos count as joints, IK needs no torque; ``site``: the end-effector site, default
-    ``end_effector``, else ``attachment_site``). ``fixed``: the joints held, rad (None: the robot's
+    servos count as joints, IK needs no torque). Its end effector: ``site``, or ``body`` with an
+    ``offset`` (m, in the body's frame), else the default rule (a site ``end_effector``, else
+    ``attachment_site``, else the last body of the controlled chain). ``fixed``: the joints held, rad (None: the robot's
     default, amiri_5dof's joint5 = 1.57; ``{}``: none; ``--fix joint=value`` adds to the default).
     ``near``: the pose preferred among the solutions (:func:`~robotctl.ik.near.preferred_pose`: the
     ``home`` keyframe by default, a keyframe's name, angles, or None). The rest as
     :meth:`IkSolver.solve`; build an :class:`IkSolver` yourself to solve many targets.
     """
     if isinstance(robot, str):
-        robot = Robot.load(robot, actuators="kinematic", end_effector=site)
-    elif site is not None:
-        robot.site(site)  # NoSiteError names the model's sites
-        raise SpecError("site: give the site with the robot's name or path (a loaded robot has its end effector)")
+        chosen = site is not None or body is not None or offset is not None
+        choice = EndEffectorChoice(site=site, body=body, offset=tuple(offset or (0.0, 0.0, 0.0))) if chosen else None
+        robot = Robot.load(robot, actuators="kinematic", end_effector=choice)
+    elif site is not None or body is not None or offset is not None:
+        if site is not None:
+            robot.site(site)  # NoFrameError names the model's sites
+        raise SpecError(
+            "site, body, offset: give the end effector with the robot's name or path (a loaded robot has its own)"
+        )
     return IkSolver(robot, fixed=fixed).solve(
         target,
         method=method,

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from robotctl.analysis.design import designed_spec
 from robotctl.build import Arm, Experiment, build, from_dict, load, load_robot, payload_site, section_seeds
 from robotctl.errors import ModelError, RobotctlError, SpecError, SpecProblems, first_line
 from robotctl.resume import ResumeError, check_fingerprint
@@ -156,6 +157,7 @@ def plan_sweep(spec: Spec, *, progress: Progress | None = None) -> SweepPlan:
     where = spec.where
     if spec.sweep is None:
         raise NoSweepError(where)
+    spec = designed_spec(spec)[0]  # gains: auto designed once, on the nominal arm: every sample runs them
     sweep = spec.sweep
     base = spec.portable()
     for loc in NOT_RUN[2:]:
