@@ -178,3 +178,31 @@ def test_a_faulty_law_in_a_batch_fails_every_rollout_of_the_batch_at_its_tick() 
     rollouts = exp.engine(3).run(next(iter(exp.controllers.values())), exp.schedule)
     assert list(rollouts.status) == [Status.FAILED] * 3 and list(rollouts.rows) == [FAULT_TICK] * 3
     assert "expected a float array of shape (3, 3)" in rollouts.messages[0]
+
+
+ALWAYS_RAISES = """
+from robotctl.control import Controller
+
+
+class Broken(Controller):
+    gain_names = ("kp",)
+
+    def torque(self, ctx):
+        raise ZeroDivisionError("the law's own bug")
+"""
+
+
+def test_check_of_a_law_that_raises_is_one_line_naming_it_and_exit_code_1(tmp_path: Path) -> None:
+    (tmp_path / "broken.py").write_text(ALWAYS_RAISES)
+    data = yaml.safe_load(spec_file(tmp_path, "Raises").read_text())
+    data["controllers"][1]["kind"] = "broken.py:Broken"
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    result = runner.invoke(app, ["check", str(path)])
+    no_traceback(result)
+    assert result.exit_code == 1, result.output
+    assert result.stderr.count("\n") == 1, result.stderr
+    assert "controller mine:" in result.stderr and f"{tmp_path / 'broken.py'}: Broken raised ZeroDivisionError" in (
+        result.stderr
+    )
+    assert "(line 9 of broken.py) where the check evaluated it" in result.stderr

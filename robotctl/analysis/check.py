@@ -14,6 +14,7 @@ the sensors, the verdict rules); :func:`check_experiment` reads them off a built
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,8 +28,10 @@ from robotctl.analysis.prediction import CAN_SETTLE, STABLE, LoopAnalysis, Predi
 from robotctl.analysis.verdicts import VerdictRules
 from robotctl.build import Experiment, load
 from robotctl.control import Controller, ShapedPD
+from robotctl.errors import RunFailedError
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
+from robotctl.sim.faults import evaluating, law_file
 from robotctl.spec import Spec
 from robotctl.tasks import Schedule
 
@@ -163,10 +166,21 @@ def check_loop(
     analysis = LoopAnalysis(robot, plant, control_dt=control_dt, substeps=substeps, delay_ticks=delay_ticks,
                             encoders=encoders)  # fmt: skip
     modelled = modelled_segments(schedule)
-    predictions = {
-        label: predict(label, c, analysis, schedule, rules=rules, modelled=modelled) for label, c in controllers.items()
-    }
+    predictions = {}
+    for label, c in controllers.items():
+        with evaluating(c, error=_law_fault(label, c)):
+            predictions[label] = predict(label, c, analysis, schedule, rules=rules, modelled=modelled)
     return predictions, analysis
+
+
+def _law_fault(label: str, controller: Controller) -> Callable[[str], RunFailedError]:
+    """The error of a user law that raised where the check evaluated it: its run would fail there (exit code 1)."""
+
+    def error(why: str) -> RunFailedError:
+        where = f"{law_file(controller)}: {type(controller).__name__}"
+        return RunFailedError(label, f"{where} {why} where the check evaluated it (a run fails there too)")
+
+    return error
 
 
 def check_experiment(exp: Experiment) -> CheckReport:

@@ -41,6 +41,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -54,9 +55,9 @@ from robotctl.analysis.prediction import task_poses as check_poses
 from robotctl.build import Experiment, build
 from robotctl.control import ControlContext, Controller, DesignTarget, GainDesignError
 from robotctl.control.loading import controller_class
-from robotctl.errors import RobotctlError, SpecError
+from robotctl.errors import SpecError
 from robotctl.logs import Status
-from robotctl.sim.faults import is_built_in, raised
+from robotctl.sim.faults import evaluating
 from robotctl.spec import AutoGains, AutoGainsOptions, Spec, spec_from_dict
 
 Stability = Callable[[Experiment], Callable[[Controller], float]]
@@ -475,15 +476,15 @@ def designed_spec(spec: Spec, *, stability: Stability = sampled_loop) -> tuple[S
         c = spec.controllers[i]
         options = c.gains.auto if isinstance(c.gains, AutoGains) else AutoGainsOptions()
         law = type(exp.controllers[c.name])  # designable: build refused any other
-        try:
+        where = f"{spec.where}: controllers[{i}].gains: auto: the design could not evaluate {law.__name__}"
+        with evaluating(law, error=partial(_design_fault, where)):
             designs[c.name] = design(exp, c.name, options, stability=stability)
-        except Exception as exc:  # a user law's own code raised where the design called it
-            if isinstance(exc, RobotctlError) or is_built_in(law):
-                raise
-            where = f"{spec.where}: controllers[{i}].gains: auto"
-            raise SpecError(f"{where}: the design could not evaluate {law.__name__}: {raised(exc, law)}") from None
         data["controllers"][i]["gains"] = designs[c.name].gains
     return spec_from_dict(data, source=spec.source), designs
+
+
+def _design_fault(where: str, why: str) -> SpecError:
+    return SpecError(f"{where}: {why}")
 
 
 def build_designed(spec: Spec, *, stability: Stability = sampled_loop) -> Experiment:

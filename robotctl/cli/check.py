@@ -8,7 +8,20 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.console import RenderableType
 
-from robotctl.cli.app import JSON, QUIET, WIDE, Column, app, cell, console, fail, print_json, table, worded
+from robotctl.cli.app import (
+    JSON,
+    QUIET,
+    WIDE,
+    Column,
+    app,
+    cell,
+    console,
+    error_code,
+    fail,
+    print_json,
+    table,
+    worded,
+)
 from robotctl.errors import RobotctlError
 
 if TYPE_CHECKING:
@@ -124,7 +137,7 @@ def _print_designs(spec: Path, *, as_json: bool, quiet: bool, wide: bool) -> Non
     try:
         _, designs = designed_spec(load(spec))
     except RobotctlError as exc:
-        fail(worded(exc))
+        fail(worded(exc), error_code(exc))
         return
     if as_json:
         print_json([d.as_dict() for d in designs.values()])
@@ -175,7 +188,7 @@ def check(
     try:
         report = check_spec(spec)
     except RobotctlError as exc:
-        fail(worded(exc))
+        fail(worded(exc), error_code(exc))
         return
     if as_json:
         print_json(report.as_dict())

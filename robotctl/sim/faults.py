@@ -20,12 +20,14 @@ from __future__ import annotations
 import inspect
 import sys
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from robotctl.control import ControlContext, Controller
+from robotctl.errors import RobotctlError
 
 REAL_KINDS = "fiu"
 """numpy dtype kinds a torque may have: floating, signed and unsigned integers (cast to float exactly)."""
@@ -66,6 +68,19 @@ def raised(exc: BaseException, controller: Controller | type[Controller]) -> str
     file = law_file(controller)
     lines = [f.lineno for f in traceback.extract_tb(exc.__traceback__) if f.filename == file]
     return f"raised {what}" + (f" (line {lines[-1]} of {Path(file).name})" if lines else "")
+
+
+@contextmanager
+def evaluating(controller: Controller | type[Controller], *, error: Callable[[str], RobotctlError]) -> Iterator[None]:
+    """Code that calls a law outside the engine (the check's linearisation, the gains' design): an exception a user
+    law's own code raised inside becomes ``error(raised(...))``, one line naming it and its line; a built-in law's
+    exceptions and robotctl's own errors pass as they are."""
+    try:
+        yield
+    except Exception as exc:
+        if isinstance(exc, RobotctlError) or is_built_in(controller):
+            raise
+        raise error(raised(exc, controller)) from None
 
 
 def output_problem(tau: object, shape: tuple[int, int]) -> str | None:
