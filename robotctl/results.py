@@ -20,14 +20,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robotctl.errors import RobotctlError
-from robotctl.logs import Trajectory
 from robotctl.rotations import angle_between
-from robotctl.spec import Spec
-from robotctl.tasks import Schedule
 from robotctl.version import __version__
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from robotctl.logs import Trajectory
+    from robotctl.spec import Spec
+    from robotctl.tasks import Schedule
 
 EXPERIMENTS_DIR = Path("experiments")
 """Default parent of run folders, relative to the working directory."""

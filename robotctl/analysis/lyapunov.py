@@ -31,8 +31,11 @@ if TYPE_CHECKING:
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
-ENERGY_ROWS = 512
-"""Samples whose kinetic energy MuJoCo computes in one batched call."""
+ENERGY_ROWS = 128
+"""Samples whose kinetic energy MuJoCo computes in one batched call. Making the batch costs about 0.6 ms
+plus 2 us per row and each call on it a few us of Python, while MuJoCo's work is the same per sample
+whatever the rows: 128 rows are the fastest measured (reyes_3dof, AMD EPYC Zen 4) for runs of 5 s and of
+40 s alike (512 rows: 17 % slower at 5 s). The values do not depend on it: each row is its own simulation."""
 
 
 def _energy_batch(models: Sequence[mujoco.MjModel], rows: int) -> mjbatch.Batch:
