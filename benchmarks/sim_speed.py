@@ -1,14 +1,20 @@
 """Speed of the sampled-data engine against bare MuJoCo, measured side by side in one process.
 
-Two figures, each a ratio against a bare Python loop over ``mujoco.mj_step`` that replays the
-very torques the harness applied (the same motion, so MuJoCo's solver does the same work; what
-is left is the harness's own cost):
+Three figures. The first two are ratios against a bare Python loop over ``mujoco.mj_step`` that
+replays the very torques the harness applied (the same motion, so MuJoCo's solver does the same
+work; what is left is the harness's own cost):
 
 1. one run of the first paper's 5 s asinh experiment (configs/asinh.yaml: 2000 control ticks,
    10 000 physics steps) through ``Engine.run`` (B = 1), against ``replay``;
 2. a whole ``robotctl.run`` of the same set-point held 40 s, outputs off (``write=False``: the
    experiment is built from the spec, run, and its metrics computed; nothing is written), against
-   the replay of its 16 000 ticks.
+   the replay of its 16 000 ticks;
+3. a whole ``robotctl.run`` of configs/pd.yaml (5 s, and held 40 s), outputs off, against ``user``:
+   the loop a user would write for the same law, ``d.ctrl[:] = Kp (q_d - q) - Kv qdot +
+   qfrc_bias; mj_step(m, d, substeps)`` per tick on MuJoCo's true state (no encoders, no logs, no
+   metrics).
+
+Each figure is printed beside its target (``targets.py``).
 
 Baselines (each repeated, interleaved with the harness; the ratio of the fastest runs is the
 figure, since noise on a shared machine only ever adds time; the ratio of medians is printed
@@ -19,7 +25,7 @@ beside it):
 - ``replay_n``: ``d.ctrl[:] = tau_k; mj_step(m, d, substeps)`` per tick (tighter: one call per tick,
   as the engine itself steps).
 
-    python benchmarks/sim_speed.py [--repeats 31] [--spec configs/asinh.yaml] [--long 40]
+    python benchmarks/sim_speed.py [--repeats 31] [--spec configs/asinh.yaml] [--long 40] [--pd configs/pd.yaml]
 """
 
 from __future__ import annotations
@@ -34,7 +40,8 @@ import numpy as np
 
 import robotctl
 from robotctl.build import build
-from robotctl.spec import load_spec, spec_from_dict
+from robotctl.spec import Spec, load_spec, spec_from_dict
+from targets import against
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -58,6 +65,33 @@ def replays(m: mujoco.MjModel, q0: np.ndarray, qi: slice | np.ndarray, torques: 
             mujoco.mj_step(m, d, substeps)
 
     return replay, replay_n
+
+
+def user_loop(spec: Spec):
+    """The loop a user would write for the PD law of ``spec`` (its first controller): true state, qfrc_bias, no logs."""
+    exp = build(spec)
+    robot, controller = exp.robot, next(iter(exp.controllers.values()))
+    m, qi, vi = robot.model, robot.qpos_index, robot.dof_index
+    kp, kv = controller.gains["kp"], controller.gains["kv"]
+    q_d, q0 = exp.schedule.segments[0].q_d, exp.schedule.q0
+    substeps, ticks = round(exp.control_dt / m.opt.timestep), exp.schedule.n_ticks(exp.control_dt)
+
+    def loop() -> None:
+        d = mujoco.MjData(m)
+        d.qpos[qi] = q0
+        mujoco.mj_forward(m, d)
+        for _ in range(ticks):
+            d.ctrl[:] = kp * (q_d - d.qpos[qi]) - kv * d.qvel[vi] + d.qfrc_bias[vi]
+            mujoco.mj_step(m, d, substeps)
+
+    return loop
+
+
+def with_duration(spec: Spec, duration: float) -> Spec:
+    """``spec`` with its task held ``duration`` s."""
+    data = spec.model_dump(mode="json")
+    data["task"]["duration"] = duration
+    return spec_from_dict(data, source=spec.source)
 
 
 def timed(fns: dict[str, object], repeats: int) -> tuple[dict[str, float], dict[str, float]]:
@@ -87,6 +121,7 @@ def main() -> None:
     parser.add_argument("--spec", default=str(ROOT / "configs" / "asinh.yaml"))
     parser.add_argument("--repeats", type=int, default=31)
     parser.add_argument("--long", type=float, default=40.0, help="duration of the whole-run figure, s")
+    parser.add_argument("--pd", default=str(ROOT / "configs" / "pd.yaml"), help="the PD spec of figure 3")
     args = parser.parse_args()
 
     spec = load_spec(args.spec)
@@ -105,10 +140,9 @@ def main() -> None:
     print(f"1. {Path(args.spec).name}, {label}, B = 1: {ticks} ticks x {substeps} substeps, {args.repeats} runs")
     report(best, med, "engine")
     print(f"   real-time factor {exp.schedule.duration / best['engine']:.1f}x")
+    print(against("engine", best["engine"] / best["replay"], med["engine"] / med["replay"]))
 
-    data = spec.model_dump(mode="json")
-    data["task"]["duration"] = args.long
-    long_spec = spec_from_dict(data, source=spec.source)
+    long_spec = with_duration(spec, args.long)
     whole = robotctl.run(long_spec, write=False)
     long_torques = whole.trajectories[label].tau_applied[:-1]
     replay, replay_n = replays(robot.model, exp.schedule.q0, robot.qpos_index, long_torques, substeps)
@@ -118,6 +152,16 @@ def main() -> None:
     )
     print(f"2. robotctl.run, {args.long:g} s set-point, outputs off: {len(long_torques)} ticks, {repeats} runs")
     report(best, med, "run")
+    print(against("run_long", best["run"] / best["replay"], med["run"] / med["replay"]))
+
+    pd_spec = load_spec(args.pd)
+    for duration, rounds in ((pd_spec.task.duration, args.repeats), (args.long, repeats)):
+        one = with_duration(pd_spec, duration)
+        best, med = timed({"run": lambda one=one: robotctl.run(one, write=False), "user": user_loop(one)}, rounds)
+        print(f"3. robotctl.run, {Path(args.pd).name} held {duration:g} s, outputs off, against the user's loop, {rounds} runs")
+        for name in best:
+            print(f"   {name:9s} fastest {best[name] * 1e3:8.2f} ms   median {med[name] * 1e3:8.2f} ms")
+        print(against("run_pd", best["run"] / best["user"], med["run"] / med["user"]))
 
 
 if __name__ == "__main__":

@@ -170,14 +170,14 @@ def segment_metrics(traj: Trajectory, segment: Segment, ms: MetricsSettings) -> 
     applied = rows[:-1] if complete else rows  # the closing sample's torque was never applied
     saturated = np.abs(traj.tau_cmd[applied]) > ms.torque_limits
     out["saturated_ticks"] = int(saturated.sum())
-    clipped = ms.controller.clipped_ticks(traj.error_meas[applied], traj.qdot_est[applied])
+    clipped = ms.controller.clipped_ticks(traj.q_ref[applied] - traj.q_meas[applied], traj.qdot_est[applied])
     out["atanh_clipped_ticks"] = int(clipped.sum())
     out["status"] = status
     reference = segment_reference(segment, traj.q_ref[rows], t)
     figures = window_figures(t, error, reference, traj.tau_applied[applied], saturated, ms.torque_limits, rules,
                              period=reference_period(segment))  # fmt: skip
     out["verdict"] = segment_verdict(status, figures, rules)
-    out.update(_joint_figures(traj, segment, t, error, applied, saturated, ms))
+    out.update(_joint_figures(traj, segment, rows, t, error, applied, saturated, ms))
     out.update(_window_columns(figures, ms.joint_names))
     out.update(_lyapunov_figures(traj, rows, ms))
     out.update(_readings(t, err_deg, ms))
@@ -288,14 +288,17 @@ def _window_columns(figures: WindowFigures, joint_names: tuple[str, ...]) -> dic
 def _joint_figures(
     traj: Trajectory,
     segment: Segment,
+    rows: np.ndarray,
     t: np.ndarray,
     error: np.ndarray,
     applied: np.ndarray,
     saturated: np.ndarray,
     ms: MetricsSettings,
 ) -> dict[str, float]:
-    """Per joint: step response (not for a motion), peak applied torque, final error, saturated fraction."""
-    rows = segment.sample_rows(traj.time)
+    """Per joint: step response (not for a motion), peak applied torque, final error, saturated fraction.
+
+    ``rows`` are the segment's samples, ``applied`` those of them whose torque was applied.
+    """
     q = traj.q_true[rows]
     band = np.radians(ms.settings.settling_band_deg)
     out: dict[str, float] = {}

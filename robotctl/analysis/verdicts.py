@@ -94,6 +94,7 @@ def turning_points(x: np.ndarray, hysteresis: float) -> list[int]:
     """
     out: list[int] = []
     direction, extreme = 0, 0  # +1 rising, -1 falling, 0 not yet moved; the sample of the running extreme
+    x = x.tolist()  # Python floats: the same double arithmetic, without a numpy scalar per access
     for k in range(1, len(x)):
         if direction == 0:
             if abs(x[k] - x[0]) > hysteresis:
