@@ -29,6 +29,7 @@ import time
 
 import mujoco
 import numpy as np
+from targets import against
 
 from robotctl.ik import IkSolver
 from robotctl.resources import MJCF_DIR
@@ -143,6 +144,12 @@ def main() -> None:
             f"{100 * good.mean():>9.3f}%{(~good).sum():>7d}{max(residuals):>10.1e}{np.mean(runs):>6.2f}"
             f"{false if len(far) else '-':>15}"
         )
+        if label == "gso":
+            print(against("gso_median_ms", float(np.median(t))))
+        if label == "auto" and args.orientation:
+            print(
+                against("auto_orientation_p99_ms", float(np.percentile(t, 99))), f"({100 * good.mean():.3f} % reached)"
+            )
     print(f"total wall time {time.perf_counter() - started:.1f} s")
 
 

@@ -37,11 +37,11 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from targets import against
 
 import robotctl
 from robotctl.build import build
 from robotctl.spec import Spec, load_spec, spec_from_dict
-from targets import against
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -158,7 +158,8 @@ def main() -> None:
     for duration, rounds in ((pd_spec.task.duration, args.repeats), (args.long, repeats)):
         one = with_duration(pd_spec, duration)
         best, med = timed({"run": lambda one=one: robotctl.run(one, write=False), "user": user_loop(one)}, rounds)
-        print(f"3. robotctl.run, {Path(args.pd).name} held {duration:g} s, outputs off, against the user's loop, {rounds} runs")
+        name = Path(args.pd).name
+        print(f"3. robotctl.run, {name} held {duration:g} s, outputs off, against the user's loop, {rounds} runs")
         for name in best:
             print(f"   {name:9s} fastest {best[name] * 1e3:8.2f} ms   median {med[name] * 1e3:8.2f} ms")
         print(against("run_pd", best["run"] / best["user"], med["run"] / med["user"]))

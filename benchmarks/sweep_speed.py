@@ -33,6 +33,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
+from targets import against
 
 from robotctl.build import load_robot, simulated_models
 from robotctl.spec import load_spec
@@ -132,6 +133,7 @@ def main() -> None:
     for w in (1, 2):
         ratio, fastest = med[f"sweep{w}"] / med[f"bare{w}"], fast[f"sweep{w}"] / fast[f"bare{w}"]
         print(f"1. sweep / bare, {w} worker(s) = {ratio:.3f} median, {fastest:.3f} fastest")
+        print(against("sweep", fastest, ratio))
     eff, bare_eff = med["sweep1"] / (2 * med["sweep2"]), med["bare1"] / (2 * med["bare2"])
     print(f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} %; bare batch {100 * bare_eff:.1f} %")
     print(f"   runs per second: {runs / med['sweep2']:.1f} (sweep, 2 workers), {runs / med['bare2']:.1f} (bare)")

@@ -34,6 +34,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
+from targets import against
 
 from robotctl.build import build
 from robotctl.spec import load_spec
@@ -152,6 +153,7 @@ def main() -> None:
         print(line(label, t[k]))
     ratio, fastest = med["roll2"] / med["bare2"], fast["roll2"] / fast["bare2"]
     print(f"1. rollout phase / bare   = {ratio:.3f} median, {fastest:.3f} fastest")
+    print(against("tune", fastest, ratio))
     ratio, fastest = med["roll2"] / med["replay2"], fast["roll2"] / fast["replay2"]
     print(f"   rollout phase / replay = {ratio:.3f} median, {fastest:.3f} fastest")
     eff, bare_eff = med["roll1"] / (2 * med["roll2"]), med["bare1"] / (2 * med["bare2"])
