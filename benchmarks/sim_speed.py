@@ -158,8 +158,8 @@ def main() -> None:
     for duration, rounds in ((pd_spec.task.duration, args.repeats), (args.long, repeats)):
         one = with_duration(pd_spec, duration)
         best, med = timed({"run": lambda one=one: robotctl.run(one, write=False), "user": user_loop(one)}, rounds)
-        name = Path(args.pd).name
-        print(f"3. robotctl.run, {name} held {duration:g} s, outputs off, against the user's loop, {rounds} runs")
+        pd_name = Path(args.pd).name
+        print(f"3. robotctl.run, {pd_name} held {duration:g} s, outputs off, against the user's loop, {rounds} runs")
         for name in best:
             print(f"   {name:9s} fastest {best[name] * 1e3:8.2f} ms   median {med[name] * 1e3:8.2f} ms")
         print(against("run_pd", best["run"] / best["user"], med["run"] / med["user"]))
