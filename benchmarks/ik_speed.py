@@ -145,10 +145,11 @@ def main() -> None:
             f"{false if len(far) else '-':>15}"
         )
         if label == "gso":
-            print(against("gso_median_ms", float(np.median(t))))
+            print(against("gso_median_ms", float(np.median(t)), label="median"))
         if label == "auto" and args.orientation:
             print(
-                against("auto_orientation_p99_ms", float(np.percentile(t, 99))), f"({100 * good.mean():.3f} % reached)"
+                against("auto_orientation_p99_ms", float(np.percentile(t, 99)), label="p99"),
+                f"({100 * good.mean():.3f} % reached)",
             )
     print(f"total wall time {time.perf_counter() - started:.1f} s")
 

@@ -20,11 +20,12 @@ TARGETS: dict[str, tuple[float, str]] = {
 """name -> (the largest figure that meets it, what it measures)."""
 
 
-def against(name: str, fastest: float, median: float | None = None) -> str:
+def against(name: str, fastest: float, median: float | None = None, *, label: str = "fastest") -> str:
     """``target <= X (what): fastest F[, median M]: verdict``: ``met`` when both are within the bound, ``met by
-    the fastest only`` when the median is not (a shared computer's noise), else ``not met``."""
+    the fastest only`` when the median is not (a shared computer's noise), else ``not met``. A figure that is not
+    a fastest run (a median time, a percentile) is given alone, with its ``label``."""
     bound, what = TARGETS[name]
-    shown = f"fastest {fastest:.3f}" + ("" if median is None else f", median {median:.3f}")
+    shown = f"{label} {fastest:.3f}" + ("" if median is None else f", median {median:.3f}")
     verdict = "not met"
     if fastest <= bound:
         verdict = "met" if median is None or median <= bound else "met by the fastest only"
