@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -24,6 +25,15 @@ COMMANDS = ("run", "tune", "ik", "check", "list", "view", "sweep", "init")
 def words(output: str) -> str:
     """Output with rich's box drawing and line wrapping taken out."""
     return " ".join(output.replace("│", " ").split())
+
+
+def test_the_command_line_starts_without_the_libraries_only_some_commands_need() -> None:
+    """Loading every command (what ``robotctl --help`` and ``robotctl ik`` do before parsing) leaves the spec's
+    models, pydantic, pandas, PyYAML and MuJoCo unloaded: each command loads what it uses when it runs."""
+    heavy = ["robotctl.spec", "pydantic", "pandas", "yaml", "mujoco", "matplotlib"]
+    code = f"import sys, robotctl.cli; print([m for m in {heavy!r} if m in sys.modules])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
 
 
 def test_version() -> None:
