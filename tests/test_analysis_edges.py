@@ -86,3 +86,21 @@ def test_the_sampling_limit_reads_the_largest_mode_of_the_smallest_inertia_the_t
     assert min(inertia) < 0.9 * max(inertia)  # the base's inertia depends on the pose: the poses' b differ
     largest = max(c.lhs for c in report.conditions if c.name == "derivative_sampling")
     assert largest == pytest.approx(max(b), rel=1e-9)
+
+
+def test_a_stiff_massless_response_integrates_to_what_time_stepping_gives() -> None:
+    """The log-of-the-error route (a joint faster than 1e3 /s) against a stiff solver stepping in time."""
+    from scipy.integrate import solve_ivp
+
+    from robotctl.analysis.massless import STIFF_RATE, squared_error_integral
+    from robotctl.control.regulators import ASINH
+
+    r, e0, duration = 1500.0, 1e-3, 0.5
+    assert np.sinh(r * np.arcsinh(e0)) / e0 > STIFF_RATE  # this joint takes the stiff route
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        return np.array([-np.sinh(r * np.arcsinh(y[0])), y[0] ** 2])
+
+    oracle = solve_ivp(rhs, (0.0, duration), [e0, 0.0], method="Radau", rtol=1e-10, atol=1e-16).y[1, -1]
+    got = squared_error_integral(ASINH, np.array([r]), np.array([1.0]), np.array([e0]), duration)
+    assert got[0] == pytest.approx(oracle, rel=1e-6)

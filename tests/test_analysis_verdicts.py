@@ -214,3 +214,12 @@ def test_a_cartesian_segment_is_judged_by_the_end_effectors_error_against_its_pa
     assert task_space_verdict("settled", task_space_window(t, late, held, rules)) == "not_settled"
     for kept in ("chattering", "saturated", "diverged", "interrupted"):
         assert task_space_verdict(kept, task_space_window(t, np.zeros(t.size), held, rules)) == kept
+
+
+def test_a_cartesian_segment_keeps_a_failed_or_diverged_joint_space_verdict() -> None:
+    from robotctl.analysis.verdicts import TaskSpaceWindow, task_space_verdict
+
+    inside = TaskSpaceWindow(max_error=0.0, limit=0.002, moving=False)
+    for verdict in ("failed", "diverged", "interrupted", "chattering", "saturated"):
+        assert task_space_verdict(verdict, inside) == verdict
+    assert task_space_verdict("not_settled", inside) == "settled"  # the end effector's rule decides the rest

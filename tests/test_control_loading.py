@@ -130,6 +130,9 @@ def test_a_user_laws_gains_are_checked_like_a_built_ins(tmp_path: Path) -> None:
     missing = _spec(tmp_path / "a", "../laws.py:Spring", gains={"k": [1, 2, 3]})
     with pytest.raises(SpecError, match=r"controllers\[0\].gains: Spring needs gains k, c; missing c"):
         build(load_spec(missing))
+    none = _spec(tmp_path / "c", "../laws.py:Spring", gains={"x": 1})
+    with pytest.raises(SpecError, match=r"controllers\[0\].gains: Spring needs gains k, c; missing k, c"):
+        build(load_spec(none))
     short = _spec(tmp_path / "b", "../laws.py:Spring", gains={"k": [1, 2], "c": 1})
     with pytest.raises(SpecError, match=r"controllers\[0\].gains.k: expected 3 values"):
         build(load_spec(short))
