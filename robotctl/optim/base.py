@@ -174,7 +174,8 @@ class Phase(Protocol):
         """Rows (m, dim) to evaluate next, all inside the box."""
 
     def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Their fitness (m,); returns the fitness (n,) of the current population (statistics)."""
+        """Their fitness (m,); returns the fitness (n,) of the current population (statistics), an array
+        the phase does not change afterwards (the driver may read it after the run)."""
 
     def population(self) -> tuple[np.ndarray, np.ndarray]:
         """The current population and its fitness, to hand over to the next phase."""
@@ -208,6 +209,17 @@ def initial_population(box: Box, rng: np.random.Generator, population: int, init
     return X
 
 
+def population_statistics(Fpops: np.ndarray) -> tuple[list[float], list[float]]:
+    """(means, worsts) of the finite fitnesses of each row of ``Fpops`` (k, n); nan for a row with none finite."""
+    totals = _sum(Fpops, axis=1)
+    means = totals / Fpops.shape[1]
+    worsts = Fpops.max(axis=1)
+    for j in np.flatnonzero(~np.isfinite(totals)).tolist():
+        finite = Fpops[j][np.isfinite(Fpops[j])]
+        means[j], worsts[j] = (finite.mean(), finite.max()) if finite.size else (math.nan, math.nan)
+    return means.tolist(), worsts.tolist()
+
+
 def minimise(
     objective: Objective,
     box: Box,
@@ -220,10 +232,16 @@ def minimise(
     callback: Callback | None = None,
     tol: float | None = None,
 ) -> OptimResult:
-    """Run ``phases`` in order from a seeded initial population; see the module docstring."""
+    """Run ``phases`` in order from a seeded initial population; see the module docstring.
+
+    Without a callback the history's statistics are computed once, over every iteration's
+    population together, after the run (the same numbers as record by record).
+    """
     tol_f = None if tol is None else check_float("tol", tol, -math.inf)
     X = initial_population(box, rng, population, initial)
     history: list[IterationRecord] = []
+    pending: list[tuple[int, float, np.ndarray, str]] = []  # (iteration, best, best_x, phase) awaiting statistics
+    fitness: list[np.ndarray] = []  # each pending iteration's population fitness (phases hand out fresh arrays)
     nfev = 0
     best = math.inf
     best_x = X[0].copy()
@@ -248,24 +266,34 @@ def minimise(
     def record(iteration: int, rows: np.ndarray, F: np.ndarray, Fpop: np.ndarray, phase: str) -> bool:
         nonlocal best, best_x, stopped, converged, nfev
         nfev += rows.shape[0]
-        i = int(F.argmin())
+        i = F.argmin()
         if F[i] < best:
             best = float(F[i])
             best_x = rows[i].copy()
             best_x.flags.writeable = False
-        total = float(_sum(Fpop))
-        if math.isfinite(total):
-            mean, worst = total / Fpop.shape[0], float(Fpop.max())
-        else:
-            finite = Fpop[np.isfinite(Fpop)]
-            mean, worst = (float(finite.mean()), float(finite.max())) if finite.size else (math.nan, math.nan)
-        rec = IterationRecord(iteration, best, mean, worst, best_x, phase)
-        history.append(rec)
-        if callback is not None and callback(rec):
-            stopped = True
+        pending.append((iteration, best, best_x, phase))
+        fitness.append(Fpop)
+        if callback is not None:
+            flush()
+            if callback(history[-1]):
+                stopped = True
         if tol_f is not None and best <= tol_f:
             converged = True
         return stopped or converged
+
+    def flush() -> None:
+        """The pending iterations' records, statistics computed together (rows of one length stacked)."""
+        same = len({F.shape[0] for F in fitness}) == 1
+        groups = [np.stack(fitness)] if same else [F[None] for F in fitness]
+        means, worsts = [], []
+        for group in groups:
+            m, w = population_statistics(group)
+            means += m
+            worsts += w
+        for (iteration, b, bx, phase), mean, worst in zip(pending, means, worsts, strict=True):
+            history.append(IterationRecord(iteration, b, mean, worst, bx, phase))
+        pending.clear()
+        fitness.clear()
 
     F = evaluate(X)
     done = record(0, X, F, F, phases[0].name)
@@ -284,6 +312,8 @@ def minimise(
                 done = True
                 break
         X, F = phase.population()
+    if pending:
+        flush()
 
     return OptimResult(
         x=np.array(best_x),
