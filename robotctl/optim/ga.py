@@ -96,9 +96,9 @@ class GeneticPhase:
         ``rng.standard_normal`` per generation would be (nothing else draws during the phase), and
         the arithmetic on them is the same elementwise, so a run is bit for bit what drawing
         generation by generation gives; numpy is called once per quantity, not once per generation.
-        Per generation ``g``: ``self._winners[g]`` (2, pairs) the tournament winners' indices into
-        the sorted population, ``self._swap[g]`` (pairs, dim) the genes crossed, ``self._noise[g]``
-        (children, dim) the mutation (zero where a gene is not mutated).
+        Per generation ``g``: ``self._genes[g]`` (children, dim) the index of each child's gene in
+        the flattened sorted population (the tournament winner it comes from, after crossover),
+        ``self._noise[g]`` (children, dim) the mutation (zero where a gene is not mutated).
         """
         gens, n, dim = self.iterations, self.X.shape[0], self.box.dim
         npairs, nc = self.n_pairs, self.n_children
@@ -106,7 +106,7 @@ class GeneticPhase:
         noise = np.empty((gens, nc, dim))
         for g in range(gens):
             rng.random(out=u[g])
-            noise[g] = rng.standard_normal((nc, dim))
+            rng.standard_normal(out=noise[g])
         i = 0
         # binary tournaments on the sorted population: the lower index is the fitter one, so the
         # winner of indices floor(u1 n), floor(u2 n) is floor(min(u1, u2) n)
@@ -120,19 +120,25 @@ class GeneticPhase:
         swap = u[:, i : i + npairs * dim].reshape(gens, npairs, dim) < 0.5
         i += npairs * dim
         swap &= cross[:, :, None]
+        # child a of pair j takes gene d from winner a, or from the other winner where the gene is
+        # swapped: its index into the flattened sorted population (n, dim) is parent * dim + d
+        parent = np.where(swap[:, None], winners[:, ::-1, :, None], winners[:, :, :, None])  # (gens, 2, pairs, dim)
+        parent *= dim
+        parent += np.arange(dim)
         # Gaussian mutation of each gene with probability `mutation`
         k = np.minimum(np.arange(gens), self.sigma.shape[0] - 1)
         noise *= self.sigma[k][:, None, :]
         noise *= u[:, i:].reshape(gens, nc, dim) < self.mutation
-        self._winners, self._swap, self._noise = winners, swap, noise
+        self._genes = parent.reshape(gens, 2 * npairs, dim)[:, :nc]
+        self._noise = noise
 
     def ask(self, rng: np.random.Generator) -> np.ndarray:
         g = self._generation
         self._generation += 1
-        parents = self.X[self._winners[g]]  # (2, npairs, dim)
-        children = np.where(self._swap[g], parents[::-1], parents).reshape(2 * self.n_pairs, -1)[: self.n_children]
+        children = self.X.take(self._genes[g])  # (children, dim): each gene from its parent (crossover)
         children += self._noise[g]
         return self.box.clip(children)
+
 
     def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
         e = self.elite
@@ -141,7 +147,7 @@ class GeneticPhase:
         allX[e:] = X
         allF[:e] = self.F[:e]
         allF[e:] = F
-        order = np.argsort(allF, kind="stable")
+        order = allF.argsort(kind="stable")
         self.X = allX[order]
         self.F = allF[order]
         return self.F

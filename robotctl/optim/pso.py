@@ -46,6 +46,10 @@ from robotctl.optim.checks import check_float
 from robotctl.optim.options import WholePopulationOptions
 
 
+UPDATES_PER_DRAW = 32
+"""Velocity updates whose uniforms one ``rng.random`` call draws (:meth:`SwarmPhase._uniforms`)."""
+
+
 def constriction(phi1: float = 2.05, phi2: float = 2.05, kappa: float = 1.0) -> tuple[float, float, float]:
     """(w, c1, c2) = (chi, chi phi1, chi phi2) of Clerc-Kennedy constriction (first paper, eq. 17).
 
@@ -92,6 +96,8 @@ class SwarmPhase:
         self.name = name
         self.w, self.c1, self.c2 = list(w), list(c1), list(c2)
         self.vmax = velocity_clamp * box.width
+        self._vmin = -self.vmax
+        self._updates = iterations - (handover_radius is not None)
         self.handover_radius = handover_radius
         self._update = 0
         self._pending: np.ndarray | None = None
@@ -103,6 +109,7 @@ class SwarmPhase:
         self.g = self.p[g].copy()
         self.v = np.zeros_like(self.p)
         self._update = 0
+        self._block, self._block_start = np.empty((0,)), 0
         if self.handover_radius is None:
             self.x = self.p.copy()
             self._pending = None
@@ -119,8 +126,8 @@ class SwarmPhase:
             return self.x
         k = self._update
         self._update = k + 1
-        x, v, vmax, box = self.x, self.v, self.vmax, self.box
-        r = rng.random((2, *x.shape))
+        x, v, box = self.x, self.v, self.box
+        r = self._uniforms(rng, k)
         # eq. 17a: v = w v + c1 r1 (p - x) + c2 r2 (g - x), clamped to [-vmax, vmax]
         v *= self.w[k]
         t = self.p - x
@@ -131,16 +138,30 @@ class SwarmPhase:
         t *= r[1]
         t *= self.c2[k]
         v += t
-        np.minimum(v, vmax, out=v)
-        np.maximum(v, -vmax, out=v)
+        np.minimum(v, self.vmax, out=v)
+        np.maximum(v, self._vmin, out=v)
         # eq. 17b, then the wall: clip the position, zero the velocity component that crossed
         x += v
-        y = box.clip(x.copy())
-        hit = y != x
-        if hit.any():
-            v[hit] = 0.0
+        y = np.minimum(x, box.upper)
+        np.maximum(y, box.lower, out=y)
+        np.copyto(v, 0.0, where=y != x)
         self.x = y
         return y
+
+    def _uniforms(self, rng: np.random.Generator, k: int) -> np.ndarray:
+        """(2, n, dim) the r1, r2 of velocity update ``k``, drawn :data:`UPDATES_PER_DRAW` updates at a time.
+
+        One ``rng.random((m, 2, n, dim))`` gives the numbers ``m`` draws of ``(2, n, dim)`` would, in
+        order, and nothing else draws during the phase; a block never reaches past the phase's last
+        update, so the generator leaves the phase where drawing update by update leaves it (a run
+        stopped early draws at most one block further, and nothing draws after it).
+        """
+        i = k - self._block_start
+        if i >= self._block.shape[0]:
+            m = max(min(UPDATES_PER_DRAW, self._updates - k), 1)
+            self._block = rng.random((m, 2, *self.x.shape))
+            self._block_start, i = k, 0
+        return self._block[i]
 
     def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
         better = self.pf > F
