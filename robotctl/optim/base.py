@@ -156,9 +156,27 @@ class Box:
         np.maximum(X, self.lower, out=X)
         return X
 
+    def rows(self, n: int) -> RowBounds:
+        """The bounds repeated over ``n`` rows, for a phase that clips (n, dim) arrays every iteration."""
+        return RowBounds(np.tile(self.lower, (n, 1)), np.tile(self.upper, (n, 1)))
+
     def uniform(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """(n, dim) points uniform in the box."""
         return self.clip(self.lower + self.width * rng.random((n, self.dim)))
+
+
+@dataclass(frozen=True, slots=True)
+class RowBounds:
+    """A box's bounds as (n, dim) arrays: clipping n rows against them skips numpy's broadcasting (the same numbers)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def clip(self, X: np.ndarray) -> np.ndarray:
+        """Clip X (n, dim) into the box, in place; returns X."""
+        np.minimum(X, self.upper, out=X)
+        np.maximum(X, self.lower, out=X)
+        return X
 
 
 class Phase(Protocol):

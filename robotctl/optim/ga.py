@@ -81,6 +81,7 @@ class GeneticPhase:
         self._n_uniform = 4 * self.n_pairs + self.n_pairs * (box.dim + 1) + self.n_children * box.dim
         self._allX = np.empty((population, box.dim))
         self._allF = np.empty(population)
+        self._children_box = box.rows(self.n_children)
 
     def begin(self, rng: np.random.Generator, X: np.ndarray, F: np.ndarray) -> None:
         order = np.argsort(F, kind="stable")
@@ -137,7 +138,7 @@ class GeneticPhase:
         self._generation += 1
         children = self.X.take(self._genes[g])  # (children, dim): each gene from its parent (crossover)
         children += self._noise[g]
-        return self.box.clip(children)
+        return self._children_box.clip(children)
 
 
     def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:

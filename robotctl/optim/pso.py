@@ -94,9 +94,9 @@ class SwarmPhase:
         self.box = box
         self.iterations = iterations
         self.name = name
-        self.w, self.c1, self.c2 = list(w), list(c1), list(c2)
+        # 0-d arrays and (n, dim) bounds: the same numbers, without numpy's scalar conversion and broadcasting
+        self.w, self.c1, self.c2 = ([np.array(float(c)) for c in cs] for cs in (w, c1, c2))
         self.vmax = velocity_clamp * box.width
-        self._vmin = -self.vmax
         self._updates = iterations - (handover_radius is not None)
         self.handover_radius = handover_radius
         self._update = 0
@@ -107,9 +107,14 @@ class SwarmPhase:
         self.pf = np.array(F, dtype=float)
         g = int(self.pf.argmin())
         self.g = self.p[g].copy()
+        self._g_rows = np.tile(self.g, (self.p.shape[0], 1))  # g on every row
         self.v = np.zeros_like(self.p)
         self._update = 0
         self._block, self._block_start = np.empty((0,)), 0
+        n = self.p.shape[0]
+        self._rows = self.box.rows(n)
+        self._vmax_rows = np.tile(self.vmax, (n, 1))
+        self._vmin_rows = -self._vmax_rows
         if self.handover_radius is None:
             self.x = self.p.copy()
             self._pending = None
@@ -126,7 +131,7 @@ class SwarmPhase:
             return self.x
         k = self._update
         self._update = k + 1
-        x, v, box = self.x, self.v, self.box
+        x, v, rows = self.x, self.v, self._rows
         r = self._uniforms(rng, k)
         # eq. 17a: v = w v + c1 r1 (p - x) + c2 r2 (g - x), clamped to [-vmax, vmax]
         v *= self.w[k]
@@ -134,17 +139,19 @@ class SwarmPhase:
         t *= r[0]
         t *= self.c1[k]
         v += t
-        np.subtract(self.g, x, out=t)
+        np.subtract(self._g_rows, x, out=t)
         t *= r[1]
         t *= self.c2[k]
         v += t
-        np.minimum(v, self.vmax, out=v)
-        np.maximum(v, self._vmin, out=v)
+        np.minimum(v, self._vmax_rows, out=v)
+        np.maximum(v, self._vmin_rows, out=v)
         # eq. 17b, then the wall: clip the position, zero the velocity component that crossed
         x += v
-        y = np.minimum(x, box.upper)
-        np.maximum(y, box.lower, out=y)
-        np.copyto(v, 0.0, where=y != x)
+        y = np.minimum(x, rows.upper)
+        np.maximum(y, rows.lower, out=y)
+        hit = y != x
+        if hit.any():
+            v[hit] = 0.0
         self.x = y
         return y
 
@@ -169,6 +176,7 @@ class SwarmPhase:
             np.copyto(self.p, X, where=better[:, None])
             np.copyto(self.pf, F, where=better)
             self.g = self.p[int(self.pf.argmin())].copy()
+            self._g_rows[:] = self.g
         return F
 
     def population(self) -> tuple[np.ndarray, np.ndarray]:
