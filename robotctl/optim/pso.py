@@ -149,9 +149,7 @@ class SwarmPhase:
         x += v
         y = np.minimum(x, rows.upper)
         np.maximum(y, rows.lower, out=y)
-        hit = y != x
-        if hit.any():
-            v[hit] = 0.0
+        np.copyto(v, 0.0, where=y != x)
         self.x = y
         return y
 
@@ -172,10 +170,11 @@ class SwarmPhase:
 
     def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
         better = self.pf > F
-        if better.any():
-            np.copyto(self.p, X, where=better[:, None])
-            np.copyto(self.pf, F, where=better)
-            self.g = self.p[int(self.pf.argmin())].copy()
+        np.copyto(self.p, X, where=better[:, None])
+        np.copyto(self.pf, F, where=better)
+        i = int(self.pf.argmin())
+        if better[i]:  # else the best particle is the one it was, unchanged (the others only fell)
+            self.g = self.p[i].copy()
             self._g_rows[:] = self.g
         return F
 
