@@ -123,8 +123,8 @@ class GeneticPhase:
         swap &= cross[:, :, None]
         # child a of pair j takes gene d from winner a, or from the other winner where the gene is
         # swapped: its index into the flattened sorted population (n, dim) is parent * dim + d
-        parent = np.where(swap[:, None], winners[:, ::-1, :, None], winners[:, :, :, None])  # (gens, 2, pairs, dim)
-        parent *= dim
+        own = np.repeat(winners * dim, dim, axis=2).reshape(gens, 2, npairs, dim)
+        parent = np.where(swap[:, None], own[:, ::-1], own)  # (gens, 2, pairs, dim)
         parent += np.arange(dim)
         # Gaussian mutation of each gene with probability `mutation`
         k = np.minimum(np.arange(gens), self.sigma.shape[0] - 1)
