@@ -193,10 +193,8 @@ class _Emitter:
     def const(self, value: complex) -> str:
         v = complex(value)
         v = complex(_snap(v.real), _snap(v.imag))
-        if v.imag == 0.0:
-            return repr(v.real)
         name = f"k{len(self.consts)}"
-        self.consts[name] = v
+        self.consts[name] = v.real if v.imag == 0.0 else v
         return name
 
     def emit(self, expr: str, *, real: bool) -> _Sym:
@@ -385,12 +383,12 @@ class Kinematics:
         head = ["def _fk(Q, B):"]
         if hinge_cols:
             if hinge_cols == list(range(len(self.variables))):
-                head.append("    E = exp(1j * Q)")
+                head.append("    E = exp(J * Q)")
                 self._hinge_cols = None
                 for c in hinge_cols:
                     head.append(f"    E{c} = E[:, {c}]")
             else:
-                head.append(f"    E = exp(1j * Q[:, {hinge_cols!r}])")
+                head.append(f"    E = exp(J * Q[:, {hinge_cols!r}])")
                 for k, c in enumerate(hinge_cols):
                     head.append(f"    E{c} = E[:, {k}]")
         for c in slide_cols:
@@ -401,7 +399,9 @@ class Kinematics:
             "    return w, z",
         ]
         self.source = "\n".join(head + e.lines + tail)
-        namespace: dict[str, object] = {"exp": np.exp, "zeros": np.zeros, **e.consts}
+        # constants as 0-d arrays: the same arithmetic as Python numbers, without numpy converting them each call
+        consts = {name: np.array(v) for name, v in {"J": 1j, **e.consts}.items()}
+        namespace: dict[str, object] = {"exp": np.exp, "zeros": np.zeros, **consts}
         exec(compile(self.source, f"<robotctl.kinematics site {self.site}>", "exec"), namespace)  # noqa: S102
         self._fn = namespace["_fk"]  # type: ignore[assignment]
 
@@ -439,8 +439,8 @@ class Kinematics:
         """
         tx, ty, tz = (float(v) for v in np.asarray(target, float).reshape(3))
         cw, cz = self._final
-        kw = cw - complex(tx, ty)
-        kz = cz - tz
+        kw = np.array(cw - complex(tx, ty))  # 0-d: see _compile
+        kz = np.array(cz - tz)
         fn = self._fn
         hypot, absolute = np.hypot, np.abs
 
