@@ -149,7 +149,7 @@ class GeneticPhase:
         allF[:e] = self.F[:e]
         allF[e:] = F
         order = allF.argsort(kind="stable")
-        self.X = allX[order]
+        self.X = allX.take(order, axis=0)  # take: a quarter of the cost of fancy indexing on 40 rows
         self.F = allF[order]
         return self.F
 
