@@ -277,7 +277,7 @@ def minimise(
                     f"optimiser objective: expected fitness of shape ({rows.shape[0]},), found {F.shape}"
                 )
             F = F.reshape(rows.shape[0])
-        if math.isnan(_sum(F)):
+        if math.isnan(F[F.argmin()]):  # argmin finds a nan first, if there is one
             F = np.where(np.isnan(F), inf, F)
         return F
 
