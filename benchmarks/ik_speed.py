@@ -10,7 +10,8 @@ check) stays more than 1 mm away: outside what the joint limits allow. Each meth
 target once (seed = target index, ``diagnose=False``, no ``--near`` preference) with tol = 1e-9 m;
 success is the verdict ``reached`` (residual <= tol and no collision). Rows (``--methods``):
 
-- ``gso``: the second paper's set 3 (population 40, GA 300 + PSO 300), one run per target;
+- ``gso``: the second paper's set 3 (population 40, GA 300 + PSO 300), one run per target; printed with
+  its FK floor, the same number of batched forward-kinematics calls on a population alone;
 - ``gso x3``: up to 3 runs (robotctl's default for single solves);
 - ``gso --refine``: up to 3 runs, each stopped at 1e-6 m and finished by damped least squares;
 - ``pso``, ``ga``: set 3, one run;
@@ -81,6 +82,20 @@ def unreachable_targets(solver: IkSolver, n: int, rng: np.random.Generator) -> n
     return np.array(out)
 
 
+def fk_floor_ms(solver: IkSolver, targets: np.ndarray, iterations: list[int]) -> np.ndarray:
+    """Per target, ms: ``iterations + 1`` calls of the batched distance on one population of 40 (set 3), the
+    forward kinematics an optimiser run of that many iterations cannot do without."""
+    Q = solver.lower + (solver.upper - solver.lower) * np.random.default_rng(0).random((40, solver.n_free))
+    out = []
+    for target, n in zip(targets, iterations, strict=True):
+        distance = solver.kinematics.distance_function(target)
+        started = time.perf_counter()
+        for _ in range(n + 1):
+            distance(Q)
+        out.append((time.perf_counter() - started) * 1e3)
+    return np.array(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="amiri_5dof", choices=sorted(ARMS), help="the arm")
@@ -111,7 +126,7 @@ def main() -> None:
     started = time.perf_counter()
     for label in [m.strip() for m in args.methods.split(",")]:
         method, refine, attempts = ROWS[label]
-        times, residuals, runs, ok = [], [], [], []
+        times, residuals, runs, ok, iterations = [], [], [], [], []
         for i, target in enumerate(targets):
             r = solver.solve(
                 target,
@@ -127,6 +142,7 @@ def main() -> None:
             residuals.append(r.residual)
             runs.append(r.attempts)
             ok.append(r.reached)
+            iterations.append(r.iterations)
         false = sum(
             solver.solve(
                 t, method=method, seed=i, tol=args.tol, refine=refine, attempts=attempts, diagnose=False
@@ -141,7 +157,11 @@ def main() -> None:
             f"{false if len(far) else '-':>15}"
         )
         if label == "gso":
-            print(against("gso_median_ms", float(np.median(t)), label="median"))
+            floor = fk_floor_ms(solver, targets, iterations)
+            print(
+                against("gso_median_ms", float(np.median(t)), label="median"),
+                f"(FK floor {np.median(floor):.3f} ms: the same runs' population FK calls alone)",
+            )
         if label == "auto" and args.orientation:
             print(
                 against("auto_orientation_p99_ms", float(np.percentile(t, 99)), label="p99"),
