@@ -140,7 +140,6 @@ class GeneticPhase:
         children += self._noise[g]
         return self._children_box.clip(children)
 
-
     def tell(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
         e = self.elite
         allX, allF = self._allX, self._allF

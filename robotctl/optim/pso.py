@@ -45,7 +45,6 @@ from robotctl.optim.base import (
 from robotctl.optim.checks import check_float
 from robotctl.optim.options import WholePopulationOptions
 
-
 UPDATES_PER_DRAW = 32
 """Velocity updates whose uniforms one ``rng.random`` call draws (:meth:`SwarmPhase._uniforms`)."""
 
