@@ -11,6 +11,7 @@ import pytest
 
 from robotctl.errors import RobotctlError, UnknownNameError
 from robotctl.optim import OPTIMISERS, IterationRecord, Optimiser, OptimResult, get_optimiser
+from robotctl.optim.base import PENDING_RECORDS
 from robotctl.optim.gso import tvac_schedule
 from robotctl.optim.pso import constriction
 
@@ -221,6 +222,29 @@ def test_same_seed_same_history_different_seed_differs(method):
     assert history_bytes(a) == history_bytes(b)
     assert a.x.tobytes() == b.x.tobytes() and a.fun == b.fun and a.nfev == b.nfev
     assert history_bytes(a) != history_bytes(c)
+
+
+@pytest.mark.parametrize("method", ["gso", "pso"])
+def test_history_is_the_same_with_and_without_a_callback(method):
+    # without a callback the records' statistics are computed in blocks after the iterations: the same
+    # numbers (infeasible rows and a run longer than one block included) as one record at a time
+    def partly_infeasible(X):
+        f = rastrigin(X)
+        f[X[:, 0] > 1.5] = np.inf
+        return f
+
+    kw = {
+        "gso": {"population": 6, "ga_iterations": 700, "pso_iterations": 700},
+        "pso": {"population": 6, "iterations": 1400},
+    }
+    opt = get_optimiser(method)
+    lower, upper = -2 * np.ones(3), 2 * np.ones(3)
+    seen: list[IterationRecord] = []
+    quiet = opt(partly_infeasible, lower, upper, seed=4, **kw[method])
+    watched = opt(partly_infeasible, lower, upper, seed=4, callback=seen.append, **kw[method])
+    assert len(quiet.history) == 1401 > PENDING_RECORDS
+    assert history_bytes(quiet) == history_bytes(watched)
+    assert [r.iteration for r in seen] == list(range(1401))
 
 
 @pytest.mark.parametrize("method", METHODS)

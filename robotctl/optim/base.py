@@ -227,6 +227,10 @@ def initial_population(box: Box, rng: np.random.Generator, population: int, init
     return X
 
 
+PENDING_RECORDS = 1024
+"""Iterations whose records :func:`minimise` completes together when no callback needs each one as it comes."""
+
+
 def population_statistics(Fpops: np.ndarray) -> tuple[list[float], list[float]]:
     """(means, worsts) of the finite fitnesses of each row of ``Fpops`` (k, n); nan for a row with none finite."""
     totals = _sum(Fpops, axis=1)
@@ -252,8 +256,8 @@ def minimise(
 ) -> OptimResult:
     """Run ``phases`` in order from a seeded initial population; see the module docstring.
 
-    Without a callback the history's statistics are computed once, over every iteration's
-    population together, after the run (the same numbers as record by record).
+    Without a callback the history's statistics are computed for :data:`PENDING_RECORDS` iterations
+    at a time, their populations stacked (the same numbers as record by record).
     """
     tol_f = None if tol is None else check_float("tol", tol, -math.inf)
     X = initial_population(box, rng, population, initial)
@@ -291,10 +295,10 @@ def minimise(
             best_x.flags.writeable = False
         pending.append((iteration, best, best_x, phase))
         fitness.append(Fpop)
-        if callback is not None:
+        if callback is not None or len(pending) == PENDING_RECORDS:
             flush()
-            if callback(history[-1]):
-                stopped = True
+        if callback is not None and callback(history[-1]):
+            stopped = True
         if tol_f is not None and best <= tol_f:
             converged = True
         return stopped or converged
