@@ -37,8 +37,17 @@ def reachable_free_targets(solver: IkSolver, count: int, seed: int) -> list[tupl
     return pairs
 
 
+SERVO = str(ROOT / "mjcf" / "servo_arm_6dof" / "scene.xml")
+
+
 @pytest.mark.parametrize(
-    ("model", "count"), [("amiri_5dof", 200), (str(ROOT / "mjcf" / "servo_arm_6dof" / "scene.xml"), 50)]
+    ("model", "count"),
+    [
+        ("amiri_5dof", 80),
+        (SERVO, 20),
+        pytest.param("amiri_5dof", 200, marks=pytest.mark.slow),  # the whole set, in CI (.ci/run, step 3)
+        pytest.param(SERVO, 50, marks=pytest.mark.slow),
+    ],
 )
 def test_the_near_choice_is_the_same_solution_when_its_inputs_move_by_1e_12(model: str, count: int) -> None:
     solver = IkSolver(Robot.load(model, actuators="torque"))
