@@ -76,10 +76,14 @@ def test_every_method_reaches_the_nine_table5_targets(solver: IkSolver, case: st
             np.testing.assert_allclose(np.linalg.norm(solver.position(r.q[:4]) - target), r.residual, atol=1e-15)
 
 
-def test_cmaes_reaches_the_nine_table5_targets(solver: IkSolver) -> None:
+@pytest.mark.parametrize(
+    "names", [("A", "E", "I"), pytest.param(tuple(TABLE5), marks=pytest.mark.slow)], ids=["three", "nine"]
+)
+def test_cmaes_reaches_table5s_targets(solver: IkSolver, names: tuple[str, ...]) -> None:
     """CMA-ES (not in the paper) through the same registry, pso's 40 x 400 budget; one seed (cma costs ~1.4 ms a
-    generation in Python; seeds 0-2 all reach, 6 s)."""
-    for name, target in TABLE5.items():
+    generation in Python; seeds 0-2 all reach the nine, 6 s: three in the suite, the nine in CI, step 3)."""
+    for name in names:
+        target = TABLE5[name]
         r = solver.solve(target, method="cmaes", seed=0)
         assert r.reached and r.residual < 1e-9, f"cmaes target {name}: {r.message}"
         assert r.method == "cmaes" and r.nfev <= 3 * 40 * 401
