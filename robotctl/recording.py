@@ -573,7 +573,7 @@ def bind_address(bind: str) -> str:
 def free_ports(bind: str, count: int) -> list[int]:
     """``count`` distinct TCP ports that are free on the address ``bind`` now (the operating system picks them).
 
-    :class:`ViewerError` if nothing can listen on ``bind`` (not an address of this machine).
+    :class:`ViewerError` if nothing can listen on ``bind`` (not an address of the computer it runs on).
     """
     family = socket.AF_INET6 if ipaddress.ip_address(bind).version == 6 else socket.AF_INET
     with ExitStack() as stack:
@@ -613,7 +613,7 @@ def viewer_command(path: Path, *, bind: str, grpc_port: int, web_port: int | Non
 
     The viewer's gRPC server listens on ``bind:grpc_port``. With ``web_port`` it serves the web viewer
     on ``bind:web_port`` instead of opening a window (``--serve-web``: ``--web-viewer`` would also open
-    a browser on this machine).
+    a browser on the same computer).
     """
     cmd = [str(viewer_executable()), str(path), "--bind", bind, "--port", str(grpc_port)]
     if web_port is not None:
@@ -622,7 +622,7 @@ def viewer_command(path: Path, *, bind: str, grpc_port: int, web_port: int | Non
 
 
 def url_host(address: str, *, local: bool = False) -> str:
-    """``address`` as the host of a URL: IPv6 in brackets; a wildcard (0.0.0.0, ::) as this machine's name, or
+    """``address`` as the host of a URL: IPv6 in brackets; a wildcard (0.0.0.0, ::) as the computer's name, or
     its loopback address when ``local`` (robotctl's own polling)."""
     ip = ipaddress.ip_address(address)
     if ip.is_unspecified:

@@ -45,6 +45,10 @@ SUCCESS = frozenset({"settled", "tracking"})
 """The verdicts that mean the controller did its job."""
 
 
+ENDED = ("failed", "diverged", "interrupted")
+"""The engine's statuses that are a segment's verdict as they are (a user law's fault, a divergence, Ctrl-C)."""
+
+
 @dataclass(frozen=True)
 class VerdictRules:
     """The thresholds of the rules (the spec's ``metrics:``); angles in rad, shares in [0, 1]."""
@@ -180,7 +184,7 @@ def window_figures(
 
 def segment_verdict(status: str, figures: WindowFigures | None, rules: VerdictRules) -> str:
     """The verdict of one segment from its engine status and its window figures (None: too few samples)."""
-    if status in ("failed", "diverged", "interrupted"):
+    if status in ENDED:
         return status
     if figures is None:
         return "not_settled"
@@ -221,7 +225,7 @@ def task_space_window(
 def task_space_verdict(verdict: str, window: TaskSpaceWindow) -> str:
     """A cartesian segment's verdict: the joint-space ``verdict``'s diverged, interrupted, chattering or saturated
     stand; otherwise tracking / lost (the path moving) or settled / not_settled (holding) by ``window``."""
-    if verdict in ("failed", "diverged", "interrupted", "chattering", "saturated"):
+    if verdict in (*ENDED, "chattering", "saturated"):
         return verdict
     inside = window.max_error <= window.limit
     if window.moving:

@@ -179,7 +179,7 @@ def ik(
         ),
     ] = 1,
     backend: Annotated[
-        Backend, typer.Option("--backend", help="statistics: where the solves run: this machine, or a Ray cluster")
+        Backend, typer.Option("--backend", help="statistics: where the solves run: this computer, or a Ray cluster")
     ] = Backend.LOCAL,
     address: Annotated[str | None, ADDRESS] = None,
     out: Annotated[

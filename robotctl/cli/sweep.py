@@ -110,7 +110,7 @@ def sweep(
         int | None, typer.Option(help="seed of the random draws (default: the spec's sweep.seed, else its seed)", min=0)
     ] = None,
     backend: Annotated[
-        Backend, typer.Option(help="where the batches run: this machine's cores, or a Ray cluster")
+        Backend, typer.Option(help="where the batches run: the local computer's cores, or a Ray cluster")
     ] = Backend.LOCAL,
     workers: Annotated[
         int | None, typer.Option(help="worker processes (default: every core; ray: the cluster's CPUs)", min=1)
@@ -197,11 +197,8 @@ def sweep_words(exc: RobotctlError, given: dict[str, Any], *, command: list[str]
         return f"{exc.where}: --vary {exc.key}: {exc.problem}"
     if isinstance(exc, NoSweepError):
         return f"{exc} (or --vary KEY=VALUES on the command line)"
-    if isinstance(exc, SweepFolderError):
-        again = ""
-        if command is not None and exc.damaged:
-            again = f"; to start over there: {shlex.join([*command, '--out', str(exc.folder), '--force'])}"
-        return f"--resume {exc.folder}: {exc.reason}{again}"
+    if isinstance(exc, SweepFolderError) and exc.damaged and command is not None:
+        return f"{worded(exc)}; to start over there: {shlex.join([*command, '--out', str(exc.folder), '--force'])}"
     if isinstance(exc, UnitsLost):
         return f"{exc} (--resume it to run the rest)"
     return worded(exc)

@@ -140,7 +140,7 @@ def tune(
     seed: Annotated[int | None, typer.Option(help="optimiser seed; a study's run seeds derive from it")] = None,
     workers: Annotated[int | None, typer.Option(help="parallel workers (default: every core)", min=1)] = None,
     backend: Annotated[
-        Backend, typer.Option(help="where rollouts run: this machine's cores, or a Ray cluster")
+        Backend, typer.Option(help="where rollouts run: the local computer's cores, or a Ray cluster")
     ] = Backend.LOCAL,
     address: Annotated[str | None, ADDRESS] = None,
     controller: Annotated[

@@ -2,7 +2,7 @@
 
 - :mod:`~robotctl.execution.base`: :class:`Backend` (a task function over items, on workers holding
   one shared object), :data:`BACKENDS`, :func:`open_backend`, :class:`WorkLost`;
-- :mod:`~robotctl.execution.local`: ``local``, forked worker processes on this machine;
+- :mod:`~robotctl.execution.local`: ``local``, forked worker processes on the local computer;
 - :mod:`~robotctl.execution.ray_cluster`: ``ray``, tasks on a Ray cluster.
 
 Importing this package registers both backends, ``local`` first (the default); neither imports Ray until it

@@ -104,7 +104,7 @@ class Backend(ABC):
 
 
 BACKENDS: Registry[type[Backend]] = Registry("backend")
-"""Backends by name: ``local`` (processes on this machine), ``ray`` (a Ray cluster)."""
+"""Backends by name: ``local`` (processes on the local computer), ``ray`` (a Ray cluster)."""
 
 
 def open_backend(

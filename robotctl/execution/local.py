@@ -1,4 +1,4 @@
-"""The ``local`` backend: worker processes on this machine, forked with the shared object.
+"""The ``local`` backend: worker processes on the local computer, forked with the shared object.
 
 One worker runs every task in this process. More are forked processes (``fork``: they inherit the
 shared object, which is never pickled), one task each at a time, which ignore Ctrl-C (the caller's
@@ -41,7 +41,7 @@ def _in_worker(task: Task, item: Any) -> Any:
 
 @BACKENDS.register("local")
 class LocalBackend(Backend):
-    """``workers`` processes on this machine (default: one per core); see the module docstring."""
+    """``workers`` processes on the local computer (default: one per core); see the module docstring."""
 
     def __init__(self, shared: Any, *, workers: int | None = None, address: str | None = None, retries: int = 0):
         super().__init__(shared)
