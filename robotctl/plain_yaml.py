@@ -124,3 +124,33 @@ def _path(parts: list[str]) -> str:
     for part in parts:
         out += part if part.startswith("[") or not out else f".{part}"
     return out or "(top level)"
+
+
+SIMPLE_KEY_CHARS = 100
+"""Keys at most this long are written as plain keys by both of PyYAML's emitters (longer ones may not be)."""
+
+
+def dump(data: Any) -> str:
+    """Plain data as YAML, keys in their order: exactly ``yaml.safe_dump(data, sort_keys=False)``, faster.
+
+    PyYAML's C emitter (libyaml) writes the same text as its Python one for numbers, booleans, null and
+    text of printable ASCII (keys up to :data:`SIMPLE_KEY_CHARS` characters); for other text (accents,
+    control characters, line breaks: double-quoted with escapes) the two fold lines differently, so
+    such data is written by the Python emitter. The text (and the spec digest made of it) does not
+    depend on which one wrote it, nor on whether libyaml is installed.
+    """
+    dumper = getattr(yaml, "CSafeDumper", None)
+    if dumper is None or not _plain_ascii(data):
+        dumper = yaml.SafeDumper
+    return yaml.dump(data, Dumper=dumper, sort_keys=False)
+
+
+def _plain_ascii(value: Any, *, key: bool = False) -> bool:
+    """Whether every text in ``value`` is printable ASCII (and every mapping key short): what both emitters agree on."""
+    if isinstance(value, str):
+        return value.isascii() and value.isprintable() and (not key or len(value) <= SIMPLE_KEY_CHARS)
+    if isinstance(value, dict):
+        return all(_plain_ascii(k, key=True) and _plain_ascii(v) for k, v in value.items())
+    if isinstance(value, list | tuple):
+        return all(_plain_ascii(v) for v in value)
+    return value is None or isinstance(value, bool | int | float)

@@ -34,7 +34,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import (
     BaseModel,
     BeforeValidator,
@@ -854,7 +853,7 @@ class Spec(StrictModel):
 
     def to_yaml(self) -> str:
         """The spec (defaults filled in) as YAML."""
-        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+        return plain_yaml.dump(self.model_dump(mode="json"))
 
     def digest(self) -> str:
         """SHA-256 of the resolved spec, to tell runs of the same experiment apart from others."""

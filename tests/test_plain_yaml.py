@@ -9,7 +9,7 @@ import yaml
 from typer.testing import CliRunner
 
 from robotctl.cli import app
-from robotctl.plain_yaml import MAX_NODES, YamlError, parse
+from robotctl.plain_yaml import MAX_NODES, YamlError, dump, parse
 
 from .conftest import CONFIGS
 from .refusals import assert_refused
@@ -93,3 +93,48 @@ def test_yaml_nested_deeper_than_python_reads_is_one_line(tmp_path: Path) -> Non
     path.write_text("name: deep\nrobot: " + "[" * 20000 + "]" * 20000 + "\n")
     result = runner.invoke(app, ["run", str(path)])
     assert result.exit_code == 2 and result.stderr == f"error: {path}: nested too deeply to read\n"
+
+
+TEXTS = [
+    "",
+    " ",
+    "yes",
+    "null",
+    "1e3",
+    "a: b",
+    "#c",
+    "'q' and \"dq\"",
+    "C:\\path",
+    " leading and trailing ",
+    "word " * 60,
+    "x" * 300,
+    "accents: é ü ∑ 日本",
+    "é" * 120,
+    "€ " * 60,
+    "line\nbreak",
+    "tab\there",
+    "\x07bell",
+]
+
+
+@pytest.mark.parametrize("text", TEXTS)
+def test_dump_writes_what_the_python_emitter_writes(text):
+    """The spec digest is a hash of this text: it must not depend on which of PyYAML's emitters wrote it."""
+    data = {
+        "name": text,
+        "values": [text, 1.5, 2.5e-10, float("inf"), None, True, 3],
+        "nested": {"k": {text or "k": text}},
+    }
+    data["a key of 101 characters " + "k" * 77] = text
+    assert dump(data) == yaml.safe_dump(data, sort_keys=False)
+
+
+def test_every_shipped_spec_dumps_as_before():
+    """Each shipped config's resolved spec as the Python emitter writes it (what spec.yaml and spec_sha256 hold)."""
+    from robotctl.spec import load_spec
+
+    specs = [path for path in sorted(CONFIGS.glob("*.yaml")) if "controllers" in parse(path.read_text(), where="")]
+    assert len(specs) > 10
+    for path in specs:
+        data = load_spec(path).model_dump(mode="json")
+        assert dump(data) == yaml.safe_dump(data, sort_keys=False), path.name
