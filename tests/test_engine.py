@@ -655,3 +655,22 @@ def test_the_dynamics_of_the_controlled_joints_of_an_arm_with_a_passive_joint(tm
         mujoco.mj_rne(m, d, 0, bias)
         np.testing.assert_allclose(M[-1], dense[np.ix_(dofs, dofs)], rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(b[-1], bias[dofs], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml"])
+@pytest.mark.parametrize("variant", ["as shipped", "exact sensors", "no gravity"])
+def test_the_plain_route_of_one_rollout_gives_the_general_routes_numbers(tmp_path: Path, monkeypatch, config, variant):
+    """One rollout of a shipped law takes the plain route (no seams); every logged array is what the general
+    route of the same tick logs, to the bit."""
+    from robotctl.sim import engine as engine_module
+
+    exp = experiment(tmp_path, config, duration=0.4)
+    controller = next(iter(exp.controllers.values()))
+    if variant == "no gravity":
+        controller = type(controller)(controller.gains, gravity_compensation=False)
+    sensors = Encoders(None) if variant == "exact sensors" else None
+    engine = Engine(exp.robot, control_dt=exp.control_dt, sensors=sensors)
+    assert engine_module._Run(engine, controller, exp.schedule).plain
+    plain = engine.run(controller, exp.schedule).trajectory(0)
+    monkeypatch.setattr(engine_module._Run, "_plain_route", lambda self: False)
+    assert_bit_identical(plain, engine.run(controller, exp.schedule).trajectory(0))

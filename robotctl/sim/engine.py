@@ -60,7 +60,7 @@ from robotctl.robot import Robot
 from robotctl.sensors import Encoders
 from robotctl.sim.divergence import Divergence, DivergenceCheck
 from robotctl.sim.faults import LawFault, checked_reset, checked_torque, failure_message, is_built_in
-from robotctl.sim.physics import Gravity, make_physics
+from robotctl.sim.physics import DataPhysics, Gravity, make_physics
 from robotctl.sim.requests import Evaluators, Requested
 from robotctl.sim.rollouts import Rollouts
 from robotctl.tasks import Schedule
@@ -251,6 +251,7 @@ class _Run:
         self.user_law = not is_built_in(controller)
         self.torque = checked_torque(controller, self.shape) if self.user_law else controller.torque
         self.fault: LawFault | None = None  # what the user law did wrong, once it did
+        self.plain = self._plain_route()
         if not self.user_law:
             controller.reset(self.ctx)
         else:
@@ -258,6 +259,24 @@ class _Run:
                 checked_reset(controller, self.ctx)
             except LawFault as fault:
                 self.fault = fault
+
+    def _plain_route(self) -> bool:
+        """Whether the ticks take :meth:`_plain_ticks`: one rollout whose joints and actuators are contiguous, under
+        a law robotctl ships that asks for nothing but (perhaps) g(q), without noise, delay or a moving reference."""
+        gravity = self.slots is None or (not self.copy_gravity and all(s.data is not None for s in self.slots))
+        return (
+            self.shape[0] == 1
+            and isinstance(self.physics, DataPhysics)
+            and self.physics.q is not None
+            and self.physics.v is not None
+            and self.direct_ctrl
+            and self.noise is None
+            and self.rates is None
+            and self.requested is None
+            and self.cartesian is None
+            and not self.user_law
+            and gravity
+        )
 
     def execute(self, progress: Progress | None) -> Rollouts:
         """Every chunk of ticks, then the closing sample; Ctrl-C and divergence end rollouts early.
@@ -297,6 +316,8 @@ class _Run:
 
         ``closing``: the sample at t = T, measured and computed but never applied.
         """
+        if self.plain and not closing:
+            return self._plain_ticks(start, stop)
         ctx, torque, inv_dt, physics, ids = self.ctx, self.torque, self.inv_dt, self.physics, self.ids
         error, qdot, tau_buffer = ctx.error, ctx.qdot_est, ctx.tau
         qm, prev = self.measured[start % 2], self.measured[1 - start % 2]
@@ -371,6 +392,56 @@ class _Run:
             return k
         except LawFault as fault:  # a user law's (checked_torque): tick k is not kept
             self.fault = fault
+            return k
+        return stop
+
+    def _plain_ticks(self, start: int, stop: int) -> int:
+        """:meth:`_ticks` on the plain route (:meth:`_plain_route`): the same operations on the same buffers in the
+        same order, so the same numbers to the bit, without the branches and seams the route does not use.
+
+        The true state is logged and measured straight from MuJoCo's (contiguous) rows, g(q) is the three
+        MuJoCo calls of :class:`Gravity` made here, and the torque is written into the actuators' controls.
+        """
+        ctx, torque, inv_dt, physics = self.ctx, self.torque, self.inv_dt, self.physics
+        error, qdot, tau = ctx.error, ctx.qdot_est, ctx.tau
+        qt, vt, q_log, v_log, tau_log = physics.q, physics.v, self.q_true, self.qdot_true, self.tau_cmd
+        qm, prev = self.measured[start % 2], self.measured[1 - start % 2]
+        exact = self.quantum is None
+        counts_per_rad, rad_per_count = self.quantum or (None, None)
+        step, (s0, s1, s2) = physics.step, physics.step_args(None, self.engine.substeps)
+        subtract, multiply, rint, copyto = np.subtract, np.multiply, np.rint, np.copyto
+        kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
+        slot = slot_prev = None
+        if self.slots is not None:  # (MjData, bias, g) of this tick's measurement and the last one's
+            gm = self.slots[0].model
+            slot, slot_prev = ((s.data, s.bias, s.g) for s in (self.slots[start % 2], self.slots[1 - start % 2]))
+        k = start
+        try:
+            for k, rk, t in zip(range(start, stop), self.ref[start:stop], self.times[start:stop], strict=True):  # noqa: B007
+                q_log[k] = qt
+                v_log[k] = vt
+                if exact:
+                    copyto(qm, qt)
+                else:
+                    multiply(qt, counts_per_rad, qm)
+                    rint(qm, qm)
+                    multiply(qm, rad_per_count, qm)
+                subtract(qm, prev, qdot)
+                multiply(qdot, inv_dt, qdot)
+                subtract(rk, qm, error)
+                if slot is not None:
+                    gd, bias, ctx.gravity = slot
+                    kinematics(gm, gd)
+                    com_pos(gm, gd)
+                    rne(gm, gd, 0, bias)
+                ctx.t, ctx.q_ref, ctx.q_meas = t, rk, qm
+                out = torque(ctx)
+                if out is not tau:
+                    tau[...] = out
+                tau_log[k] = tau
+                step(s0, s1, s2)
+                qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
+        except KeyboardInterrupt:
             return k
         return stop
 

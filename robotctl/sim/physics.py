@@ -219,6 +219,9 @@ class Gravity:
 
     def __init__(self, robot: Robot, size: int) -> None:
         m, qi, di = robot.model, robot.qpos_index, robot.dof_index
+        self.model, self.data, self.bias = m, None, None
+        """The one ``MjData`` and its bias buffer (``(nv,)``) of the three-call route, for a caller that makes those
+        calls itself (``mj_kinematics``, ``mj_comPos``, ``mj_rne(model, data, 0, bias)``); None otherwise."""
         if not (isinstance(qi, slice) and isinstance(di, slice)):
             self.q, self.g = np.zeros((size, robot.n_joints)), np.zeros((size, robot.n_joints))
 
@@ -227,7 +230,7 @@ class Gravity:
 
         elif size == 1:  # one MjData, three MuJoCo calls: 1.1 us on the 3-DOF arm
             d, bias = mujoco.MjData(m), np.zeros(m.nv)
-            self.q, self.g = d.qpos[None, qi], bias[None, di]
+            self.q, self.g, self.data, self.bias = d.qpos[None, qi], bias[None, di], d, bias
             kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
 
             def compute(ids: np.ndarray | None) -> None:
