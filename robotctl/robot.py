@@ -135,23 +135,17 @@ class Robot:
     """``dof_adr`` likewise: indexes qvel, qfrc_* and the rows of the mass matrix."""
     actuator_index: slice | np.ndarray = field(init=False, repr=False)
     """``actuator_ids`` likewise: indexes ctrl."""
-    _gravity: Callable[[np.ndarray], np.ndarray] = field(init=False, repr=False)
+    _gravity: Callable[[np.ndarray], np.ndarray] | None = field(init=False, repr=False, default=None)
+    """:meth:`gravity_torque`'s evaluator, made on its first use (an ``MjData`` costs about 0.3 ms)."""
 
     def __post_init__(self) -> None:
         self.qpos_index = _as_slice(self.qpos_adr)
         self.dof_index = _as_slice(self.dof_adr)
         self.actuator_index = _as_slice(self.actuator_ids)
-        self._gravity = self.gravity_function()
 
     def __getstate__(self) -> dict[str, object]:
-        """The arm as data (picklable by the standard library): its g(q) evaluator is rebuilt on unpickling."""
-        state = dict(self.__dict__)
-        del state["_gravity"]
-        return state
-
-    def __setstate__(self, state: dict[str, object]) -> None:
-        self.__dict__.update(state)
-        self._gravity = self.gravity_function()
+        """The arm as data (picklable by the standard library): its g(q) evaluator is made again where it is used."""
+        return {**self.__dict__, "_gravity": None}
 
     @classmethod
     def load(
@@ -359,6 +353,8 @@ class Robot:
         The torque that holds the arm still at ``q`` (see :meth:`gravity_function`); a new array.
         """
         q = np.asarray(q, dtype=float)
+        if self._gravity is None:
+            self._gravity = self.gravity_function()
         if q.ndim == 2:
             return np.stack([self._gravity(row).copy() for row in q])
         return self._gravity(q).copy()
