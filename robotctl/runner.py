@@ -209,8 +209,11 @@ def _finish(
 
 def _verdicts(metrics: pd.DataFrame) -> dict[str, str]:
     """Each controller's verdict: its ``mean`` row's, or its only row's."""
-    rows = metrics[metrics["segment"] == "mean"] if (metrics["segment"] == "mean").any() else metrics
-    return dict(zip(rows["controller"], rows["verdict"], strict=True))
+    controllers, verdicts = metrics["controller"].to_numpy(), metrics["verdict"].to_numpy()
+    means = metrics["segment"].to_numpy() == "mean"
+    if means.any():
+        controllers, verdicts = controllers[means], verdicts[means]
+    return dict(zip(controllers.tolist(), verdicts.tolist(), strict=True))
 
 
 def _metrics(exp: Experiment, label: str, traj: Trajectory, ee_position: Any, ee_pose: Any) -> pd.DataFrame:

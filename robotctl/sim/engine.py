@@ -217,7 +217,6 @@ class _Run:
         q0, self.ref, self.rates = _references(schedule, dt, B)
         self.K = self.ref.shape[0] - 1
         self.time = np.arange(self.K + 1) * dt
-        self.times = self.time.tolist()
         self.q_true, self.qdot_true, self.tau_cmd = (np.full((self.K + 1, B, n), np.nan) for _ in range(3))
         self.status = np.full(B, Status.OK, dtype=object)
         self.rows = np.full(B, self.K + 1)
@@ -336,7 +335,7 @@ class _Run:
             cartesian = zip(*(repeat(None) if a is None else a[start:stop] for a in self.cartesian), strict=False)
         rates = zip(self.rates[0][start:stop], self.rates[1][start:stop], strict=True) if moving else None
         rows = zip(
-            range(start, stop), self.ref[start:stop], self.times[start:stop], self.q_true[start:stop],
+            range(start, stop), self.ref[start:stop], self.time[start:stop].tolist(), self.q_true[start:stop],
             self.qdot_true[start:stop], self.tau_cmd[start:stop], applied[start:stop], noise, strict=True,
         )  # fmt: skip
         K = self.K
@@ -417,7 +416,8 @@ class _Run:
             slot, slot_prev = ((s.data, s.bias, s.g) for s in (self.slots[start % 2], self.slots[1 - start % 2]))
         k = start
         try:
-            for k, rk, t in zip(range(start, stop), self.ref[start:stop], self.times[start:stop], strict=True):  # noqa: B007
+            times = self.time[start:stop].tolist()  # Python floats, as the context's t (a chunk at a time)
+            for k, rk, t in zip(range(start, stop), self.ref[start:stop], times, strict=True):  # noqa: B007
                 q_log[k] = qt
                 v_log[k] = vt
                 if exact:
