@@ -16,9 +16,10 @@ work; what is left is the harness's own cost):
 
 Each figure is printed beside its target (``targets.py``).
 
-Baselines (each repeated, interleaved with the harness; the ratio of the fastest runs is the
-figure, since noise on a shared machine only ever adds time; the ratio of medians is printed
-beside it):
+Times are wall time, or with ``--clock cpu`` the CPU time of the thread (which leaves out the time other
+jobs held the core on a shared computer). Baselines (each repeated, interleaved with the harness; the ratio
+of the fastest runs is the figure, since noise on a shared machine only ever adds time; the ratio of medians
+is printed beside it):
 
 - ``replay``:   ``d.ctrl[:] = tau_k; for _ in range(substeps): mj_step(m, d)`` per tick, one
   ``mj_step`` call per physics step (the baseline of the figures);
@@ -26,6 +27,7 @@ beside it):
   as the engine itself steps).
 
     python benchmarks/sim_speed.py [--repeats 31] [--spec configs/asinh.yaml] [--long 40] [--pd configs/pd.yaml]
+        [--clock cpu]
 """
 
 from __future__ import annotations
@@ -94,14 +96,20 @@ def with_duration(spec: Spec, duration: float) -> Spec:
     return spec_from_dict(data, source=spec.source)
 
 
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
+"""What a run's time is: wall time, or the CPU time of the calling thread (every figure here runs on that one
+thread, MuJoCo included; on a shared computer it leaves out the time other jobs held the core)."""
+clock = CLOCKS["wall"]
+
+
 def timed(fns: dict[str, object], repeats: int) -> tuple[dict[str, float], dict[str, float]]:
     """(fastest, median) seconds of each function over ``repeats`` interleaved runs."""
     times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
         for name, fn in fns.items():
-            t0 = time.perf_counter()
+            t0 = clock()
             fn()  # type: ignore[operator]
-            times[name].append(time.perf_counter() - t0)
+            times[name].append(clock() - t0)
     return {k: min(v) for k, v in times.items()}, {k: statistics.median(v) for k, v in times.items()}
 
 
@@ -122,7 +130,10 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=31)
     parser.add_argument("--long", type=float, default=40.0, help="duration of the whole-run figure, s")
     parser.add_argument("--pd", default=str(ROOT / "configs" / "pd.yaml"), help="the PD spec of figure 3")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall time, or the thread's CPU time")
     args = parser.parse_args()
+    global clock
+    clock = CLOCKS[args.clock]
 
     spec = load_spec(args.spec)
     exp = build(spec)
