@@ -41,6 +41,7 @@ from rich.table import Table
 from rich.text import Text
 from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 
+from robotctl.cli.plain_values import read_command_plainly
 from robotctl.cli.progress import PlainProgress
 from robotctl.errors import RobotctlError, RunFailedError
 from robotctl.execution import BACKENDS, ForkUnavailableError
@@ -70,11 +71,20 @@ class PlainMetavars:
         return [re.sub(r"^\{(.+)\}", r"\1", piece) for piece in pieces]  # a required argument: SPEC, not {SPEC}
 
 
-class PlainHelp(PlainMetavars, TyperCommand):
-    """Every command's class (:class:`PlainMetavars`)."""
+class PlainParsing:
+    """Option values that are plainly of their type read without pydantic (:mod:`robotctl.cli.plain_values`);
+    the rest, and every error, typer's."""
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        read_command_plainly(self, ctx)
+        return super().parse_args(ctx, args)  # type: ignore[misc]
 
 
-class OneLineErrors(PlainMetavars, TyperGroup):
+class PlainHelp(PlainParsing, PlainMetavars, TyperCommand):
+    """Every command's class (:class:`PlainParsing`, :class:`PlainMetavars`)."""
+
+
+class OneLineErrors(PlainParsing, PlainMetavars, TyperGroup):
     """The app's command group: a usage error (an option's bad value, an unknown option or command) is one
     ``error:`` line on stderr and exit code 2, as a :class:`~robotctl.errors.RobotctlError` is, instead of
     typer's boxed panel."""
