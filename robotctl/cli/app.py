@@ -29,14 +29,13 @@ from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, Literal, NoReturn
+from typing import TYPE_CHECKING, Annotated, Any, Literal, NoReturn
 
 import typer
 from rich import box
 from rich.console import Console, Group, RenderableType
 from rich.constrain import Constrain
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeRemainingColumn
 from rich.table import Table
 from rich.text import Text
 from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
@@ -46,6 +45,9 @@ from robotctl.cli.progress import PlainProgress
 from robotctl.errors import RobotctlError, RunFailedError
 from robotctl.execution import BACKENDS, ForkUnavailableError
 from robotctl.resume import ResumeError
+
+if TYPE_CHECKING:
+    from rich.progress import Progress, ProgressColumn
 
 try:  # typer vendors click and bases its exceptions on TyperException
     from typer import TyperException as UsageErrors
@@ -325,10 +327,13 @@ def progress_bar(*columns: ProgressColumn, quiet: bool) -> Progress | PlainProgr
     """A transient progress bar on stderr: the task's description, a bar, ``columns``, the time remaining.
 
     ``quiet`` hides it; when stderr is not a terminal, plain lines stand in for it
-    (:class:`~robotctl.cli.progress.PlainProgress`). Use as ``with progress_bar(...) as bar:``.
+    (:class:`~robotctl.cli.progress.PlainProgress`). Use as ``with progress_bar(...) as bar:``. (rich's progress
+    module is imported here: a command that shows no bar never loads it.)
     """
     if not quiet and not err_console.is_terminal:
         return PlainProgress()
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),

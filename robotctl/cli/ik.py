@@ -24,7 +24,6 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import RenderableType
-from rich.progress import MofNCompleteColumn
 
 from robotctl.cli.app import (
     ADDRESS,
@@ -356,6 +355,8 @@ def _print_result(result: IkResult, robot_name: str) -> None:
 
 def _run_statistics(study: IkStatistics, solver: IkSolver, *, quiet: bool, **where: Any) -> IkStatisticsResult:
     """Run ``study`` (``where``: backend, workers, address) under a progress bar on stderr (none with ``quiet``)."""
+    from rich.progress import MofNCompleteColumn
+
     with progress_bar(MofNCompleteColumn(), quiet=quiet) as bar:
         task = bar.add_task("IK solves", total=study.total)
         return study.run(

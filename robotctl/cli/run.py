@@ -7,7 +7,6 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import RenderableType
-from rich.progress import TextColumn
 
 from robotctl.cli.app import (
     EXIT_INTERRUPTED,
@@ -129,6 +128,8 @@ def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool,
         for design in experiment.designs.values():
             err_console.print(summary_line(design), highlight=False, markup=False, soft_wrap=True)
         err_console.print(check_experiment(experiment).summary_line(), highlight=False, markup=False, soft_wrap=True)
+    from rich.progress import TextColumn
+
     with progress_bar(TextColumn("{task.percentage:>3.0f}%"), quiet=quiet) as bar:
         tasks: dict[str, int] = {}
 

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from rich.console import RenderableType
 from rich.markup import escape
-from rich.progress import MofNCompleteColumn, ProgressColumn, Task, TimeElapsedColumn
 from rich.text import Text
 
 from robotctl.cli.app import (
@@ -59,12 +58,17 @@ VARY_HELP = (
 )
 
 
-class RateColumn(ProgressColumn):
-    """Samples per second, as rich measures the task's speed."""
+def rate_column() -> Any:
+    """A progress bar's column of samples per second, as rich measures the task's speed (rich's progress module
+    imported when a bar is shown)."""
+    from rich.progress import ProgressColumn, Task
 
-    def render(self, task: Task) -> Text:
-        speed = task.speed
-        return Text("-- samples/s" if not speed else f"{speed:.1f} samples/s")
+    class RateColumn(ProgressColumn):
+        def render(self, task: Task) -> Text:
+            speed = task.speed
+            return Text("-- samples/s" if not speed else f"{speed:.1f} samples/s")
+
+    return RateColumn()
 
 
 def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
@@ -171,6 +175,8 @@ PLANNING_PROGRESS = 1000
 def _plan(spec: Spec, *, quiet: bool):  # noqa: ANN202 - a SweepPlan
     """The sweep's plan, every sample checked (:func:`robotctl.sweep.plan.plan_sweep`), under a progress bar for a
     large one."""
+    from rich.progress import MofNCompleteColumn, TimeElapsedColumn
+
     from robotctl.sweep.plan import plan_sweep
 
     with progress_bar(MofNCompleteColumn(), TimeElapsedColumn(), quiet=quiet) as bar:
@@ -206,9 +212,11 @@ def sweep_words(exc: RobotctlError, given: dict[str, Any], *, command: list[str]
 
 def _run(plan, args: dict, *, quiet: bool) -> SweepResult:  # noqa: ANN001 - a SweepPlan
     """The sweep under a progress bar of samples done, rate, elapsed time and ETA; ``args``: the driver's."""
+    from rich.progress import MofNCompleteColumn, TimeElapsedColumn
+
     from robotctl.sweep.driver import sweep as run_sweep
 
-    columns = (MofNCompleteColumn(), RateColumn(), TimeElapsedColumn())
+    columns = (MofNCompleteColumn(), rate_column(), TimeElapsedColumn())
     with progress_bar(*columns, quiet=quiet) as bar:
         task = bar.add_task(f"{plan.size} samples x {len(plan.spec.controllers)} controllers", total=plan.size)
 

@@ -13,7 +13,6 @@ from typing import Annotated
 
 import typer
 from rich.console import Group, RenderableType
-from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.text import Text
 
 from robotctl.cli.app import (
@@ -216,6 +215,8 @@ def _on_interrupt() -> None:
 
 def _single(loaded, *, method: str | None, args: dict, quiet: bool, as_json: bool, wide: bool) -> None:  # noqa: ANN001
     """One tuning: the progress bar over its iterations, the comparison table, the files; exit 130 if interrupted."""
+    from rich.progress import MofNCompleteColumn, TextColumn, TimeElapsedColumn
+
     from robotctl.tune import tune as tune_spec
 
     columns = (MofNCompleteColumn(), TextColumn("best {task.fields[best]}"), TimeElapsedColumn())
@@ -283,6 +284,8 @@ def _study(
     from robotctl.tune import study as studies
 
     sp = studies.plan_study(loaded, methods=methods, repeats=repeats, **plan_args)
+    from rich.progress import MofNCompleteColumn, TimeElapsedColumn
+
     columns = (MofNCompleteColumn(), TimeElapsedColumn())
     with progress_bar(*columns, quiet=quiet) as bar:
         task = bar.add_task(f"{sp.total} runs", total=sp.total)

@@ -3,18 +3,17 @@
 One worker runs every task in this process. More are forked processes (``fork``: they inherit the
 shared object, which is never pickled), one task each at a time, which ignore Ctrl-C (the caller's
 to handle: it stops them on :meth:`LocalBackend.close`). A single item runs in this process too
-(nothing to spread). A worker that dies (killed, out of memory) is a :class:`WorkLost`.
+(nothing to spread). A worker that dies (killed, out of memory) is a :class:`WorkLost`. ``multiprocessing`` and
+``concurrent.futures`` are imported when workers are forked (a command that only registers the backend, or runs
+on one worker, never loads them).
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import signal
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from robotctl.execution.base import (
     BACKENDS,
@@ -25,6 +24,9 @@ from robotctl.execution.base import (
     WorkLost,
     checked_workers,
 )
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future, ProcessPoolExecutor
 
 _SHARED: list[Any] = []
 """The shared object of a forked worker (inherited at the fork)."""
@@ -48,6 +50,9 @@ class LocalBackend(Backend):
         self.workers = checked_workers(workers)
         self._pool: ProcessPoolExecutor | None = None
         if self.workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
             if "fork" not in multiprocessing.get_all_start_methods():  # pragma: no cover - Windows
                 raise ForkUnavailableError()
             with warnings.catch_warnings():  # Python >= 3.12 warns when forking with threads alive
@@ -60,6 +65,8 @@ class LocalBackend(Backend):
     def map(self, task: Task, items: Sequence[Any]) -> list[Any]:
         if self._pool is None or len(items) <= 1:
             return [task(self.shared, item) for item in items]
+        from concurrent.futures.process import BrokenProcessPool
+
         futures = [self._pool.submit(_in_worker, task, item) for item in items]
         try:
             return [future.result() for future in futures]
@@ -75,6 +82,9 @@ class LocalBackend(Backend):
                     submitted(item)
                 yield item, task(self.shared, item)
             return
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
         pending: dict[Future, Any] = {}
         todo = list(items)
         while todo or pending:
