@@ -12,13 +12,17 @@ column or the path of keys):
   can stand for billions of values).
 
 Aliases that do not recurse stay allowed (``gains: &g {...}`` then ``gains: *g``).
+
+A flat document (:func:`read_flat`: ``key: "text"``, ``key: number`` and ``key: {name: number, ...}`` lines and
+comments, as a model's defaults file is) is read without PyYAML, which a process then never imports (15 ms);
+anything else, and every error, is PyYAML's.
 """
 
 from __future__ import annotations
 
+import re
+from functools import cache
 from typing import Any
-
-import yaml
 
 from robotctl.errors import SpecError
 
@@ -44,21 +48,25 @@ class YamlError(SpecError):
         super().__init__(f"{where}: {at + ': ' if at else ''}{problem}")
 
 
-class _NotPlain(yaml.YAMLError):
-    def __init__(self, node: yaml.Node, what: str) -> None:
-        self.node, self.what = node, what
+@cache
+def _pyyaml() -> tuple[Any, Any, type[Exception]]:
+    """PyYAML (imported on first use), its safe loader that refuses the tags of :data:`NOT_PLAIN` where they are
+    met, and the error that loader raises for them."""
+    import yaml
 
+    class NotPlain(yaml.YAMLError):
+        def __init__(self, node: yaml.Node, what: str) -> None:
+            self.node, self.what = node, what
 
-class PlainLoader(yaml.SafeLoader):
-    """PyYAML's safe loader that refuses the tags of :data:`NOT_PLAIN` where they are met."""
+    class PlainLoader(yaml.SafeLoader):
+        pass
 
+    def refuse(loader: PlainLoader, node: yaml.Node) -> None:
+        raise NotPlain(node, NOT_PLAIN[node.tag])
 
-def _refuse(loader: PlainLoader, node: yaml.Node) -> None:
-    raise _NotPlain(node, NOT_PLAIN[node.tag])
-
-
-for _tag in NOT_PLAIN:
-    PlainLoader.add_constructor(_tag, _refuse)
+    for tag in NOT_PLAIN:
+        PlainLoader.add_constructor(tag, refuse)
+    return yaml, PlainLoader, NotPlain
 
 
 def _line(mark: Any) -> str:
@@ -67,9 +75,14 @@ def _line(mark: Any) -> str:
 
 def parse(text: str, *, where: str) -> Any:
     """The plain data of the YAML ``text`` (see the module docstring); a :class:`YamlError` naming ``where`` else."""
+    data = read_flat(text)
+    if data is not None:
+        check(data, where=where)
+        return data
+    yaml, loader, not_plain = _pyyaml()
     try:
-        data = yaml.load(text, Loader=PlainLoader)  # noqa: S506 - a safe loader that refuses more
-    except _NotPlain as exc:
+        data = yaml.load(text, Loader=loader)  # noqa: S506 - a safe loader that refuses more
+    except not_plain as exc:
         start, end = exc.node.start_mark, exc.node.end_mark
         shown = " ".join(text[start.index : end.index].split()) if start and end else exc.what
         shown = shown if len(shown) <= 40 else shown[:37] + "..."
@@ -124,3 +137,58 @@ def _path(parts: list[str]) -> str:
     for part in parts:
         out += part if part.startswith("[") or not out else f".{part}"
     return out or "(top level)"
+
+
+_KEY = r"[A-Za-z_][A-Za-z0-9_]*"
+_NUMBER = r"-?(?:0|[1-9][0-9]{0,17})(?:\.[0-9]{1,20})?"
+_ENTRY = rf"{_KEY}: +{_NUMBER}"
+FLAT_LINE = re.compile(
+    rf'(?P<key>{_KEY}): +(?P<value>"[ !#-\[\]-~]*"|{_NUMBER}|\{{ *(?:{_ENTRY} *(?:, *{_ENTRY} *)*)?\}})(?: +#.*)?'
+)
+"""A line of a flat document: a key, a double-quoted text of printable ASCII without quotes or backslashes, a
+plain decimal number or a flow mapping of names to them, then perhaps a comment."""
+
+FLAT_ENTRY = re.compile(rf"(?P<key>{_KEY}): +(?P<value>{_NUMBER})")
+
+NOT_FLAT_KEYS = frozenset(
+    ("yes", "Yes", "YES", "no", "No", "NO", "true", "True", "TRUE", "false", "False", "FALSE")
+    + ("on", "On", "ON", "off", "Off", "OFF", "null", "Null", "NULL")
+)
+"""Words YAML 1.1 (PyYAML) reads as booleans or null, not text: a key spelled so is PyYAML's to read."""
+
+_NOT_PRINTABLE = re.compile("[^\x09\x0a\x20-\x7e\xa0-\u2027\u202a-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+"""Characters a flat document has none of (carriage returns, YAML's other line breaks, what PyYAML refuses)."""
+
+
+def read_flat(text: str) -> dict[str, Any] | None:
+    """The mapping of a flat document, exactly as PyYAML's safe loader reads it, or None if ``text`` is not one.
+
+    Flat: lines of :data:`FLAT_LINE` (at least one, each key once and none of :data:`NOT_FLAT_KEYS`), blank lines
+    and comment lines; a number is an int without a point, else a float (``1.57``, ``-0.5``).
+    """
+    if _NOT_PRINTABLE.search(text):
+        return None
+    out: dict[str, Any] = {}
+    for line in text.split("\n"):
+        stripped = line.strip(" ")
+        if not stripped or stripped.startswith("#"):
+            continue
+        match = FLAT_LINE.fullmatch(line.rstrip(" "))
+        if match is None or match["key"] in out or match["key"] in NOT_FLAT_KEYS:
+            return None
+        value = match["value"]
+        if value.startswith('"'):
+            out[match["key"]] = value[1:-1]
+        elif value.startswith("{"):
+            entries = [FLAT_ENTRY.fullmatch(e.strip(" ")) for e in value[1:-1].split(",") if e.strip(" ")]
+            names = [e["key"] for e in entries if e is not None]
+            if len(set(names)) != len(names) or any(n in NOT_FLAT_KEYS for n in names):
+                return None
+            out[match["key"]] = {e["key"]: _flat_number(e["value"]) for e in entries if e is not None}
+        else:
+            out[match["key"]] = _flat_number(value)
+    return out or None
+
+
+def _flat_number(text: str) -> int | float:
+    return float(text) if "." in text else int(text)

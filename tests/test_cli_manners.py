@@ -36,20 +36,21 @@ def test_the_command_line_starts_without_the_libraries_only_some_commands_need()
     assert out.strip() == "[]"
 
 
-def test_ik_parses_and_solves_without_pydantic() -> None:
+def test_ik_parses_and_solves_without_pydantic_or_pyyaml() -> None:
     """``robotctl ik`` reads every kind of option it has (numbers, three numbers, text, repeated text, a choice, a
-    path) and solves one target with ``-m auto`` without loading pydantic (typer would for every option value)."""
+    path) and solves one target with ``-m auto`` without loading pydantic (typer would for every option value) or
+    PyYAML (the arm's defaults file is flat)."""
     args = ["ik", "--target", "0.15", "0.10", "0.30", "-m", "auto", "--seed", "3", "--tol", "1e-9", "--attempts", "2",
             "--fix", "joint5=1.57", "--near", "home", "--backend", "local", "--workers", "1", "-q"]  # fmt: skip
     code = (
         "import sys; from robotctl.cli import app\n"
         f"try: app({args!r})\n"
         "except SystemExit as exc: assert exc.code == 0, exc.code\n"
-        "print('pydantic' in sys.modules)"
+        "print([m for m in ('pydantic', 'yaml') if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     angles, loaded = out.strip().splitlines()
-    assert len(angles.split()) == 5 and loaded == "False"
+    assert len(angles.split()) == 5 and loaded == "[]"
 
 
 def test_version() -> None:

@@ -1,7 +1,10 @@
-"""YAML that is not plain data is one line wherever robotctl reads YAML: specs, --vary values, target files."""
+"""YAML that is not plain data is one line wherever robotctl reads YAML: specs, --vary values, target files; a
+flat document (a model's defaults file) is read without PyYAML, as PyYAML reads it."""
 
 from __future__ import annotations
 
+import random
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -9,7 +12,7 @@ import yaml
 from typer.testing import CliRunner
 
 from robotctl.cli import app
-from robotctl.plain_yaml import MAX_NODES, YamlError, parse
+from robotctl.plain_yaml import MAX_NODES, YamlError, parse, read_flat
 
 from .conftest import CONFIGS
 from .refusals import assert_refused
@@ -93,3 +96,52 @@ def test_yaml_nested_deeper_than_python_reads_is_one_line(tmp_path: Path) -> Non
     path.write_text("name: deep\nrobot: " + "[" * 20000 + "]" * 20000 + "\n")
     result = runner.invoke(app, ["run", str(path)])
     assert result.exit_code == 2 and result.stderr == f"error: {path}: nested too deeply to read\n"
+
+
+FLAT_OR_NOT = [
+    'a: 1', 'a: -0', 'a: -0.0', 'a: 0.10', 'a: 12345678901234567', 'a: {}', 'a: { }', 'a: {b: 1.57, c: -2}',
+    'a: "x # y"   # z', 'a: 1 # c', '# only\n\na: "t"\n  # indented comment\nb: 2\n', 'a: 1\n\n',
+    'yes: 1', 'on: 1', 'a: {on: 1}', 'a: {Null: 1}', 'a: 012', 'a: 1e3', 'a: 1.5e+3', 'a: 1_0', 'a: .5', 'a: 1.',
+    'a: +1', 'a: 99999999999999999999', 'a: {b: 1, b: 2}', 'a: 1\na: 2', 'a: "x\\"y"', "a: 'x'", 'a: x', ' a: 1',
+    'a: 1#c', 'a: {b: 1,}', 'a: {b:1}', 'a: "\u00e9"', 'a: 1\r\nb: 2', 'a: 1\u2028b: 2', 'a: 1\x85b: 2', 'a: [1]',
+    '---\na: 1', 'a: 1\n...', 'a :1', '\ufeffa: 1', 'a: "\t"', 'a:\t1', '', '# nothing', 'a: 1\n  b: 2',
+]  # fmt: skip
+"""Documents a flat read must read as PyYAML does, or leave to PyYAML."""
+
+
+@pytest.mark.parametrize("text", FLAT_OR_NOT)
+def test_a_flat_document_is_read_as_pyyaml_reads_it_or_left_to_pyyaml(text: str) -> None:
+    flat = read_flat(text)
+    if flat is not None:
+        assert repr(flat) == repr(yaml.safe_load(text))  # the types too: 1 against 1.0, -0.0 against 0
+    assert _outcome(lambda t: parse(t, where="x"), text) == _outcome(yaml.safe_load, text)
+
+
+def _outcome(read: Callable[[str], object], text: str) -> str:
+    """What ``read`` makes of ``text``: its repr, or ``refused`` when it raises (bad YAML)."""
+    try:
+        return repr(read(text))
+    except (YamlError, yaml.YAMLError):
+        return "refused"
+
+
+def random_number(rng: random.Random) -> str:
+    """A plain decimal of up to 18 digits, signed or not, with a fraction of up to 20 digits or none."""
+    whole = rng.choice(["-", ""]) + str(rng.randint(0, 10 ** rng.randint(0, 17)))
+    return whole + rng.choice(["", "." + str(rng.randint(0, 10 ** rng.randint(0, 19))).zfill(rng.randint(1, 20))])
+
+
+def test_the_defaults_files_and_random_flat_documents_are_read_without_pyyaml() -> None:
+    files = sorted((CONFIGS.parent / "mjcf").glob("*/robotctl.yaml"))
+    assert len(files) >= 5
+    texts = [f.read_text() for f in files]
+    rng = random.Random(0)
+    for _ in range(300):
+        keys = rng.sample(["description", "ik_held_joints", "a", "b_2", "_c", "joint5"], 3)
+        lines = [f'{keys[0]}: "{rng.choice(["", "the arm (Table 1)", "a: b, {c} [d] # e"])}"  # note']
+        lines += [f"{keys[1]}: {{{', '.join(f'j{i}: {random_number(rng)}' for i in range(rng.randint(0, 4)))}}}"]
+        lines += [f"{keys[2]}: {random_number(rng)}", "# a comment", ""]
+        texts.append("\n".join(lines))
+    for text in texts:
+        flat = read_flat(text)
+        assert flat is not None and repr(flat) == repr(yaml.safe_load(text)), text
