@@ -156,8 +156,9 @@ NOT_FLAT_KEYS = frozenset(
 )
 """Words YAML 1.1 (PyYAML) reads as booleans or null, not text: a key spelled so is PyYAML's to read."""
 
-_NOT_PRINTABLE = re.compile("[^\x09\x0a\x20-\x7e\xa0-\u2027\u202a-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
-"""Characters a flat document has none of (carriage returns, YAML's other line breaks, what PyYAML refuses)."""
+_NOT_FLAT_CHARACTER = re.compile("[^\t\n\x20-\x7e]")
+"""A flat document is printable ASCII, tabs and newlines (no carriage return, none of YAML's other line breaks,
+nothing PyYAML refuses)."""
 
 
 def read_flat(text: str) -> dict[str, Any] | None:
@@ -166,7 +167,7 @@ def read_flat(text: str) -> dict[str, Any] | None:
     Flat: lines of :data:`FLAT_LINE` (at least one, each key once and none of :data:`NOT_FLAT_KEYS`), blank lines
     and comment lines; a number is an int without a point, else a float (``1.57``, ``-0.5``).
     """
-    if _NOT_PRINTABLE.search(text):
+    if not text.isascii() or _NOT_FLAT_CHARACTER.search(text):
         return None
     out: dict[str, Any] = {}
     for line in text.split("\n"):
