@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import re
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 from robotctl.errors import SpecError
@@ -100,6 +101,19 @@ def parse(text: str, *, where: str) -> Any:
     except RecursionError:
         raise YamlError(where, "", "nested too deeply to read") from None
     return data
+
+
+def read_yaml(path: str | Path, *, what: str = "spec") -> Any:
+    """The plain data of a YAML file (:func:`parse`); a missing file, bad YAML or a value that is
+    not plain data is a one-line SpecError."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"{path}: no such {what} file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: cannot read the {what} file: {exc.__class__.__name__}: {exc}") from None
+    return parse(text, where=str(path))
 
 
 def check(data: Any, *, where: str) -> None:

@@ -48,9 +48,9 @@ from pydantic import (
     model_validator,
 )
 
-from robotctl import plain_yaml
 from robotctl.errors import Problems, SpecError, SpecProblems
 from robotctl.notation import parse_number
+from robotctl.plain_yaml import read_yaml
 from robotctl.timing import TimingError, substeps_of
 
 
@@ -1044,19 +1044,6 @@ def spec_from_dict(data: Any, *, source: Path | None = None) -> Spec:
         raise SpecProblems(where, error.problems, partial=partial_spec(data, source=source)) from None
     spec.source = source
     return spec
-
-
-def read_yaml(path: str | Path, *, what: str = "spec") -> Any:
-    """The plain data of a YAML file (:func:`robotctl.plain_yaml.parse`); a missing file, bad YAML or a value that is
-    not plain data is a one-line SpecError."""
-    path = Path(path)
-    if not path.is_file():
-        raise SpecError(f"{path}: no such {what} file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot read the {what} file: {exc.__class__.__name__}: {exc}") from None
-    return plain_yaml.parse(text, where=str(path))
 
 
 def load_spec(path: str | Path) -> Spec:

@@ -25,9 +25,9 @@ def registry_rows() -> list[dict[str, str]]:
     from robotctl.control import CONTROLLERS
     from robotctl.control.loading import controller_class, controller_entry_points
     from robotctl.optim import OPTIMISERS
+    from robotctl.plain_yaml import read_yaml
     from robotctl.resources import built_in_experiments
     from robotctl.robot import BUILTIN_ROBOTS, model_defaults, robot_path
-    from robotctl.spec import read_yaml
 
     rows = []
     for n in BUILTIN_ROBOTS:

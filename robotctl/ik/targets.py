@@ -33,7 +33,7 @@ _FILE_KEYS = {"targets", "description", "frame", "units", "robot", "source"}
 
 def load_targets(path: str | Path) -> dict[str, np.ndarray]:
     """A targets file: YAML ``targets:`` mapping name -> [x, y, z] (m, world), or a list of points."""
-    from robotctl.spec import read_yaml  # pydantic and yaml: only when a file is read
+    from robotctl.plain_yaml import read_yaml  # yaml: only when a file is read
 
     path = Path(path)
     data = read_yaml(path, what="targets")
@@ -49,7 +49,7 @@ def load_targets(path: str | Path) -> dict[str, np.ndarray]:
 
 def targets_robot(path: str | Path) -> str | None:
     """The ``robot:`` a targets file names, if any."""
-    from robotctl.spec import read_yaml
+    from robotctl.plain_yaml import read_yaml
 
     data = read_yaml(Path(path), what="targets")
     name = data.get("robot") if isinstance(data, dict) else None
