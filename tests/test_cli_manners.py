@@ -27,30 +27,54 @@ def words(output: str) -> str:
     return " ".join(output.replace("│", " ").split())
 
 
+def loaded_after(code: str, modules: list[str]) -> tuple[list[str], list[str]]:
+    """Which of ``modules`` a fresh Python has loaded after running ``code``, and the lines ``code`` printed."""
+    script = f"{code}\nimport json, sys\nprint(json.dumps([m for m in {modules!r} if m in sys.modules]))"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    *printed, loaded = out.strip().splitlines()
+    return json.loads(loaded), printed
+
+
 def test_the_command_line_starts_without_the_libraries_only_some_commands_need() -> None:
     """Loading every command (what ``robotctl --help`` and ``robotctl ik`` do before parsing) leaves the spec's
     models, pydantic, pandas, PyYAML and MuJoCo unloaded: each command loads what it uses when it runs."""
     heavy = ["robotctl.spec", "pydantic", "pandas", "yaml", "mujoco", "matplotlib"]
-    code = f"import sys, robotctl.cli; print([m for m in {heavy!r} if m in sys.modules])"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
+    assert loaded_after("import robotctl.cli", heavy) == ([], [])
+
+
+PARSED_ALONE = {
+    "run": ["asinh", "-o", "out", "-q"],
+    "tune": ["asinh", "--method", "pso", "--iterations", "3", "--population", "4", "--backend", "local"],
+    "sweep": ["asinh", "-V", "seed=[1, 2]", "--count", "2", "--workers", "1"],
+    "check": ["asinh", "--json"],
+    "view": ["x.rrd", "--port", "9000"],
+    "list": ["--robot", "amiri_5dof"],
+    "init": ["study"],
+    "ik": ["--target", "0.1", "0.2", "0.3", "--seed", "1", "--tol", "1e-6", "--fix", "joint5=0"],
+}
+"""Arguments of every command, parsed in one process."""
+
+
+def test_no_command_loads_pydantic_to_parse() -> None:
+    """Every command parses its arguments (a spec, numbers, a choice, the defaults of the rest) before loading
+    pydantic (typer would, for every option's value): a command loads it when it reads a spec."""
+    code = (
+        "from typer.main import get_command\nfrom robotctl.cli import app\ngroup = get_command(app)\n"
+        f"for name, args in {PARSED_ALONE!r}.items():\n"
+        "    group.commands[name].make_context(name, args)"
+    )
+    assert loaded_after(code, ["pydantic", "yaml", "robotctl.spec"]) == ([], [])
 
 
 def test_ik_parses_and_solves_without_pydantic_or_pyyaml() -> None:
     """``robotctl ik`` reads every kind of option it has (numbers, three numbers, text, repeated text, a choice, a
-    path) and solves one target with ``-m auto`` without loading pydantic (typer would for every option value) or
-    PyYAML (the arm's defaults file is flat)."""
+    path) and solves one target with ``-m auto`` without loading pydantic or PyYAML (the arm's defaults file is
+    flat)."""
     args = ["ik", "--target", "0.15", "0.10", "0.30", "-m", "auto", "--seed", "3", "--tol", "1e-9", "--attempts", "2",
             "--fix", "joint5=1.57", "--near", "home", "--backend", "local", "--workers", "1", "-q"]  # fmt: skip
-    code = (
-        "import sys; from robotctl.cli import app\n"
-        f"try: app({args!r})\n"
-        "except SystemExit as exc: assert exc.code == 0, exc.code\n"
-        "print([m for m in ('pydantic', 'yaml') if m in sys.modules])"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    angles, loaded = out.strip().splitlines()
-    assert len(angles.split()) == 5 and loaded == "[]"
+    code = f"from robotctl.cli import app\ntry: app({args!r})\nexcept SystemExit as exc: assert exc.code == 0, exc.code"
+    loaded, printed = loaded_after(code, ["pydantic", "yaml"])
+    assert loaded == [] and len(printed) == 1 and len(printed[0].split()) == 5  # the five angles
 
 
 def test_version() -> None:

@@ -10,8 +10,6 @@ ones of every option's type.
 from __future__ import annotations
 
 import random
-import subprocess
-import sys
 import typing
 from pathlib import Path
 from typing import Any
@@ -144,29 +142,3 @@ def test_the_plain_readers_hand_odd_values_to_typer() -> None:
     assert reader(typing.Annotated[int, typer.Option("--n", clamp=True, min=1)], multiple=False) is None
     assert reader(typing.Annotated[Path, typer.Option("--p", resolve_path=True)], multiple=False) is None
     assert NUMBER.fullmatch("1.5e+300") and not NUMBER.fullmatch("1.5e+3000")
-
-
-def test_no_command_loads_pydantic_to_parse() -> None:
-    """Every command parses its arguments (a spec, numbers, a choice, the defaults of the rest) before loading
-    pydantic: a command loads it when it reads a spec, not to read its options."""
-    code = (
-        "import sys\nfrom typer.main import get_command\nfrom robotctl.cli import app\ngroup = get_command(app)\n"
-        f"for name, args in {PARSED_ALONE!r}.items():\n"
-        "    group.commands[name].make_context(name, args)\n"
-        "print([m for m in ('pydantic', 'yaml', 'robotctl.spec') if m in sys.modules])"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
-
-
-PARSED_ALONE = {
-    "run": ["asinh", "-o", "out", "-q"],
-    "tune": ["asinh", "--method", "pso", "--iterations", "3", "--population", "4", "--backend", "local"],
-    "sweep": ["asinh", "-V", "seed=[1, 2]", "--count", "2", "--workers", "1"],
-    "check": ["asinh", "--json"],
-    "view": ["x.rrd", "--port", "9000"],
-    "list": ["--robot", "amiri_5dof"],
-    "init": ["study"],
-    "ik": ["--target", "0.1", "0.2", "0.3", "--seed", "1", "--tol", "1e-6", "--fix", "joint5=0"],
-}
-"""Arguments of every command, parsed in one process."""
