@@ -213,7 +213,10 @@ def read_plainly(param: Any, annotation: Any) -> None:
         read = None if annotation is None else reader(annotation, multiple=multiple)
     if read is None:
         return
-    param.__class__ = plain_class(type(param))
+    try:
+        param.__class__ = plain_class(type(param))
+    except TypeError:  # pragma: no cover - a parameter class whose layout a subclass changes (slots): typer's to read
+        return
     param.plain = read
 
 
