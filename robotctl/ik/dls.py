@@ -22,6 +22,7 @@ centre, then seeded random restarts), :meth:`DampedLeastSquares.refine` the poli
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import TYPE_CHECKING
 
@@ -31,7 +32,7 @@ import numpy as np
 from robotctl.errors import RobotctlError
 from robotctl.ik.choice import first_nearest
 from robotctl.ik.options import DlsOptions
-from robotctl.robot import Robot
+from robotctl.robot import Robot, _as_slice
 
 if TYPE_CHECKING:
     from robotctl.ik.collision import CollisionFree
@@ -101,8 +102,15 @@ class DampedLeastSquares:
             self._data.qpos[robot.qpos_adr[robot.joint_index(name)]] = value
         self._qadr = robot.qpos_adr[free]
         self._dadr = robot.dof_adr[free]
-        self._jacp = np.zeros((3, self.model.nv))
-        self._jacr = np.zeros((3, self.model.nv))
+        # views into the data and the Jacobian buffer, made once (a view costs more than the arithmetic on it)
+        index = _as_slice(self._qadr)
+        self._qpos = self._data.qpos[index] if isinstance(index, slice) else None
+        self._xpos = self._data.site_xpos[self.site_id]
+        self._xmat9 = self._data.site_xmat[self.site_id]
+        self._xmat = self._xmat9.reshape(3, 3)
+        self._jac = np.zeros((6, self.model.nv))
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
+        self._all_dofs = np.array_equal(self._dadr, np.arange(self.model.nv))
         self._quat, self._rot = np.zeros(4), np.zeros(3)
         self.orientation: np.ndarray | None = None
         """Goal orientation of the site (unit quaternion w, x, y, z, world frame); None: position only."""
@@ -133,35 +141,48 @@ class DampedLeastSquares:
 
     def site(self, q_free: np.ndarray) -> np.ndarray:
         """(3,) end-effector position (m, world) at ``q_free``; the data stays at that configuration."""
-        d = self._data
-        d.qpos[self._qadr] = q_free
-        mujoco.mj_kinematics(self.model, d)
+        self._move(q_free)
+        return self._xpos.copy()
+
+    def _move(self, q_free: np.ndarray) -> None:
+        """The data at ``q_free`` (m,): the free joints set, ``mj_kinematics``, one more in :attr:`fk_calls`."""
+        if self._qpos is None:
+            self._data.qpos[self._qadr] = q_free
+        else:
+            self._qpos[:] = q_free
+        mujoco.mj_kinematics(self.model, self._data)
         self.fk_calls += 1
-        return d.site_xpos[self.site_id].copy()
 
     def error(self, q_free: np.ndarray, target: np.ndarray) -> np.ndarray:
         """The error to drive to zero at ``q_free``: ``target - position`` (3,) m, and with :attr:`orientation`
         set, the rotation from the site's frame to the goal's, as a world-frame rotation vector (3,) rad,
         after it: (6,). The data stays at that configuration."""
-        e = target - self.site(q_free)
+        self._move(q_free)
         goal = self.orientation
         if goal is None:
-            return e
-        xmat = self._data.site_xmat[self.site_id]
-        mujoco.mju_mat2Quat(self._quat, xmat)
+            return target - self._xpos
+        e = np.empty(6)
+        np.subtract(target, self._xpos, out=e[:3])
+        mujoco.mju_mat2Quat(self._quat, self._xmat9)
         mujoco.mju_subQuat(self._rot, goal, self._quat)  # in the site's frame
-        return np.concatenate([e, xmat.reshape(3, 3) @ self._rot])
+        np.matmul(self._xmat, self._rot, out=e[3:])
+        return e
 
     def jacobian(self) -> np.ndarray:
         """(3, m) site Jacobian at the configuration of the last :meth:`site` call (``mj_jacSite``);
-        (6, m), the rotational rows after, with :attr:`orientation` set."""
+        (6, m), the rotational rows after, with :attr:`orientation` set.
+
+        Column-major (Fortran order) whichever joints are free: BLAS rounds :meth:`step`'s products
+        by the layout of their operands, so one layout keeps every step the same to the bit."""
         m, d = self.model, self._data
         mujoco.mj_comPos(m, d)
         if self.orientation is None:
             mujoco.mj_jacSite(m, d, self._jacp, None, self.site_id)
-            return self._jacp[:, self._dadr]
-        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.site_id)
-        return np.concatenate((self._jacp[:, self._dadr], self._jacr[:, self._dadr]))
+            jac = self._jacp
+        else:
+            mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.site_id)
+            jac = self._jac
+        return jac.copy(order="F") if self._all_dofs else jac[:, self._dadr]
 
     def step(self, J: np.ndarray, e: np.ndarray, q: np.ndarray, mu: float) -> np.ndarray:
         """(m,) the damped least-squares step for error ``e`` (k,), joints pushed out of the box frozen.
@@ -169,24 +190,29 @@ class DampedLeastSquares:
         ``(J J^T + mu I) y = e`` is solved by :func:`solve_damped`, then ``dq = J^T y``.
         """
         lo, hi = self.lower, self.upper
+        at_lower, at_upper = q <= lo, q >= hi
+        bounded = np.count_nonzero(at_lower) or np.count_nonzero(at_upper)  # else no joint to freeze
         Jf, free = J, None
         while True:
             A = Jf @ Jf.T
-            A.flat[:: e.size + 1] += mu
+            A.reshape(-1)[:: e.size + 1] += mu
             step = Jf.T @ solve_damped(A, e)
             if free is None:
                 dq = step
             else:
-                dq = np.zeros_like(q)
+                dq = np.zeros(q.size)
                 dq[free] = step
-            pushing = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
-            if not pushing.any():
+            if not bounded:
+                break
+            pushing = (at_lower & (dq < 0)) | (at_upper & (dq > 0))
+            if not np.count_nonzero(pushing):
                 break
             free = ~pushing if free is None else free & ~pushing
-            if not free.any():
-                return np.zeros_like(q)
+            if not np.count_nonzero(free):
+                return np.zeros(q.size)
             Jf = J[:, free]
-        biggest = float(np.abs(dq).max())
+        listed = dq.tolist()  # the largest |dq_i|: cheaper in Python than in numpy for a few
+        biggest = max(max(listed), -min(listed))
         if biggest > 1.0:
             dq *= 1.0 / biggest
         return dq
@@ -217,22 +243,24 @@ class DampedLeastSquares:
         lo, hi = self.lower, self.upper
         q = np.minimum(np.maximum(np.asarray(q, float), lo), hi)  # np.clip, without its Python wrapper
         e = self.error(q, target)
-        r = float(np.sqrt(e @ e))
+        r = math.sqrt(e @ e)
         taken = rejected = 0
         trail = [r]
         while taken < steps and r > tol and rejected < stall:
             if creep is not None and taken >= creep and r > CREEP_FLOOR and r > 0.5 * trail[taken - creep]:
                 break
             taken += 1
-            q_new = np.minimum(np.maximum(q + self.step(self.jacobian(), e, q, mu), lo), hi)
+            q_new = q + self.step(self.jacobian(), e, q, mu)
+            np.maximum(q_new, lo, out=q_new)
+            np.minimum(q_new, hi, out=q_new)
             e_new = self.error(q_new, target)
-            r_new = float(np.sqrt(e_new @ e_new))
+            r_new = math.sqrt(e_new @ e_new)
             if r_new < r and (admissible is None or admissible(q_new)):
                 q, e, r = q_new, e_new, r_new
                 mu = max(mu * _MU_DOWN, MU_FLOOR)
                 rejected = 0
             else:
-                self.site(q)  # back to the accepted configuration for the next Jacobian
+                self._move(q)  # back to the accepted configuration for the next Jacobian
                 mu *= _MU_UP
                 rejected += 1
             trail.append(r)
