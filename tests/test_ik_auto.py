@@ -73,6 +73,24 @@ def test_the_polish_and_the_swarm_finish_when_the_descents_do_not() -> None:
         resolve_options("auto", {"swarm_population": 1})
 
 
+@pytest.mark.parametrize("arm", ["amiri_5dof", "servo_arm_6dof"])
+def test_the_swarms_batched_pose_error_is_the_residual_row_by_row_to_the_bit(arm: str) -> None:
+    robot = Robot.load("amiri_5dof") if arm == "amiri_5dof" else Robot.load(str(ARM6), actuators="torque")
+    solver = IkSolver(robot)
+    rng = np.random.default_rng(3)
+    Q = solver.lower + (solver.upper - solver.lower) * rng.random((200, solver.n_free))
+    target = solver.position(free_poses(solver, 1, seed=5)[0])
+    for goal in (site_pose(robot, solver.full(Q[0]))[1], np.array([0.5, -0.5, 0.5, 0.5]), None):
+        solver.dls.orientation = goal
+        batched = solver.dls.residuals(Q, target)
+        if goal is not None:  # the swarm's objective, once the residual of each row in turn
+            row_by_row = np.array([solver.residual(q, target) for q in Q])
+        else:  # a position alone: the same as MuJoCo's error row by row (the residual uses the compiled chain)
+            row_by_row = np.array([np.sqrt(e @ e) for e in (solver.dls.error(q, target) for q in Q)])
+        assert batched.shape == (200,) and batched.tobytes() == row_by_row.tobytes()
+    solver.dls.orientation = None
+
+
 @pytest.mark.parametrize("method", ["dls", "auto"])
 def test_an_orientation_target_is_reached_in_position_and_orientation(method: str) -> None:
     robot = Robot.load(str(ARM6), actuators="torque")

@@ -168,6 +168,23 @@ class DampedLeastSquares:
         np.matmul(self._xmat, self._rot, out=e[3:])
         return e
 
+    def residuals(self, Q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """(B,) the residual ``sqrt(e @ e)`` of each row of ``Q`` (B, m), e its :meth:`error` (m, and rad with
+        :attr:`orientation`): the same numbers to the bit as row by row, with one MuJoCo forward
+        kinematics a row and the rest of the numpy work on the whole batch where that keeps them."""
+        E = np.empty((len(Q), 6 if self.orientation is not None else 3))
+        P = E[:, :3]
+        goal = self.orientation
+        for b, q in enumerate(Q):
+            self._move(q)
+            P[b] = self._xpos
+            if goal is not None:
+                mujoco.mju_mat2Quat(self._quat, self._xmat9)
+                mujoco.mju_subQuat(self._rot, goal, self._quat)
+                np.matmul(self._xmat, self._rot, out=E[b, 3:])
+        np.subtract(target, P, out=P)
+        return np.sqrt([e @ e for e in E])
+
     def jacobian(self) -> np.ndarray:
         """(3, m) site Jacobian at the configuration of the last :meth:`site` call (``mj_jacSite``);
         (6, m), the rotational rows after, with :attr:`orientation` set.

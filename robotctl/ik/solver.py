@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from functools import partial
 from typing import Any
 
 import mujoco
@@ -379,8 +380,8 @@ class IkSolver:
         Returns (q, residual, swarm nfev, iterations of both).
         """
         objective = self.kinematics.distance_function(target)
-        if self.dls.orientation is not None:  # the pose error, row by row (a fallback: speed matters less)
-            objective = self._pose_error(target)
+        if self.dls.orientation is not None:  # the pose error: MuJoCo's orientation, a forward kinematics a row
+            objective = partial(self.dls.residuals, target=target)
         if guard.hit is not None:
             objective = penalised(objective, self.collisions)
         swarm = OPTIMISERS.get("pso").run(
@@ -388,14 +389,6 @@ class IkSolver:
         )
         q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=SWARM_FINISH_STEPS, tol=tol, mu=opts.damping)
         return q, r, int(swarm.nfev), int(swarm.iterations) + taken
-
-    def _pose_error(self, target: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
-        """(B, m) -> (B,): the residual (:meth:`residual`) of each row, position and orientation together."""
-
-        def objective(Q: np.ndarray) -> np.ndarray:
-            return np.array([self.residual(row, target) for row in Q])
-
-        return objective
 
     def _rescue(
         self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float, guard: CollisionFree
