@@ -110,6 +110,21 @@ def test_an_orientation_target_is_reached_in_position_and_orientation(method: st
     assert hits >= 29
 
 
+def test_a_nearly_singular_pose_is_reached_in_one_attempt() -> None:
+    """A nearly singular pose (the site Jacobian's smallest singular value 1e-3): the restarts end in the same
+    near misses (5e-6 to 2e-5 away); without the search from uniform starts, three attempts miss it with this seed."""
+    robot = Robot.load(str(ARM6), actuators="torque")
+    solver = IkSolver(robot)
+    point = [-0.052448, -0.032473, 0.608382]
+    quat = [-0.046608017546669524, 0.38901244577729194, -0.4384708825336124, 0.8088512192615733]
+    r = solver.solve(point, method="auto", seed=18351, orientation=quat, diagnose=False, attempts=1)
+    assert r.verdict == "reached", r.message
+    got_p, got_q = site_pose(robot, r.q)
+    rot = np.zeros(3)
+    mujoco.mju_subQuat(rot, got_q, np.array(quat))
+    assert np.linalg.norm(got_p - point) <= 1e-9 and np.linalg.norm(rot) <= 1e-9
+
+
 def test_roll_pitch_yaw_is_the_same_goal_as_its_quaternion_and_only_dls_and_auto_take_one() -> None:
     solver = IkSolver(Robot.load(str(ARM6), actuators="torque"))
     rpy = [0.2, 1.2, -0.4]

@@ -76,8 +76,9 @@ class DlsOptions(MethodOptions):
 class AutoOptions(DlsOptions):
     """Options of the ``auto`` method: the ``dls`` method first; when none of its descents reaches the
     target without collision, the closest descent goes on (up to 300 steps, slow near a joint limit),
-    then a short PSO swarm (constricted, :class:`~robotctl.optim.PsoOptions`) over the box, its best
-    finished by a damped least-squares descent.
+    then, for a goal orientation, descents from up to 100 uniform random starts (as its restarts), then a
+    short PSO swarm (constricted, :class:`~robotctl.optim.PsoOptions`) over the box, its best finished by
+    a damped least-squares descent.
 
     The budget ``iterations`` is the dls part's, as for ``dls``.
     """

@@ -48,6 +48,12 @@ POLISH_STEPS = 300
 SWARM_FINISH_STEPS = 60
 """Damped least-squares steps at most that finish ``auto``'s fallback swarm."""
 
+WIDE_STARTS = 100
+"""``auto`` with a goal orientation: descents from uniform random starts at most before the swarm. Near a wrist
+singularity next to a joint limit the restarts (each the nearest to the target's position of 32 points) can all
+lead to the same near miss (the wrist flipped and pressed against the limit, 1e-5 to 1e-4 away) while some 6 %
+of uniform starts reach the target; the swarm on the pose error rarely does."""
+
 
 class IkSolver:
     """IK of one robot's end-effector site with some joints held; reuse it for many targets.
@@ -354,7 +360,7 @@ class IkSolver:
                 if r2 <= tol and guard(q2):
                     q, r = q2, r2
                 else:
-                    q, r, nfev, it_k = self._swarm(target, opts, seed=seed, tol=tol, guard=guard)
+                    q, r, nfev, it_k = self._fallback(target, opts, rng=rng, seed=seed, tol=tol, guard=guard)
                     iterations += it_k
         else:
             # with refinement the optimiser only has to land in the target's basin: it hands over
@@ -371,6 +377,30 @@ class IkSolver:
             if r2 < r:
                 q, r = q2, r2
         return q, r, nfev + self.fk_calls - calls0, iterations
+
+    def _fallback(
+        self,
+        target: np.ndarray,
+        opts: AutoOptions,
+        *,
+        rng: np.random.Generator,
+        seed: int,
+        tol: float,
+        guard: CollisionFree,
+    ) -> tuple[np.ndarray, float, int, int]:
+        """``auto`` after its descents and the polish missed: for a pose target the wide search
+        (:meth:`_wide`, from ``rng``), then (or for a position at once) the swarm (:meth:`_swarm`);
+        the first within ``tol`` without collision, else the closest. Returns (q, residual, swarm nfev,
+        steps and iterations of both)."""
+        taken = 0
+        if self.dls.orientation is not None:
+            q, r, taken = self._wide(target, opts, rng=rng, tol=tol, guard=guard)
+            if r <= tol and guard.free(q):
+                return q, r, 0, taken
+        q2, r2, nfev, it_k = self._swarm(target, opts, seed=seed, tol=tol, guard=guard)
+        if self.dls.orientation is not None and r < r2 and not (r2 <= tol and guard.free(q2)):
+            return q, r, nfev, taken + it_k
+        return q2, r2, nfev, taken + it_k
 
     def _swarm(
         self, target: np.ndarray, opts: AutoOptions, *, seed: int, tol: float, guard: CollisionFree
@@ -389,6 +419,17 @@ class IkSolver:
         )
         q, r, taken = self.dls.descend(np.array(swarm.x), target, steps=SWARM_FINISH_STEPS, tol=tol, mu=opts.damping)
         return q, r, int(swarm.nfev), int(swarm.iterations) + taken
+
+    def _wide(
+        self, target: np.ndarray, opts: AutoOptions, *, rng: np.random.Generator, tol: float, guard: CollisionFree
+    ) -> tuple[np.ndarray, float, int]:
+        """``auto``'s last search for a pose target: descents from up to :data:`WIDE_STARTS` uniform random starts
+        (``rng``), each as a restart of the dls part; (the first within ``tol`` without collision, else the
+        closest; its residual; steps taken)."""
+        starts = (self.dls.random_start(rng) for _ in range(WIDE_STARTS))
+        return self.dls.best_descent(
+            target, starts, tol=tol, steps=opts.steps, mu=opts.damping, creep=opts.creep, accept=guard
+        )
 
     def _rescue(
         self, target: np.ndarray, q: np.ndarray, r: float, *, seed: int, tol: float, guard: CollisionFree
