@@ -97,6 +97,7 @@ class DampedLeastSquares:
         self.model = robot.model
         self.site_id = robot.end_effector.site
         self.lower, self.upper = lower, upper
+        self._lower_list, self._upper_list = lower.tolist(), upper.tolist()  # the box is fixed
         self._data = mujoco.MjData(self.model)
         for name, value in fixed.items():
             self._data.qpos[robot.qpos_adr[robot.joint_index(name)]] = value
@@ -112,6 +113,8 @@ class DampedLeastSquares:
         self._jacp, self._jacr = self._jac[:3], self._jac[3:]
         self._all_dofs = np.array_equal(self._dadr, np.arange(self.model.nv))
         self._quat, self._rot = np.zeros(4), np.zeros(3)
+        self._normal = {k: (A, A.reshape(-1)[:: k + 1]) for k in (3, 6) for A in [np.empty((k, k))]}
+        """k -> the damped normal matrix's buffer (k, k) and a view of its diagonal, for k error rows."""
         self.orientation: np.ndarray | None = None
         """Goal orientation of the site (unit quaternion w, x, y, z, world frame); None: position only."""
         self.fk_calls = 0
@@ -204,35 +207,38 @@ class DampedLeastSquares:
     def step(self, J: np.ndarray, e: np.ndarray, q: np.ndarray, mu: float) -> np.ndarray:
         """(m,) the damped least-squares step for error ``e`` (k,), joints pushed out of the box frozen.
 
-        ``(J J^T + mu I) y = e`` is solved by :func:`solve_damped`, then ``dq = J^T y``.
+        ``(J J^T + mu I) y = e`` is solved by :func:`solve_damped`, then ``dq = J^T y``; while a joint at
+        a limit would move outward, it is frozen (its column dropped) and the step solved again.
         """
-        lo, hi = self.lower, self.upper
-        at_lower, at_upper = q <= lo, q >= hi
-        bounded = np.count_nonzero(at_lower) or np.count_nonzero(at_upper)  # else no joint to freeze
-        Jf, free = J, None
-        while True:
-            A = Jf @ Jf.T
-            A.reshape(-1)[:: e.size + 1] += mu
-            step = Jf.T @ solve_damped(A, e)
-            if free is None:
-                dq = step
-            else:
-                dq = np.zeros(q.size)
-                dq[free] = step
-            if not bounded:
+        at = q.tolist()  # the few joints at a limit, in Python: cheaper than numpy's masks on (m,) arrays
+        lows = [j for j, (x, bound) in enumerate(zip(at, self._lower_list, strict=True)) if x <= bound]
+        highs = [j for j, (x, bound) in enumerate(zip(at, self._upper_list, strict=True)) if x >= bound]
+        dq = self._damped_step(J, e, mu)
+        frozen: set[int] = set()
+        while lows or highs:
+            now = dq.tolist()
+            pushing = [j for j in lows if now[j] < 0] + [j for j in highs if now[j] > 0]
+            if not pushing:
                 break
-            pushing = (at_lower & (dq < 0)) | (at_upper & (dq > 0))
-            if not np.count_nonzero(pushing):
-                break
-            free = ~pushing if free is None else free & ~pushing
-            if not np.count_nonzero(free):
+            frozen.update(pushing)
+            free = np.array([j for j in range(q.size) if j not in frozen], dtype=int)
+            if not free.size:
                 return np.zeros(q.size)
-            Jf = J[:, free]
+            dq = np.zeros(q.size)
+            dq[free] = self._damped_step(J[:, free], e, mu)
         listed = dq.tolist()  # the largest |dq_i|: cheaper in Python than in numpy for a few
         biggest = max(max(listed), -min(listed))
         if biggest > 1.0:
             dq *= 1.0 / biggest
         return dq
+
+    def _damped_step(self, J: np.ndarray, e: np.ndarray, mu: float) -> np.ndarray:
+        """``J^T (J J^T + mu I)^-1 e`` (m,): J (k, m) the Jacobian of the joints that move, e (k,) the error;
+        ``J J^T + mu I`` is formed in a buffer of its own size (:func:`solve_damped` overwrites it)."""
+        A, diagonal = self._normal[e.size]
+        np.matmul(J, J.T, out=A)
+        diagonal += mu
+        return J.T @ solve_damped(A, e)
 
     def descend(
         self,
