@@ -100,6 +100,8 @@ class Collisions:
         if not self.possible:
             return []
         d = self._collide(q_free)
+        if d.ncon == 0:  # no contact at all (reading MuJoCo's contact structs costs some 0.2 ms)
+            return []
         deepest: dict[tuple[int, int], float] = {}
         for c in d.contact[: d.ncon]:
             if c.dist < 0:
