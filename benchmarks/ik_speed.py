@@ -20,7 +20,8 @@ success is the verdict ``reached`` (residual <= tol and no collision). Rows (``-
 
 Usage: ``python benchmarks/ik_speed.py [--robot amiri_5dof|servo_arm_6dof] [--n 1000] [--methods gso,dls,auto]
 [--unreachable 1000] [--orientation] [--seed 0]``; ``--orientation`` asks for each pose's site orientation
-too (dls and auto only). The figures of ``docs/speed.md`` come from it.
+too (dls and auto only), and its auto row adds the percentiles of each solve's thread CPU time (which other
+jobs on the computer inflate less than the wall times). The figures of ``docs/speed.md`` come from it.
 """
 
 from __future__ import annotations
@@ -126,8 +127,9 @@ def main() -> None:
     started = time.perf_counter()
     for label in [m.strip() for m in args.methods.split(",")]:
         method, refine, attempts = ROWS[label]
-        times, residuals, runs, ok, iterations = [], [], [], [], []
+        times, residuals, runs, ok, iterations, cpu = [], [], [], [], [], []
         for i, target in enumerate(targets):
+            started_cpu = time.thread_time()
             r = solver.solve(
                 target,
                 method=method,
@@ -138,6 +140,7 @@ def main() -> None:
                 diagnose=False,
                 orientation=quats[i] if args.orientation else None,
             )
+            cpu.append(time.thread_time() - started_cpu)
             times.append(r.time_s)
             residuals.append(r.residual)
             runs.append(r.attempts)
@@ -165,7 +168,8 @@ def main() -> None:
         if label == "auto" and args.orientation:
             print(
                 against("auto_orientation_p99_ms", float(np.percentile(t, 99)), label="p99"),
-                f"({100 * good.mean():.3f} % reached)",
+                f"({100 * good.mean():.3f} % reached; thread CPU time of a whole solve, verdict included: "
+                f"median {1e3 * np.median(cpu):.3f} ms, p99 {1e3 * np.percentile(cpu, 99):.3f} ms)",
             )
     print(f"total wall time {time.perf_counter() - started:.1f} s")
 
