@@ -98,6 +98,7 @@ class DampedLeastSquares:
         self.site_id = robot.end_effector.site
         self.lower, self.upper = lower, upper
         self._lower_list, self._upper_list = lower.tolist(), upper.tolist()  # the box is fixed
+        self._joints = range(lower.size)
         self._data = mujoco.MjData(self.model)
         for name, value in fixed.items():
             self._data.qpos[robot.qpos_adr[robot.joint_index(name)]] = value
@@ -211,8 +212,9 @@ class DampedLeastSquares:
         a limit would move outward, it is frozen (its column dropped) and the step solved again.
         """
         at = q.tolist()  # the few joints at a limit, in Python: cheaper than numpy's masks on (m,) arrays
-        lows = [j for j, (x, bound) in enumerate(zip(at, self._lower_list, strict=True)) if x <= bound]
-        highs = [j for j, (x, bound) in enumerate(zip(at, self._upper_list, strict=True)) if x >= bound]
+        lower, upper = self._lower_list, self._upper_list
+        lows = [j for j in self._joints if at[j] <= lower[j]]
+        highs = [j for j in self._joints if at[j] >= upper[j]]
         dq = self._damped_step(J, e, mu)
         frozen: set[int] = set()
         while lows or highs:
@@ -221,7 +223,7 @@ class DampedLeastSquares:
             if not pushing:
                 break
             frozen.update(pushing)
-            free = np.array([j for j in range(q.size) if j not in frozen], dtype=int)
+            free = np.array([j for j in self._joints if j not in frozen], dtype=int)
             if not free.size:
                 return np.zeros(q.size)
             dq = np.zeros(q.size)
