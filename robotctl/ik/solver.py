@@ -51,7 +51,7 @@ SWARM_FINISH_STEPS = 60
 WIDE_STARTS = 100
 """``auto`` with a goal orientation: descents from uniform random starts at most before the swarm. Near a wrist
 singularity next to a joint limit the restarts (each the nearest to the target's position of 32 points) can all
-lead to the same near miss (the wrist flipped and pressed against the limit, 1e-5 to 1e-4 away) while some 6 %
+lead to the same near miss (the wrist flipped and pressed against the limit, 5e-6 to 1e-4 away) while some 6 %
 of uniform starts reach the target; the swarm on the pose error rarely does."""
 
 
@@ -423,9 +423,9 @@ class IkSolver:
     def _wide(
         self, target: np.ndarray, opts: AutoOptions, *, rng: np.random.Generator, tol: float, guard: CollisionFree
     ) -> tuple[np.ndarray, float, int]:
-        """``auto``'s last search for a pose target: descents from up to :data:`WIDE_STARTS` uniform random starts
-        (``rng``), each as a restart of the dls part; (the first within ``tol`` without collision, else the
-        closest; its residual; steps taken)."""
+        """``auto``'s search for a pose target after the polish: descents from up to :data:`WIDE_STARTS` uniform
+        random starts (``rng``), each as a restart of the dls part; (the first within ``tol`` without collision,
+        else the closest; its residual; steps taken)."""
         starts = (self.dls.random_start(rng) for _ in range(WIDE_STARTS))
         return self.dls.best_descent(
             target, starts, tol=tol, steps=opts.steps, mu=opts.damping, creep=opts.creep, accept=guard
