@@ -73,6 +73,24 @@ def test_the_polish_and_the_swarm_finish_when_the_descents_do_not() -> None:
         resolve_options("auto", {"swarm_population": 1})
 
 
+@pytest.mark.parametrize("arm", ["amiri_5dof", "servo_arm_6dof"])
+def test_the_swarms_batched_pose_error_is_the_residual_row_by_row_to_the_bit(arm: str) -> None:
+    robot = Robot.load("amiri_5dof") if arm == "amiri_5dof" else Robot.load(str(ARM6), actuators="torque")
+    solver = IkSolver(robot)
+    rng = np.random.default_rng(3)
+    Q = solver.lower + (solver.upper - solver.lower) * rng.random((200, solver.n_free))
+    target = solver.position(free_poses(solver, 1, seed=5)[0])
+    for goal in (site_pose(robot, solver.full(Q[0]))[1], np.array([0.5, -0.5, 0.5, 0.5]), None):
+        solver.dls.orientation = goal
+        batched = solver.dls.residuals(Q, target)
+        if goal is not None:  # the swarm's objective, once the residual of each row in turn
+            row_by_row = np.array([solver.residual(q, target) for q in Q])
+        else:  # a position alone: the same as MuJoCo's error row by row (the residual uses the compiled chain)
+            row_by_row = np.array([np.sqrt(e @ e) for e in (solver.dls.error(q, target) for q in Q)])
+        assert batched.shape == (200,) and batched.tobytes() == row_by_row.tobytes()
+    solver.dls.orientation = None
+
+
 @pytest.mark.parametrize("method", ["dls", "auto"])
 def test_an_orientation_target_is_reached_in_position_and_orientation(method: str) -> None:
     robot = Robot.load(str(ARM6), actuators="torque")
@@ -90,6 +108,21 @@ def test_an_orientation_target_is_reached_in_position_and_orientation(method: st
         mujoco.mju_subQuat(rot, got_q, quat)  # the rotation between them, rad
         assert np.linalg.norm(rot) <= 1e-9 and r.orientation_error <= 1e-9
     assert hits >= 29
+
+
+def test_a_nearly_singular_pose_is_reached_in_one_attempt() -> None:
+    """A nearly singular pose (the site Jacobian's smallest singular value 1e-3): the restarts end in the same
+    near misses (5e-6 to 2e-5 away); without the search from uniform starts, three attempts miss it with this seed."""
+    robot = Robot.load(str(ARM6), actuators="torque")
+    solver = IkSolver(robot)
+    point = [-0.052448, -0.032473, 0.608382]
+    quat = [-0.046608017546669524, 0.38901244577729194, -0.4384708825336124, 0.8088512192615733]
+    r = solver.solve(point, method="auto", seed=18351, orientation=quat, diagnose=False, attempts=1)
+    assert r.verdict == "reached", r.message
+    got_p, got_q = site_pose(robot, r.q)
+    rot = np.zeros(3)
+    mujoco.mju_subQuat(rot, got_q, np.array(quat))
+    assert np.linalg.norm(got_p - point) <= 1e-9 and np.linalg.norm(rot) <= 1e-9
 
 
 def test_roll_pitch_yaw_is_the_same_goal_as_its_quaternion_and_only_dls_and_auto_take_one() -> None:
