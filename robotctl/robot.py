@@ -139,9 +139,9 @@ class Robot:
     """:meth:`gravity_torque`'s evaluator, made on its first use (an ``MjData`` costs about 0.3 ms)."""
 
     def __post_init__(self) -> None:
-        self.qpos_index = _as_slice(self.qpos_adr)
-        self.dof_index = _as_slice(self.dof_adr)
-        self.actuator_index = _as_slice(self.actuator_ids)
+        self.qpos_index = as_slice(self.qpos_adr)
+        self.dof_index = as_slice(self.dof_adr)
+        self.actuator_index = as_slice(self.actuator_ids)
 
     def __getstate__(self) -> dict[str, object]:
         """The arm as data (picklable by the standard library): its g(q) evaluator is made again where it is used."""
@@ -476,7 +476,7 @@ def _given_limits(
     return arr
 
 
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+def as_slice(index: np.ndarray) -> slice | np.ndarray:
     """A contiguous ascending index array as a slice (cheaper to index with), else the array."""
     if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
         return slice(int(index[0]), int(index[0]) + index.size)

@@ -32,7 +32,7 @@ import numpy as np
 from robotctl.errors import RobotctlError
 from robotctl.ik.choice import first_nearest
 from robotctl.ik.options import DlsOptions
-from robotctl.robot import Robot, _as_slice
+from robotctl.robot import Robot, as_slice
 
 if TYPE_CHECKING:
     from robotctl.ik.collision import CollisionFree
@@ -105,7 +105,7 @@ class DampedLeastSquares:
         self._qadr = robot.qpos_adr[free]
         self._dadr = robot.dof_adr[free]
         # views into the data and the Jacobian buffer, made once (a view costs more than the arithmetic on it)
-        index = _as_slice(self._qadr)
+        index = as_slice(self._qadr)
         self._qpos = self._data.qpos[index] if isinstance(index, slice) else None
         self._xpos = self._data.site_xpos[self.site_id]
         self._xmat9 = self._data.site_xmat[self.site_id]
