@@ -13,15 +13,17 @@ restarts together.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from robotctl.errors import SpecError, UnknownNameError, whole_number
-from robotctl.optim import CmaesOptions, GaOptions, GsoOptions, MethodOptions, PsoOptions, UnknownOptionError
+from robotctl.optim.options import MethodOptions, UnknownOptionError
+
+if TYPE_CHECKING:
+    from robotctl.optim import PsoOptions
 
 IK_OPTION = "IK option"
 """How an IK option error starts ("IK option 'x' is not an option of gso; known: ...")."""
@@ -99,21 +101,69 @@ class AutoOptions(DlsOptions):
 
     def swarm(self) -> PsoOptions:
         """The fallback swarm's options."""
+        from robotctl.optim import PsoOptions
+
         return PsoOptions(population=self.swarm_population, iterations=self.swarm_iterations)
 
 
-SET3: Mapping[str, MethodOptions] = MappingProxyType(
+class MethodDefaults(Mapping[str, MethodOptions]):
+    """A read-only mapping of IK method -> its default options, each built on first lookup from its
+    factory (so that a run loads only its own method's optimiser module)."""
+
+    def __init__(self, factories: Mapping[str, Callable[[], MethodOptions]]) -> None:
+        self._factories = dict(factories)
+        self._built: dict[str, MethodOptions] = {}
+
+    def __getitem__(self, method: str) -> MethodOptions:
+        if method not in self._built:
+            self._built[method] = self._factories[method]()
+        return self._built[method]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._factories)
+
+    def __len__(self) -> int:
+        return len(self._factories)
+
+
+def _set3_gso() -> MethodOptions:
+    from robotctl.optim import GsoOptions
+
+    return GsoOptions(population=40, ga_iterations=300, pso_iterations=300, crossover=0.7, mutation=0.3)
+
+
+def _set3_ga() -> MethodOptions:
+    from robotctl.optim import GaOptions
+
+    return GaOptions(population=40, iterations=400, crossover=0.7, mutation=0.3)
+
+
+def _set3_pso() -> MethodOptions:
+    from robotctl.optim import PsoOptions
+
+    return PsoOptions(population=40, iterations=400)
+
+
+def _set3_cmaes() -> MethodOptions:
+    from robotctl.optim import CmaesOptions
+
+    return CmaesOptions(population=40, iterations=400)  # not in the paper: pso's budget
+
+
+SET3: Mapping[str, MethodOptions] = MethodDefaults(
     {
-        "gso": GsoOptions(population=40, ga_iterations=300, pso_iterations=300, crossover=0.7, mutation=0.3),
-        "ga": GaOptions(population=40, iterations=400, crossover=0.7, mutation=0.3),
-        "pso": PsoOptions(population=40, iterations=400),
-        "cmaes": CmaesOptions(population=40, iterations=400),  # not in the paper: pso's budget
-        "dls": DlsOptions(restarts=20, steps=60, damping=1e-4),
-        "auto": AutoOptions(restarts=20, steps=60, damping=1e-4, creep=8, swarm_population=20, swarm_iterations=60),
+        "gso": _set3_gso,
+        "ga": _set3_ga,
+        "pso": _set3_pso,
+        "cmaes": _set3_cmaes,
+        "dls": lambda: DlsOptions(restarts=20, steps=60, damping=1e-4),
+        "auto": lambda: AutoOptions(
+            restarts=20, steps=60, damping=1e-4, creep=8, swarm_population=20, swarm_iterations=60
+        ),
     }
 )
 """Default options per IK method: the second paper's set 3 (Table 3) for the optimisers (cmaes: pso's 40 x 400);
-dls and auto (not the paper's) their own."""
+dls and auto (not the paper's) their own. Each is built on first lookup."""
 
 METHODS = tuple(SET3)
 """IK methods: gso, ga, pso, cmaes, dls, auto."""

@@ -29,7 +29,8 @@ from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, res
 from robotctl.ik.reachability import beyond_reach, judge, search, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
-from robotctl.optim import OPTIMISERS, MethodOptions
+from robotctl.optim.base import OPTIMISERS
+from robotctl.optim.options import MethodOptions
 from robotctl.robot import Robot
 from robotctl.seeds import derived_seeds, generator
 

@@ -36,8 +36,9 @@ callback, tolerance, history).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from robotctl.errors import RobotctlError
 from robotctl.optim.base import (
@@ -48,11 +49,18 @@ from robotctl.optim.base import (
     Optimiser,
     OptimResult,
 )
-from robotctl.optim.cmaes import CmaesOptions, cmaes
-from robotctl.optim.ga import GaOptions, ga
-from robotctl.optim.gso import GsoOptions, gso
 from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError, split_options
-from robotctl.optim.pso import PsoOptions, pso
+
+_EXPORTS = {
+    "cmaes": ("CmaesOptions", "cmaes"),
+    "ga": ("GaOptions", "ga"),
+    "gso": ("GsoOptions", "gso"),
+    "pso": ("PsoOptions", "pso"),
+}
+"""Optimiser module -> the public names it defines (imported on first use: a caller loads only the
+optimisers it uses)."""
+
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "OPTIMISERS",
@@ -76,6 +84,20 @@ __all__ = [
     "run_optimiser",
     "split_options",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import the optimiser module that defines ``name`` on first use (PEP 562)."""
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
 
 
 def get_optimiser(name: str) -> Callable[..., OptimResult]:
@@ -138,3 +160,10 @@ def run_optimiser(
     return OPTIMISERS.get(method).run(
         objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol
     )
+
+
+if TYPE_CHECKING:
+    from robotctl.optim.cmaes import CmaesOptions, cmaes
+    from robotctl.optim.ga import GaOptions, ga
+    from robotctl.optim.gso import GsoOptions, gso
+    from robotctl.optim.pso import PsoOptions, pso

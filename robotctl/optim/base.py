@@ -434,8 +434,11 @@ class Optimiser:
         )
 
 
-OPTIMISERS: Registry[Optimiser] = Registry("optimiser")
-"""Every optimiser by name, as an :class:`Optimiser` record (options type, run, keyword form)."""
+OPTIMISERS: Registry[Optimiser] = Registry(
+    "optimiser", modules={name: f"robotctl.optim.{name}" for name in ("cmaes", "ga", "pso", "gso")}
+)
+"""Every optimiser by name, as an :class:`Optimiser` record (options type, run, keyword form); an
+optimiser's module is imported when its name is first looked up."""
 
 
 def register_optimiser(optimiser: Optimiser) -> Optimiser:
