@@ -3,6 +3,7 @@ package's lazy exports."""
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -105,3 +106,31 @@ def test_importing_the_package_loads_no_submodule() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
     assert out[0] == "[]"  # nothing but the package's __init__
     assert out[1] == "False"  # the targets file reader does not need the solver
+
+
+def optimisers_loaded(code: str) -> list[str]:
+    """The optimiser modules (``robotctl.optim.<name>``) a fresh Python has loaded after ``code``."""
+    names = [f"robotctl.optim.{n}" for n in ("cmaes", "ga", "gso", "pso")]
+    script = f"import json, sys\n{code}\nprint(json.dumps([m for m in {names!r} if m in sys.modules]))"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_a_solve_loads_only_its_own_methods_optimiser() -> None:
+    solve = "from robotctl.ik import solve_ik; solve_ik('amiri_5dof', [0.15, 0.10, 0.30], method={!r}, near=None)"
+    assert optimisers_loaded(solve.format("auto")) == []
+    assert optimisers_loaded("from robotctl.ik import SET3, method_options; method_options('ga')") == [
+        "robotctl.optim.ga"
+    ]
+    assert optimisers_loaded("from robotctl.ik import resolve_options; resolve_options('gso', {'iterations': 4})") == [
+        "robotctl.optim.ga",
+        "robotctl.optim.gso",
+        "robotctl.optim.pso",
+    ]
+
+
+def test_set3_is_read_only_and_builds_each_default_once() -> None:
+    assert list(SET3) == list(METHODS) and len(SET3) == len(METHODS)
+    assert SET3["ga"] is SET3["ga"]
+    with pytest.raises(KeyError):
+        SET3["nope"]

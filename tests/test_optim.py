@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -426,3 +428,16 @@ def test_cmaes_starts_at_the_best_of_the_initial_population():
     first = seen[1]  # the first generation: sigma = 0.01 * width = 0.02 around the start
     np.testing.assert_allclose(first.mean(axis=0), start, atol=0.01)
     assert np.all(np.abs(first - start) < 0.02 * 6)
+
+
+def test_the_registry_knows_every_optimiser_before_loading_it() -> None:
+    code = (
+        "import sys; from robotctl.optim import OPTIMISERS; "
+        "print(OPTIMISERS.names(), 'pso' in OPTIMISERS, 'robotctl.optim.pso' in sys.modules); "
+        "OPTIMISERS.get('pso'); print('robotctl.optim.pso' in sys.modules, 'robotctl.optim.ga' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out == ["['cmaes', 'ga', 'pso', 'gso'] True False", "True False"]
+    assert list(OPTIMISERS) == ["cmaes", "ga", "pso", "gso"]
+    with pytest.raises(UnknownNameError, match="known: cmaes, ga, gso, pso"):
+        OPTIMISERS.get("nope")
