@@ -10,10 +10,18 @@ starts being fixed.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 SAME_DISTANCE = 1e-6
 """rad: candidates whose distances from the preferred pose differ by less are equally near (the first found wins)."""
+
+
+def norm(v: np.ndarray) -> float:
+    """The Euclidean length of ``v`` (m,), float64: ``np.linalg.norm(v)`` to the bit (its own ``sqrt(v.dot(v))``),
+    without its Python wrapper (the near search takes thousands)."""
+    return math.sqrt(v.dot(v))
 
 
 def first_nearest(candidates: list[np.ndarray], near: np.ndarray | None) -> np.ndarray:
@@ -21,5 +29,5 @@ def first_nearest(candidates: list[np.ndarray], near: np.ndarray | None) -> np.n
     within :data:`SAME_DISTANCE` of the nearest, the first. None (no preferred pose): the first."""
     if near is None:
         return candidates[0]
-    distances = [float(np.linalg.norm(c - near)) for c in candidates]
+    distances = [norm(c - near) for c in candidates]
     return next(c for c, d in zip(candidates, distances, strict=True) if d <= min(distances) + SAME_DISTANCE)

@@ -33,7 +33,7 @@ import numpy as np
 
 from robotctl.errors import SpecError
 from robotctl.ik import DEFAULT_NEAR
-from robotctl.ik.choice import first_nearest
+from robotctl.ik.choice import first_nearest, norm
 from robotctl.ik.collision import CollisionFree
 from robotctl.ik.dls import DampedLeastSquares
 from robotctl.ik.options import SET3
@@ -106,16 +106,14 @@ def nearest(
     found.append(q)
     coarse: list[np.ndarray] = []
     for k, c in enumerate(found):  # a candidate beside an earlier one, or beside where one slid to, slides there too
-        if all(np.linalg.norm(c - e) > COARSE_RESOLUTION for e in found[:k]) and all(
-            np.linalg.norm(c - e) > COARSE_MARGIN for e in coarse
-        ):
+        if all(norm(c - e) > COARSE_RESOLUTION for e in found[:k]) and all(norm(c - e) > COARSE_MARGIN for e in coarse):
             slid = slide(dls, c, target, near, tol=tol, guard=guard, resolution=COARSE_RESOLUTION, joins=coarse)
             if slid is not None:
                 coarse.append(slid)
-    distances = [float(np.linalg.norm(c - near)) for c in coarse]
+    distances = [norm(c - near) for c in coarse]
     kept: list[np.ndarray] = []
     for c, d in zip(coarse, distances, strict=True):
-        if d <= min(distances) + COARSE_MARGIN and all(np.linalg.norm(c - k) > COARSE_MARGIN for k in kept):
+        if d <= min(distances) + COARSE_MARGIN and all(norm(c - k) > COARSE_MARGIN for k in kept):
             kept.append(c)
     fine = [slide(dls, c, target, near, tol=tol, guard=guard, resolution=SLIDE_RESOLUTION) for c in kept]
     return first_nearest(fine, near)
@@ -158,18 +156,18 @@ def slide(
     one kept lets the next grow back. Until a step is shorter than ``resolution`` (rad;
     :data:`NEAR_STEPS` at most). None when the slide comes within :data:`COARSE_MARGIN` of one of
     ``joins`` (candidates slid before it): it has joined that one's family."""
-    best, best_d = q, float(np.linalg.norm(q - near))
+    best, best_d = q, norm(q - near)
     scale, halvings = 1.0, 0
     for _ in range(NEAR_STEPS):
-        if any(np.linalg.norm(best - j) <= COARSE_MARGIN for j in joins):
+        if any(norm(best - j) <= COARSE_MARGIN for j in joins):
             return None
         dls.site(best)
         step = null_step(dls.jacobian(), near - best, best, dls.lower, dls.upper)
-        if float(np.linalg.norm(step)) < resolution:
+        if norm(step) < resolution:
             break
         # back on the target to rounding (tol 0), so that where the slide ends does not depend on tol
         q2, r2, _ = dls.descend(best + scale * step, target, steps=10, tol=0.0, mu=1e-6, stall=2)
-        d2 = float(np.linalg.norm(q2 - near))
+        d2 = norm(q2 - near)
         if r2 <= tol and d2 <= best_d + 1e-12 and guard.free(q2):
             best, best_d, scale = q2, d2, min(1.0, 2.0 * scale)
             continue

@@ -29,7 +29,6 @@ from robotctl.ik.options import SET3, AutoOptions, DlsOptions, check_method, res
 from robotctl.ik.reachability import beyond_reach, judge, search, unreachable
 from robotctl.ik.result import DEFAULT_TOL, IkResult
 from robotctl.kinematics import Kinematics, kinematics_for, reach_sphere
-from robotctl.optim.base import OPTIMISERS
 from robotctl.optim.options import MethodOptions
 from robotctl.robot import Robot
 from robotctl.seeds import derived_seeds, generator
@@ -370,6 +369,8 @@ class IkSolver:
             objective = self.kinematics.distance_function(target)
             if penalty:
                 objective = penalised(objective, self.collisions)
+            from robotctl.optim.base import OPTIMISERS  # the registry loads the method's module, and only it
+
             result = OPTIMISERS.get(method).run(objective, self.lower, self.upper, opts, seed=seed, tol=stop)
             q, nfev, iterations = np.array(result.x), int(result.nfev), int(result.iterations)
             r = float(np.linalg.norm(self.position(q) - target)) if penalty else float(result.fun)
@@ -415,6 +416,8 @@ class IkSolver:
             objective = partial(self.dls.residuals, target=target)
         if guard.hit is not None:
             objective = penalised(objective, self.collisions)
+        from robotctl.optim.base import OPTIMISERS
+
         swarm = OPTIMISERS.get("pso").run(
             objective, self.lower, self.upper, opts.swarm(), seed=seed, tol=max(tol, REFINE_HANDOVER)
         )

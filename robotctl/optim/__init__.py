@@ -41,24 +41,17 @@ from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from robotctl.errors import RobotctlError
-from robotctl.optim.base import (
-    OPTIMISERS,
-    Callback,
-    IterationRecord,
-    Objective,
-    Optimiser,
-    OptimResult,
-)
 from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError, split_options
 
 _EXPORTS = {
+    "base": ("OPTIMISERS", "IterationRecord", "Optimiser", "OptimResult"),
     "cmaes": ("CmaesOptions", "cmaes"),
     "ga": ("GaOptions", "ga"),
     "gso": ("GsoOptions", "gso"),
     "pso": ("PsoOptions", "pso"),
 }
-"""Optimiser module -> the public names it defines (imported on first use: a caller loads only the
-optimisers it uses)."""
+"""Submodule -> the public names it defines (imported on first use: a caller loads only the optimisers it
+uses, and one that only needs the options classes' base, no registry)."""
 
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
@@ -102,6 +95,8 @@ def __dir__() -> list[str]:
 
 def get_optimiser(name: str) -> Callable[..., OptimResult]:
     """The keyword form of the optimiser ``name`` (e.g. :func:`pso`); UnknownNameError listing the known names."""
+    from robotctl.optim.base import OPTIMISERS
+
     return OPTIMISERS.get(name).function
 
 
@@ -116,6 +111,8 @@ def optimiser_options(
 
     See the module docstring for the budget rule and the errors (``Options.from_mapping``).
     """
+    from robotctl.optim.base import OPTIMISERS
+
     return OPTIMISERS.get(method).options.from_mapping(mapping, population=population, iterations=iterations)
 
 
@@ -157,12 +154,15 @@ def run_optimiser(
     tol: float | None = None,
 ) -> OptimResult:
     """Minimise ``objective`` over [lower, upper] by ``method`` with ``options`` (:meth:`Optimiser.run`)."""
+    from robotctl.optim.base import OPTIMISERS
+
     return OPTIMISERS.get(method).run(
         objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol
     )
 
 
 if TYPE_CHECKING:
+    from robotctl.optim.base import OPTIMISERS, Callback, IterationRecord, Objective, Optimiser, OptimResult
     from robotctl.optim.cmaes import CmaesOptions, cmaes
     from robotctl.optim.ga import GaOptions, ga
     from robotctl.optim.gso import GsoOptions, gso
