@@ -69,11 +69,12 @@ def test_no_command_loads_pydantic_to_parse() -> None:
 def test_ik_parses_and_solves_without_pydantic_or_pyyaml() -> None:
     """``robotctl ik`` reads every kind of option it has (numbers, three numbers, text, repeated text, a choice, a
     path) and solves one target with ``-m auto`` without loading pydantic or PyYAML (the arm's defaults file is
-    flat)."""
+    flat), an optimiser (``auto`` has its own descents) or the results and resume modules (it writes no folder)."""
     args = ["ik", "--target", "0.15", "0.10", "0.30", "-m", "auto", "--seed", "3", "--tol", "1e-9", "--attempts", "2",
             "--fix", "joint5=1.57", "--near", "home", "--backend", "local", "--workers", "1", "-q"]  # fmt: skip
     code = f"from robotctl.cli import app\ntry: app({args!r})\nexcept SystemExit as exc: assert exc.code == 0, exc.code"
-    loaded, printed = loaded_after(code, ["pydantic", "yaml"])
+    optimisers = [f"robotctl.optim.{name}" for name in ("cmaes", "ga", "gso", "pso")]
+    loaded, printed = loaded_after(code, ["pydantic", "yaml", *optimisers, "robotctl.results", "robotctl.resume"])
     assert loaded == [] and len(printed) == 1 and len(printed[0].split()) == 5  # the five angles
 
 

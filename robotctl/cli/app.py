@@ -19,10 +19,8 @@ file or a log) :data:`PIPED_WIDTH` columns, so that lines a terminal would wrap 
 
 from __future__ import annotations
 
-import json
 import os
 import re
-import shlex
 import sys
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
@@ -44,7 +42,6 @@ from robotctl.cli.plain_values import read_command_plainly
 from robotctl.cli.progress import PlainProgress
 from robotctl.errors import RobotctlError, RunFailedError
 from robotctl.execution import BACKENDS, ForkUnavailableError
-from robotctl.resume import ResumeError
 
 if TYPE_CHECKING:
     from rich.progress import Progress, ProgressColumn
@@ -226,6 +223,8 @@ def error_code(exc: RobotctlError) -> int:
 
 def print_json(data: Any) -> None:
     """``data`` as indented JSON on stdout (numpy values and paths converted, NaN as null)."""
+    import json
+
     from robotctl.results import jsonable
 
     print(json.dumps(jsonable(data), indent=2))
@@ -255,6 +254,8 @@ def command_line(command: str, spec: str, options: dict[str, Any]) -> list[str]:
 
 def print_resume(what: str, command: list[str], folder: Path) -> None:
     """On stderr: ``what; resume with`` and, indented on one line to copy, ``command --resume folder``."""
+    import shlex
+
     err_console.print(
         f"[yellow]{escape(what)}; resume with[/]\n  {escape(shlex.join([*command, '--resume', str(folder)]))}",
         highlight=False,
@@ -274,6 +275,8 @@ def worded(exc: RobotctlError) -> str:
     The library's messages name spec fields and values, never a flag; a command words its own
     errors (``--vary``, ``--resume``, ``--site``) before it hands the rest here.
     """
+    from robotctl.resume import ResumeError  # loaded here: a command that resumes nothing need not load it
+
     if isinstance(exc, ForkUnavailableError):
         return f"{exc}; use --workers 1 or --backend ray"
     if isinstance(exc, ResumeError):  # a sweep's or a study's folder

@@ -17,7 +17,6 @@ The solving and the statistics are :mod:`robotctl.ik`'s; this module parses the 
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -309,6 +308,8 @@ def _study(points: dict[str, np.ndarray], methods: list[str], **settings: Any) -
 def _report_one(result: IkResult, robot_name: str, *, as_json: bool, quiet: bool) -> None:
     """Print one solve (JSON, the angles alone with ``quiet``, or a table); exit 1 when the target was not reached."""
     if as_json:
+        import json
+
         print(json.dumps({"robot": robot_name, **result.as_dict()}))
     elif quiet:
         print(" ".join(repr(float(v)) for v in result.q))
@@ -382,6 +383,8 @@ def _report_statistics(
     frame, raw = stats.table, stats.runs
     if frame is not None and raw is not None:
         if as_json:
+            import json
+
             records = frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
             print(json.dumps(records))  # full precision (DataFrame.to_json rounds to 10 digits)
         elif not quiet:
