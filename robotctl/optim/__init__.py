@@ -36,23 +36,24 @@ callback, tolerance, history).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from robotctl.errors import RobotctlError
-from robotctl.optim.base import (
-    OPTIMISERS,
-    Callback,
-    IterationRecord,
-    Objective,
-    Optimiser,
-    OptimResult,
-)
-from robotctl.optim.cmaes import CmaesOptions, cmaes
-from robotctl.optim.ga import GaOptions, ga
-from robotctl.optim.gso import GsoOptions, gso
 from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError, split_options
-from robotctl.optim.pso import PsoOptions, pso
+
+_EXPORTS = {
+    "base": ("OPTIMISERS", "IterationRecord", "Optimiser", "OptimResult"),
+    "cmaes": ("CmaesOptions", "cmaes"),
+    "ga": ("GaOptions", "ga"),
+    "gso": ("GsoOptions", "gso"),
+    "pso": ("PsoOptions", "pso"),
+}
+"""Submodule -> the public names it defines (imported on first use: a caller loads only the optimisers it
+uses, and one that only needs the options classes' base, no registry)."""
+
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "OPTIMISERS",
@@ -78,8 +79,24 @@ __all__ = [
 ]
 
 
+def __getattr__(name: str) -> Any:
+    """Import the optimiser module that defines ``name`` on first use (PEP 562)."""
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
 def get_optimiser(name: str) -> Callable[..., OptimResult]:
     """The keyword form of the optimiser ``name`` (e.g. :func:`pso`); UnknownNameError listing the known names."""
+    from robotctl.optim.base import OPTIMISERS
+
     return OPTIMISERS.get(name).function
 
 
@@ -94,6 +111,8 @@ def optimiser_options(
 
     See the module docstring for the budget rule and the errors (``Options.from_mapping``).
     """
+    from robotctl.optim.base import OPTIMISERS
+
     return OPTIMISERS.get(method).options.from_mapping(mapping, population=population, iterations=iterations)
 
 
@@ -135,6 +154,16 @@ def run_optimiser(
     tol: float | None = None,
 ) -> OptimResult:
     """Minimise ``objective`` over [lower, upper] by ``method`` with ``options`` (:meth:`Optimiser.run`)."""
+    from robotctl.optim.base import OPTIMISERS
+
     return OPTIMISERS.get(method).run(
         objective, lower, upper, options, seed=seed, initial=initial, callback=callback, tol=tol
     )
+
+
+if TYPE_CHECKING:
+    from robotctl.optim.base import OPTIMISERS, Callback, IterationRecord, Objective, Optimiser, OptimResult
+    from robotctl.optim.cmaes import CmaesOptions, cmaes
+    from robotctl.optim.ga import GaOptions, ga
+    from robotctl.optim.gso import GsoOptions, gso
+    from robotctl.optim.pso import PsoOptions, pso
