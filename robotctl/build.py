@@ -212,13 +212,14 @@ def simulated_models(experiments: Sequence[Experiment]) -> list[mujoco.MjModel] 
     return [e.plant.model for e in experiments]
 
 
-def batch_engine(experiments: Sequence[Experiment], *, threads: int = 1) -> Engine:
+def batch_engine(experiments: Sequence[Experiment], *, threads: int = 1, kinetic_energy: bool = False) -> Engine:
     """One engine for B experiments that share their robot and timing and differ in what a rollout may have of
     its own (the samples of a sweep's unit, or B copies of one): each one's simulated model and sensors.
 
     The encoder counts, noise and noise seed of each become a row of one sensor model
     (:meth:`Encoders.stacked <robotctl.sensors.Encoders.stacked>`); each simulates its plant, or the
-    robot's model when none has one.
+    robot's model when none has one. ``kinetic_energy``: the rollouts log the arm's kinetic energy
+    (:class:`~robotctl.sim.Engine`).
     """
     from robotctl.sim import Engine
 
@@ -234,6 +235,7 @@ def batch_engine(experiments: Sequence[Experiment], *, threads: int = 1) -> Engi
         threads=threads,
         delay_ticks=first.delay_ticks,
         models=models,
+        kinetic_energy=kinetic_energy,
     )
 
 

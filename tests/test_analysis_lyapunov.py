@@ -73,3 +73,30 @@ def test_kinetic_energy_is_mujocos(tmp_path: Path) -> None:
     assert kinetic_energy(exp.robot, traj.q_true[k : k + 1], traj.qdot_true[k : k + 1])[0] == pytest.approx(
         d.energy[1], rel=1e-12
     )
+
+
+def test_a_batch_engine_logs_the_kinetic_energy_of_its_rollouts_to_the_bit(tmp_path: Path) -> None:
+    import copy
+
+    from robotctl.analysis.lyapunov import rollout_kinetic_energy
+    from robotctl.sim import Engine
+
+    exp, c, _ = continuous_limit(tmp_path, "asinh", gains=(20.0, 3.0), limit=2.0)
+    models = []
+    for scale in (1.0, 1.3, 0.7):  # each rollout on a model of its own, as a sweep's samples
+        m = copy.deepcopy(exp.robot.model)
+        m.body_mass[:] *= scale
+        models.append(m)
+    schedule = exp.schedule
+
+    def run(kinetic_energy: bool):
+        engine = Engine(exp.robot, control_dt=0.001, size=3, models=models, kinetic_energy=kinetic_energy)
+        return engine.run(c, schedule)
+
+    logged, plain = run(True), run(False)
+    assert plain.kinetic_energy is None and logged.kinetic_energy.shape == logged.q_true.shape[:2]
+    np.testing.assert_array_equal(logged.q_true, plain.q_true)  # the physics is the same to the bit
+    np.testing.assert_array_equal(logged.tau_cmd, plain.tau_cmd)
+    recomputed = rollout_kinetic_energy(exp.robot, plain.q_true, plain.qdot_true, models)
+    np.testing.assert_array_equal(logged.kinetic_energy, recomputed)
+    assert logged.kinetic_energy[-1].min() > 0.0  # the arms move

@@ -24,6 +24,7 @@ from mujoco import batch as mjbatch
 
 from robotctl.control import Controller, ShapedPD
 from robotctl.logs import Trajectory
+from robotctl.sim.physics import energy_model
 
 if TYPE_CHECKING:
     from robotctl.robot import Robot
@@ -42,18 +43,15 @@ def _energy_batch(models: Sequence[mujoco.MjModel], rows: int) -> mjbatch.Batch:
     """A batch of ``rows`` simulations (row ``i`` on ``models[i]``, or all on ``models[0]``) that computes
     kinetic energy (``mj_energyVel``) when forwarded to the velocity stage, with everything that does
     not enter M(q) switched off."""
-    import copy
-
-    def energy_model(m: mujoco.MjModel) -> mujoco.MjModel:
-        m = copy.deepcopy(m)
-        m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    def reduced(m: mujoco.MjModel) -> mujoco.MjModel:
+        m = energy_model(m)
         for bit in _NOT_IN_ENERGY:
             m.opt.disableflags |= int(bit)
         return m
 
-    batch = mjbatch.Batch(energy_model(models[0]), rows, 1)
+    batch = mjbatch.Batch(reduced(models[0]), rows, 1)
     if len(models) > 1:
-        batch.set_models([energy_model(m) for m in models])
+        batch.set_models([reduced(m) for m in models])
     batch.reset(stage=int(mujoco.mjtStage.mjSTAGE_NONE))
     return batch
 

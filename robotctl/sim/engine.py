@@ -80,7 +80,9 @@ class Engine:
     depend on it). ``delay_ticks``: whole control periods between computing a torque and applying
     it. ``models`` gives each rollout a model of its own, a variant of the robot's (same
     layout and time step; :meth:`Robot.adopt` checks it and normalises a copy). The models are
-    copied when the engine is made: later edits are not seen.
+    copied when the engine is made: later edits are not seen. ``kinetic_energy``: B > 1 rollouts also log the
+    arm's kinetic energy at every tick, MuJoCo's ``mj_energyVel`` of the true state as the physics computes it
+    (:attr:`Rollouts.kinetic_energy <robotctl.sim.rollouts.Rollouts.kinetic_energy>`; a single rollout logs none).
     """
 
     def __init__(
@@ -93,6 +95,7 @@ class Engine:
         threads: int = 1,
         models: Sequence[mujoco.MjModel] | None = None,
         delay_ticks: int = 0,
+        kinetic_energy: bool = False,
     ) -> None:
         size = whole_number(size, what="batch size", minimum=1)
         self.delay_ticks = whole_number(delay_ticks, what="delay_ticks")
@@ -110,7 +113,9 @@ class Engine:
         self.torque_limits = np.stack([lim for _, lim in adopted]) if adopted else robot.torque_limits
         """``(n,)`` Nm, or ``(B, n)`` with per-rollout models."""
         physics_models = [m for m, _ in adopted] if adopted else None
-        self.physics = make_physics(robot, self.size, threads=threads, models=physics_models)
+        self.physics = make_physics(
+            robot, self.size, threads=threads, models=physics_models, kinetic_energy=kinetic_energy
+        )
         self._gravity: tuple[Gravity, Gravity] | None = None
         self.evaluators = Evaluators(robot, self.size)
         """The nominal model's evaluators of the context fields laws ask for (:mod:`robotctl.sim.requests`)."""
@@ -218,6 +223,7 @@ class _Run:
         self.K = self.ref.shape[0] - 1
         self.time = np.arange(self.K + 1) * dt
         self.q_true, self.qdot_true, self.tau_cmd = (np.full((self.K + 1, B, n), np.nan) for _ in range(3))
+        self.kinetic = None if self.physics.energy is None else np.full((self.K + 1, B), np.nan)
         self.status = np.full(B, Status.OK, dtype=object)
         self.rows = np.full(B, self.K + 1)
         self.messages = [""] * B
@@ -329,6 +335,7 @@ class _Run:
         subtract, multiply, rint = np.subtract, np.multiply, np.rint
         qt, vt = physics.q, physics.v
         noisy, delay, applied = self.noise is not None, self.delay, self.applied
+        energy, kinetic = self.physics.energy, self.kinetic
         noise = self.noise[start:stop] if noisy else self.time[start:stop]  # (a placeholder without noise)
         requested, moving, cartesian = self.requested, self.rates is not None, None
         if self.cartesian is not None:
@@ -346,6 +353,8 @@ class _Run:
                     qt, vt = physics.positions(), physics.velocities()
                 q_row[...] = qt  # the true positions: logged, and read from the log (contiguous)
                 v_row[...] = vt
+                if kinetic is not None:
+                    kinetic[k] = energy
                 if exact:
                     np.copyto(qm, q_row)
                 else:  # Encoders.measure, inlined: whole counts
@@ -488,4 +497,5 @@ class _Run:
             sensors=self.engine.sensors,
             noise=self.noise,
             delay_ticks=self.delay,
+            kinetic_energy=self.kinetic,
         )

@@ -57,6 +57,13 @@ def reduced_model(m: mujoco.MjModel) -> mujoco.MjModel:
     return reduced
 
 
+def energy_model(m: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of ``m`` with MuJoCo's energy computation enabled (``mjENBL_ENERGY``: no other number changes)."""
+    energy = copy.deepcopy(m)
+    energy.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    return energy
+
+
 def warning_names(raised: np.ndarray) -> list[str]:
     """Names of the MuJoCo warnings whose counter is positive in ``raised`` (``(NWARN,)``)."""
     return [mujoco.mjtWarning(w).name for w in range(NWARN) if raised[w] > 0]
@@ -74,6 +81,9 @@ class Physics:
     """
 
     step: Callable[..., object]
+    energy: np.ndarray | None = None
+    """The kinetic energy of every simulation at its current state, ``(B,)`` J (a live view), when the physics
+    computes it as it steps (:class:`BatchPhysics` with ``kinetic_energy``); None otherwise."""
 
     def __init__(self, robot: Robot, size: int, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray) -> None:
         self.robot, self.size = robot, size
@@ -169,17 +179,36 @@ class DataPhysics(Physics):
 
 
 class BatchPhysics(Physics):
-    """B simulations on :class:`mujoco.batch.Batch`, ``threads`` stepping them, each on ``models[i]`` if given."""
+    """B simulations on :class:`mujoco.batch.Batch`, ``threads`` stepping them, each on ``models[i]`` if given.
+
+    ``kinetic_energy``: MuJoCo's ``mj_energyVel`` of every simulation at each new state, read from
+    :attr:`~Physics.energy`. The batch then runs on copies of the models with energy enabled (which
+    changes no other number), keeps one ``MjData`` per simulation and computes the position and
+    velocity stages at the state each step ends in, which the next step starts from instead of
+    computing them again: the energy costs the one ``mj_energyVel`` call, against a batch forward of
+    its own per tick (:func:`robotctl.analysis.lyapunov.rollout_kinetic_energy`, the same numbers).
+    """
 
     def __init__(
-        self, robot: Robot, size: int, *, threads: int = 1, models: Sequence[mujoco.MjModel] | None = None
+        self,
+        robot: Robot,
+        size: int,
+        *,
+        threads: int = 1,
+        models: Sequence[mujoco.MjModel] | None = None,
+        kinetic_energy: bool = False,
     ) -> None:
-        self.batch = mjbatch.Batch(robot.model, size, max(1, min(threads, size)))
         self._models = list(models) if models is not None else None
+        simulated = self._models or [robot.model]
+        if kinetic_energy:
+            simulated = [energy_model(m) for m in simulated]
+        self.batch = mjbatch.Batch(simulated[0], size, max(1, min(threads, size)), kinetic_energy)
         if self._models is not None:
-            self.batch.set_models(self._models)
+            self.batch.set_models(simulated)
         super().__init__(robot, size, self.batch.bind("qpos"), self.batch.bind("qvel"), self.batch.bind("ctrl"))
         self.step = self.batch.step
+        self._stage = _STAGE_VEL if kinetic_energy else _STAGE_NONE
+        self.energy = self.batch.bind("energy")[:, 1] if kinetic_energy else None
         self._warning = self.batch.warning  # (B, NWARN, 2): lastinfo, number
 
     def model(self, i: int) -> mujoco.MjModel:
@@ -191,7 +220,7 @@ class BatchPhysics(Physics):
         self.batch.forward()
 
     def step_args(self, ids: np.ndarray | None, substeps: int) -> tuple[object, ...]:
-        return ids, substeps, _STAGE_NONE
+        return ids, substeps, self._stage
 
     def warnings(self) -> np.ndarray:
         return self._warning[:, :, 1].copy()
@@ -201,12 +230,20 @@ class BatchPhysics(Physics):
 
 
 def make_physics(
-    robot: Robot, size: int, *, threads: int = 1, models: Sequence[mujoco.MjModel] | None = None
+    robot: Robot,
+    size: int,
+    *,
+    threads: int = 1,
+    models: Sequence[mujoco.MjModel] | None = None,
+    kinetic_energy: bool = False,
 ) -> Physics:
-    """One ``MjData`` for a single rollout, a :class:`~mujoco.batch.Batch` for more (bit-identical numbers)."""
+    """One ``MjData`` for a single rollout, a :class:`~mujoco.batch.Batch` for more (bit-identical numbers).
+
+    ``kinetic_energy`` asks a batch to compute :attr:`Physics.energy` as it steps; a single rollout never does.
+    """
     if size == 1:
         return DataPhysics(robot, None if models is None else models[0])
-    return BatchPhysics(robot, size, threads=threads, models=models)
+    return BatchPhysics(robot, size, threads=threads, models=models, kinetic_energy=kinetic_energy)
 
 
 class Gravity:

@@ -45,6 +45,7 @@ class Rollouts:
     sensors: Encoders  # what measured q_true
     noise: np.ndarray | None = None  # (K + 1, B, n) rad, the sensor noise drawn for the run
     delay_ticks: int = 0  # control periods between computing a torque and applying it
+    kinetic_energy: np.ndarray | None = None  # (K + 1, B) J at each tick's true state, when the engine logged it
 
     @property
     def q_meas(self) -> np.ndarray:

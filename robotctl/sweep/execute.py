@@ -48,7 +48,8 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
     samples = unit_experiments(plan, unit)
     robot = samples[0].robot
     schedules = [s.schedule for s in samples]
-    engine = batch_engine(samples)
+    shaped = any(isinstance(c, ShapedPD) for c in samples[0].controllers.values())
+    engine = batch_engine(samples, kinetic_energy=shaped)  # the Lyapunov functions' kinetic energy, as it steps
     models = simulated_models(samples)
     ee_position, ee_pose = ee_position_function(robot, schedules), ee_pose_function(robot, schedules)
     frames, rows_of = [], []
@@ -60,7 +61,9 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
             raise KeyboardInterrupt  # Ctrl-C reached the engine: this unit is not finished, and not written
         energy = None
         if isinstance(controller, ShapedPD):
-            energy = rollout_kinetic_energy(robot, rollouts.q_true, rollouts.qdot_true, models)
+            energy = rollouts.kinetic_energy  # None for a unit of one sample (B = 1 logs none)
+            if energy is None:
+                energy = rollout_kinetic_energy(robot, rollouts.q_true, rollouts.qdot_true, models)
         limits = engine.torque_limits
         for b, (i, sample) in enumerate(zip(unit.samples, samples, strict=True)):
             traj = rollouts.trajectory(b)
