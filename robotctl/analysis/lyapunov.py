@@ -43,6 +43,7 @@ def _energy_batch(models: Sequence[mujoco.MjModel], rows: int) -> mjbatch.Batch:
     """A batch of ``rows`` simulations (row ``i`` on ``models[i]``, or all on ``models[0]``) that computes
     kinetic energy (``mj_energyVel``) when forwarded to the velocity stage, with everything that does
     not enter M(q) switched off."""
+
     def reduced(m: mujoco.MjModel) -> mujoco.MjModel:
         m = energy_model(m)
         for bit in _NOT_IN_ENERGY:
