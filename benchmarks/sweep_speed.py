@@ -11,13 +11,16 @@ controllers = 1260 runs of 5 s, 10 000 physics steps each), in its units of 64 s
    before the next, so that the sweep forks its workers from a process that holds none). On 1 worker against
    a 1-thread batch, and on 2 workers against a 2-thread batch;
 2. **parallel efficiency** 1 -> 2 workers of the sweep, T1 / (2 T2), beside that of the bare batch;
+   with ``--replay`` also ``replay`` against ``bare``: the same 1-thread batches replaying, tick by tick,
+   the very torques the sweep's rollouts applied (recorded untimed from the engine: the same motions,
+   so MuJoCo's solver does the same work), and the units' thread CPU time beside both;
 3. **the whole command**: ``robotctl sweep configs/robustness_payload.yaml`` from the shell with every
    output (rows.csv, summary.csv with its bootstrap intervals, figures, report, the six recordings),
    2 workers.
 
 Everything is repeated ``--repeats`` times, interleaved; medians and fastest runs are printed.
 
-    python benchmarks/sweep_speed.py [--spec configs/robustness_payload.yaml] [--repeats 1] [--no-cli]
+    python benchmarks/sweep_speed.py [--spec configs/robustness_payload.yaml] [--repeats 1] [--no-cli] [--replay]
 """
 
 from __future__ import annotations
@@ -35,9 +38,10 @@ import numpy as np
 from mujoco import batch as mjbatch
 from targets import against
 
-from robotctl.build import load_robot, simulated_models
+from robotctl.build import batch_engine, load_robot, simulated_models
 from robotctl.spec import load_spec
 from robotctl.sweep import plan_sweep, sweep
+from robotctl.sweep.execute import run_unit
 from robotctl.sweep.plan import SweepPlan, Unit, unit_experiments
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,6 +83,43 @@ def bare(plan: SweepPlan, threads: int) -> float:
     return total
 
 
+def replay(plan: SweepPlan) -> tuple[float, float, float]:
+    """Thread CPU seconds of (the bare batch, the same batch replaying the sweep's applied torques tick by tick,
+    the sweep's units run in this process), over every unit and controller on one thread."""
+    rng = np.random.default_rng(0)
+    bare_s = replay_s = units_s = 0.0
+    for unit in plan.units:
+        samples = unit_experiments(plan, unit)
+        robot, engine = samples[0].robot, batch_engine(samples)
+        torques = []
+        for label, first in samples[0].controllers.items():
+            gains = {g: np.stack([s.controllers[label].gains[g] for s in samples]) for g in first.gains}
+            torques.append(engine.run(first.with_gains(gains), [s.schedule for s in samples]).tau_applied)
+        del engine
+        b, q0, steps = unit_batch(plan, unit, 1)
+        qpos, ctrl = b.bind("qpos"), b.bind("ctrl")
+        substeps = samples[0].substeps
+        for tau in torques:
+            b.reset(stage=_NONE)
+            qpos[:, robot.qpos_index] = q0
+            ctrl[:, robot.actuator_index] = rng.uniform(-0.5, 0.5, (len(q0), robot.n_joints)) * robot.torque_limits
+            started = time.thread_time()
+            b.step(None, steps)
+            bare_s += time.thread_time() - started
+            b.reset(stage=_NONE)
+            qpos[:, robot.qpos_index] = q0
+            started = time.thread_time()
+            for k in range(steps // substeps):
+                ctrl[:, robot.actuator_index] = tau[k]
+                b.step(None, substeps, _NONE)
+            replay_s += time.thread_time() - started
+        del b, qpos, ctrl
+        started = time.thread_time()
+        run_unit(plan, unit)
+        units_s += time.thread_time() - started
+    return bare_s, replay_s, units_s
+
+
 def run_sweep(spec: str, workers: int) -> float:
     """The driver's wall time for every unit of the sweep on ``workers`` (outputs off)."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -105,6 +146,7 @@ def main() -> None:
     parser.add_argument("--spec", default=str(ROOT / "configs" / "robustness_payload.yaml"))
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--no-cli", action="store_true", help="skip figure 3 (the whole command)")
+    parser.add_argument("--replay", action="store_true", help="also the replay baseline (figure 2, about 3 min)")
     args = parser.parse_args()
 
     plan = plan_sweep(load_spec(args.spec))
@@ -136,6 +178,10 @@ def main() -> None:
     eff, bare_eff = med["sweep1"] / (2 * med["sweep2"]), med["bare1"] / (2 * med["bare2"])
     print(f"2. parallel efficiency 1 -> 2 workers = {100 * eff:.1f} %; bare batch {100 * bare_eff:.1f} %")
     print(f"   runs per second: {runs / med['sweep2']:.1f} (sweep, 2 workers), {runs / med['bare2']:.1f} (bare)")
+    if args.replay:
+        bare_s, replay_s, units_s = replay(plan)
+        print(f"2. thread CPU time, 1 thread: replay / bare = {replay_s / bare_s:.3f}, units / bare = "
+              f"{units_s / bare_s:.3f}, units / replay = {units_s / replay_s:.3f} ({bare_s:.1f} s bare)")  # fmt: skip
     if t["cli2"]:
         print(f"3. whole command, 2 workers = {med['cli2']:.1f} s median")
 
