@@ -88,7 +88,7 @@ def test_dls_options_are_normalised() -> None:
 
 
 def test_every_public_name_resolves_lazily() -> None:
-    assert sorted(ik.__all__) == sorted(ik._MODULE_OF)
+    assert sorted(ik.__all__) == sorted(name for names in ik._EXPORTS.values() for name in names)
     for name in ik.__all__:
         assert getattr(ik, name) is not None
     assert set(ik.__all__) <= set(dir(ik))

@@ -66,8 +66,9 @@ The names below are imported lazily: ``import robotctl.ik`` loads none of mujoco
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from robotctl.lazy_exports import lazy_exports
 
 DEFAULT_NEAR = "home"
 """The preferred pose unless one is given (``robotctl ik --near``, ``solve_ik(near=...)``): the model's ``home``
@@ -94,8 +95,6 @@ _EXPORTS = {
     "statistics": ("STAT_COLUMNS", "IkStatistics", "IkStatisticsResult", "options_per_method", "statistics_table"),
 }
 """Submodule -> the public names it defines (imported on first use)."""
-
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "DEFAULT_ATTEMPTS",
@@ -136,18 +135,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    """Import the submodule that defines ``name`` on first use (PEP 562)."""
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 
 if TYPE_CHECKING:

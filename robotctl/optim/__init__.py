@@ -36,11 +36,11 @@ callback, tolerance, history).
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from robotctl.errors import RobotctlError
+from robotctl.lazy_exports import lazy_exports
 from robotctl.optim.options import MethodOptions, OptimOptions, UnknownOptionError, split_options
 
 _EXPORTS = {
@@ -52,8 +52,6 @@ _EXPORTS = {
 }
 """Submodule -> the public names it defines (imported on first use: a caller loads only the optimisers it
 uses, and one that only needs the options classes' base, no registry)."""
-
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "OPTIMISERS",
@@ -79,18 +77,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    """Import the optimiser module that defines ``name`` on first use (PEP 562)."""
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 
 def get_optimiser(name: str) -> Callable[..., OptimResult]:
