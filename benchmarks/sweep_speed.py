@@ -71,16 +71,21 @@ def bare(plan: SweepPlan, threads: int) -> float:
     total = 0.0
     for unit in plan.units:
         b, q0, steps = unit_batch(plan, unit, threads)
-        qpos, ctrl = b.bind("qpos"), b.bind("ctrl")
         for _ in plan.spec.controllers:
-            b.reset(stage=_NONE)
-            qpos[:, robot.qpos_index] = q0
-            ctrl[:, robot.actuator_index] = rng.uniform(-0.5, 0.5, (len(q0), robot.n_joints)) * robot.torque_limits
-            started = time.perf_counter()
-            b.step(None, steps)
-            total += time.perf_counter() - started
-        del b, qpos, ctrl
+            total += bare_steps(b, robot, q0, rng, steps, clock=time.perf_counter)
+        del b
     return total
+
+
+def bare_steps(b, robot, q0: np.ndarray, rng: np.random.Generator, steps: int, *, clock) -> float:  # noqa: ANN001
+    """Seconds by ``clock`` of one bare rollout of the batch ``b`` from ``q0`` under a constant random torque (drawn
+    from ``rng``) for ``steps`` physics steps."""
+    b.reset(stage=_NONE)
+    b.bind("qpos")[:, robot.qpos_index] = q0
+    b.bind("ctrl")[:, robot.actuator_index] = rng.uniform(-0.5, 0.5, (len(q0), robot.n_joints)) * robot.torque_limits
+    started = clock()
+    b.step(None, steps)
+    return clock() - started
 
 
 def replay(plan: SweepPlan) -> tuple[float, float, float]:
@@ -100,12 +105,7 @@ def replay(plan: SweepPlan) -> tuple[float, float, float]:
         qpos, ctrl = b.bind("qpos"), b.bind("ctrl")
         substeps = samples[0].substeps
         for tau in torques:
-            b.reset(stage=_NONE)
-            qpos[:, robot.qpos_index] = q0
-            ctrl[:, robot.actuator_index] = rng.uniform(-0.5, 0.5, (len(q0), robot.n_joints)) * robot.torque_limits
-            started = time.thread_time()
-            b.step(None, steps)
-            bare_s += time.thread_time() - started
+            bare_s += bare_steps(b, robot, q0, rng, steps, clock=time.thread_time)
             b.reset(stage=_NONE)
             qpos[:, robot.qpos_index] = q0
             started = time.thread_time()
