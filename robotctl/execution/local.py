@@ -3,7 +3,10 @@
 One worker runs every task in this process. More are forked processes (``fork``: they inherit the
 shared object, which is never pickled), one task each at a time, which ignore Ctrl-C (the caller's
 to handle: it stops them on :meth:`LocalBackend.close`). A single item runs in this process too
-(nothing to spread). A worker that dies (killed, out of memory) is a :class:`WorkLost`. ``multiprocessing`` and
+(nothing to spread). A worker that dies (killed, out of memory) is a :class:`WorkLost`. Waiting for the
+workers, the calling thread wakes every :data:`WAKE_S`: Python runs a signal's handler on the main thread only, and
+a lock wait there ends only for a signal the kernel delivered to that thread, so a Ctrl-C that reached one of the
+pool's own threads would otherwise leave the command waiting for work that never ends. ``multiprocessing`` and
 ``concurrent.futures`` are imported when workers are forked (a command that only registers the backend, or runs
 on one worker, never loads them).
 """
@@ -12,7 +15,7 @@ from __future__ import annotations
 
 import signal
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 from robotctl.execution.base import (
@@ -27,6 +30,9 @@ from robotctl.execution.base import (
 
 if TYPE_CHECKING:
     from concurrent.futures import Future, ProcessPoolExecutor
+
+WAKE_S = 0.1
+"""Seconds between the wake-ups of a wait for the workers (a Ctrl-C is handled within this long)."""
 
 _SHARED: list[Any] = []
 """The shared object of a forked worker (inherited at the fork)."""
@@ -69,7 +75,7 @@ class LocalBackend(Backend):
 
         futures = [self._pool.submit(_in_worker, task, item) for item in items]
         try:
-            return [future.result() for future in futures]
+            return [_first_done([future]).pop().result() for future in futures]
         except BrokenProcessPool:
             raise WorkLost("a worker process died", lost=sum(not f.done() for f in futures) + 1) from None
 
@@ -82,7 +88,6 @@ class LocalBackend(Backend):
                     submitted(item)
                 yield item, task(self.shared, item)
             return
-        from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
 
         pending: dict[Future, Any] = {}
@@ -93,7 +98,7 @@ class LocalBackend(Backend):
                 pending[self._pool.submit(_in_worker, task, item)] = item
                 if submitted is not None:
                     submitted(item)
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            finished = _first_done(pending)
             for future in finished:
                 item = pending.pop(future)
                 try:
@@ -109,3 +114,13 @@ class LocalBackend(Backend):
             process.terminate()  # at once, also on Ctrl-C: what finished was delivered
         self._pool.shutdown(wait=True, cancel_futures=True)
         self._pool = None
+
+
+def _first_done(futures: Collection[Future]) -> set[Future]:
+    """The finished ones of ``futures`` once at least one is, waking every :data:`WAKE_S` (the module docstring)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    while True:
+        finished, _ = wait(futures, timeout=WAKE_S, return_when=FIRST_COMPLETED)
+        if finished:
+            return finished
