@@ -167,10 +167,15 @@ class DampedLeastSquares:
             return target - self._xpos
         e = np.empty(6)
         np.subtract(target, self._xpos, out=e[:3])
+        self._rotation_error(goal, out=e[3:])
+        return e
+
+    def _rotation_error(self, goal: np.ndarray, *, out: np.ndarray) -> None:
+        """Into ``out`` (3,): the rotation from the site's frame at the data's configuration to ``goal`` (unit
+        quaternion w, x, y, z), as a world-frame rotation vector, rad."""
         mujoco.mju_mat2Quat(self._quat, self._xmat9)
         mujoco.mju_subQuat(self._rot, goal, self._quat)  # in the site's frame
-        np.matmul(self._xmat, self._rot, out=e[3:])
-        return e
+        np.matmul(self._xmat, self._rot, out=out)
 
     def residuals(self, Q: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(B,) the residual ``sqrt(e @ e)`` of each row of ``Q`` (B, m), e its :meth:`error` (m, and rad with
@@ -183,9 +188,7 @@ class DampedLeastSquares:
             self._move(q)
             P[b] = self._xpos
             if goal is not None:
-                mujoco.mju_mat2Quat(self._quat, self._xmat9)
-                mujoco.mju_subQuat(self._rot, goal, self._quat)
-                np.matmul(self._xmat, self._rot, out=E[b, 3:])
+                self._rotation_error(goal, out=E[b, 3:])
         np.subtract(target, P, out=P)
         return np.sqrt([e @ e for e in E])
 

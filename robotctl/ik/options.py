@@ -126,36 +126,26 @@ class MethodDefaults(Mapping[str, MethodOptions]):
         return len(self._factories)
 
 
-def _set3_gso() -> MethodOptions:
-    from robotctl.optim import GsoOptions
+def _optimiser_defaults(options: str, **values: float) -> Callable[[], MethodOptions]:
+    """A factory of :mod:`robotctl.optim`'s options class named ``options`` with ``values`` (the optimiser's module
+    imported when it is called)."""
 
-    return GsoOptions(population=40, ga_iterations=300, pso_iterations=300, crossover=0.7, mutation=0.3)
+    def build() -> MethodOptions:
+        import robotctl.optim
 
+        return getattr(robotctl.optim, options)(**values)
 
-def _set3_ga() -> MethodOptions:
-    from robotctl.optim import GaOptions
-
-    return GaOptions(population=40, iterations=400, crossover=0.7, mutation=0.3)
-
-
-def _set3_pso() -> MethodOptions:
-    from robotctl.optim import PsoOptions
-
-    return PsoOptions(population=40, iterations=400)
-
-
-def _set3_cmaes() -> MethodOptions:
-    from robotctl.optim import CmaesOptions
-
-    return CmaesOptions(population=40, iterations=400)  # not in the paper: pso's budget
+    return build
 
 
 SET3: Mapping[str, MethodOptions] = MethodDefaults(
     {
-        "gso": _set3_gso,
-        "ga": _set3_ga,
-        "pso": _set3_pso,
-        "cmaes": _set3_cmaes,
+        "gso": _optimiser_defaults(
+            "GsoOptions", population=40, ga_iterations=300, pso_iterations=300, crossover=0.7, mutation=0.3
+        ),
+        "ga": _optimiser_defaults("GaOptions", population=40, iterations=400, crossover=0.7, mutation=0.3),
+        "pso": _optimiser_defaults("PsoOptions", population=40, iterations=400),
+        "cmaes": _optimiser_defaults("CmaesOptions", population=40, iterations=400),  # not in the paper: pso's budget
         "dls": lambda: DlsOptions(restarts=20, steps=60, damping=1e-4),
         "auto": lambda: AutoOptions(
             restarts=20, steps=60, damping=1e-4, creep=8, swarm_population=20, swarm_iterations=60
