@@ -7,9 +7,10 @@ where they are.
 """
 
 import shutil
+import sys
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import Extension, setup
 from setuptools.command.build_py import build_py
 
 BUILT_IN = ("mjcf", "configs", "examples")
@@ -28,4 +29,13 @@ class BuildWithData(build_py):
             shutil.copytree(root / name, target, dirs_exist_ok=True, ignore=shutil.ignore_patterns("__pycache__"))
 
 
-setup(cmdclass={"build_py": BuildWithData})
+# The engine's compiled tick (robotctl/sim/compiled.py). Optional: without a C compiler the install goes on and
+# runs take the Python route (the same numbers). No fused multiply-adds: the numbers must be numpy's.
+TICK = Extension(
+    "robotctl.sim._tick",
+    ["robotctl/sim/_tick.c"],
+    extra_compile_args=[] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"],
+    optional=True,
+)
+
+setup(cmdclass={"build_py": BuildWithData}, ext_modules=[TICK])

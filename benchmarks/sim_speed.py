@@ -14,6 +14,10 @@ work; what is left is the harness's own cost):
    qfrc_bias; mj_step(m, d, substeps)`` per tick on MuJoCo's true state (no encoders, no logs, no
    metrics).
 
+A run of pd, atanh or asinh takes the engine's compiled tick where it was built (:mod:`robotctl.sim.compiled`);
+figure 1 also times the same run on the Python route (``engine_py``, ``ROBOTCTL_COMPILED_TICK=0``), the same
+numbers to the bit.
+
 Each figure is printed beside its target (``targets.py``).
 
 Times are wall time, or with ``--clock cpu`` the CPU time of the thread (which leaves out the time other
@@ -33,6 +37,7 @@ is printed beside it):
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from pathlib import Path
@@ -43,6 +48,7 @@ from targets import against
 
 import robotctl
 from robotctl.build import build
+from robotctl.sim import compiled
 from robotctl.spec import Spec, load_spec, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,15 +119,16 @@ def timed(fns: dict[str, object], repeats: int) -> tuple[dict[str, float], dict[
     return {k: min(v) for k, v in times.items()}, {k: statistics.median(v) for k, v in times.items()}
 
 
-def report(best: dict[str, float], med: dict[str, float], harness: str) -> None:
-    """Times and the two ratios of ``harness`` against each replay."""
+def report(best: dict[str, float], med: dict[str, float], *harnesses: str) -> None:
+    """Times, and the two ratios of each of ``harnesses`` against each replay."""
     for name in best:
         print(f"   {name:9s} fastest {best[name] * 1e3:8.2f} ms   median {med[name] * 1e3:8.2f} ms")
-    for base in ("replay", "replay_n"):
-        print(
-            f"   ratio {harness} / {base:8s} = {best[harness] / best[base]:.3f} fastest, "
-            f"{med[harness] / med[base]:.3f} median"
-        )
+    for harness in harnesses:
+        for base in ("replay", "replay_n"):
+            print(
+                f"   ratio {harness} / {base:8s} = {best[harness] / best[base]:.3f} fastest, "
+                f"{med[harness] / med[base]:.3f} median"
+            )
 
 
 def main() -> None:
@@ -144,12 +151,21 @@ def main() -> None:
     def single() -> object:
         return engine.run(controller, exp.schedule)
 
+    def python_route() -> object:
+        os.environ[compiled.SWITCH] = "0"
+        try:
+            return engine.run(controller, exp.schedule)
+        finally:
+            del os.environ[compiled.SWITCH]
+
     torques = single().trajectory(0).tau_applied[:-1]
     replay, replay_n = replays(robot.model, exp.schedule.q0, robot.qpos_index, torques, substeps)
-    best, med = timed({"engine": single, "replay": replay, "replay_n": replay_n}, args.repeats)
+    fns = {"engine": single, "engine_py": python_route, "replay": replay, "replay_n": replay_n}
+    best, med = timed(fns, args.repeats)
     ticks = len(torques)
     print(f"1. {Path(args.spec).name}, {label}, B = 1: {ticks} ticks x {substeps} substeps, {args.repeats} runs")
-    report(best, med, "engine")
+    print(f"   the compiled tick: {'built' if compiled.available() else 'not built (engine is the Python route)'}")
+    report(best, med, "engine", "engine_py")
     print(f"   real-time factor {exp.schedule.duration / best['engine']:.1f}x")
     print(against("engine", best["engine"] / best["replay"], med["engine"] / med["replay"]))
 

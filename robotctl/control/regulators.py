@@ -101,6 +101,14 @@ class ShapedPD(Controller):
         shaped = np.empty((2, *ctx.shape))
         self._tick = (ctx.error_and_qdot, gains, shaped, shaped[0], shaped[1], ctx.tau, self.shaping.into)
 
+    def tick_operands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, Shape | None]:
+        """What :meth:`torque` computes with, bound by :meth:`reset`: the context's ``(q~, qdot)`` pair, the
+        gains ``(Kp, -Kv)``, the buffer of the shaped pair (each ``(2, B, n)``) and f's :attr:`Shaping.into`
+        (None: the identity). The engine's compiled tick (:mod:`robotctl.sim.compiled`) runs :meth:`torque`'s
+        operations on them itself."""
+        pair, gains, shaped, _, _, _, shape = self._tick
+        return pair, gains, shaped, shape
+
     def torque(self, ctx: ControlContext) -> np.ndarray:
         pair, gains, shaped, p, d, tau, shape = self._tick  # the run's buffers, bound once in reset
         if shape is None:

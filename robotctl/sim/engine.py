@@ -58,6 +58,7 @@ from robotctl.errors import RobotctlError, whole_number
 from robotctl.logs import Status, Trajectory
 from robotctl.robot import Robot
 from robotctl.sensors import Encoders
+from robotctl.sim.compiled import CompiledTicks
 from robotctl.sim.divergence import Divergence, DivergenceCheck
 from robotctl.sim.faults import LawFault, checked_reset, checked_torque, failure_message, is_built_in
 from robotctl.sim.physics import DataPhysics, Gravity, make_physics
@@ -264,6 +265,8 @@ class _Run:
                 checked_reset(controller, self.ctx)
             except LawFault as fault:
                 self.fault = fault
+        self.compiled = CompiledTicks.of(self) if self.plain else None
+        """The plain route's ticks in one compiled call per chunk, where they apply (:mod:`robotctl.sim.compiled`)."""
 
     def _plain_route(self) -> bool:
         """Whether the ticks take :meth:`_plain_ticks`: one rollout whose joints and actuators are contiguous, under
@@ -321,6 +324,8 @@ class _Run:
 
         ``closing``: the sample at t = T, measured and computed but never applied.
         """
+        if self.compiled is not None and not closing:
+            return self.compiled(start, stop)
         if self.plain and not closing:
             return self._plain_ticks(start, stop)
         ctx, torque, inv_dt, physics, ids = self.ctx, self.torque, self.inv_dt, self.physics, self.ids

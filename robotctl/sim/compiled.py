@@ -1,0 +1,124 @@
+"""The plain tick of the shaped regulators in one compiled call per chunk (the C extension ``robotctl.sim._tick``).
+
+A single rollout on the plain route (:meth:`robotctl.sim.engine._Run._plain_route`) of ``pd``, ``atanh`` or
+``asinh`` (any law whose torque is :meth:`ShapedPD.torque <robotctl.control.regulators.ShapedPD.torque>`) runs
+its ticks in ``_tick.c``: the logs, the encoders, the backward difference, the error, g(q) by the same three
+MuJoCo calls, the law's arithmetic, the command's log and ``mj_step``, on the run's own buffers, with no Python
+in between but the law's shaping function (numpy's ``arcsinh``, robotctl's clipped ``arctanh``), which is
+called back as it is. The numbers are the Python route's to the bit: every other operation is one IEEE-754
+double operation per element in the Python route's order (compiled without fused multiply-adds), and MuJoCo's
+functions are the ones the bindings call. A test compares every logged array of both routes for each law, with
+and without encoders and gravity compensation.
+
+The extension is built when robotctl is installed (``setup.py``; optional: without a C compiler the install
+succeeds and every run takes the Python route, with the same numbers, about 1.25 times slower). The
+environment variable ``ROBOTCTL_COMPILED_TICK=0`` turns the route off (to compare, or to profile the Python
+route).
+
+What differs from the Python route, besides speed: a MuJoCo *error* (not a warning) inside ``mj_step``, which
+MuJoCo raises only when its memory arena is exhausted, goes to MuJoCo's global handler (it prints the error and
+ends the process) instead of being raised as ``mujoco.FatalError``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from robotctl.control.regulators import ShapedPD
+
+if TYPE_CHECKING:
+    from robotctl.sim.engine import _Run
+
+try:
+    from robotctl.sim import _tick
+except ImportError:  # built without a C compiler: the Python route
+    _tick = None
+
+SWITCH = "ROBOTCTL_COMPILED_TICK"
+"""Environment variable: ``0`` turns the compiled route off."""
+
+_LIBRARIES = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+
+
+@functools.cache
+def mujoco_functions() -> tuple[int, int, int, int] | None:
+    """Addresses of ``mj_step``, ``mj_kinematics``, ``mj_comPos`` and ``mj_rne`` in the MuJoCo library the
+    bindings loaded; None when the library is not found beside them."""
+    folder = Path(mujoco.__file__).parent
+    found = next((p for pattern in _LIBRARIES for p in sorted(folder.glob(pattern))), None)
+    if found is None:
+        return None
+    library = ctypes.CDLL(str(found))
+    names = ("mj_step", "mj_kinematics", "mj_comPos", "mj_rne")
+    return tuple(ctypes.cast(getattr(library, name), ctypes.c_void_p).value for name in names)  # type: ignore[return-value]
+
+
+def available() -> bool:
+    """Whether runs may take the compiled route: the extension is built, MuJoCo's library is found, and
+    :data:`SWITCH` does not turn it off."""
+    return _tick is not None and os.environ.get(SWITCH, "1") != "0" and mujoco_functions() is not None
+
+
+def _address(a: np.ndarray) -> int:
+    """The address of a contiguous array's first element."""
+    if not a.flags.c_contiguous:
+        raise ValueError("a compiled tick's buffer must be contiguous")
+    return int(a.__array_interface__["data"][0])
+
+
+class CompiledTicks:
+    """The ticks of one run on the compiled route: :meth:`of` makes one where the route applies."""
+
+    def __init__(self, run: _Run) -> None:
+        controller, physics, engine = run.controller, run.physics, run.engine
+        pair, gains, shaped, self._shape = controller.tick_operands()
+        self._pair, self._shaped = pair, shaped
+        m, d = physics.step_args(None, engine.substeps)[:2]
+        gravity = run.slots is not None
+        if gravity:
+            gm, slots = run.slots[0].model, run.slots
+        else:
+            gm, slots = m, None
+        quantum = run.quantum
+        per_rad, per_count = quantum if quantum is not None else (run.inv_dt, run.inv_dt)  # (unused when exact)
+        measured = run.measured
+        words = [
+            run.shape[1], engine.substeps, quantum is None, gravity, m._address, d._address, gm._address,
+            slots[0].data._address if gravity else 0, slots[1].data._address if gravity else 0,
+            _address(slots[0].bias) if gravity else 0, _address(slots[1].bias) if gravity else 0,
+            _address(slots[0].g) if gravity else 0, _address(slots[1].g) if gravity else 0,
+            _address(measured[0]), _address(measured[1]), _address(physics.q), _address(physics.v),
+            _address(run.ctx.tau), _address(run.ref), _address(run.q_true), _address(run.qdot_true),
+            _address(run.tau_cmd), _address(per_rad), _address(per_count), _address(run.inv_dt),
+            _address(pair), _address(gains), _address(shaped), *mujoco_functions(), 0,
+        ]  # fmt: skip
+        self.plan = np.array(words, dtype=np.int64)
+        """The C side's words (``_tick.c``'s ``enum Word``); the run holds every buffer they point into."""
+        self._run = run  # keeps the buffers alive as long as the plan
+
+    @classmethod
+    def of(cls, run: _Run) -> CompiledTicks | None:
+        """The compiled ticks of ``run`` (already on the plain route), or None where the route does not apply."""
+        controller = run.controller
+        if not available() or type(controller).torque is not ShapedPD.torque:
+            return None
+        if controller.gravity_compensation != (run.slots is not None):
+            return None
+        try:
+            return cls(run)
+        except ValueError:  # a buffer that is not contiguous: the Python route
+            return None
+
+    def __call__(self, start: int, stop: int) -> int:
+        """Ticks ``[start, stop)``; returns the first tick not finished (``stop`` unless Ctrl-C came)."""
+        try:
+            return _tick.ticks(self.plan, start, stop, self._shape, self._pair, self._shaped)
+        except KeyboardInterrupt:
+            return int(self.plan[-1])

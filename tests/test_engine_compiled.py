@@ -1,0 +1,100 @@
+"""The engine's compiled tick (robotctl.sim.compiled): a run of pd, atanh or asinh gives the Python route's numbers
+to the bit, diverges and stops on Ctrl-C where the Python route does, and is the route such a run takes.
+
+Where the extension was not built (no C compiler at install time) every run takes the Python route and these
+tests are skipped, unless ``ROBOTCTL_REQUIRE_COMPILED_TICK=1`` (CI) makes a missing extension a failure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robotctl.control import build_controller
+from robotctl.control.regulators import ASINH, Asinh
+from robotctl.logs import Status
+from robotctl.sensors import Encoders
+from robotctl.sim import Engine, compiled
+from robotctl.sim import engine as engine_module
+
+from .test_engine import assert_bit_identical, experiment
+
+REQUIRED = os.environ.get("ROBOTCTL_REQUIRE_COMPILED_TICK") == "1"
+pytestmark = pytest.mark.skipif(
+    not compiled.available() and not REQUIRED, reason="robotctl.sim._tick was not built (no C compiler at install)"
+)
+
+
+def both_routes(monkeypatch, engine: Engine, controller, schedule):
+    """The run on the compiled route (checked to be the one taken), then on the Python route."""
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    assert engine_module._Run(engine, controller, schedule).compiled is not None
+    fast = engine.run(controller, schedule)
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    assert engine_module._Run(engine, controller, schedule).compiled is None
+    return fast, engine.run(controller, schedule)
+
+
+def test_the_extension_is_built_and_finds_mujoco() -> None:
+    assert compiled.available()
+    assert all(isinstance(a, int) and a > 0 for a in compiled.mujoco_functions())
+
+
+@pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml"])
+@pytest.mark.parametrize("variant", ["as shipped", "exact sensors", "no gravity"])
+def test_a_compiled_run_logs_the_python_routes_numbers(tmp_path: Path, monkeypatch, config: str, variant: str):
+    exp = experiment(tmp_path, config, duration=1.2)  # three chunks of ticks
+    controller = next(iter(exp.controllers.values()))
+    if variant == "no gravity":
+        controller = type(controller)(controller.gains, gravity_compensation=False)
+    sensors = Encoders(None) if variant == "exact sensors" else None
+    engine = Engine(exp.robot, control_dt=exp.control_dt, sensors=sensors)
+    fast, python = both_routes(monkeypatch, engine, controller, exp.schedule)
+    assert_bit_identical(fast.trajectory(0), python.trajectory(0))
+
+
+def test_a_compiled_run_that_diverges_stops_at_the_python_routes_tick(tmp_path: Path, monkeypatch) -> None:
+    exp = experiment(tmp_path, "pd.yaml", duration=0.5)
+    law = next(iter(exp.controllers.values()))
+    controller = type(law)({"kp": np.full(3, np.inf), "kv": law.gains["kv"]})  # inf x 0 at the goal: NaN
+    engine = Engine(exp.robot, control_dt=exp.control_dt)
+    fast, python = both_routes(monkeypatch, engine, controller, exp.schedule)
+    assert fast.status[0] == Status.DIVERGED
+    assert_bit_identical(fast.trajectory(0), python.trajectory(0))
+
+
+def test_ctrl_c_in_a_compiled_run_keeps_the_ticks_before_it(tmp_path: Path, monkeypatch) -> None:
+    """A KeyboardInterrupt raised in the law's shaping function at tick 700 (the second chunk): both routes keep
+    ticks 0-699, mark the run interrupted and log the same numbers."""
+    calls = []
+
+    def interrupting(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+        calls.append(None)
+        if len(calls) == 701:
+            raise KeyboardInterrupt
+        return np.arcsinh(x, out)
+
+    monkeypatch.setattr(Asinh, "shaping", dataclasses.replace(ASINH, into=interrupting))
+    exp = experiment(tmp_path, "asinh.yaml", duration=2.0)
+    controller = next(iter(exp.controllers.values()))
+    engine = Engine(exp.robot, control_dt=exp.control_dt)
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    assert engine_module._Run(engine, controller, exp.schedule).compiled is not None
+    fast = engine.run(controller, exp.schedule)
+    calls.clear()
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    python = engine.run(controller, exp.schedule)
+    assert fast.status[0] == Status.INTERRUPTED and fast.rows[0] == 700
+    assert_bit_identical(fast.trajectory(0), python.trajectory(0))
+
+
+def test_a_law_of_another_tick_takes_the_python_route(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    exp = experiment(tmp_path, "pd.yaml", duration=0.1)
+    pid = build_controller("pid", {"kp": np.full(3, 50.0), "ki": np.full(3, 1.0), "kd": np.full(3, 5.0)})
+    run = engine_module._Run(Engine(exp.robot, control_dt=exp.control_dt), pid, exp.schedule)
+    assert run.plain and run.compiled is None
