@@ -183,9 +183,9 @@ class Experiment:
         data["sensors"]["encoder_counts"] = "exact" if counts is None else counts.tolist()
         return spec_from_dict(data, source=self.spec.source)
 
-    def engine(self, size: int = 1, *, threads: int = 1) -> Engine:
+    def engine(self, size: int = 1, *, threads: int = 1, kinetic_energy: bool = False) -> Engine:
         """The sampled-data engine for ``size`` rollouts of this experiment (:func:`batch_engine`)."""
-        return batch_engine([self] * size, threads=threads)
+        return batch_engine([self] * size, threads=threads, kinetic_energy=kinetic_energy)
 
     def __getstate__(self) -> dict[str, Any]:
         """The experiment as data: each controller as its kind, gains and gravity option, rebuilt on unpickling,

@@ -120,12 +120,14 @@ def run(
     trajectories: dict[str, Trajectory] = {}
     walls: dict[str, float] = {}
     held = SigintGuard()
-    engine = exp.engine()
+    engine = exp.engine(kinetic_energy=True)  # the Lyapunov function's kinetic energy as the physics steps (if it can)
     for label, controller in exp.controllers.items():
         t0 = _time.perf_counter()
         report = (lambda done, total, _label=label: progress(_label, done, total)) if progress else None
-        traj = engine.run(controller, exp.schedule, progress=report).trajectory(0)
-        traj.lyapunov = lyapunov(traj, controller, exp.plant)  # the simulated arm's energy
+        rollouts = engine.run(controller, exp.schedule, progress=report)
+        traj = rollouts.trajectory(0)
+        logged = None if rollouts.kinetic_energy is None else rollouts.kinetic_energy[: len(traj.time), 0]
+        traj.lyapunov = lyapunov(traj, controller, exp.plant, kinetic=logged)  # the simulated arm's energy
         walls[label] = _time.perf_counter() - t0
         trajectories[label] = traj
         with held:

@@ -14,13 +14,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import robotctl
+from robotctl.analysis.lyapunov import kinetic_energy
+from robotctl.build import build
 from robotctl.control import build_controller
 from robotctl.control.regulators import ASINH, Asinh
 from robotctl.logs import Status
 from robotctl.sensors import Encoders
 from robotctl.sim import Engine, compiled
 from robotctl.sim import engine as engine_module
+from robotctl.spec import load_spec, spec_from_dict
 
+from .conftest import arm_spec, short_spec_file
 from .test_engine import assert_bit_identical, experiment
 
 REQUIRED = os.environ.get("ROBOTCTL_REQUIRE_COMPILED_TICK") == "1"
@@ -98,3 +103,39 @@ def test_a_law_of_another_tick_takes_the_python_route(tmp_path: Path, monkeypatc
     pid = build_controller("pid", {"kp": np.full(3, 50.0), "ki": np.full(3, 1.0), "kd": np.full(3, 5.0)})
     run = engine_module._Run(Engine(exp.robot, control_dt=exp.control_dt), pid, exp.schedule)
     assert run.plain and run.compiled is None
+
+
+@pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml"])
+def test_a_compiled_run_logs_the_lyapunov_functions_kinetic_energy(tmp_path: Path, monkeypatch, config: str):
+    """The kinetic energy MuJoCo computes in each tick's first physics step is, to the bit, what the Lyapunov
+    function computes after the run from the logged state; the Python route logs none (and V is the same)."""
+    spec_exp = experiment(tmp_path, config, duration=1.2)
+    controller = next(iter(spec_exp.controllers.values()))
+    engine = spec_exp.engine(kinetic_energy=True)
+    fast, python = both_routes(monkeypatch, engine, controller, spec_exp.schedule)
+    assert python.kinetic_energy is None
+    after = kinetic_energy(spec_exp.plant, fast.q_true[:, 0], fast.qdot_true[:, 0])
+    assert np.array_equal(fast.kinetic_energy[:, 0], after)
+    assert_bit_identical(fast.trajectory(0), python.trajectory(0))
+
+
+def test_a_whole_run_gives_the_same_lyapunov_function_on_either_route(tmp_path: Path, monkeypatch) -> None:
+    spec = load_spec(short_spec_file(tmp_path, "compare_setpoint.yaml", duration=0.6))
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    fast = robotctl.run(spec, write=False)
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    python = robotctl.run(spec, write=False)
+    for label, traj in fast.trajectories.items():
+        assert np.array_equal(traj.lyapunov, python.trajectories[label].lyapunov), label
+
+
+def test_an_arm_with_joints_it_does_not_control_logs_no_kinetic_energy(monkeypatch) -> None:
+    """The gripper arm's fingers move too: its state's energy is not the controlled joints' alone, so the Lyapunov
+    function computes theirs after the run, as before."""
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    exp = build(spec_from_dict(arm_spec("gripper_arm_6dof", "pd", gains={"kp": 50.0, "kv": 5.0}, duration=0.3)))
+    controller = next(iter(exp.controllers.values()))
+    engine = exp.engine(kinetic_energy=True)
+    assert exp.robot.model.nq > exp.robot.n_joints
+    assert engine_module._Run(engine, controller, exp.schedule).compiled is not None
+    assert engine.run(controller, exp.schedule).kinetic_energy is None

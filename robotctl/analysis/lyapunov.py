@@ -112,11 +112,20 @@ def spring_energy(controller: ShapedPD, error: np.ndarray) -> np.ndarray:
     return (controller.gains["kp"] * controller.shaping.potential(error)).sum(axis=-1)
 
 
-def lyapunov(traj: Trajectory, controller: Controller, robot: Robot) -> np.ndarray | None:
-    """V at every sample of ``traj`` (J, ``(K + 1,)``), or None for a law with no known Lyapunov function."""
+def lyapunov(
+    traj: Trajectory, controller: Controller, robot: Robot, *, kinetic: np.ndarray | None = None
+) -> np.ndarray | None:
+    """V at every sample of ``traj`` (J, ``(K + 1,)``), or None for a law with no known Lyapunov function.
+
+    ``kinetic``: the kinetic energy of every sample, ``(K + 1,)`` J, as the engine logged it while the physics
+    stepped (:attr:`Rollouts.kinetic_energy <robotctl.sim.rollouts.Rollouts.kinetic_energy>`, the same numbers
+    as :func:`kinetic_energy`'s); None: computed here.
+    """
     if not isinstance(controller, ShapedPD) or len(traj.time) == 0:
         return None
-    return kinetic_energy(robot, traj.q_true, traj.qdot_true) + spring_energy(controller, traj.q_ref - traj.q_true)
+    if kinetic is None:
+        kinetic = kinetic_energy(robot, traj.q_true, traj.qdot_true)
+    return kinetic + spring_energy(controller, traj.q_ref - traj.q_true)
 
 
 def increases(values: np.ndarray, *, tolerance: float) -> tuple[float, float]:

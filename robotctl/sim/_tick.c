@@ -54,6 +54,9 @@ enum Word {
     W_KINEMATICS, /* mj_kinematics */
     W_COMPOS,     /* mj_comPos */
     W_RNE,        /* mj_rne */
+    W_KINETIC,    /* double[K + 1]: the kinetic energy's log, or 0: none */
+    W_ENERGY,     /* double[2]: the simulation's mjData energy (potential, kinetic), after each mj_step that of the
+                     state it started from */
     W_DONE,       /* written: the tick being run (what a Ctrl-C keeps is the ticks before it) */
     N_WORDS
 };
@@ -95,6 +98,8 @@ static PyObject *ticks(PyObject *self, PyObject *args) {
     mj_fn step = (mj_fn)(intptr_t)w[W_STEP], kinematics = (mj_fn)(intptr_t)w[W_KINEMATICS];
     mj_fn com_pos = (mj_fn)(intptr_t)w[W_COMPOS];
     mj_rne_fn rne = (mj_rne_fn)(intptr_t)w[W_RNE];
+    double *kinetic = PTR(w, W_KINETIC);
+    const double *energy = PTR(w, W_ENERGY);
     const size_t row = (size_t)n * sizeof(double);
     const int identity = shape == Py_None;
 
@@ -142,7 +147,9 @@ static PyObject *ticks(PyObject *self, PyObject *args) {
         }
         memcpy(tau_log + k * n, tau, row);
         Py_BEGIN_ALLOW_THREADS /* as the bindings' mj_step */
-        for (int64_t s = 0; s < substeps; s++) step(m, d);
+        step(m, d);
+        if (kinetic != NULL) kinetic[k] = energy[1]; /* the first step's forward: tick k's state */
+        for (int64_t s = 1; s < substeps; s++) step(m, d);
         Py_END_ALLOW_THREADS
     }
     w[W_DONE] = stop;

@@ -8,7 +8,9 @@ in between but the law's shaping function (numpy's ``arcsinh``, robotctl's clipp
 called back as it is. The numbers are the Python route's to the bit: every other operation is one IEEE-754
 double operation per element in the Python route's order (compiled without fused multiply-adds), and MuJoCo's
 functions are the ones the bindings call. A test compares every logged array of both routes for each law, with
-and without encoders and gravity compensation.
+and without encoders and gravity compensation. On an engine made with ``kinetic_energy`` the route also logs the
+arm's kinetic energy at each tick, which MuJoCo computes in the tick's first physics step (the Lyapunov
+function's, :mod:`robotctl.analysis.lyapunov`, the same numbers).
 
 The extension is built when robotctl is installed (``setup.py``; optional: without a C compiler the install
 succeeds and every run takes the Python route, with the same numbers, about 1.25 times slower). The
@@ -89,6 +91,11 @@ class CompiledTicks:
         quantum = run.quantum
         per_rad, per_count = quantum if quantum is not None else (run.inv_dt, run.inv_dt)  # (unused when exact)
         measured = run.measured
+        energy = physics.step_energy
+        self.kinetic = None if energy is None else np.full((run.K + 1, 1), np.nan)
+        """The kinetic energy of the true state at every tick, ``(K + 1, 1)`` J, when the physics computes it
+        (:attr:`DataPhysics.step_energy <robotctl.sim.physics.DataPhysics.step_energy>`): logged after each
+        tick's first physics step, whose forward pass is at the tick's state; the last row is the engine's."""
         words = [
             run.shape[1], engine.substeps, quantum is None, gravity, m._address, d._address, gm._address,
             slots[0].data._address if gravity else 0, slots[1].data._address if gravity else 0,
@@ -97,7 +104,8 @@ class CompiledTicks:
             _address(measured[0]), _address(measured[1]), _address(physics.q), _address(physics.v),
             _address(run.ctx.tau), _address(run.ref), _address(run.q_true), _address(run.qdot_true),
             _address(run.tau_cmd), _address(per_rad), _address(per_count), _address(run.inv_dt),
-            _address(pair), _address(gains), _address(shaped), *mujoco_functions(), 0,
+            _address(pair), _address(gains), _address(shaped), *mujoco_functions(),
+            0 if self.kinetic is None else _address(self.kinetic), 0 if energy is None else _address(energy), 0,
         ]  # fmt: skip
         self.plan = np.array(words, dtype=np.int64)
         """The C side's words (``_tick.c``'s ``enum Word``); the run holds every buffer they point into."""

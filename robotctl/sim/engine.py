@@ -83,7 +83,8 @@ class Engine:
     layout and time step; :meth:`Robot.adopt` checks it and normalises a copy). The models are
     copied when the engine is made: later edits are not seen. ``kinetic_energy``: B > 1 rollouts also log the
     arm's kinetic energy at every tick, MuJoCo's ``mj_energyVel`` of the true state as the physics computes it
-    (:attr:`Rollouts.kinetic_energy <robotctl.sim.rollouts.Rollouts.kinetic_energy>`; a single rollout logs none).
+    (:attr:`Rollouts.kinetic_energy <robotctl.sim.rollouts.Rollouts.kinetic_energy>`); a single rollout logs it
+    on the compiled route (:mod:`robotctl.sim.compiled`) when its controlled joints are all the arm's, else none.
     """
 
     def __init__(
@@ -267,6 +268,8 @@ class _Run:
                 self.fault = fault
         self.compiled = CompiledTicks.of(self) if self.plain else None
         """The plain route's ticks in one compiled call per chunk, where they apply (:mod:`robotctl.sim.compiled`)."""
+        if self.compiled is not None and self.compiled.kinetic is not None:
+            self.kinetic = self.compiled.kinetic
 
     def _plain_route(self) -> bool:
         """Whether the ticks take :meth:`_plain_ticks`: one rollout whose joints and actuators are contiguous, under
@@ -315,6 +318,8 @@ class _Run:
                         progress(k, K)
                 if self.active.any() and self._ticks(K, K + 1, closing=True) == K:
                     return self._failed(K) if self.fault is not None else self._interrupted(K)
+                if self.active.any() and self.compiled is not None and self.kinetic is not None:
+                    self.kinetic[K] = self.physics.kinetic_energy_now()  # (no physics step starts from it)
             except KeyboardInterrupt:
                 return self._interrupted(k)
         return self._rollouts()
@@ -358,7 +363,7 @@ class _Run:
                     qt, vt = physics.positions(), physics.velocities()
                 q_row[...] = qt  # the true positions: logged, and read from the log (contiguous)
                 v_row[...] = vt
-                if kinetic is not None:
+                if energy is not None:
                     kinetic[k] = energy
                 if exact:
                     np.copyto(qm, q_row)

@@ -84,6 +84,8 @@ class Physics:
     energy: np.ndarray | None = None
     """The kinetic energy of every simulation at its current state, ``(B,)`` J (a live view), when the physics
     computes it as it steps (:class:`BatchPhysics` with ``kinetic_energy``); None otherwise."""
+    step_energy: np.ndarray | None = None
+    """The energy of the state the last physics step started from (:class:`DataPhysics` with ``kinetic_energy``)."""
 
     def __init__(self, robot: Robot, size: int, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray) -> None:
         self.robot, self.size = robot, size
@@ -150,14 +152,35 @@ class Physics:
 
 
 class DataPhysics(Physics):
-    """One simulation on one ``MjData`` (B = 1): ``mj_step(m, d, substeps)``, no batch overhead."""
+    """One simulation on one ``MjData`` (B = 1): ``mj_step(m, d, substeps)``, no batch overhead.
 
-    def __init__(self, robot: Robot, model: mujoco.MjModel | None = None) -> None:
+    ``kinetic_energy``: the simulation runs on a copy of the model with MuJoCo's energy enabled (which changes no
+    other number), so that each ``mj_step`` leaves in :attr:`step_energy` the energy of the state it started
+    from: the engine's compiled tick logs it after a tick's first physics step (:mod:`robotctl.sim.compiled`), and
+    :meth:`kinetic_energy_now` gives the current state's.
+    """
+
+    def __init__(self, robot: Robot, model: mujoco.MjModel | None = None, *, kinetic_energy: bool = False) -> None:
         self._m = robot.model if model is None else model
+        if kinetic_energy:
+            self._m = energy_model(self._m)
         self._d = mujoco.MjData(self._m)
         super().__init__(robot, 1, self._d.qpos[None, :], self._d.qvel[None, :], self._d.ctrl[None, :])
         self.step = mujoco.mj_step
         self._state = np.empty((1, mujoco.mj_stateSize(self._m, _INTEGRATION)))
+        self.step_energy = self._d.energy if kinetic_energy else None
+        """``(2,)`` J, potential then kinetic, of the state the last ``mj_step`` started from (a live view of the
+        ``MjData``'s); None without ``kinetic_energy``."""
+
+    def kinetic_energy_now(self) -> float:
+        """The kinetic energy (J) of the current state, as the next ``mj_step`` will compute it (``mj_fwdPosition``
+        and ``mj_energyVel`` on a scratch ``MjData`` holding the state)."""
+        scratch = mujoco.MjData(self._m)
+        mujoco.mj_getState(self._m, self._d, self._state[0], _INTEGRATION)
+        mujoco.mj_setState(self._m, scratch, self._state[0], _INTEGRATION)
+        mujoco.mj_fwdPosition(self._m, scratch)
+        mujoco.mj_energyVel(self._m, scratch)
+        return float(scratch.energy[1])
 
     def model(self, i: int) -> mujoco.MjModel:
         return self._m
@@ -239,10 +262,13 @@ def make_physics(
 ) -> Physics:
     """One ``MjData`` for a single rollout, a :class:`~mujoco.batch.Batch` for more (bit-identical numbers).
 
-    ``kinetic_energy`` asks a batch to compute :attr:`Physics.energy` as it steps; a single rollout never does.
+    ``kinetic_energy`` asks a batch to compute :attr:`Physics.energy` as it steps, and a single rollout to compute
+    :attr:`DataPhysics.step_energy` (when the controlled joints are the whole of ``qpos`` and ``qvel``, so that the
+    energy of the state is the energy of the controlled joints').
     """
     if size == 1:
-        return DataPhysics(robot, None if models is None else models[0])
+        whole = robot.model.nq == robot.model.nv == robot.n_joints  # the Lyapunov energy's state is all there is
+        return DataPhysics(robot, None if models is None else models[0], kinetic_energy=kinetic_energy and whole)
     return BatchPhysics(robot, size, threads=threads, models=models, kinetic_energy=kinetic_energy)
 
 
