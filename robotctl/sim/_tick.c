@@ -14,11 +14,55 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <setjmp.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <string.h>
+
+#if defined(_MSC_VER)
+#define THREAD_LOCAL __declspec(thread)
+#else
+#define THREAD_LOCAL _Thread_local
+#endif
 
 typedef void (*mj_fn)(const void *m, void *d);
 typedef void (*mj_rne_fn)(const void *m, void *d, int flg_acc, double *result);
+
+/* MuJoCo's errors, caught as its Python bindings catch them (python/mujoco/errors.h): a log handler of this thread
+ * only, which passes every message but an error on to the handler it replaced and answers an error by a jump back
+ * here, where it becomes the bindings' own exception (mujoco.FatalError) with the bindings' own text. */
+typedef struct {   /* mjLogMessage (mjtype.h) */
+    int level;     /* mjtLogLevel: mjLOG_ERROR = 3 */
+    int topic;
+    char subject[1024];
+    const char *body;
+    const char *func;
+    const char *file;
+    int line;
+    int timestamp;
+} log_message;
+typedef void (*log_handler)(const log_message *msg);
+typedef log_handler (*set_handler_fn)(log_handler handler);
+typedef log_handler (*get_handler_fn)(void);
+
+#define LOG_ERROR 3
+
+static THREAD_LOCAL jmp_buf error_jump;
+static THREAD_LOCAL char error_text[2048];
+static THREAD_LOCAL log_handler forward_to;
+
+static void on_message(const log_message *msg) {
+    if (msg->level != LOG_ERROR) {
+        if (forward_to != NULL) forward_to(msg);
+        return;
+    }
+    if (msg->func != NULL) {
+        snprintf(error_text, sizeof error_text, "%s: %s", msg->func, msg->subject);
+    } else {
+        snprintf(error_text, sizeof error_text, "%s", msg->subject);
+    }
+    longjmp(error_jump, 1);
+}
 
 /* Words of the plan: an int64 array of n_words, built by robotctl.sim.compiled.Plan. */
 enum Word {
@@ -57,24 +101,28 @@ enum Word {
     W_KINETIC,    /* double[K + 1]: the kinetic energy's log, or 0: none */
     W_ENERGY,     /* double[2]: the simulation's mjData energy (potential, kinetic), after each mj_step that of the
                      state it started from */
-    W_DONE,       /* written: the tick being run (what a Ctrl-C keeps is the ticks before it) */
+    W_SET_HANDLER, /* _mjPRIVATE_setTlsLogHandler: this thread's log handler, as the bindings set it */
+    W_GET_HANDLER, /* _mjPRIVATE_getGlobalLogHandler */
+    W_DONE,       /* written: the tick being run (what a Ctrl-C or a MuJoCo error keeps is the ticks before it) */
     N_WORDS
 };
 
 #define PTR(words, w) ((double *)(intptr_t)(words)[w])
 
-/* ticks(plan, start, stop, shape, pair, shaped) -> stop
+/* ticks(plan, start, stop, shape, pair, shaped, fatal_error) -> stop
  *
  * plan: the int64 words; shape: the law's f as a Python callable shape(pair, shaped), or None (the identity);
- * pair, shaped: the arrays whose memory W_PAIR and W_SHAPED point into (handed to shape). A pending signal is
- * looked at before every tick: its handler's exception (KeyboardInterrupt) is raised with W_DONE the tick not run.
+ * pair, shaped: the arrays whose memory W_PAIR and W_SHAPED point into (handed to shape); fatal_error: the
+ * exception a MuJoCo error becomes (mujoco.FatalError). A pending signal is looked at before every tick: its
+ * handler's exception (KeyboardInterrupt) is raised with W_DONE the tick not run; so is a MuJoCo error, or an
+ * exception of shape, with W_DONE the tick it came in.
  */
 static PyObject *ticks(PyObject *self, PyObject *args) {
     Py_buffer view;
     long long start, stop;
-    PyObject *shape, *pair, *shaped;
+    PyObject *shape, *pair, *shaped, *fatal_error;
     (void)self;
-    if (!PyArg_ParseTuple(args, "w*LLOOO", &view, &start, &stop, &shape, &pair, &shaped)) return NULL;
+    if (!PyArg_ParseTuple(args, "w*LLOOOO", &view, &start, &stop, &shape, &pair, &shaped, &fatal_error)) return NULL;
     if (view.len != (Py_ssize_t)(N_WORDS * sizeof(int64_t))) {
         PyBuffer_Release(&view);
         PyErr_Format(PyExc_ValueError, "plan: expected %d int64 words", (int)N_WORDS);
@@ -102,7 +150,17 @@ static PyObject *ticks(PyObject *self, PyObject *args) {
     const double *energy = PTR(w, W_ENERGY);
     const size_t row = (size_t)n * sizeof(double);
     const int identity = shape == Py_None;
+    set_handler_fn set_handler = (set_handler_fn)(intptr_t)w[W_SET_HANDLER];
+    get_handler_fn get_handler = (get_handler_fn)(intptr_t)w[W_GET_HANDLER];
+    PyThreadState *volatile released = NULL; /* the thread state while MuJoCo steps without the GIL */
 
+    log_handler previous = set_handler(on_message);
+    forward_to = previous != NULL ? previous : get_handler();
+    if (setjmp(error_jump) != 0) { /* a MuJoCo error, in the tick W_DONE names */
+        if (released != NULL) PyEval_RestoreThread(released);
+        PyErr_SetString(fatal_error, error_text);
+        goto fail;
+    }
     for (long long k = start; k < stop; k++) {
         w[W_DONE] = k;
         if (PyErr_CheckSignals() < 0) goto fail;
@@ -146,22 +204,25 @@ static PyObject *ticks(PyObject *self, PyObject *args) {
             for (int64_t j = 0; j < n; j++) tau[j] = tau[j] + gk[j];
         }
         memcpy(tau_log + k * n, tau, row);
-        Py_BEGIN_ALLOW_THREADS /* as the bindings' mj_step */
+        released = PyEval_SaveThread(); /* as the bindings' mj_step */
         step(m, d);
         if (kinetic != NULL) kinetic[k] = energy[1]; /* the first step's forward: tick k's state */
         for (int64_t s = 1; s < substeps; s++) step(m, d);
-        Py_END_ALLOW_THREADS
+        PyEval_RestoreThread(released);
+        released = NULL;
     }
     w[W_DONE] = stop;
+    set_handler(previous);
     PyBuffer_Release(&view);
     return PyLong_FromLongLong(stop);
 fail:
+    set_handler(previous);
     PyBuffer_Release(&view);
     return NULL;
 }
 
 static PyMethodDef methods[] = {
-    {"ticks", ticks, METH_VARARGS, "ticks(plan, start, stop, shape, pair, shaped) -> stop: a chunk of plain ticks."},
+    {"ticks", ticks, METH_VARARGS, "ticks(plan, start, stop, shape, pair, shaped, fatal_error) -> stop: a chunk."},
     {NULL, NULL, 0, NULL},
 };
 

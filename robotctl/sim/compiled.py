@@ -17,9 +17,11 @@ succeeds and every run takes the Python route, with the same numbers, about 1.25
 environment variable ``ROBOTCTL_COMPILED_TICK=0`` turns the route off (to compare, or to profile the Python
 route).
 
-What differs from the Python route, besides speed: a MuJoCo *error* (not a warning) inside ``mj_step``, which
-MuJoCo raises only when its memory arena is exhausted, goes to MuJoCo's global handler (it prints the error and
-ends the process) instead of being raised as ``mujoco.FatalError``.
+A MuJoCo *error* (not a warning: its memory arena exhausted, say) is caught as the bindings catch it, by a log
+handler of the calling thread only (MuJoCo's ``_mjPRIVATE_setTlsLogHandler``, which the bindings use), and raised
+as the bindings' ``mujoco.FatalError`` with their text; the engine then stops the rollout at that tick as on the
+Python route (``diverged``, with MuJoCo's message). Where the MuJoCo library lacks that function, runs take the
+Python route.
 """
 
 from __future__ import annotations
@@ -49,17 +51,26 @@ SWITCH = "ROBOTCTL_COMPILED_TICK"
 _LIBRARIES = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
 
 
+FUNCTIONS = ("mj_step", "mj_kinematics", "mj_comPos", "mj_rne")
+"""The MuJoCo functions the compiled tick calls, in the order of its plan's words."""
+
+LOG_HANDLERS = ("_mjPRIVATE_setTlsLogHandler", "_mjPRIVATE_getGlobalLogHandler")
+"""MuJoCo's functions by which the compiled tick catches MuJoCo's errors, as the bindings do (``errors.h``)."""
+
+
 @functools.cache
-def mujoco_functions() -> tuple[int, int, int, int] | None:
-    """Addresses of ``mj_step``, ``mj_kinematics``, ``mj_comPos`` and ``mj_rne`` in the MuJoCo library the
-    bindings loaded; None when the library is not found beside them."""
+def mujoco_functions() -> tuple[int, ...] | None:
+    """Addresses of :data:`FUNCTIONS` and :data:`LOG_HANDLERS` in the MuJoCo library the bindings loaded; None when
+    the library is not found beside them or lacks one of them."""
     folder = Path(mujoco.__file__).parent
     found = next((p for pattern in _LIBRARIES for p in sorted(folder.glob(pattern))), None)
     if found is None:
         return None
     library = ctypes.CDLL(str(found))
-    names = ("mj_step", "mj_kinematics", "mj_comPos", "mj_rne")
-    return tuple(ctypes.cast(getattr(library, name), ctypes.c_void_p).value for name in names)  # type: ignore[return-value]
+    try:
+        return tuple(ctypes.cast(getattr(library, name), ctypes.c_void_p).value for name in FUNCTIONS + LOG_HANDLERS)
+    except AttributeError:  # a MuJoCo without one of them
+        return None
 
 
 def available() -> bool:
@@ -104,8 +115,9 @@ class CompiledTicks:
             _address(measured[0]), _address(measured[1]), _address(physics.q), _address(physics.v),
             _address(run.ctx.tau), _address(run.ref), _address(run.q_true), _address(run.qdot_true),
             _address(run.tau_cmd), _address(per_rad), _address(per_count), _address(run.inv_dt),
-            _address(pair), _address(gains), _address(shaped), *mujoco_functions(),
-            0 if self.kinetic is None else _address(self.kinetic), 0 if energy is None else _address(energy), 0,
+            _address(pair), _address(gains), _address(shaped), *mujoco_functions()[: len(FUNCTIONS)],
+            0 if self.kinetic is None else _address(self.kinetic), 0 if energy is None else _address(energy),
+            *mujoco_functions()[len(FUNCTIONS) :], 0,
         ]  # fmt: skip
         self.plan = np.array(words, dtype=np.int64)
         """The C side's words (``_tick.c``'s ``enum Word``); the run holds every buffer they point into."""
@@ -125,8 +137,12 @@ class CompiledTicks:
             return None
 
     def __call__(self, start: int, stop: int) -> int:
-        """Ticks ``[start, stop)``; returns the first tick not finished (``stop`` unless Ctrl-C came)."""
+        """Ticks ``[start, stop)``; returns the first tick not finished (``stop`` unless Ctrl-C came). A MuJoCo
+        error stops the rollout in its tick (:meth:`~robotctl.sim.engine._Run.mujoco_failed`)."""
         try:
-            return _tick.ticks(self.plan, start, stop, self._shape, self._pair, self._shaped)
+            return _tick.ticks(self.plan, start, stop, self._shape, self._pair, self._shaped, mujoco.FatalError)
         except KeyboardInterrupt:
             return int(self.plan[-1])
+        except mujoco.FatalError as error:
+            self._run.mujoco_failed(start, int(self.plan[-1]), {0: str(error)})
+            return stop

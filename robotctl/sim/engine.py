@@ -52,6 +52,7 @@ from itertools import repeat
 
 import mujoco
 import numpy as np
+from mujoco.batch import SimulationError
 
 from robotctl.control import ControlContext, Controller
 from robotctl.errors import RobotctlError, whole_number
@@ -61,7 +62,7 @@ from robotctl.sensors import Encoders
 from robotctl.sim.compiled import CompiledTicks
 from robotctl.sim.divergence import Divergence, DivergenceCheck
 from robotctl.sim.faults import LawFault, checked_reset, checked_torque, failure_message, is_built_in
-from robotctl.sim.physics import DataPhysics, Gravity, make_physics
+from robotctl.sim.physics import BatchPhysics, DataPhysics, Gravity, make_physics
 from robotctl.sim.requests import Evaluators, Requested
 from robotctl.sim.rollouts import Rollouts
 from robotctl.tasks import Schedule
@@ -131,8 +132,25 @@ class Engine:
     def run(
         self, controller: Controller, schedule: Schedule | Sequence[Schedule], *, progress: Progress | None = None
     ) -> Rollouts:
-        """Run every rollout through ``schedule`` (one, or one per rollout of equal length) under ``controller``."""
-        return _Run(self, controller, schedule).execute(progress)
+        """Run every rollout through ``schedule`` (one, or one per rollout of equal length) under ``controller``.
+
+        A MuJoCo error (``mujoco.FatalError``) in a tick stops the rollouts there (``diverged``, the ticks before
+        kept); one before the first tick, where MuJoCo cannot start the run, is a :class:`RobotctlError`.
+        """
+        try:
+            run = _Run(self, controller, schedule)
+        except mujoco.FatalError as error:
+            raise RobotctlError(f"MuJoCo cannot start the run: {mujoco_error_text(str(error))}") from None
+        return run.execute(progress)
+
+
+def mujoco_error_text(error: str) -> str:
+    """MuJoCo's error message (``mujoco.FatalError``'s, several lines) in one line: its first, and where it says its
+    memory arena ran out, what to change."""
+    text = error.strip().splitlines()[0].strip() if error.strip() else "(no message)"
+    if "<size memory" in error:
+        text += '; increase <size memory="..."/> in the model\'s MJCF'
+    return text
 
 
 def simulate(
@@ -404,13 +422,22 @@ class _Run:
                         physics.actuate(applied_row)
                     else:
                         physics.actuate(tau_buffer)
-                step(s0, s1, s2)
+                try:
+                    step(s0, s1, s2)
+                except SimulationError as failure:  # some of a batch's rollouts failed in tick k; the others ran it
+                    self.mujoco_failed(start, k, self._failing(failure, stepping=True))
+                    if not self.active.any():
+                        return stop
+                    ids = self.ids
+                    s0, s1, s2 = physics.step_args(ids, self.engine.substeps)
                 qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
         except KeyboardInterrupt:
             return k
         except LawFault as fault:  # a user law's (checked_torque): tick k is not kept
             self.fault = fault
             return k
+        except (mujoco.FatalError, SimulationError) as failure:  # MuJoCo could not go on (its arena ran out, say)
+            self.mujoco_failed(start, k, self._failing(failure), closing=closing)
         return stop
 
     def _plain_ticks(self, start: int, stop: int) -> int:
@@ -462,6 +489,8 @@ class _Run:
                 qm, prev, slot, slot_prev = prev, qm, slot_prev, slot
         except KeyboardInterrupt:
             return k
+        except mujoco.FatalError as failure:
+            self.mujoco_failed(start, k, {0: str(failure)})
         return stop
 
     def _diverged(self, found: list[Divergence]) -> None:
@@ -485,6 +514,32 @@ class _Run:
         for i in np.flatnonzero(self.active):
             self.status[i], self.rows[i], self.messages[i] = Status.FAILED, k, message
         return self._rollouts()
+
+    def _failing(self, error: Exception, *, stepping: bool = False) -> dict[int, str]:
+        """The rollouts a MuJoCo error (``mujoco.FatalError`` of one rollout, ``mujoco.batch.SimulationError`` of some
+        of a batch's) stopped, with each one's message. ``stepping``: the error came from the physics step of a
+        batch, which names the simulations that failed (the others ran the step); otherwise the tick was cut short,
+        and every active rollout stops."""
+        if stepping and isinstance(error, SimulationError) and isinstance(self.physics, BatchPhysics):
+            return {int(i): self.physics.error(int(i)) or str(error) for i in error.ids}
+        return {int(i): str(error) for i in np.flatnonzero(self.active)}
+
+    def mujoco_failed(self, start: int, k: int, failing: dict[int, str], *, closing: bool = False) -> None:
+        """MuJoCo raised an error in tick ``k`` of the chunk from ``start`` for the rollouts of ``failing`` (each with
+        MuJoCo's message): each diverged there, its ticks before ``k`` kept, unless it diverged earlier in the chunk
+        (:class:`DivergenceCheck`, as at the chunk's end); the others go on. ``closing``: in the closing sample."""
+        members = np.array(sorted(failing), dtype=int)
+        mask = np.zeros(self.shape[0], dtype=bool)
+        mask[members] = True
+        earlier = [] if closing else self.check.check(start, k, self.tau_cmd, mask & self.active, interrupted=True)
+        self._diverged(earlier)
+        for i in members:
+            if not self.active[i]:
+                continue
+            message = f"diverged at t = {self.time[k]:.4f} s (MuJoCo error: {mujoco_error_text(failing[i])})"
+            self.status[i], self.rows[i], self.messages[i] = Status.DIVERGED, k, message
+            self.active[i] = False
+        self.ids = np.flatnonzero(self.active)
 
     def _interrupted(self, k: int) -> Rollouts:
         for i in np.flatnonzero(self.active):

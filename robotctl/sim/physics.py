@@ -248,6 +248,10 @@ class BatchPhysics(Physics):
     def warnings(self) -> np.ndarray:
         return self._warning[:, :, 1].copy()
 
+    def error(self, i: int) -> str:
+        """MuJoCo's message of the error simulation ``i`` raised in the last call (``mujoco.batch.SimulationError``)."""
+        return str(self.batch.error(i))
+
     def state(self) -> np.ndarray:
         return self.batch.state.copy()
 
