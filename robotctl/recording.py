@@ -98,6 +98,12 @@ _DRAWABLE = {
 }
 
 
+SEND_ROWS = 20_000
+"""Rows of a series sent to the recording at a time (50 s of control at 2.5 ms). Sending a 600 s run's series whole
+made rerun hold about 2.5 times their bytes at once (104 MB, the run's largest output); in slices, with a flush after
+each series longer than one, it holds one slice. What the recording holds is the same: a query gives the same rows."""
+
+
 def application_id(name: str) -> str:
     """``robotctl-<experiment>``: the viewer groups a spec's runs together (rerun allows ``[A-Za-z0-9_-]``)."""
     experiment = re.sub(r"[^A-Za-z0-9_-]+", "_", name.split("/", 1)[0]).strip("_")
@@ -436,6 +442,17 @@ class Recorder:
         for i, label in enumerate(self.labels):
             log_arm(rec, self.robot, label, rgb=controller_rgb(i))
 
+    def _series(self, path: str, time: np.ndarray, values: np.ndarray) -> None:
+        """Send one scalar series (``time`` s and ``values``, ``(rows,)`` each) in slices of :data:`SEND_ROWS`
+        rows, then wait until the file has it: what the recording holds in memory stays one slice of one series."""
+        for start in range(0, len(time), SEND_ROWS):
+            stop = start + SEND_ROWS
+            self.rec.send_columns(
+                path, indexes=[_times(time[start:stop])], columns=rr.Scalars.columns(scalars=values[start:stop])
+            )
+        if len(time) > SEND_ROWS:
+            self.rec.flush()
+
     def add(self, label: str, traj: Trajectory) -> None:
         """Send one controller's trajectory (all its columns) to the recording."""
         rec, robot = self.rec, self.robot
@@ -445,7 +462,6 @@ class Recorder:
         t = traj.time
         if len(t) == 0:
             return
-        every = [_times(t)]
         error_deg = np.degrees(traj.error)
         for j, joint in enumerate(robot.joint_names):
 
@@ -466,23 +482,19 @@ class Recorder:
             ref = traj.q_ref[:, j]
             changes = np.flatnonzero(np.diff(ref) != 0) + 1
             rows = np.unique(np.concatenate([[0], changes, [len(t) - 1]]))
-            rec.send_columns(path("q_ref"), indexes=[_times(t[rows])], columns=rr.Scalars.columns(scalars=ref[rows]))
+            self._series(path("q_ref"), t[rows], ref[rows])
             for q, values in (
                 ("q_meas", traj.q_meas[:, j]),
                 ("error_deg", error_deg[:, j]),
                 ("tau_applied", traj.tau_applied[:, j]),
             ):
-                rec.send_columns(path(q), indexes=every, columns=rr.Scalars.columns(scalars=values))
+                self._series(path(q), t, values)
             clipped = np.flatnonzero(~(traj.tau_cmd[:, j] == traj.tau_applied[:, j]))
             if clipped.size:
-                rec.send_columns(
-                    path("tau_cmd"),
-                    indexes=[_times(t[clipped])],
-                    columns=rr.Scalars.columns(scalars=traj.tau_cmd[clipped, j]),
-                )
+                self._series(path("tau_cmd"), t[clipped], traj.tau_cmd[clipped, j])
         if traj.lyapunov is not None:
             rec.log(_path(label, "lyapunov"), rr.SeriesLines(colors=[rgb], names=[label]), static=True)
-            rec.send_columns(_path(label, "lyapunov"), indexes=every, columns=rr.Scalars.columns(scalars=traj.lyapunov))
+            self._series(_path(label, "lyapunov"), t, traj.lyapunov)
         self._poses(label, traj, rgb)
 
     def _poses(self, label: str, traj: Trajectory, rgb: tuple[int, int, int]) -> None:

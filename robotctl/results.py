@@ -295,12 +295,35 @@ def write_tables(
     write_atomic(run_dir / "spec.yaml", lambda p: p.write_text(spec.to_yaml()))
     write_atomic(run_dir / "metrics.csv", lambda p: metrics.to_csv(p, index=False))
     if timeseries is not None:
-        write_atomic(run_dir / "timeseries.parquet", lambda p: timeseries.to_parquet(p, index=False))
+        write_atomic(run_dir / "timeseries.parquet", lambda p: write_parquet(timeseries, p))
     if cartesian is not None:
-        write_atomic(run_dir / CARTESIAN_REFERENCE_FILE, lambda p: cartesian.to_parquet(p, index=False))
+        write_atomic(run_dir / CARTESIAN_REFERENCE_FILE, lambda p: write_parquet(cartesian, p))
     if timeseries is not None or cartesian is not None:
         release_arrow_memory()
     write_json(run_dir / "summary.json", summary)
+
+
+PARQUET_ROWS = 65_536
+"""Rows of a frame converted to Arrow and written at a time (:func:`write_parquet`): 164 s of control at 2.5 ms."""
+
+
+def write_parquet(frame: pd.DataFrame, path: Path) -> None:
+    """``frame.to_parquet(path, index=False)``, the same file to the byte for up to :data:`PARQUET_ROWS` rows;
+    a longer frame is converted and written :data:`PARQUET_ROWS` rows at a time, one row group each, so that
+    Arrow's copy is of one slice, not the whole frame (108 MB of a 600 s run at 400 Hz). It reads back the same."""
+    if len(frame) <= PARQUET_ROWS:
+        frame.to_parquet(path, index=False)
+        return
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    first = pa.Table.from_pandas(frame.iloc[:PARQUET_ROWS], preserve_index=False)
+    with pq.ParquetWriter(path, first.schema, compression="snappy") as writer:  # pandas' compression
+        writer.write_table(first)
+        del first
+        for start in range(PARQUET_ROWS, len(frame), PARQUET_ROWS):
+            part = frame.iloc[start : start + PARQUET_ROWS]
+            writer.write_table(pa.Table.from_pandas(part, schema=writer.schema, preserve_index=False))
 
 
 def release_arrow_memory() -> None:
