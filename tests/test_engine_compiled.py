@@ -1,5 +1,5 @@
-"""The engine's compiled tick (robotctl.sim.compiled): a run of pd, atanh or asinh gives the Python route's numbers
-to the bit, diverges and stops on Ctrl-C where the Python route does, and is the route such a run takes.
+"""The engine's compiled tick (robotctl.sim.compiled): a run of pd, atanh, asinh or pid gives the Python route's
+numbers to the bit, diverges and stops on Ctrl-C where the Python route does, and is the route such a run takes.
 
 Where the extension was not built (no C compiler at install time) every run takes the Python route and these
 tests are skipped, unless ``ROBOTCTL_REQUIRE_COMPILED_TICK=1`` (CI) makes a missing extension a failure.
@@ -17,7 +17,6 @@ import pytest
 import robotctl
 from robotctl.analysis.lyapunov import kinetic_energy
 from robotctl.build import build
-from robotctl.control import build_controller
 from robotctl.control.regulators import ASINH, Asinh
 from robotctl.logs import Status
 from robotctl.sensors import Encoders
@@ -49,13 +48,13 @@ def test_the_extension_is_built_and_finds_mujoco() -> None:
     assert all(isinstance(a, int) and a > 0 for a in compiled.mujoco_functions())
 
 
-@pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml"])
-@pytest.mark.parametrize("variant", ["as shipped", "exact sensors", "no gravity"])
+@pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml", "pid_arm5.yaml"])
+@pytest.mark.parametrize("variant", ["as shipped", "exact sensors", "the other gravity option"])
 def test_a_compiled_run_logs_the_python_routes_numbers(tmp_path: Path, monkeypatch, config: str, variant: str):
     exp = experiment(tmp_path, config, duration=1.2)  # three chunks of ticks
     controller = next(iter(exp.controllers.values()))
-    if variant == "no gravity":
-        controller = type(controller)(controller.gains, gravity_compensation=False)
+    if variant == "the other gravity option":
+        controller = type(controller)(controller.gains, gravity_compensation=not controller.gravity_compensation)
     sensors = Encoders(None) if variant == "exact sensors" else None
     engine = Engine(exp.robot, control_dt=exp.control_dt, sensors=sensors)
     fast, python = both_routes(monkeypatch, engine, controller, exp.schedule)
@@ -95,14 +94,6 @@ def test_ctrl_c_in_a_compiled_run_keeps_the_ticks_before_it(tmp_path: Path, monk
     python = engine.run(controller, exp.schedule)
     assert fast.status[0] == Status.INTERRUPTED and fast.rows[0] == 700
     assert_bit_identical(fast.trajectory(0), python.trajectory(0))
-
-
-def test_a_law_of_another_tick_takes_the_python_route(tmp_path: Path, monkeypatch) -> None:
-    monkeypatch.delenv(compiled.SWITCH, raising=False)
-    exp = experiment(tmp_path, "pd.yaml", duration=0.1)
-    pid = build_controller("pid", {"kp": np.full(3, 50.0), "ki": np.full(3, 1.0), "kd": np.full(3, 5.0)})
-    run = engine_module._Run(Engine(exp.robot, control_dt=exp.control_dt), pid, exp.schedule)
-    assert run.plain and run.compiled is None
 
 
 @pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml"])

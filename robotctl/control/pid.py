@@ -35,6 +35,14 @@ class PID(Controller):
         self.integral = np.zeros(ctx.shape)
         self._dt = ctx.dt
 
+    def tick_operands(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """What :meth:`torque` computes with, after :meth:`reset`: the gains ``(Kp, Ki, Kd)`` stacked, ``(3, B, n)``
+        (contiguous), the integrator (``(B, n)``, updated in place) and the step ``dt`` (s). The engine's compiled
+        tick (:mod:`robotctl.sim.compiled`) runs :meth:`torque`'s operations on them itself."""
+        shape = self.integral.shape
+        gains = np.stack([np.broadcast_to(self.gains[k], shape) for k in self.gain_names])
+        return np.ascontiguousarray(gains), self.integral, self._dt
+
     def torque(self, ctx: ControlContext) -> np.ndarray:
         error = ctx.error
         self.integral += error * self._dt

@@ -1,9 +1,9 @@
-/* The engine's plain tick for the shaped regulators (pd, atanh, asinh) compiled: a chunk of ticks in one call.
+/* The engine's plain tick of the shaped regulators (pd, atanh, asinh) and PID, compiled: a chunk of ticks a call.
  *
  * robotctl/sim/compiled.py is the Python side and says when this route runs and why its numbers are the Python
- * route's to the bit. Here: the operations of robotctl.sim.engine._Run._plain_ticks and ShapedPD.torque, in their
- * order, on the run's own buffers, whose addresses the Python side packs into one int64 array (the Word indices
- * below). The law's shaping function (numpy's arcsinh, robotctl's clipped arctanh) is called back as the Python
+ * route's to the bit. Here: the operations of robotctl.sim.engine._Run._plain_ticks and of ShapedPD.torque or
+ * PID.torque, in their order, on the run's own buffers, whose addresses the Python side packs into one int64 array
+ * (the Word indices below). The law's shaping function (numpy's arcsinh, robotctl's clipped arctanh) is called back as the Python
  * callable it is, so its numbers are numpy's own; every other operation is one IEEE-754 double operation per
  * element (compiled without contraction into fused multiply-adds), as numpy's loops compute them. MuJoCo's
  * functions are the library the bindings loaded (their addresses, from ctypes).
@@ -92,8 +92,8 @@ enum Word {
     W_PER_COUNT,  /* double[n]: rad per count */
     W_INV_DT,     /* double[n]: 1 / dt */
     W_PAIR,       /* double[2n]: the error then the velocity estimate (ControlContext.error_and_qdot) */
-    W_GAINS,      /* double[2n]: Kp then -Kv */
-    W_SHAPED,     /* double[2n]: f(pair), then the gains' products */
+    W_GAINS,      /* the law's gains (W_LAW) */
+    W_SHAPED,     /* double[2n]: f(pair), then the gains' products (LAW_SHAPED) */
     W_STEP,       /* mj_step */
     W_KINEMATICS, /* mj_kinematics */
     W_COMPOS,     /* mj_comPos */
@@ -101,6 +101,9 @@ enum Word {
     W_KINETIC,    /* double[K + 1]: the kinetic energy's log, or 0: none */
     W_ENERGY,     /* double[2]: the simulation's mjData energy (potential, kinetic), after each mj_step that of the
                      state it started from */
+    W_LAW,        /* LAW_SHAPED: ShapedPD.torque (W_GAINS: Kp, -Kv); LAW_PID: PID.torque (W_GAINS: Kp, Ki, Kd) */
+    W_INTEGRAL,   /* double[n]: PID's integral of the error (its own array, carried between ticks) */
+    W_DT,         /* double[1]: PID's integration step, s */
     W_SET_HANDLER, /* _mjPRIVATE_setTlsLogHandler: this thread's log handler, as the bindings set it */
     W_GET_HANDLER, /* _mjPRIVATE_getGlobalLogHandler */
     W_DONE,       /* written: the tick being run (what a Ctrl-C or a MuJoCo error keeps is the ticks before it) */
@@ -108,6 +111,8 @@ enum Word {
 };
 
 #define PTR(words, w) ((double *)(intptr_t)(words)[w])
+
+enum Law { LAW_SHAPED, LAW_PID };
 
 /* ticks(plan, start, stop, shape, pair, shaped, fatal_error) -> stop
  *
@@ -149,7 +154,9 @@ static PyObject *ticks(PyObject *self, PyObject *args) {
     double *kinetic = PTR(w, W_KINETIC);
     const double *energy = PTR(w, W_ENERGY);
     const size_t row = (size_t)n * sizeof(double);
-    const int identity = shape == Py_None;
+    const int identity = shape == Py_None, law = (int)w[W_LAW];
+    double *integral = PTR(w, W_INTEGRAL);
+    const double dt = law == LAW_PID ? *PTR(w, W_DT) : 0.0;
     set_handler_fn set_handler = (set_handler_fn)(intptr_t)w[W_SET_HANDLER];
     get_handler_fn get_handler = (get_handler_fn)(intptr_t)w[W_GET_HANDLER];
     PyThreadState *volatile released = NULL; /* the thread state while MuJoCo steps without the GIL */
@@ -189,16 +196,28 @@ static PyObject *ticks(PyObject *self, PyObject *args) {
             com_pos(gm, gdata[k % 2]);
             rne(gm, gdata[k % 2], 0, bias[k % 2]);
         }
-        /* ShapedPD.torque: shaped = f(pair) * gains; tau = shaped[0] + shaped[1] (+ g) */
-        if (identity) {
-            for (int64_t i = 0; i < 2 * n; i++) shaped_out[i] = pair_mem[i] * gains[i];
-        } else {
-            PyObject *out = PyObject_CallFunctionObjArgs(shape, pair, shaped, NULL);
-            if (out == NULL) goto fail;
-            Py_DECREF(out);
-            for (int64_t i = 0; i < 2 * n; i++) shaped_out[i] = shaped_out[i] * gains[i];
+        if (law == LAW_PID) { /* PID.torque: integral += e dt; tau = (Kp e + Ki integral) - Kd qdot (+ g) */
+            const double *kp = gains, *ki = gains + n, *kd = gains + 2 * n;
+            for (int64_t j = 0; j < n; j++) {
+                double step_e = error[j] * dt;
+                integral[j] = integral[j] + step_e;
+            }
+            for (int64_t j = 0; j < n; j++) {
+                double p = kp[j] * error[j], i = ki[j] * integral[j], dq = kd[j] * qdot[j];
+                double pi = p + i;
+                tau[j] = pi - dq;
+            }
+        } else { /* ShapedPD.torque: shaped = f(pair) * gains; tau = shaped[0] + shaped[1] (+ g) */
+            if (identity) {
+                for (int64_t i = 0; i < 2 * n; i++) shaped_out[i] = pair_mem[i] * gains[i];
+            } else {
+                PyObject *out = PyObject_CallFunctionObjArgs(shape, pair, shaped, NULL);
+                if (out == NULL) goto fail;
+                Py_DECREF(out);
+                for (int64_t i = 0; i < 2 * n; i++) shaped_out[i] = shaped_out[i] * gains[i];
+            }
+            for (int64_t j = 0; j < n; j++) tau[j] = shaped_out[j] + shaped_out[n + j];
         }
-        for (int64_t j = 0; j < n; j++) tau[j] = shaped_out[j] + shaped_out[n + j];
         if (gravity) {
             const double *gk = g[k % 2];
             for (int64_t j = 0; j < n; j++) tau[j] = tau[j] + gk[j];

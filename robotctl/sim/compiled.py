@@ -1,16 +1,17 @@
-"""The plain tick of the shaped regulators in one compiled call per chunk (the C extension ``robotctl.sim._tick``).
+"""The plain tick of pd, atanh, asinh and pid in one compiled call per chunk (the C extension ``robotctl.sim._tick``).
 
-A single rollout on the plain route (:meth:`robotctl.sim.engine._Run._plain_route`) of ``pd``, ``atanh`` or
-``asinh`` (any law whose torque is :meth:`ShapedPD.torque <robotctl.control.regulators.ShapedPD.torque>`) runs
-its ticks in ``_tick.c``: the logs, the encoders, the backward difference, the error, g(q) by the same three
-MuJoCo calls, the law's arithmetic, the command's log and ``mj_step``, on the run's own buffers, with no Python
-in between but the law's shaping function (numpy's ``arcsinh``, robotctl's clipped ``arctanh``), which is
-called back as it is. The numbers are the Python route's to the bit: every other operation is one IEEE-754
-double operation per element in the Python route's order (compiled without fused multiply-adds), and MuJoCo's
-functions are the ones the bindings call. A test compares every logged array of both routes for each law, with
-and without encoders and gravity compensation. On an engine made with ``kinetic_energy`` the route also logs the
-arm's kinetic energy at each tick, which MuJoCo computes in the tick's first physics step (the Lyapunov
-function's, :mod:`robotctl.analysis.lyapunov`, the same numbers).
+A single rollout on the plain route (:meth:`robotctl.sim.engine._Run._plain_route`) of ``pd``, ``atanh``,
+``asinh`` (any law whose torque is :meth:`ShapedPD.torque <robotctl.control.regulators.ShapedPD.torque>`) or
+``pid`` (:meth:`PID.torque <robotctl.control.pid.PID.torque>`) runs its ticks in ``_tick.c``: the logs, the
+encoders, the backward difference, the error, g(q) by the same three MuJoCo calls, the law's arithmetic, the
+command's log and ``mj_step``, on the run's own buffers, with no Python in between but a shaped law's shaping
+function (numpy's ``arcsinh``, robotctl's clipped ``arctanh``), which is called back as it is. The numbers are
+the Python route's to the bit: every other operation is one IEEE-754 double operation per element in the Python
+route's order (compiled without fused multiply-adds), and MuJoCo's functions are the ones the bindings call. A
+test compares every logged array of both routes for each law, with and without encoders and gravity
+compensation. On an engine made with ``kinetic_energy`` the route also logs the arm's kinetic energy at each
+tick, which MuJoCo computes in the tick's first physics step (the Lyapunov function's,
+:mod:`robotctl.analysis.lyapunov`, the same numbers).
 
 The extension is built when robotctl is installed (``setup.py``; optional: without a C compiler the install
 succeeds and every run takes the Python route, with the same numbers, about 1.25 times slower). The
@@ -35,6 +36,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from robotctl.control.pid import PID
 from robotctl.control.regulators import ShapedPD
 
 if TYPE_CHECKING:
@@ -49,6 +51,10 @@ SWITCH = "ROBOTCTL_COMPILED_TICK"
 """Environment variable: ``0`` turns the compiled route off."""
 
 _LIBRARIES = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+
+LAW_SHAPED, LAW_PID = 0, 1
+"""The laws the compiled tick computes (``_tick.c``'s ``enum Law``): :meth:`ShapedPD.torque
+<robotctl.control.regulators.ShapedPD.torque>` and :meth:`PID.torque <robotctl.control.pid.PID.torque>`."""
 
 
 FUNCTIONS = ("mj_step", "mj_kinematics", "mj_comPos", "mj_rne")
@@ -91,8 +97,14 @@ class CompiledTicks:
 
     def __init__(self, run: _Run) -> None:
         controller, physics, engine = run.controller, run.physics, run.engine
-        pair, gains, shaped, self._shape = controller.tick_operands()
-        self._pair, self._shaped = pair, shaped
+        if isinstance(controller, PID):
+            gains, integral, dt = controller.tick_operands()
+            law, pair, shaped, self._shape, dt_buffer = LAW_PID, run.ctx.error_and_qdot, None, None, np.array([dt])
+        else:
+            pair, gains, shaped, self._shape = controller.tick_operands()
+            law, integral, dt_buffer = LAW_SHAPED, None, None
+        self._pair, self._shaped = pair, pair if shaped is None else shaped
+        self._law_arrays = (gains, integral, dt_buffer)  # alive as long as the plan points into them
         m, d = physics.step_args(None, engine.substeps)[:2]
         gravity = run.slots is not None
         if gravity:
@@ -115,8 +127,10 @@ class CompiledTicks:
             _address(measured[0]), _address(measured[1]), _address(physics.q), _address(physics.v),
             _address(run.ctx.tau), _address(run.ref), _address(run.q_true), _address(run.qdot_true),
             _address(run.tau_cmd), _address(per_rad), _address(per_count), _address(run.inv_dt),
-            _address(pair), _address(gains), _address(shaped), *mujoco_functions()[: len(FUNCTIONS)],
+            _address(pair), _address(gains), 0 if shaped is None else _address(shaped),
+            *mujoco_functions()[: len(FUNCTIONS)],
             0 if self.kinetic is None else _address(self.kinetic), 0 if energy is None else _address(energy),
+            law, 0 if integral is None else _address(integral), 0 if dt_buffer is None else _address(dt_buffer),
             *mujoco_functions()[len(FUNCTIONS) :], 0,
         ]  # fmt: skip
         self.plan = np.array(words, dtype=np.int64)
@@ -127,7 +141,7 @@ class CompiledTicks:
     def of(cls, run: _Run) -> CompiledTicks | None:
         """The compiled ticks of ``run`` (already on the plain route), or None where the route does not apply."""
         controller = run.controller
-        if not available() or type(controller).torque is not ShapedPD.torque:
+        if not available() or type(controller).torque not in (ShapedPD.torque, PID.torque):
             return None
         if controller.gravity_compensation != (run.slots is not None):
             return None
