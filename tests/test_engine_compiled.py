@@ -7,6 +7,7 @@ tests are skipped, unless ``ROBOTCTL_REQUIRE_COMPILED_TICK=1`` (CI) makes a miss
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 from pathlib import Path
@@ -71,9 +72,10 @@ def test_a_compiled_run_that_diverges_stops_at_the_python_routes_tick(tmp_path: 
     assert_bit_identical(fast.trajectory(0), python.trajectory(0))
 
 
-def test_ctrl_c_in_a_compiled_run_keeps_the_ticks_before_it(tmp_path: Path, monkeypatch) -> None:
+@pytest.mark.parametrize("size", [1, 3])
+def test_ctrl_c_in_a_compiled_run_keeps_the_ticks_before_it(tmp_path: Path, monkeypatch, size: int) -> None:
     """A KeyboardInterrupt raised in the law's shaping function at tick 700 (the second chunk): both routes keep
-    ticks 0-699, mark the run interrupted and log the same numbers."""
+    ticks 0-699, mark the rollouts interrupted and log the same numbers."""
     calls = []
 
     def interrupting(x: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -85,15 +87,16 @@ def test_ctrl_c_in_a_compiled_run_keeps_the_ticks_before_it(tmp_path: Path, monk
     monkeypatch.setattr(Asinh, "shaping", dataclasses.replace(ASINH, into=interrupting))
     exp = experiment(tmp_path, "asinh.yaml", duration=2.0)
     controller = next(iter(exp.controllers.values()))
-    engine = Engine(exp.robot, control_dt=exp.control_dt)
+    engine = exp.engine(size)
     monkeypatch.delenv(compiled.SWITCH, raising=False)
     assert engine_module._Run(engine, controller, exp.schedule).compiled is not None
     fast = engine.run(controller, exp.schedule)
     calls.clear()
     monkeypatch.setenv(compiled.SWITCH, "0")
     python = engine.run(controller, exp.schedule)
-    assert fast.status[0] == Status.INTERRUPTED and fast.rows[0] == 700
-    assert_bit_identical(fast.trajectory(0), python.trajectory(0))
+    assert list(fast.status) == [Status.INTERRUPTED] * size and list(fast.rows) == [700] * size
+    for i in range(size):
+        assert_bit_identical(fast.trajectory(i), python.trajectory(i))
 
 
 @pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml"])
@@ -130,3 +133,54 @@ def test_an_arm_with_joints_it_does_not_control_logs_no_kinetic_energy(monkeypat
     assert exp.robot.model.nq > exp.robot.n_joints
     assert engine_module._Run(engine, controller, exp.schedule).compiled is not None
     assert engine.run(controller, exp.schedule).kinetic_energy is None
+
+
+def batch_of(exp, size: int, *, seed: int = 1):
+    """The experiment's law with gains of its own for each of ``size`` rollouts (as a tuning iteration has), and
+    a model of its own for each (its last body's mass scaled, as a payload sweep has)."""
+    law = next(iter(exp.controllers.values()))
+    rng = np.random.default_rng(seed)
+    gains = {k: v * rng.uniform(0.5, 1.5, (size, len(v))) for k, v in law.gains.items()}
+    models = []
+    for scale in rng.uniform(0.8, 1.3, size):
+        m = copy.deepcopy(exp.robot.model)
+        m.body_mass[-1] *= scale
+        models.append(m)
+    return law.with_gains(gains), models
+
+
+@pytest.mark.parametrize("config", ["pd.yaml", "asinh.yaml", "atanh.yaml", "pid_arm5.yaml"])
+@pytest.mark.parametrize("energy", [False, True], ids=["", "kinetic energy"])
+def test_a_compiled_batch_logs_the_python_routes_numbers(tmp_path: Path, monkeypatch, config: str, energy: bool):
+    """B rollouts, each with gains and a model of its own, stepped by the batch: the same numbers on both routes, the
+    kinetic energy the batch computes as it steps included."""
+    exp = experiment(tmp_path, config, duration=1.2)
+    controller, models = batch_of(exp, 5)
+    engine = Engine(exp.robot, control_dt=exp.control_dt, size=5, models=models, kinetic_energy=energy)
+    fast, python = both_routes(monkeypatch, engine, controller, exp.schedule)
+    assert (fast.kinetic_energy is not None) == energy
+    if energy:
+        assert np.array_equal(fast.kinetic_energy, python.kinetic_energy, equal_nan=True)
+    for i in range(5):
+        assert_bit_identical(fast.trajectory(i), python.trajectory(i))
+
+
+def test_in_a_compiled_batch_a_diverging_rollout_stops_and_the_others_go_on(tmp_path: Path, monkeypatch) -> None:
+    exp = experiment(tmp_path, "pd.yaml", duration=1.2)
+    law = next(iter(exp.controllers.values()))
+    kp = np.stack([law.gains["kp"], np.full(3, np.inf), law.gains["kp"]])
+    controller = law.with_gains({"kp": kp, "kv": np.stack([law.gains["kv"]] * 3)})
+    fast, python = both_routes(monkeypatch, exp.engine(3), controller, exp.schedule)
+    assert list(fast.status) == [Status.OK, Status.DIVERGED, Status.OK]
+    for i in range(3):
+        assert_bit_identical(fast.trajectory(i), python.trajectory(i))
+
+
+def test_a_batch_on_several_threads_keeps_the_python_route(tmp_path: Path, monkeypatch) -> None:
+    """The compiled tick steps a batch through its own step on the calling thread's schedule; with threads the
+    Python route runs it, as before."""
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    exp = experiment(tmp_path, "asinh.yaml", duration=0.1)
+    controller = next(iter(exp.controllers.values()))
+    assert engine_module._Run(exp.engine(4), controller, exp.schedule).compiled is not None
+    assert engine_module._Run(exp.engine(4, threads=2), controller, exp.schedule).compiled is None

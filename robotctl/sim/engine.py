@@ -120,6 +120,7 @@ class Engine:
             robot, self.size, threads=threads, models=physics_models, kinetic_energy=kinetic_energy
         )
         self._gravity: tuple[Gravity, Gravity] | None = None
+        self._gravity_rows: list[Gravity] | None = None
         self.evaluators = Evaluators(robot, self.size)
         """The nominal model's evaluators of the context fields laws ask for (:mod:`robotctl.sim.requests`)."""
 
@@ -128,6 +129,13 @@ class Engine:
         if self._gravity is None:
             self._gravity = (Gravity(self.robot, self.size), Gravity(self.robot, self.size))
         return self._gravity
+
+    def gravity_rows(self) -> list[Gravity]:
+        """One evaluator of the nominal model's g(q) per rollout (each an ``MjData`` and its three MuJoCo calls), for
+        the compiled tick of a batch (:mod:`robotctl.sim.compiled`); made on first use and kept."""
+        if self._gravity_rows is None:
+            self._gravity_rows = [Gravity(self.robot, 1) for _ in range(self.size)]
+        return self._gravity_rows
 
     def run(
         self, controller: Controller, schedule: Schedule | Sequence[Schedule], *, progress: Progress | None = None
@@ -284,28 +292,33 @@ class _Run:
                 checked_reset(controller, self.ctx)
             except LawFault as fault:
                 self.fault = fault
-        self.compiled = CompiledTicks.of(self) if self.plain else None
+        self.compiled = CompiledTicks.of(self) if self._seamless() else None
         """The plain route's ticks in one compiled call per chunk, where they apply (:mod:`robotctl.sim.compiled`)."""
         if self.compiled is not None and self.compiled.kinetic is not None:
             self.kinetic = self.compiled.kinetic
 
-    def _plain_route(self) -> bool:
-        """Whether the ticks take :meth:`_plain_ticks`: one rollout whose joints and actuators are contiguous, under
-        a law robotctl ships that asks for nothing but (perhaps) g(q), without noise, delay or a moving reference."""
-        gravity = self.slots is None or (not self.copy_gravity and all(s.data is not None for s in self.slots))
+    def _seamless(self) -> bool:
+        """Whether the run uses none of the tick's seams: rollouts whose joints and actuators are contiguous, under a
+        law robotctl ships that asks for nothing but (perhaps) g(q), without noise, delay or a moving reference."""
         return (
-            self.shape[0] == 1
-            and isinstance(self.physics, DataPhysics)
-            and self.physics.q is not None
+            self.physics.q is not None
             and self.physics.v is not None
-            and self.direct_ctrl
+            and self.physics.ctrl is not None
+            and not self.delay
             and self.noise is None
             and self.rates is None
             and self.requested is None
             and self.cartesian is None
             and not self.user_law
-            and gravity
         )
+
+    def _plain_route(self) -> bool:
+        """Whether the ticks take :meth:`_plain_ticks`: one rollout on its ``MjData``, without seams
+        (:meth:`_seamless`), its torque written into the controls, its g(q), if used, the two slots' three MuJoCo
+        calls."""
+        gravity = self.slots is None or (not self.copy_gravity and all(s.data is not None for s in self.slots))
+        one = self.shape[0] == 1 and isinstance(self.physics, DataPhysics) and self.direct_ctrl
+        return one and self._seamless() and gravity
 
     def execute(self, progress: Progress | None) -> Rollouts:
         """Every chunk of ticks, then the closing sample; Ctrl-C and divergence end rollouts early.
@@ -336,7 +349,7 @@ class _Run:
                         progress(k, K)
                 if self.active.any() and self._ticks(K, K + 1, closing=True) == K:
                     return self._failed(K) if self.fault is not None else self._interrupted(K)
-                if self.active.any() and self.compiled is not None and self.kinetic is not None:
+                if self.active.any() and self.compiled is not None and self.compiled.kinetic is not None:
                     self.kinetic[K] = self.physics.kinetic_energy_now()  # (no physics step starts from it)
             except KeyboardInterrupt:
                 return self._interrupted(k)
@@ -425,7 +438,7 @@ class _Run:
                 try:
                     step(s0, s1, s2)
                 except SimulationError as failure:  # some of a batch's rollouts failed in tick k; the others ran it
-                    self.mujoco_failed(start, k, self._failing(failure, stepping=True))
+                    self.mujoco_failed(start, k, self.failing(failure, stepping=True))
                     if not self.active.any():
                         return stop
                     ids = self.ids
@@ -437,7 +450,7 @@ class _Run:
             self.fault = fault
             return k
         except (mujoco.FatalError, SimulationError) as failure:  # MuJoCo could not go on (its arena ran out, say)
-            self.mujoco_failed(start, k, self._failing(failure), closing=closing)
+            self.mujoco_failed(start, k, self.failing(failure), closing=closing)
         return stop
 
     def _plain_ticks(self, start: int, stop: int) -> int:
@@ -515,7 +528,7 @@ class _Run:
             self.status[i], self.rows[i], self.messages[i] = Status.FAILED, k, message
         return self._rollouts()
 
-    def _failing(self, error: Exception, *, stepping: bool = False) -> dict[int, str]:
+    def failing(self, error: Exception, *, stepping: bool = False) -> dict[int, str]:
         """The rollouts a MuJoCo error (``mujoco.FatalError`` of one rollout, ``mujoco.batch.SimulationError`` of some
         of a batch's) stopped, with each one's message. ``stepping``: the error came from the physics step of a
         batch, which names the simulations that failed (the others ran the step); otherwise the tick was cut short,
