@@ -56,3 +56,59 @@ def test_a_ctrl_c_on_a_thread_other_than_the_main_one_stops_the_workers(tmp_path
         timeout=120,  # a bound on a hang, not a wait: the event is the process's exit
     )
     assert (done.returncode, done.stdout) == (0, "interrupted\n"), done.stderr
+
+
+SWALLOWED_IN_A_FINALISER = """
+import signal, sys, time
+from pathlib import Path
+
+from robotctl.execution.local import LocalBackend
+
+ready = Path(sys.argv[1])
+
+
+def endless(shared, item):
+    ready.touch()
+    while True:
+        time.sleep(0.01)
+
+
+class Finalised:
+    def __del__(self):  # Python runs the Ctrl-C's handler in here, and swallows its KeyboardInterrupt
+        signal.raise_signal(signal.SIGINT)
+        for _ in range(10000):
+            pass
+
+
+def submitted(item):
+    if item == 2:
+        while not ready.exists():
+            time.sleep(0.01)
+        Finalised()
+
+
+backend = LocalBackend(None, workers=2)
+try:
+    for _ in backend.as_completed(endless, [1, 2], submitted=submitted):
+        pass
+except KeyboardInterrupt:
+    print("interrupted")
+finally:
+    backend.close()
+"""
+
+
+@pytest.mark.processes
+def test_a_ctrl_c_whose_interrupt_a_finaliser_swallowed_still_stops_the_workers(tmp_path: Path) -> None:
+    """Python swallows an exception raised in ``__del__`` (as the garbage collector may run one at any moment): the
+    backend's wait raises the Ctrl-C again. Without it the command waits for ever, as a sweep once did in CI."""
+    script = tmp_path / "swallowed.py"
+    script.write_text(SWALLOWED_IN_A_FINALISER)
+    done = subprocess.run(
+        [sys.executable, str(script), str(tmp_path / "ready")],
+        capture_output=True,
+        text=True,
+        timeout=120,  # a bound on a hang, not a wait: the event is the process's exit
+    )
+    assert (done.returncode, done.stdout) == (0, "interrupted\n"), done.stderr
+    assert "Exception ignored" in done.stderr and "KeyboardInterrupt" in done.stderr  # it was swallowed once
