@@ -1,4 +1,5 @@
-"""The local backend's forked workers: a Ctrl-C is handled whichever of the process's threads the kernel gives it."""
+"""The local backend's forked workers: a Ctrl-C stops them whichever of the process's threads the kernel gives it,
+and even when Python swallowed the ``KeyboardInterrupt`` it first raised."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-INTERRUPTED_FROM_ANOTHER_THREAD = """
+ENDLESS_WORK = """
 import signal, sys, threading, time
 from pathlib import Path
 
@@ -21,8 +22,10 @@ def endless(shared, item):
     ready.touch()
     while True:
         time.sleep(0.01)
+"""
+"""The start of each script: two items of endless work; a worker touches ``ready`` (argv[1]) when it has begun."""
 
-
+INTERRUPTED_FROM_ANOTHER_THREAD = """
 def interrupt_on_this_thread():
     while not ready.exists():
         time.sleep(0.01)
@@ -43,36 +46,7 @@ finally:
     backend.close()
 """
 
-
-@pytest.mark.processes
-@pytest.mark.parametrize("call", ["as_completed", "map"])
-def test_a_ctrl_c_on_a_thread_other_than_the_main_one_stops_the_workers(tmp_path: Path, call: str) -> None:
-    script = tmp_path / "interrupted.py"
-    script.write_text(INTERRUPTED_FROM_ANOTHER_THREAD)
-    done = subprocess.run(
-        [sys.executable, str(script), str(tmp_path / "ready"), call],
-        capture_output=True,
-        text=True,
-        timeout=120,  # a bound on a hang, not a wait: the event is the process's exit
-    )
-    assert (done.returncode, done.stdout) == (0, "interrupted\n"), done.stderr
-
-
 SWALLOWED_IN_A_FINALISER = """
-import signal, sys, time
-from pathlib import Path
-
-from robotctl.execution.local import LocalBackend
-
-ready = Path(sys.argv[1])
-
-
-def endless(shared, item):
-    ready.touch()
-    while True:
-        time.sleep(0.01)
-
-
 class Finalised:
     def __del__(self):  # Python runs the Ctrl-C's handler in here, and swallows its KeyboardInterrupt
         signal.raise_signal(signal.SIGINT)
@@ -98,17 +72,29 @@ finally:
 """
 
 
-@pytest.mark.processes
-def test_a_ctrl_c_whose_interrupt_a_finaliser_swallowed_still_stops_the_workers(tmp_path: Path) -> None:
-    """Python swallows an exception raised in ``__del__`` (as the garbage collector may run one at any moment): the
-    backend's wait raises the Ctrl-C again. Without it the command waits for ever, as a sweep once did in CI."""
-    script = tmp_path / "swallowed.py"
-    script.write_text(SWALLOWED_IN_A_FINALISER)
+def run_interrupted(tmp_path: Path, scenario: str, *args: str) -> subprocess.CompletedProcess:
+    """The script of :data:`ENDLESS_WORK` and ``scenario`` run to its end; it must print ``interrupted`` and exit 0."""
+    script = tmp_path / "interrupted.py"
+    script.write_text(ENDLESS_WORK + scenario)
     done = subprocess.run(
-        [sys.executable, str(script), str(tmp_path / "ready")],
+        [sys.executable, str(script), str(tmp_path / "ready"), *args],
         capture_output=True,
         text=True,
         timeout=120,  # a bound on a hang, not a wait: the event is the process's exit
     )
     assert (done.returncode, done.stdout) == (0, "interrupted\n"), done.stderr
+    return done
+
+
+@pytest.mark.processes
+@pytest.mark.parametrize("call", ["as_completed", "map"])
+def test_a_ctrl_c_on_a_thread_other_than_the_main_one_stops_the_workers(tmp_path: Path, call: str) -> None:
+    run_interrupted(tmp_path, INTERRUPTED_FROM_ANOTHER_THREAD, call)
+
+
+@pytest.mark.processes
+def test_a_ctrl_c_whose_interrupt_a_finaliser_swallowed_still_stops_the_workers(tmp_path: Path) -> None:
+    """Python swallows an exception raised in ``__del__`` (as the garbage collector may run one at any moment): the
+    backend's wait has the Ctrl-C handled again. Without it the command waits for ever, as a sweep twice did."""
+    done = run_interrupted(tmp_path, SWALLOWED_IN_A_FINALISER)
     assert "Exception ignored" in done.stderr and "KeyboardInterrupt" in done.stderr  # it was swallowed once
