@@ -24,7 +24,7 @@ from mujoco import batch as mjbatch
 
 from robotctl.control import Controller, ShapedPD
 from robotctl.logs import Trajectory
-from robotctl.sim.physics import energy_model
+from robotctl.sim.physics import energy_model, reduced_model
 
 if TYPE_CHECKING:
     from robotctl.robot import Robot
@@ -42,28 +42,16 @@ whatever the rows: 128 rows are the fastest measured (reyes_3dof, AMD EPYC Zen 4
 def _energy_batch(models: Sequence[mujoco.MjModel], rows: int) -> mjbatch.Batch:
     """A batch of ``rows`` simulations (row ``i`` on ``models[i]``, or all on ``models[0]``) that computes
     kinetic energy (``mj_energyVel``) when forwarded to the velocity stage, with everything that does
-    not enter M(q) switched off."""
+    not enter M(q) switched off (:func:`~robotctl.sim.physics.reduced_model`)."""
 
     def reduced(m: mujoco.MjModel) -> mujoco.MjModel:
-        m = energy_model(m)
-        for bit in _NOT_IN_ENERGY:
-            m.opt.disableflags |= int(bit)
-        return m
+        return reduced_model(energy_model(m))
 
     batch = mjbatch.Batch(reduced(models[0]), rows, 1)
     if len(models) > 1:
         batch.set_models([reduced(m) for m in models])
     batch.reset(stage=int(mujoco.mjtStage.mjSTAGE_NONE))
     return batch
-
-
-_NOT_IN_ENERGY = (
-    mujoco.mjtDisableBit.mjDSBL_CONSTRAINT,
-    mujoco.mjtDisableBit.mjDSBL_ACTUATION,
-    mujoco.mjtDisableBit.mjDSBL_SENSOR,
-    mujoco.mjtDisableBit.mjDSBL_SPRING,
-    mujoco.mjtDisableBit.mjDSBL_DAMPER,
-)
 
 
 def kinetic_energy(robot: Robot, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:

@@ -195,7 +195,7 @@ class CompiledTicks:
         controller, physics = run.controller, run.physics
         if not available() or type(controller).torque not in (ShapedPD.torque, PID.torque):
             return None
-        if controller.gravity_compensation != (run.slots is not None) or run.active.dtype != np.bool_:
+        if controller.gravity_compensation != (run.slots is not None):
             return None
         if run.shape[0] == 1 and not run.plain:
             return None

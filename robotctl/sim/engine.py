@@ -84,8 +84,9 @@ class Engine:
     layout and time step; :meth:`Robot.adopt` checks it and normalises a copy). The models are
     copied when the engine is made: later edits are not seen. ``kinetic_energy``: B > 1 rollouts also log the
     arm's kinetic energy at every tick, MuJoCo's ``mj_energyVel`` of the true state as the physics computes it
-    (:attr:`Rollouts.kinetic_energy <robotctl.sim.rollouts.Rollouts.kinetic_energy>`); a single rollout logs it
-    on the compiled route (:mod:`robotctl.sim.compiled`) when its controlled joints are all the arm's, else none.
+    (:attr:`Rollouts.kinetic_energy <robotctl.sim.rollouts.Rollouts.kinetic_energy>`), when the controlled joints
+    are all the arm's (:func:`~robotctl.sim.physics.make_physics`); a single rollout only on the compiled route
+    (:mod:`robotctl.sim.compiled`). Otherwise none is logged.
     """
 
     def __init__(

@@ -267,12 +267,13 @@ def make_physics(
     """One ``MjData`` for a single rollout, a :class:`~mujoco.batch.Batch` for more (bit-identical numbers).
 
     ``kinetic_energy`` asks a batch to compute :attr:`Physics.energy` as it steps, and a single rollout to compute
-    :attr:`DataPhysics.step_energy` (when the controlled joints are the whole of ``qpos`` and ``qvel``, so that the
-    energy of the state is the energy of the controlled joints').
+    :attr:`DataPhysics.step_energy`, when the controlled joints are the whole of ``qpos`` and ``qvel``: only then is
+    the energy of the state the controlled joints' (what :mod:`robotctl.analysis.lyapunov` computes from their logs),
+    so that a rollout's numbers do not depend on the size of its batch.
     """
+    kinetic_energy = kinetic_energy and robot.model.nq == robot.model.nv == robot.n_joints
     if size == 1:
-        whole = robot.model.nq == robot.model.nv == robot.n_joints  # the Lyapunov energy's state is all there is
-        return DataPhysics(robot, None if models is None else models[0], kinetic_energy=kinetic_energy and whole)
+        return DataPhysics(robot, None if models is None else models[0], kinetic_energy=kinetic_energy)
     return BatchPhysics(robot, size, threads=threads, models=models, kinetic_energy=kinetic_energy)
 
 

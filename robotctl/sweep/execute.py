@@ -61,7 +61,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
             raise KeyboardInterrupt  # Ctrl-C reached the engine: this unit is not finished, and not written
         energy = None
         if isinstance(controller, ShapedPD):
-            energy = rollouts.kinetic_energy  # None for a unit of one sample (B = 1 logs none)
+            energy = rollouts.kinetic_energy  # None where the engine logged none (robotctl.sim.physics.make_physics)
             if energy is None:
                 energy = rollout_kinetic_energy(robot, rollouts.q_true, rollouts.qdot_true, models)
         limits = engine.torque_limits
