@@ -376,23 +376,32 @@ def run_metrics(traj: Trajectory, schedule: Schedule, *, label: str, ms: Metrics
     """One row per segment (column ``segment``: "0", "1", ...), plus a ``mean`` row when there are several."""
     import pandas as pd  # the tables' library, loaded when a table is made (tuning needs none)
 
+    return pd.DataFrame(metrics_records(traj, schedule, label=label, ms=ms))
+
+
+def metrics_records(
+    traj: Trajectory, schedule: Schedule, *, label: str, ms: MetricsSettings
+) -> list[dict[str, float | int | str]]:
+    """The rows of :func:`run_metrics` as records (column -> value), for a table of many runs made at once
+    (a sweep unit's, :func:`robotctl.sweep.execute.run_unit`: one frame instead of one a run)."""
     rows = [
         {"controller": label, "segment": str(i), **segment_metrics(traj, seg, ms)}
         for i, seg in enumerate(schedule.segments)
     ]
-    frame = pd.DataFrame(rows)
     if len(rows) > 1:
-        frame = pd.concat([frame, _mean_row(frame, label, traj.status)], ignore_index=True)
+        rows.append(_mean_row(rows, label, traj.status))
     if any(seg.moving for seg in schedule.segments) and len(traj.time) > 1:
-        whole = np.full(len(frame), np.nan)
-        whole[-1] = l2_index(traj.time, np.degrees(traj.q_ref - traj.q_true))
-        frame["tracking_l2_deg"] = whole
-    return frame
+        columns = dict.fromkeys(c for row in rows for c in row)  # every row's, so that this one comes last
+        rows = [{**{c: row.get(c, np.nan) for c in columns}, "tracking_l2_deg": np.nan} for row in rows]
+        rows[-1]["tracking_l2_deg"] = l2_index(traj.time, np.degrees(traj.q_ref - traj.q_true))
+    return rows
 
 
-def _mean_row(frame: pd.DataFrame, label: str, status: str) -> pd.DataFrame:
+def _mean_row(rows: list[dict[str, float | int | str]], label: str, status: str) -> dict[str, float | int | str]:
+    """The ``mean`` row of a run's segment rows: the mean of every number (tick counts summed), the worst verdict."""
     import pandas as pd
 
+    frame = pd.DataFrame(rows)
     numeric = frame.select_dtypes("number")
     mean = numeric.mean()
     for col in ("saturated_ticks", "atanh_clipped_ticks"):
@@ -400,11 +409,10 @@ def _mean_row(frame: pd.DataFrame, label: str, status: str) -> pd.DataFrame:
     mean["t_start"], mean["t_end"] = frame["t_start"].min(), frame["t_end"].max()
     if "cartesian_error_m" in numeric:
         mean["max_cartesian_error_m"] = numeric["cartesian_error_m"].max()
-    row = {
+    return {
         "controller": label,
         "segment": "mean",
         **mean.to_dict(),
         "status": status,
         "verdict": worst(list(frame["verdict"])),
     }
-    return pd.DataFrame([row])

@@ -24,7 +24,7 @@ from robotctl.control import ShapedPD
 from robotctl.end_effector import ee_pose_function
 from robotctl.kinematics import ee_position_function
 from robotctl.logs import Status
-from robotctl.metrics import MetricsSettings, run_metrics
+from robotctl.metrics import MetricsSettings, metrics_records
 from robotctl.robot import Robot
 from robotctl.sweep.plan import SweepPlan, Unit, unit_experiments
 from robotctl.sweep.store import SAMPLE, UNIT
@@ -52,7 +52,7 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
     engine = batch_engine(samples, kinetic_energy=shaped)  # the Lyapunov functions' kinetic energy, as it steps
     models = simulated_models(samples)
     ee_position, ee_pose = ee_position_function(robot, schedules), ee_pose_function(robot, schedules)
-    frames, rows_of = [], []
+    records, rows_of = [], []
     for label, first in samples[0].controllers.items():
         each = [s.controllers[label] for s in samples]
         controller = first.with_gains({g: np.stack([c.gains[g] for c in each]) for g in first.gains})
@@ -78,11 +78,12 @@ def run_unit(plan: SweepPlan, unit: Unit) -> pd.DataFrame:
                 ee_position=ee_position,
                 ee_pose=ee_pose,
             )
-            frame = run_metrics(traj, sample.schedule, label=label, ms=ms)
-            frame[MESSAGE] = traj.message  # why a run failed or diverged (empty when it finished)
-            rows_of.append(np.full(len(frame), i))
-            frames.append(frame)
-    return _with_parameters(pd.concat(frames, ignore_index=True), np.concatenate(rows_of), plan, unit, robot)
+            run_rows = metrics_records(traj, sample.schedule, label=label, ms=ms)
+            for row in run_rows:
+                row[MESSAGE] = traj.message  # why a run failed or diverged (empty when it finished)
+            rows_of.append(np.full(len(run_rows), i))
+            records.extend(run_rows)
+    return _with_parameters(pd.DataFrame(records), np.concatenate(rows_of), plan, unit, robot)
 
 
 def _with_parameters(
