@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -28,6 +28,9 @@ from robotctl.logs import Status, Trajectory
 from robotctl.metrics import MetricsSettings, run_metrics
 from robotctl.results import cartesian_reference_frame, new_run_dir, timeseries_frame, versions, write_tables
 from robotctl.spec import Spec
+
+if TYPE_CHECKING:
+    from robotctl.analysis.check import CheckReport
 
 Progress = Callable[[str, int, int], None]
 """``progress(controller_label, done_ticks, total_ticks)``."""
@@ -78,6 +81,7 @@ def run(
     spawn: bool = False,
     force: bool = False,
     rerun: bool | None = None,
+    check: CheckReport | None = None,
 ) -> RunResult:
     """Run every controller of ``spec`` (a :class:`Spec`, a YAML path, a built-in experiment's name, or a built
     experiment) and write the run folder: what ``robotctl run`` does, with its options and defaults.
@@ -85,7 +89,10 @@ def run(
     ``out`` overrides the run folder (a folder that already holds files is refused unless ``force``);
     ``write=False`` keeps everything in memory. ``spawn`` opens a rerun viewer and streams each
     controller to it as soon as it has run (needs a display). ``rerun``: write ``run.rrd`` or not
-    (None: the spec's ``outputs.rerun``; ``robotctl run --no-rerun`` is False).
+    (None: the spec's ``outputs.rerun``; ``robotctl run --no-rerun`` is False). ``check``: the experiment's check
+    (:func:`~robotctl.analysis.check.check_experiment`) where the caller made it already (``robotctl run`` prints its
+    line before the run), for the report; None: made here before the run, when a report is written (a law that
+    raises where the check evaluates it then stops the run before it starts, as ``robotctl run`` does).
     """
     if isinstance(spec, Experiment):
         exp, spec = spec, spec.spec
@@ -102,6 +109,10 @@ def run(
         from robotctl.recording import require_display
 
         require_display()
+    if write and spec.outputs.report and check is None:
+        from robotctl.analysis.check import check_experiment
+
+        check = check_experiment(exp)  # once, before the logs exist: its modelled run's memory never adds to theirs
     run_dir = new_run_dir(spec, out, force=force) if write else None
     resolved = exp.resolved_spec()  # what spec.yaml, the recording and the digest say
     recorder = _recorder(resolved, exp, run_dir, spawn=spawn)
@@ -136,7 +147,7 @@ def run(
         if traj.status == Status.INTERRUPTED or held.caught:
             break
     with held:  # from here on Ctrl-C waits until the run folder is complete
-        result = _finish(resolved, exp, trajectories, walls, _time.perf_counter() - started, run_dir, recorder)
+        result = _finish(resolved, exp, trajectories, walls, _time.perf_counter() - started, run_dir, recorder, check)
     result.interrupted_by_user = held.caught
     return result
 
@@ -149,8 +160,9 @@ def _finish(
     wall: float,
     run_dir: Path | None,
     recorder: Any,
+    check: CheckReport | None,
 ) -> RunResult:
-    """Metrics, tables, summary, recording, figures and report of the finished trajectories."""
+    """Metrics, tables, summary, recording, figures and report (with ``check``) of the finished trajectories."""
     if recorder is not None:
         recorder.close()
 
@@ -205,7 +217,7 @@ def _finish(
             summary=summary,
             cartesian=None if conversion is None else cartesian_reference_frame(exp.schedule, exp.control_dt, names),
         )
-        _write_figures_and_report(run_dir, result)
+        _write_figures_and_report(run_dir, result, check)
     return result
 
 
@@ -251,8 +263,8 @@ def _recorder(spec: Spec, exp: Experiment, run_dir: Path | None, *, spawn: bool)
     )
 
 
-def _write_figures_and_report(run_dir: Path, result: RunResult) -> None:
-    """The PNG figures and ``report.md``, when the spec's outputs ask for them."""
+def _write_figures_and_report(run_dir: Path, result: RunResult, check: CheckReport | None) -> None:
+    """The PNG figures and ``report.md`` (with the run's ``check``), when the spec's outputs ask for them."""
     spec, robot, metrics, summary = result.spec, result.experiment.robot, result.metrics, result.summary
     figures: list[Path] = []
     if spec.outputs.figures:
@@ -268,7 +280,6 @@ def _write_figures_and_report(run_dir: Path, result: RunResult) -> None:
             reference_l2=reference_l2(spec),
         )
     if spec.outputs.report:
-        from robotctl.analysis.check import check_experiment
         from robotctl.report import write_report
 
         write_report(
@@ -280,5 +291,5 @@ def _write_figures_and_report(run_dir: Path, result: RunResult) -> None:
             timeseries=result.timeseries,
             joint_names=robot.joint_names,
             torque_limits=robot.torque_limits,
-            check=check_experiment(result.experiment),
+            check=check,
         )

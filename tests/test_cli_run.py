@@ -99,3 +99,35 @@ def test_ik_site_names_a_site_and_an_unknown_one_lists_them() -> None:
     bad = runner.invoke(app, ["ik", "--site", "tool", "--target", "0.2", "0.1", "0.3"])
     assert bad.exit_code == 2
     assert "--site: robot 'amiri_5dof' has no site named 'tool'; its sites: end_effector" in bad.output
+
+
+@pytest.mark.parametrize("quiet", [False, True], ids=["loud", "quiet"])
+def test_a_run_checks_its_experiment_once_before_it_runs_and_reports_that_check(
+    short_compare: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, quiet: bool
+) -> None:
+    """The line printed before the run and the report's section are one check, made before the engine starts
+    (the check's modelled run costs as much as a short run: made twice, every `robotctl run` paid it twice)."""
+    import robotctl.analysis.check as check
+    import robotctl.sim.engine as engine
+
+    events: list[str] = []
+    made, real_check, real_run = [], check.check_experiment, engine.Engine.run
+
+    def counted_check(exp):  # noqa: ANN001, ANN202
+        events.append("check")
+        made.append(real_check(exp))
+        return made[-1]
+
+    def noted_run(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        events.append("run")
+        return real_run(self, *args, **kwargs)
+
+    monkeypatch.setattr(check, "check_experiment", counted_check)
+    monkeypatch.setattr(engine.Engine, "run", noted_run)
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["run", str(short_compare), "--out", str(out), *(["-q"] if quiet else [])])
+    assert result.exit_code == 0, result.output
+    assert events == ["check", "run", "run", "run"]  # once, before the three controllers run
+    line = made[0].summary_line().removeprefix("check: ").split("; `robotctl")[0]
+    assert line in (out / "report.md").read_text()
+    assert (line in result.stderr) is not quiet

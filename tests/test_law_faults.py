@@ -206,3 +206,23 @@ def test_check_of_a_law_that_raises_is_one_line_naming_it_and_exit_code_1(tmp_pa
         result.stderr
     )
     assert "(line 9 of broken.py) where the check evaluated it" in result.stderr
+
+
+def test_a_law_that_raises_where_the_check_evaluates_it_stops_a_quiet_run_with_a_report_before_it_starts(
+    tmp_path: Path,
+) -> None:
+    """The run's report needs the check, made before the run: so a quiet run stops there too, in one line, as a loud
+    one does, and leaves no run folder."""
+    (tmp_path / "broken.py").write_text(ALWAYS_RAISES)
+    data = yaml.safe_load(spec_file(tmp_path, "Raises").read_text())
+    data["controllers"][1]["kind"] = "broken.py:Broken"
+    data["outputs"]["report"] = True
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["run", str(path), "-o", str(out), "-q"])
+    no_traceback(result)
+    assert result.exit_code == 1, result.output
+    assert result.stderr.count("\n") == 1, result.stderr
+    assert "(line 9 of broken.py) where the check evaluated it" in result.stderr
+    assert not out.exists()

@@ -19,6 +19,7 @@ from robotctl.cli.app import (
     cell,
     console,
     err_console,
+    error_code,
     fail,
     outcome_code,
     print_json,
@@ -121,13 +122,15 @@ def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool,
     from robotctl.runner import run as run_spec
 
     experiment = build_designed(spec)
+    check = None
     if not quiet:
         from robotctl.analysis.check import check_experiment
         from robotctl.analysis.design import summary_line
 
         for design in experiment.designs.values():
             err_console.print(summary_line(design), highlight=False, markup=False, soft_wrap=True)
-        err_console.print(check_experiment(experiment).summary_line(), highlight=False, markup=False, soft_wrap=True)
+        check = check_experiment(experiment)  # the report's too: made once
+        err_console.print(check.summary_line(), highlight=False, markup=False, soft_wrap=True)
     from rich.progress import TextColumn
 
     with progress_bar(TextColumn("{task.percentage:>3.0f}%"), quiet=quiet) as bar:
@@ -138,7 +141,7 @@ def _run(spec: Spec, *, out: Path | None, force: bool, spawn: bool, quiet: bool,
                 tasks[label] = bar.add_task(label, total=total)
             bar.update(tasks[label], completed=done)
 
-        return run_spec(experiment, out=out, progress=progress, spawn=spawn, force=force, rerun=rerun)
+        return run_spec(experiment, out=out, progress=progress, spawn=spawn, force=force, rerun=rerun, check=check)
 
 
 @app.command()
@@ -165,7 +168,9 @@ def run(
     """Run an experiment spec: every controller on the same task; write metrics and time series.
 
     Before running, prints one line with what `robotctl check` predicts of each controller (not with --quiet
-    or --json). The run folder is checked before anything runs: one that already holds files is
+    or --json); the report's section on it is the same check, made once. A law that raises where the check
+    evaluates it stops the run before it starts (exit code 1), with --quiet too when the spec writes a report.
+    The run folder is checked before anything runs: one that already holds files is
     refused unless --force. Exit code 0 when every controller's run finished (whatever its verdict), 1
     when one failed (its law raised or returned what cannot be applied) or every one diverged, 2 for
     bad input, 130 when interrupted. --json prints the table's rows (every metric column), the statuses and
@@ -188,7 +193,7 @@ def run(
         with reserved_out(run_dir_of(loaded, out), force=force, option=option):
             result = _run(loaded, out=out, force=force, spawn=spawn, quiet=quiet, rerun=False if no_rerun else None)
     except RobotctlError as exc:
-        fail(worded(exc))
+        fail(worded(exc), error_code(exc))  # 1 for a law that raised where the check evaluated it, else 2
         return
     except KeyboardInterrupt:  # outside the simulation (loading, writing): files written so far stay
         fail("interrupted while loading or writing; the run folder may be incomplete", EXIT_INTERRUPTED)
